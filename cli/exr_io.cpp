@@ -1,0 +1,269 @@
+// SPDX-License-Identifier: Apache-2.0
+// EXR reading and writing with OpenImageIO.
+#include "exr_io.hpp"
+
+#include <fhd/error.hpp>
+#include <unistd.h>
+
+#include <Imath/half.h>
+#include <OpenImageIO/filesystem.h>
+#include <algorithm>
+#include <atomic>
+#include <cctype>
+#include <cstdio>
+#include <cstring>
+#include <regex>
+
+namespace fhd::io {
+using OIIO::TypeDesc;
+
+std::vector<float> Part::channelAsFloat(int c) const {
+  const std::size_t n = std::size_t(spec.width) * spec.height;
+  const std::size_t stride = pixelBytes();
+  std::size_t off = 0;
+  for (int i = 0; i < c; ++i) off += spec.channelformat(i).size();
+  const TypeDesc t = spec.channelformat(c);
+  std::vector<float> out(n);
+  const unsigned char* p = native.data() + off;
+  for (std::size_t i = 0; i < n; ++i, p += stride) {
+    if (t == TypeDesc::HALF) {
+      Imath::half h;
+      std::memcpy(&h, p, 2);
+      out[i] = float(h);
+    } else if (t == TypeDesc::FLOAT) {
+      std::memcpy(&out[i], p, 4);
+    } else if (t == TypeDesc::UINT) {
+      unsigned u;
+      std::memcpy(&u, p, 4);
+      out[i] = float(u);
+    } else {
+      out[i] = 0.0f;
+    }
+  }
+  return out;
+}
+
+const Layer* ExrFile::findLayer(const std::string& name) const {
+  for (const Layer& l : layers)
+    if (l.name == name) return &l;
+  return nullptr;
+}
+
+static std::string lower(std::string s) {
+  for (auto& c : s) c = char(std::tolower((unsigned char)c));
+  return s;
+}
+
+// Groups channels by the name before the last dot. Bare channels other than R,G,B,A become
+// layers of their own ("Z"); old pbrt names Px,Py,Pz / Nsx,Nsy,Nsz become layers "P", "Ns".
+static void groupLayers(ExrFile& f) {
+  const bool multipart = f.parts.size() > 1;
+  for (int pi = 0; pi < int(f.parts.size()); ++pi) {
+    const auto& spec = f.parts[pi].spec;
+    std::map<std::string, int> index;  // layer name -> position in f.layers
+    auto add = [&](const std::string& layer, const std::string& suffix, int c) {
+      auto it = index.find(layer);
+      if (it == index.end()) {
+        index[layer] = int(f.layers.size());
+        f.layers.push_back(Layer{layer, pi, {}, {}});
+        it = index.find(layer);
+      }
+      Layer& L = f.layers[it->second];
+      L.suffix[lower(suffix)] = c;
+      L.channels.push_back(c);
+    };
+    std::map<std::string, int> bare;
+    for (int c = 0; c < spec.nchannels; ++c) bare[spec.channelnames[c]] = c;
+    const std::string bareLayer = multipart ? f.parts[pi].name : "";
+    for (int c = 0; c < spec.nchannels; ++c) {
+      const std::string& ch = spec.channelnames[c];
+      auto dot = ch.rfind('.');
+      if (dot != std::string::npos) {
+        add(ch.substr(0, dot), ch.substr(dot + 1), c);
+        continue;
+      }
+      const std::string lc = lower(ch);
+      if (lc == "r" || lc == "g" || lc == "b" || lc == "a") {
+        add(bareLayer, ch, c);
+        continue;
+      }
+      if (ch.size() >= 2) {
+        const std::string pre = ch.substr(0, ch.size() - 1);
+        const char last = char(std::tolower((unsigned char)ch.back()));
+        if ((last == 'x' || last == 'y' || last == 'z') && bare.count(pre + "x") &&
+            bare.count(pre + "y") && bare.count(pre + "z")) {
+          add(pre, std::string(1, last), c);
+          continue;
+        }
+      }
+      add(multipart && bareLayer != "" ? bareLayer + "." + ch : ch, ch, c);
+    }
+  }
+}
+
+ExrFile readExr(const std::string& path) {
+  if (!OIIO::Filesystem::exists(path))
+    throw Error(ErrorCode::NoInput, path + ": no such file");
+  if (OIIO::Filesystem::is_directory(path))
+    throw Error(ErrorCode::NoInput, path + ": is a folder, not an EXR file");
+  auto in = OIIO::ImageInput::open(path);
+  if (!in) {
+    std::string e = OIIO::geterror();
+    throw Error(ErrorCode::NoInput, path + ": cannot open as an image" +
+                                        (e.empty() ? std::string() : " (" + e + ")"));
+  }
+  if (std::strcmp(in->format_name(), "openexr") != 0)
+    throw Error(ErrorCode::NoInput,
+                path + ": is a " + in->format_name() + " file, not OpenEXR");
+  ExrFile f;
+  f.path = path;
+  for (int s = 0; in->seek_subimage(s, 0); ++s) {
+    Part part;
+    part.spec = in->spec();
+    part.name = part.spec.get_string_attribute("oiio:subimagename");
+    if (part.spec.channelformats.empty())
+      part.spec.channelformats.assign(part.spec.nchannels, part.spec.format);
+    if (part.spec.depth > 1 || part.spec.nchannels < 1)
+      throw Error(ErrorCode::BadInput, path + ": part " + std::to_string(s) +
+                                           " is not a flat 2D image");
+    part.native.resize(part.pixelBytes() * std::size_t(part.spec.width) * part.spec.height);
+    if (!in->read_image(s, 0, 0, part.spec.nchannels, TypeDesc::UNKNOWN, part.native.data())) {
+      std::string e = in->geterror();
+      throw Error(ErrorCode::BadInput, path + ": cannot read the pixels of part " +
+                                           std::to_string(s) + ", the file may be truncated (" +
+                                           e.substr(0, 200) + ")");
+    }
+    f.parts.push_back(std::move(part));
+  }
+  if (f.parts.empty()) throw Error(ErrorCode::NoInput, path + ": holds no image");
+  groupLayers(f);
+  return f;
+}
+
+std::string temporaryPathFor(const std::string& path) {
+  static std::atomic<int> counter{0};
+  const std::string dir = OIIO::Filesystem::parent_path(path);
+  const std::string base = OIIO::Filesystem::filename(path);
+  const std::string ext = OIIO::Filesystem::extension(path);
+  return (dir.empty() ? std::string() : dir + "/") + "." + base + ".tmp-" +
+         std::to_string(::getpid()) + "-" + std::to_string(counter++) + (ext.empty() ? ".exr" : ext);
+}
+
+void checkWritable(const std::string& path) {
+  std::string dir = OIIO::Filesystem::parent_path(path);
+  if (dir.empty()) dir = ".";
+  if (!OIIO::Filesystem::is_directory(dir))
+    throw Error(ErrorCode::CannotCreate, path + ": the folder " + dir + " does not exist");
+  if (::access(dir.c_str(), W_OK) != 0)
+    throw Error(ErrorCode::CannotCreate, path + ": the folder " + dir + " is not writable");
+  if (OIIO::Filesystem::is_directory(path))
+    throw Error(ErrorCode::CannotCreate, path + ": is a folder");
+}
+
+void writeExr(const ExrFile& in, const WriteSpec& ws, const std::string& outPath) {
+  checkWritable(outPath);
+  struct OutPart {
+    OIIO::ImageSpec spec;
+    std::vector<unsigned char> pixels;
+  };
+  std::vector<OutPart> parts;
+  for (int pi = 0; pi < int(in.parts.size()); ++pi) {
+    const Part& src = in.parts[pi];
+    const bool isBeauty = pi == ws.beautyPart;
+    if (!ws.passthrough && !isBeauty) continue;
+    // Columns of the output part: (source channel or new layer channel), name, format.
+    struct Col {
+      int srcChannel = -1;
+      const std::vector<float>* rgb = nullptr;
+      int rgbIndex = 0;
+      std::string name;
+      TypeDesc type;
+    };
+    std::vector<Col> cols;
+    if (isBeauty) {
+      for (const NewLayer& nl : ws.add)
+        for (int k = 0; k < 3; ++k)
+          cols.push_back({-1, nl.rgb, k,
+                          (nl.name.empty() ? "" : nl.name + ".") + std::string(1, "RGB"[k]),
+                          nl.type});
+      if (ws.alphaFrom >= 0)
+        cols.push_back({ws.alphaFrom, nullptr, 0, "A", src.spec.channelformat(ws.alphaFrom)});
+    }
+    for (int c = 0; c < src.spec.nchannels; ++c) {
+      const bool dropped =
+          isBeauty && std::find(ws.dropChannels.begin(), ws.dropChannels.end(), c) !=
+                          ws.dropChannels.end();
+      const std::string& nm = src.spec.channelnames[c];
+      if (dropped || !ws.passthrough) continue;
+      bool clash = false;
+      for (const Col& k : cols) clash |= k.name == nm;
+      if (clash) continue;  // a pass-through channel never shadows a new one
+      cols.push_back({c, nullptr, 0, nm, src.spec.channelformat(c)});
+    }
+    OutPart op;
+    op.spec = src.spec;
+    op.spec.nchannels = int(cols.size());
+    op.spec.channelnames.clear();
+    op.spec.channelformats.clear();
+    op.spec.alpha_channel = -1;
+    op.spec.z_channel = -1;
+    for (const Col& k : cols) {
+      op.spec.channelnames.push_back(k.name);
+      op.spec.channelformats.push_back(k.type);
+    }
+    op.spec.format = cols.empty() ? TypeDesc::HALF : cols[0].type;
+    for (const auto& kv : ws.attributes) op.spec.attribute(kv.first, kv.second);
+    const std::size_t n = std::size_t(op.spec.width) * op.spec.height;
+    const std::size_t outStride = op.spec.pixel_bytes(true), inStride = src.pixelBytes();
+    std::vector<std::size_t> inOff(src.spec.nchannels + 1, 0);
+    for (int c = 0; c < src.spec.nchannels; ++c)
+      inOff[c + 1] = inOff[c] + src.spec.channelformat(c).size();
+    op.pixels.resize(outStride * n);
+    std::size_t off = 0;
+    for (const Col& k : cols) {
+      const std::size_t sz = k.type.size();
+      for (std::size_t i = 0; i < n; ++i) {
+        unsigned char* dst = op.pixels.data() + i * outStride + off;
+        if (k.srcChannel >= 0) {
+          std::memcpy(dst, src.native.data() + i * inStride + inOff[k.srcChannel], sz);
+        } else {
+          const float v = (*k.rgb)[3 * i + k.rgbIndex];
+          if (k.type == TypeDesc::HALF) {
+            Imath::half h(v);
+            std::memcpy(dst, &h, 2);
+          } else {
+            std::memcpy(dst, &v, 4);
+          }
+        }
+      }
+      off += sz;
+    }
+    parts.push_back(std::move(op));
+  }
+
+  const std::string tmp = temporaryPathFor(outPath);
+  auto fail = [&](const std::string& why) {
+    OIIO::Filesystem::remove(tmp);
+    throw Error(ErrorCode::CannotCreate, outPath + ": cannot write (" + why + ")");
+  };
+  {
+    auto out = OIIO::ImageOutput::create(tmp);
+    if (!out) fail("no EXR writer: " + OIIO::geterror());
+    std::vector<OIIO::ImageSpec> specs;
+    for (const auto& p : parts) specs.push_back(p.spec);
+    const bool multi = specs.size() > 1;
+    if (multi && !out->supports("multiimage")) fail("the format has no multi-part support");
+    if (!(multi ? out->open(tmp, int(specs.size()), specs.data()) : out->open(tmp, specs[0])))
+      fail(out->geterror());
+    for (std::size_t i = 0; i < parts.size(); ++i) {
+      if (i > 0 && !out->open(tmp, parts[i].spec, OIIO::ImageOutput::AppendSubimage))
+        fail(out->geterror());
+      if (!out->write_image(TypeDesc::UNKNOWN, parts[i].pixels.data())) fail(out->geterror());
+    }
+    if (!out->close()) fail(out->geterror());
+  }
+  std::string err;
+  if (!OIIO::Filesystem::rename(tmp, outPath, err)) fail(err);
+}
+
+}  // namespace fhd::io

@@ -1,0 +1,68 @@
+// SPDX-License-Identifier: Apache-2.0
+// EXR files through OpenImageIO: read every part natively (for bit-exact pass-through),
+// group channels into layers, and write results atomically (temporary file, then rename).
+#pragma once
+#include <OpenImageIO/imageio.h>
+
+#include <map>
+#include <string>
+#include <vector>
+
+namespace fhd::io {
+
+struct Part {
+  std::string name;              // oiio:subimagename, may be empty
+  OIIO::ImageSpec spec;          // with per-channel formats
+  std::vector<unsigned char> native;  // pixels in their own formats, channel-interleaved
+  std::size_t pixelBytes() const { return spec.pixel_bytes(true); }
+  // Channel `c` of every pixel as float.
+  std::vector<float> channelAsFloat(int c) const;
+};
+
+// A layer: channels sharing the name before the last dot, within one part.
+struct Layer {
+  std::string name;                   // "ViewLayer.DiffDir", "" for bare R,G,B,A
+  int part = 0;
+  std::map<std::string, int> suffix;  // lower-case suffix ("r", "x", "z", "t") -> channel
+  std::vector<int> channels;          // in file order
+};
+
+struct ExrFile {
+  std::string path;
+  std::vector<Part> parts;
+  std::vector<Layer> layers;
+  const Layer* findLayer(const std::string& name) const;
+};
+
+// Throws Error(NoInput) when the file cannot be opened or is no image, Error(BadInput) when
+// its pixels cannot be read (a truncated file).
+ExrFile readExr(const std::string& path);
+
+// A layer to add to the output: name (without suffix), RGB floats, half or float.
+struct NewLayer {
+  std::string name;  // "" writes bare R,G,B
+  const std::vector<float>* rgb = nullptr;  // width*height*3
+  OIIO::TypeDesc type = OIIO::TypeDesc::HALF;
+};
+
+struct WriteSpec {
+  int beautyPart = 0;
+  std::vector<int> dropChannels;  // channels of beautyPart not written (the old beauty)
+  std::vector<NewLayer> add;      // into beautyPart
+  int alphaFrom = -1;             // channel of beautyPart copied, bit for bit, as bare A
+  bool passthrough = true;        // keep every other layer and part
+  std::map<std::string, std::string> attributes;  // added to every part's header
+};
+
+// Writes `out` with the input's parts, compression and header attributes. Atomic: a
+// temporary file in the target folder, renamed at the end. Throws Error(CannotCreate).
+void writeExr(const ExrFile& in, const WriteSpec& ws, const std::string& out);
+
+// A temporary name beside `path` that keeps its extension (OpenImageIO picks the format by it).
+std::string temporaryPathFor(const std::string& path);
+
+// Rejects outputs we cannot create before any work is done: the folder must exist and be
+// writable. Throws Error(CannotCreate).
+void checkWritable(const std::string& path);
+
+}  // namespace fhd::io

@@ -1,0 +1,307 @@
+// SPDX-License-Identifier: Apache-2.0
+// Role detection from renderer channel names (docs/aov-layouts.md) and stack building.
+#include "layouts.hpp"
+
+#include <fhd/error.hpp>
+
+#include <algorithm>
+#include <cctype>
+#include <sstream>
+
+namespace fhd::io {
+namespace {
+
+std::string lower(std::string s) {
+  for (auto& c : s) c = char(std::tolower((unsigned char)c));
+  return s;
+}
+
+// A candidate is "Name", "VL:Name" (any view layer prefix, "ViewLayer.Name"), terms joined
+// by '+' are summed (each optional, at least one present), and "#c" picks one channel.
+using Candidates = std::vector<std::string>;
+struct Preset {
+  std::string name;
+  std::map<Role, Candidates> roles;
+};
+
+std::vector<Preset> presets(Guides g) {
+  const bool den = g == Guides::Denoising;
+  Candidates bNormal = den ? Candidates{"VL:Denoising Normal", "VL:Normal"}
+                           : Candidates{"VL:Normal", "VL:Denoising Normal"};
+  Candidates bDepth = den ? Candidates{"VL:Denoising Depth", "VL:Depth"}
+                          : Candidates{"VL:Depth", "VL:Denoising Depth"};
+  return {
+      {"blender",
+       {{Role::Beauty, {"VL:Noisy Image", "VL:Combined"}},
+        {Role::Albedo, {"VL:Denoising Albedo", "VL:DiffCol", "VL:Diffuse Color"}},
+        {Role::Normal, bNormal},
+        {Role::Depth, bDepth},
+        {Role::Position, {"VL:Position"}},
+        {Role::DiffuseLight, {"VL:DiffDir+VL:DiffInd", "VL:Diffuse Direct+VL:Diffuse Indirect"}},
+        {Role::DiffuseColor, {"VL:DiffCol", "VL:Diffuse Color"}},
+        {Role::GlossyLight, {"VL:GlossDir+VL:GlossInd", "VL:Glossy Direct+VL:Glossy Indirect"}},
+        {Role::GlossyColor, {"VL:GlossCol", "VL:Glossy Color"}},
+        {Role::TransmissionLight,
+         {"VL:TransDir+VL:TransInd", "VL:Transmission Direct+VL:Transmission Indirect"}},
+        {Role::TransmissionColor, {"VL:TransCol", "VL:Transmission Color"}},
+        {Role::Emission,
+         {"VL:Emit+VL:Env+VL:VolumeDir+VL:VolumeInd",
+          "VL:Emission+VL:Environment+VL:Volume Direct+VL:Volume Indirect"}}}},
+      {"pbrt",
+       {{Role::Beauty, {""}},
+        {Role::Albedo, {"Albedo"}},
+        {Role::Normal, {"Ns", "N"}},
+        {Role::Depth, {"P#z"}},  // camera-space position: planar depth is its z
+        {Role::Position, {"P"}}}},
+      {"arnold",
+       {{Role::Beauty, {"", "RGBA"}},
+        {Role::Albedo, {"denoise_albedo", "diffuse_albedo"}},
+        {Role::Normal, {"N"}},
+        {Role::Depth, {"Z"}},
+        {Role::Position, {"P"}}}},
+      {"mitsuba",
+       {{Role::Beauty, {""}},
+        {Role::Albedo, {"albedo", "alb"}},
+        {Role::Normal, {"sh_normal", "nn", "normal", "normals", "n", "geo_normal"}},
+        {Role::Depth, {"*#t", "depth", "dd"}},
+        {Role::Position, {"position", "pos", "p"}}}},
+      {"plain",
+       {{Role::Beauty, {"", "RGBA", "rgba", "beauty", "Ci", "C", "Combined"}},
+        {Role::Albedo,
+         {"albedo", "Albedo", "denoise_albedo", "diffuse_albedo", "VRayDiffuseFilter", "a"}},
+        {Role::Normal, {"N", "normal", "Ns", "sh_normal", "VRayNormals", "Normal"}},
+        {Role::Depth, {"Z", "zfiltered", "depth", "Depth", "VRayZDepth"}},
+        {Role::Position, {"P", "position", "VRayPosition", "Position"}}}},
+  };
+}
+
+bool hasRGB(const Layer& l) {
+  return (l.suffix.count("r") && l.suffix.count("g") && l.suffix.count("b")) ||
+         (l.suffix.count("x") && l.suffix.count("y") && l.suffix.count("z"));
+}
+
+// The channel of a 1-channel role in this layer, or "" when it has none.
+std::string singleChannel(const Layer& l, const std::string& want) {
+  if (!want.empty()) return l.suffix.count(want) ? want : "";
+  if (l.suffix.size() == 1) return l.suffix.begin()->first;
+  for (const char* s : {"z", "t", "r", "y"})
+    if (l.suffix.count(s)) return s;
+  return "";
+}
+
+struct Matcher {
+  const ExrFile& file;
+  std::string viewLayer;  // "ViewLayer." once the beauty fixed it
+
+  const Layer* byName(const std::string& name, bool vl, bool nocase) const {
+    auto eq = [&](const std::string& a, const std::string& b) {
+      return nocase ? lower(a) == lower(b) : a == b;
+    };
+    if (vl && !viewLayer.empty())
+      for (const Layer& l : file.layers)
+        if (eq(l.name, viewLayer + name)) return &l;
+    for (const Layer& l : file.layers) {
+      if (eq(l.name, name)) return &l;
+      if (vl && l.name.size() > name.size() + 1 &&
+          eq(l.name.substr(l.name.size() - name.size() - 1), "." + name))
+        return &l;
+    }
+    return nullptr;
+  }
+
+  // One candidate: every '+' term that exists; fails when none does or a shape is wrong.
+  bool match(const std::string& cand, Role role, bool nocase, RoleSource& out) const {
+    std::string chan;
+    std::string body = cand;
+    if (auto h = body.find('#'); h != std::string::npos) chan = body.substr(h + 1), body.resize(h);
+    const bool single = roleChannels(role) == 1;
+    RoleSource rs;
+    std::stringstream ss(body);
+    std::string term;
+    std::vector<std::string> terms;
+    while (std::getline(ss, term, '+')) terms.push_back(term);
+    if (terms.empty()) terms.push_back("");
+    for (const std::string& t0 : terms) {
+      const bool vl = t0.rfind("VL:", 0) == 0;
+      const std::string t = vl ? t0.substr(3) : t0;
+      const Layer* l = nullptr;
+      if (t == "*") {  // any layer with that single channel
+        for (const Layer& c : file.layers)
+          if (c.suffix.size() == 1 && c.suffix.count(chan)) l = &c;
+      } else {
+        l = byName(t, vl, nocase);
+      }
+      if (!l) continue;
+      if (single) {
+        std::string c = singleChannel(*l, chan);
+        if (c.empty()) continue;
+        rs.channel = c;
+      } else if (!hasRGB(*l)) {
+        continue;
+      }
+      rs.fromDenoisingPass |= l->name.find("Denoising") != std::string::npos;
+      rs.layers.push_back(l);
+      if (single) break;
+    }
+    if (rs.layers.empty()) return false;
+    out = rs;
+    return true;
+  }
+
+  bool find(const Candidates& cands, Role role, RoleSource& out) const {
+    for (bool nocase : {false, true})
+      for (const auto& c : cands)
+        if (match(c, role, nocase, out)) return true;
+    return false;
+  }
+};
+
+std::string detectLayout(const ExrFile& f) {
+  for (const Layer& l : f.layers) {
+    for (const char* b : {"Combined", "Noisy Image"}) {
+      const std::string s = b;
+      if (l.name == s || (l.name.size() > s.size() && l.name.substr(l.name.size() - s.size() - 1) ==
+                                                          "." + s))
+        return "blender";
+    }
+  }
+  auto has = [&](const char* n) { return f.findLayer(n) != nullptr; };
+  if (has("Albedo") && (has("Ns") || has("P"))) return "pbrt";
+  if (has("denoise_albedo") || has("diffuse_albedo") || has("diffuse_direct") ||
+      has("specular_direct"))
+    return "arnold";
+  for (const Layer& l : f.layers)
+    if (l.suffix.size() == 1 && l.suffix.count("t")) return "mitsuba";
+  return "plain";
+}
+
+std::string layerList(const ExrFile& f) {
+  std::string s;
+  for (const Layer& l : f.layers) s += (s.empty() ? "" : ", ") + (l.name.empty() ? "(bare)" : l.name);
+  return s;
+}
+
+}  // namespace
+
+std::string RoleSource::describe() const {
+  std::string s;
+  for (const Layer* l : layers) s += (s.empty() ? "" : " + ") + (l->name.empty() ? "R,G,B" : l->name);
+  if (!channel.empty()) s += " (" + channel + ")";
+  return s;
+}
+
+std::vector<std::string> layoutNames() {
+  std::vector<std::string> n{"auto"};
+  for (const auto& p : presets(Guides::Denoising)) n.push_back(p.name);
+  return n;
+}
+
+Binding bindRoles(const ExrFile& file, const std::string& layoutIn,
+                  const std::map<std::string, std::string>& overrides, Guides guides) {
+  const auto all = presets(guides);
+  const std::string layout = layoutIn == "auto" || layoutIn.empty() ? detectLayout(file) : layoutIn;
+  const Preset* preset = nullptr;
+  for (const auto& p : all)
+    if (p.name == layout) preset = &p;
+  if (!preset) {
+    std::string names;
+    for (const auto& n : layoutNames()) names += (names.empty() ? "" : ", ") + n;
+    throw Error(ErrorCode::Usage, "--layout " + layoutIn + ": unknown layout (one of " + names + ")");
+  }
+  const Preset& plain = all.back();
+  Binding b;
+  b.layout = layout;
+  Matcher m{file, ""};
+
+  for (const auto& kv : overrides)
+    if (!roleFromName(kv.first))
+      throw Error(ErrorCode::Usage,
+                  "--map " + kv.first + "=" + kv.second +
+                      ": unknown role (beauty, albedo, normal, depth, position, diffuse_light, "
+                      "diffuse_color, glossy_light, glossy_color, transmission_light, "
+                      "transmission_color, emission)");
+  for (Role r : kAllRoles) {
+    RoleSource rs;
+    auto ov = overrides.find(roleName(r));
+    if (ov != overrides.end()) {
+      if (!m.match(ov->second, r, false, rs))
+        throw Error(ErrorCode::BadInput,
+                    file.path + ": --map " + ov->first + "=" + ov->second +
+                        ": no such layer with the channels a " + roleName(r) +
+                        " needs (layers: " + layerList(file) + ")");
+    } else {
+      auto it = preset->roles.find(r);
+      bool found = it != preset->roles.end() && m.find(it->second, r, rs);
+      if (!found && preset != &plain) {
+        auto pt = plain.roles.find(r);
+        found = pt != plain.roles.end() && m.find(pt->second, r, rs);
+      }
+      if (!found) continue;
+    }
+    if (r == Role::Beauty) {
+      const std::string& n = rs.layers[0]->name;
+      if (auto d = n.rfind('.'); d != std::string::npos) m.viewLayer = n.substr(0, d + 1);
+    }
+    b.roles[r] = rs;
+  }
+  auto bi = b.roles.find(Role::Beauty);
+  if (bi == b.roles.end())
+    throw Error(ErrorCode::BadInput, file.path + ": no beauty layer found (layers: " +
+                                         layerList(file) + "); name one with --map beauty=LAYER");
+  const Layer& beauty = *bi->second.layers[0];
+  b.beautyPart = beauty.part;
+  for (const char* s : {"r", "g", "b", "a"})
+    if (beauty.suffix.count(s)) b.beautyChannels.push_back(beauty.suffix.at(s));
+  if (beauty.suffix.count("a")) b.alphaChannel = beauty.suffix.at("a");
+
+  auto has = [&](Role r) { return b.roles.count(r) != 0; };
+  const bool lights = has(Role::DiffuseLight) || has(Role::GlossyLight) ||
+                      has(Role::TransmissionLight);
+  if (!lights && has(Role::Albedo))
+    b.notes.push_back("no light passes: the diffuse light is beauty / albedo");
+  if (!lights && !has(Role::Albedo))
+    b.notes.push_back("no albedo and no light passes: the beauty is filtered as one component");
+  if (!has(Role::Normal)) b.notes.push_back("no normal: the normal test is off");
+  if (!has(Role::Depth)) b.notes.push_back("no depth: the vertex-distance test is off");
+  else if (!has(Role::Position)) b.notes.push_back("no position: the vertex test compares depth");
+  if (layout == "arnold")
+    b.notes.push_back("Arnold light AOVs are not demodulated: beauty / albedo is used");
+  return b;
+}
+
+AovStack buildStack(const ExrFile& file, const Binding& b) {
+  const OIIO::ImageSpec& bs = file.parts[b.beautyPart].spec;
+  AovStack s;
+  s.width = bs.width;
+  s.height = bs.height;
+  for (const auto& [role, src] : b.roles) {
+    for (const Layer* l : src.layers) {
+      const OIIO::ImageSpec& ps = file.parts[l->part].spec;
+      if (ps.width != bs.width || ps.height != bs.height || ps.x != bs.x || ps.y != bs.y)
+        throw Error(ErrorCode::BadInput,
+                    file.path + ": layer " + l->name + " (" + roleName(role) + ") is " +
+                        std::to_string(ps.width) + "x" + std::to_string(ps.height) +
+                        " but the beauty is " + std::to_string(bs.width) + "x" +
+                        std::to_string(bs.height) + ": every part must share the data window");
+    }
+    const int nc = roleChannels(role);
+    Plane& p = s.set(role, nc);
+    for (const Layer* l : src.layers) {
+      const Part& part = file.parts[l->part];
+      std::vector<std::string> sufs;
+      if (nc == 1)
+        sufs = {src.channel};
+      else if (l->suffix.count("r") && l->suffix.count("g") && l->suffix.count("b"))
+        sufs = {"r", "g", "b"};
+      else
+        sufs = {"x", "y", "z"};
+      for (int k = 0; k < nc; ++k) {
+        const std::vector<float> ch = part.channelAsFloat(l->suffix.at(sufs[k]));
+        for (std::size_t i = 0; i < ch.size(); ++i) p.data[i * nc + k] += ch[i];
+      }
+    }
+  }
+  return s;
+}
+
+}  // namespace fhd::io

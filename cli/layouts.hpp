@@ -1,0 +1,47 @@
+// SPDX-License-Identifier: Apache-2.0
+// AOV layouts: which layers of a file play which role (docs/aov-layouts.md), and the AOV
+// stack built from them.
+#pragma once
+#include <fhd/aov.hpp>
+
+#include <map>
+#include <string>
+#include <vector>
+
+#include "exr_io.hpp"
+
+namespace fhd::io {
+
+// Which vertex the guides describe when a file has both (Blender): the first non-specular
+// hit (the denoising passes, ALGORITHM.md 6b) or the first hit.
+enum class Guides { Denoising, Primary };
+
+struct RoleSource {
+  std::vector<const Layer*> layers;  // summed
+  std::string channel;               // for a 1-channel role: the suffix read ("z", "t")
+  bool fromDenoisingPass = false;
+  std::string describe() const;      // "ViewLayer.DiffDir + ViewLayer.DiffInd"
+};
+
+struct Binding {
+  std::string layout;  // the preset that matched: blender, pbrt, mitsuba, arnold, plain
+  std::map<Role, RoleSource> roles;
+  int beautyPart = 0;
+  std::vector<int> beautyChannels;  // R,G,B (and A) of the beauty layer
+  int alphaChannel = -1;
+  std::vector<std::string> notes;   // what is missing and what the filter does instead
+};
+
+// The names of the presets --layout accepts.
+std::vector<std::string> layoutNames();
+
+// Finds the roles. layout: "auto" or a preset; overrides: role name -> layer name (--map).
+// Throws Error(BadInput) naming the file when there is no beauty or a --map layer is absent,
+// and Error(Usage) for an unknown role or layout.
+Binding bindRoles(const ExrFile& file, const std::string& layout,
+                  const std::map<std::string, std::string>& overrides, Guides guides);
+
+// The AOV stack of those roles, as floats. Throws Error(BadInput) when a part's size differs.
+AovStack buildStack(const ExrFile& file, const Binding& binding);
+
+}  // namespace fhd::io

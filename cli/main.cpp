@@ -1,0 +1,378 @@
+// SPDX-License-Identifier: Apache-2.0
+// fhdenoise command line: an options struct filled by CLI11, library calls, an exit code.
+#include <fhd/denoiser.hpp>
+#include <fhd/device.hpp>
+#include <fhd/error.hpp>
+
+#include <CLI/CLI.hpp>
+#include <OpenImageIO/filesystem.h>
+#include <cmath>
+#include <cstdio>
+#include <iostream>
+#include <map>
+#include <sstream>
+
+#include "exr_io.hpp"
+#include "json.hpp"
+#include "layouts.hpp"
+
+namespace {
+using namespace fhd;
+
+const char* kExitCodes =
+    "Exit codes: 0 ok, 64 usage, 65 bad input data, 66 cannot open input, 69 no OpenCL device,\n"
+    "70 internal or kernel error, 73 cannot create output.\n"
+    "`fhdenoise INPUT -o OUTPUT` is short for `fhdenoise denoise INPUT -o OUTPUT`.";
+
+struct Options {
+  std::vector<std::string> inputs;
+  std::string output;
+  std::string device;
+  std::string layout = "auto";
+  std::vector<std::string> maps;
+  std::string guides = "denoising";
+  bool passthrough = true;
+  bool writeComponents = false;
+  bool failOnNonFinite = false;
+  bool verbose = false;
+  bool json = false;
+  Params params;
+  std::string similarity = "full", descriptor = "mass", weights = "binary",
+              outliers = "reject", colorFilter = "descriptor", descriptorSource = "component",
+              vertex = "auto";
+};
+
+std::map<std::string, std::string> parseMaps(const std::vector<std::string>& maps) {
+  std::map<std::string, std::string> out;
+  for (const auto& m : maps) {
+    auto eq = m.find('=');
+    if (eq == std::string::npos || eq == 0 || eq + 1 == m.size())
+      throw Error(ErrorCode::Usage, "--map " + m + ": expected ROLE=LAYER");
+    out[m.substr(0, eq)] = m.substr(eq + 1);
+  }
+  return out;
+}
+
+void resolveEnums(Options& o) {
+  Params& p = o.params;
+  p.similarity = o.similarity == "geometry" ? Similarity::Geometry : Similarity::Full;
+  p.descriptor = o.descriptor == "literal" ? DescriptorVariant::Literal : DescriptorVariant::Mass;
+  p.weights = o.weights == "smooth" ? Weights::Smooth : Weights::Binary;
+  p.outliers = o.outliers == "none"    ? Outliers::None
+               : o.outliers == "clamp" ? Outliers::Clamp
+                                       : Outliers::Reject;
+  p.colorFilter = o.colorFilter == "none" ? ColorFilter::None : ColorFilter::Descriptor;
+  p.descriptorSource =
+      o.descriptorSource == "shared" ? DescriptorSource::Shared : DescriptorSource::PerComponent;
+  p.vertex = o.vertex == "position" ? Vertex::Position
+             : o.vertex == "depth"  ? Vertex::Depth
+                                    : Vertex::Auto;
+}
+
+struct Loaded {
+  io::ExrFile file;
+  io::Binding binding;
+  AovStack stack;
+};
+
+Loaded load(const std::string& path, const Options& o) {
+  Loaded l;
+  l.file = io::readExr(path);
+  l.binding = io::bindRoles(l.file, o.layout, parseMaps(o.maps),
+                            o.guides == "primary" ? io::Guides::Primary : io::Guides::Denoising);
+  l.stack = io::buildStack(l.file, l.binding);
+  return l;
+}
+
+// Blender's denoising normal follows mirrors while Position stops at them: comparing the
+// two would mix vertices, so the vertex test then compares the denoising depth alone.
+Params effectiveParams(const Options& o, const io::Binding& b) {
+  Params p = o.params;
+  auto n = b.roles.find(Role::Normal), x = b.roles.find(Role::Position);
+  if (p.vertex == Vertex::Auto && n != b.roles.end() && x != b.roles.end() &&
+      n->second.fromDenoisingPass && !x->second.fromDenoisingPass)
+    p.vertex = Vertex::Depth;
+  return p;
+}
+
+std::string defaultOutput(const std::string& input) {
+  std::string stem = OIIO::Filesystem::filename(input);
+  const std::string ext = OIIO::Filesystem::extension(input);
+  if (!ext.empty() && stem.size() > ext.size()) stem.resize(stem.size() - ext.size());
+  return stem + ".denoised.exr";
+}
+
+void reportNonFinite(const std::string& path, const Result& r) {
+  std::ostringstream s;
+  long long total = 0, neg = 0;
+  for (const auto& [role, st] : r.inputStats) {
+    if (st.nonFinite) s << " " << roleName(role) << ": " << st.nonFinite;
+    total += st.nonFinite;
+    neg += st.negative;
+  }
+  if (total > 0)
+    std::cerr << "fhdenoise: warning: " << path << ": " << total
+              << " non-finite input samples (" << s.str().substr(1)
+              << ") were excluded from every average\n";
+  if (neg > 0)
+    std::cerr << "fhdenoise: warning: " << path << ": " << neg
+              << " negative input samples were excluded from every average\n";
+}
+
+int runDenoise(Options& o) {
+  resolveEnums(o);
+  validateParams(o.params);
+  if (o.inputs.size() != 1)
+    throw Error(ErrorCode::Usage, "expected one INPUT (got " + std::to_string(o.inputs.size()) + ")");
+  const std::string& in = o.inputs[0];
+  const std::string out = o.output.empty() ? defaultOutput(in) : o.output;
+  io::checkWritable(out);
+  Loaded l = load(in, o);
+  const Params params = effectiveParams(o, l.binding);
+  const DeviceInfo dev = selectDevice(o.device);
+  if (o.verbose)
+    std::cerr << "fhdenoise: device " << dev.index << ": " << dev.name << " (" << dev.platform
+              << ", " << dev.computeUnits << " compute units)\n"
+              << "fhdenoise: layout " << l.binding.layout << ", "
+              << planComponents(l.stack).summary() << "\n";
+  Denoiser dn(dev);
+  dn.setParams(params);
+  dn.commit();
+  Result r = dn.execute(l.stack);
+  reportNonFinite(in, r);
+  if (o.failOnNonFinite && r.nonFiniteTotal() > 0)
+    throw Error(ErrorCode::BadInput, in + ": non-finite samples in the input (--fail-on-nonfinite)");
+  for (float v : r.beauty.data)
+    if (!std::isfinite(v))
+      throw Error(ErrorCode::Internal, "the filter produced a non-finite value; nothing written");
+
+  io::WriteSpec ws;
+  ws.beautyPart = l.binding.beautyPart;
+  ws.dropChannels = l.binding.beautyChannels;
+  ws.alphaFrom = l.binding.alphaChannel;
+  ws.passthrough = o.passthrough;
+  const auto& bs = l.file.parts[ws.beautyPart].spec;
+  const OIIO::TypeDesc btype = bs.channelformat(l.binding.beautyChannels[0]);
+  ws.add.push_back({"", &r.beauty.data, btype});
+  if (o.writeComponents) {
+    for (const auto& [role, plane] : r.components)
+      ws.add.push_back({std::string("fhdenoise.") + roleName(role), &plane.data,
+                        OIIO::TypeDesc::FLOAT});
+    ws.add.push_back({"fhdenoise.residual", &r.residual.data, OIIO::TypeDesc::FLOAT});
+  }
+  ws.attributes["fhdenoise:version"] = version();
+  ws.attributes["fhdenoise:params"] = params.describe();
+  ws.attributes["fhdenoise:device"] = dev.name;
+  io::writeExr(l.file, ws, out);
+  std::printf("fhdenoise: wrote %s (%dx%d, %.0f ms on %s)\n", out.c_str(), r.width, r.height,
+              r.totalMs, dev.name.c_str());
+  if (o.verbose) {
+    for (const auto& [stage, ms] : r.stageMs)
+      std::fprintf(stderr, "fhdenoise:   %-11s %8.2f ms\n", stage.c_str(), ms);
+  }
+  return 0;
+}
+
+int runInfo(const std::string& path, Options& o) {
+  Loaded l = load(path, o);
+  const Params p = effectiveParams(o, l.binding);
+  const ComponentPlan plan = planComponents(l.stack);
+  const auto& f = l.file;
+  if (o.json) {
+    std::ostringstream j;
+    j << "{\"file\": " << io::jsonString(path) << ", \"width\": " << l.stack.width
+      << ", \"height\": " << l.stack.height << ", \"layout\": " << io::jsonString(l.binding.layout)
+      << ", \"parts\": [";
+    for (std::size_t i = 0; i < f.parts.size(); ++i) {
+      const auto& s = f.parts[i].spec;
+      j << (i ? ", " : "") << "{\"name\": " << io::jsonString(f.parts[i].name)
+        << ", \"width\": " << s.width << ", \"height\": " << s.height << ", \"x\": " << s.x
+        << ", \"y\": " << s.y << ", \"channels\": [";
+      for (int c = 0; c < s.nchannels; ++c)
+        j << (c ? ", " : "") << "{\"name\": " << io::jsonString(s.channelnames[c])
+          << ", \"type\": " << io::jsonString(s.channelformat(c).c_str()) << "}";
+      j << "]}";
+    }
+    j << "], \"roles\": {";
+    bool first = true;
+    for (const auto& [role, src] : l.binding.roles) {
+      j << (first ? "" : ", ") << io::jsonString(roleName(role)) << ": "
+        << io::jsonString(src.describe());
+      first = false;
+    }
+    j << "}, \"missing\": [";
+    first = true;
+    for (Role r : kAllRoles)
+      if (!l.binding.roles.count(r)) {
+        j << (first ? "" : ", ") << io::jsonString(roleName(r));
+        first = false;
+      }
+    j << "], \"notes\": [";
+    for (std::size_t i = 0; i < l.binding.notes.size(); ++i)
+      j << (i ? ", " : "") << io::jsonString(l.binding.notes[i]);
+    j << "], \"filter\": " << io::jsonString(plan.summary())
+      << ", \"params\": " << io::jsonString(p.describe()) << "}\n";
+    std::cout << j.str();
+    return 0;
+  }
+  std::printf("%s: %dx%d, %zu part(s), layout %s\n", path.c_str(), l.stack.width,
+              l.stack.height, f.parts.size(), l.binding.layout.c_str());
+  for (std::size_t i = 0; i < f.parts.size(); ++i) {
+    const auto& s = f.parts[i].spec;
+    std::printf("  part %zu%s%s: %dx%d at (%d,%d), display %dx%d, %d channels\n", i,
+                f.parts[i].name.empty() ? "" : " ", f.parts[i].name.c_str(), s.width, s.height,
+                s.x, s.y, s.full_width, s.full_height, s.nchannels);
+  }
+  std::printf("layers:\n");
+  for (const auto& L : f.layers) {
+    const auto& s = f.parts[L.part].spec;
+    std::string chans;
+    for (int c : L.channels) {
+      const std::string& n = s.channelnames[c];
+      auto d = n.rfind('.');
+      chans += (chans.empty() ? "" : ",") + (d == std::string::npos ? n : n.substr(d + 1));
+    }
+    std::string role;
+    for (const auto& [r, src] : l.binding.roles)
+      for (const auto* x : src.layers)
+        if (x == &L) role += (role.empty() ? "" : ", ") + std::string(roleName(r));
+    std::printf("  %-36s %-8s %-6s %s\n", L.name.empty() ? "(bare)" : L.name.c_str(),
+                chans.c_str(), s.channelformat(L.channels[0]).c_str(),
+                role.empty() ? "" : ("-> " + role).c_str());
+  }
+  std::printf("roles:\n");
+  for (Role r : kAllRoles) {
+    auto it = l.binding.roles.find(r);
+    std::printf("  %-19s %s\n", roleName(r),
+                it == l.binding.roles.end() ? "(missing)" : it->second.describe().c_str());
+  }
+  std::printf("filter: %s\n", plan.summary().c_str());
+  for (const auto& n : l.binding.notes) std::printf("note: %s\n", n.c_str());
+  return 0;
+}
+
+int runDevices(bool json) {
+  const auto devs = listDevices();
+  if (json) {
+    std::cout << "[";
+    for (std::size_t i = 0; i < devs.size(); ++i) {
+      const auto& d = devs[i];
+      std::cout << (i ? ", " : "") << "{\"index\": " << d.index
+                << ", \"platform\": " << io::jsonString(d.platform)
+                << ", \"name\": " << io::jsonString(d.name)
+                << ", \"vendor\": " << io::jsonString(d.vendor)
+                << ", \"version\": " << io::jsonString(d.version)
+                << ", \"type\": " << io::jsonString(d.gpu ? "gpu" : d.cpu ? "cpu" : "other")
+                << ", \"compute_units\": " << d.computeUnits
+                << ", \"global_memory\": " << d.globalMemory << "}";
+    }
+    std::cout << "]\n";
+    return 0;
+  }
+  for (const auto& d : devs)
+    std::printf("%d: %s [%s] %s, %s, %u compute units, %.1f GiB (%s)\n", d.index,
+                d.name.c_str(), d.gpu ? "gpu" : d.cpu ? "cpu" : "other", d.vendor.c_str(),
+                d.version.c_str(), d.computeUnits, double(d.globalMemory) / (1 << 30),
+                d.platform.c_str());
+  return 0;
+}
+
+void addFilterOptions(CLI::App& app, Options& o) {
+  Params& p = o.params;
+  const std::string g = "Filter";
+  app.add_option("--radius", p.radius, "filter window radius: (2r+1)^2 pixels; 0 = identity")->group(g);
+  app.add_option("--tau-d", p.tauD, "descriptor distance tolerance")->group(g);
+  app.add_option("--tau-n", p.tauN, "normal divergence tolerance, sqrt(1 - n.n')")->group(g);
+  app.add_option("--tau-x", p.tauX, "vertex distance tolerance, in pixel footprints")->group(g);
+  app.add_option("--kappa", p.kappa, "interval floor kappa*IQR/2; 0 = the literal |median-mean|")->group(g);
+  app.add_option("--eps-rel", p.epsRel, "interval floor relative to |median|")->group(g);
+  app.add_option("--eps-abs", p.epsAbs, "interval floor relative to the frame-mean luminance")->group(g);
+  app.add_option("--k-out", p.kOut, "outlier bound: hi + k_out*(hi - lo)")->group(g);
+  app.add_option("--similarity", o.similarity, "full, or geometry (the classical baseline)")
+      ->check(CLI::IsMember({"full", "geometry"}))->group(g);
+  app.add_option("--descriptor", o.descriptor, "mass (7 floats) or literal (6, scale-divided)")
+      ->check(CLI::IsMember({"mass", "literal"}))->group(g);
+  app.add_option("--weights", o.weights, "binary or smooth exp(-(d/tau_d)^2)")
+      ->check(CLI::IsMember({"binary", "smooth"}))->group(g);
+  app.add_option("--outliers", o.outliers, "none, reject or clamp samples above the bound")
+      ->check(CLI::IsMember({"none", "reject", "clamp"}))->group(g);
+  app.add_option("--color-filter", o.colorFilter, "colour planes: descriptor (own tests) or none")
+      ->check(CLI::IsMember({"descriptor", "none"}))->group(g);
+  app.add_option("--descriptor-source", o.descriptorSource,
+                 "component (one descriptor per component) or shared (beauty luminance)")
+      ->check(CLI::IsMember({"component", "shared"}))->group(g);
+  app.add_option("--vertex", o.vertex, "vertex test: auto, position or depth")
+      ->check(CLI::IsMember({"auto", "position", "depth"}))->group(g);
+  app.add_option("--fov", p.fovDegrees, "horizontal field of view in degrees; 0 = estimate")->group(g);
+}
+
+void addInputOptions(CLI::App& app, Options& o) {
+  const std::string g = "Input";
+  app.add_option("--layout", o.layout, "AOV naming preset: auto, blender, pbrt, arnold, mitsuba, plain")
+      ->check(CLI::IsMember(io::layoutNames()))->group(g);
+  app.add_option("--map", o.maps, "override a role: ROLE=LAYER (repeatable; '+' sums layers)")->group(g);
+  app.add_option("--guides", o.guides, "denoising (first non-specular hit) or primary passes")
+      ->check(CLI::IsMember({"denoising", "primary"}))->group(g);
+}
+
+int exitCode(const Error& e) { return int(e.code()); }
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::vector<std::string> args(argv + 1, argv + argc);
+  if (!args.empty() && args[0] == "denoise") args.erase(args.begin());
+  Options o;
+  CLI::App app{"fhdenoise " + fhd::version() +
+               ": path-space similarity denoiser for path-traced AOV stacks (OpenCL)"};
+  app.name("fhdenoise");
+  app.footer(kExitCodes);
+  app.option_defaults()->always_capture_default();
+  app.set_version_flag("--version", "fhdenoise " + fhd::version());
+  app.add_option("input", o.inputs, "input EXR file (multilayer or multi-part)");
+  app.add_option("-o,--output", o.output, "output EXR; default: INPUT.denoised.exr here");
+  app.add_option("-d,--device", o.device,
+                 "OpenCL device: index, name substring, cpu or gpu (env FHD_DEVICE)");
+  app.add_flag("!--no-passthrough", o.passthrough, "write only the filtered beauty (and A)");
+  app.add_flag("--write-components", o.writeComponents,
+               "also write the filtered components as fhdenoise.<role> layers");
+  app.add_flag("--fail-on-nonfinite", o.failOnNonFinite,
+               "exit 65 instead of repairing non-finite input samples");
+  app.add_flag("-v,--verbose", o.verbose, "print the device, roles and per-stage times");
+  addInputOptions(app, o);
+  addFilterOptions(app, o);
+
+  std::string infoPath;
+  auto* info = app.add_subcommand("info", "show the parts, layers and roles of an EXR file");
+  info->add_option("file", infoPath, "EXR file")->required();
+  info->add_flag("--json", o.json, "machine-readable output");
+  addInputOptions(*info, o);
+  auto* devices = app.add_subcommand("devices", "list every OpenCL platform and device");
+  devices->add_flag("--json", o.json, "machine-readable output");
+  app.require_subcommand(0, 1);
+
+  try {
+    std::reverse(args.begin(), args.end());
+    app.parse(args);
+  } catch (const CLI::ParseError& e) {
+    if (e.get_exit_code() == 0) return app.exit(e);
+    std::cerr << "fhdenoise: " << e.what() << " (see fhdenoise --help)\n";
+    return 64;
+  }
+  try {
+    if (*info) return runInfo(infoPath, o);
+    if (*devices) return runDevices(o.json);
+    if (o.inputs.empty()) {
+      std::cerr << "fhdenoise: no INPUT given (see fhdenoise --help)\n";
+      return 64;
+    }
+    return runDenoise(o);
+  } catch (const fhd::Error& e) {
+    std::cerr << "fhdenoise: " << e.what() << "\n";
+    if (!e.detail().empty()) std::cerr << e.detail() << "\n";
+    return exitCode(e);
+  } catch (const std::exception& e) {
+    std::cerr << "fhdenoise: internal error: " << e.what() << "\n";
+    return 70;
+  }
+}

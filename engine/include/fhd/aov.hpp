@@ -1,0 +1,59 @@
+// SPDX-License-Identifier: Apache-2.0
+// fhd::AovStack: an in-memory AOV stack, named float planes by role. No files here.
+#pragma once
+#include <array>
+#include <cstddef>
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace fhd {
+
+// What a plane means to the filter. Light components come as (light, colour) pairs whose
+// product is that component's contribution to the beauty; emission is added as it is.
+enum class Role {
+  Beauty,
+  Albedo,
+  Normal,
+  Depth,
+  Position,
+  DiffuseLight,
+  DiffuseColor,
+  GlossyLight,
+  GlossyColor,
+  TransmissionLight,
+  TransmissionColor,
+  Emission,
+};
+inline constexpr std::array<Role, 12> kAllRoles = {
+    Role::Beauty,       Role::Albedo,           Role::Normal,      Role::Depth,
+    Role::Position,     Role::DiffuseLight,     Role::DiffuseColor, Role::GlossyLight,
+    Role::GlossyColor,  Role::TransmissionLight, Role::TransmissionColor, Role::Emission};
+
+// "beauty", "diffuse_light", ...: the names used by --map and in reports.
+const char* roleName(Role role);
+std::optional<Role> roleFromName(const std::string& name);
+// 1 for depth, 3 for everything else.
+int roleChannels(Role role);
+
+// One plane: width*height pixels of `channels` interleaved floats.
+struct Plane {
+  int channels = 0;
+  std::vector<float> data;
+};
+
+struct AovStack {
+  int width = 0;
+  int height = 0;
+  std::map<Role, Plane> planes;
+  // Horizontal field of view in degrees when the file states it; 0 when unknown.
+  float fovDegrees = 0.0f;
+
+  bool has(Role r) const { return planes.count(r) != 0; }
+  const Plane& at(Role r) const;
+  Plane& set(Role r, int channels);  // allocates a zeroed plane of this image's size
+  std::size_t pixels() const { return std::size_t(width) * std::size_t(height); }
+};
+
+}  // namespace fhd

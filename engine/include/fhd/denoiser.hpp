@@ -1,0 +1,106 @@
+// SPDX-License-Identifier: Apache-2.0
+// fhd::Denoiser: set parameters, commit (validate, build kernels), execute on AOV stacks.
+#pragma once
+#include <fhd/aov.hpp>
+#include <fhd/device.hpp>
+
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace fhd {
+
+std::string version();
+
+enum class Similarity { Full, Geometry };        // Geometry: the classical baseline
+enum class DescriptorVariant { Mass, Literal };  // ALGORITHM.md 2.8
+enum class Weights { Binary, Smooth };           // ALGORITHM.md 4
+enum class Outliers { None, Reject, Clamp };     // ALGORITHM.md 4, the k_out rule
+enum class ColorFilter { Descriptor, None };     // colour planes: own tests, or unfiltered
+enum class DescriptorSource { PerComponent, Shared };
+enum class Vertex { Auto, Position, Depth };  // what the vertex-distance test compares
+
+struct Params {
+  int radius = 10;       // filter window (2*radius+1)^2; 0 is the identity
+  float kappa = 1.0f;    // interval floor: kappa * IQR/2; 0 is the literal |median - mean|
+  float epsRel = 1e-2f;  // interval floor relative to |median|
+  float epsAbs = 1e-4f;  // interval floor relative to the plane's frame-mean luminance
+  float tauD = 2.0f;     // descriptor distance tolerance
+  float tauN = 0.3f;     // normal divergence tolerance, sqrt(1 - n_p.n_q)
+  float tauX = 2.0f;     // vertex distance tolerance, in pixel footprints
+  float kOut = 3.0f;     // outlier bound hi + kOut * (hi - lo)
+  Similarity similarity = Similarity::Full;
+  DescriptorVariant descriptor = DescriptorVariant::Mass;
+  Weights weights = Weights::Binary;
+  Outliers outliers = Outliers::Reject;
+  ColorFilter colorFilter = ColorFilter::Descriptor;
+  DescriptorSource descriptorSource = DescriptorSource::PerComponent;
+  Vertex vertex = Vertex::Auto;
+  float fovDegrees = 0.0f;  // horizontal field of view; 0: from the stack, else estimated
+  // Progressive schedule: every tolerance is scaled by scheduleScale (n^-alpha for frame n).
+  float scheduleScale = 1.0f;
+
+  std::string describe() const;  // "radius=10 kappa=1 ..." for headers and reports
+};
+
+// Counts of input samples that were excluded from every average.
+struct InputStats {
+  long long nonFinite = 0;
+  long long negative = 0;
+};
+
+struct Result {
+  int width = 0, height = 0;
+  Plane beauty;                              // RGB, the filtered beauty
+  std::map<Role, Plane> components;          // filtered planes that make up the beauty
+  Plane residual;                            // beauty - sum of components, added unfiltered
+  std::map<Role, InputStats> inputStats;     // per input role
+  std::map<std::string, double> stageMs;     // device time per stage (profiling events)
+  double totalMs = 0.0;                      // whole engine pass, host wall clock
+  float pixelAngle = 0.0f;                   // radians per pixel used by the vertex test
+  std::string vertexSource;                  // "position", "depth" or "none"
+  bool filtered = true;                      // false once the schedule switched filtering off
+  long long nonFiniteTotal() const;
+};
+
+// How the planes of a stack become filter components; the same rule for kernels and reference.
+struct ComponentPlan {
+  struct Entry {
+    Role role;        // role of the filtered plane
+    int colour = -1;  // for a light: index of its colour entry, -1 when it has none
+    bool isColour = false;
+  };
+  std::vector<Entry> entries;
+  bool demodulateBeauty = false;  // beauty/albedo: the diffuse light is beauty / albedo
+  std::string summary() const;    // one line for `info` and reports
+};
+ComponentPlan planComponents(const AovStack& stack);
+
+class Denoiser {
+ public:
+  explicit Denoiser(const DeviceInfo& device);
+  ~Denoiser();
+  Denoiser(const Denoiser&) = delete;
+  Denoiser& operator=(const Denoiser&) = delete;
+
+  void setParams(const Params& params);  // takes effect at commit()
+  const Params& params() const;
+  // Validates the parameters and builds the kernels (once per distinct build option set).
+  void commit();
+  // Filters one stack; commit() must have been called. Throws Error.
+  Result execute(const AovStack& stack);
+  const DeviceInfo& device() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+// The same filter as scalar C++: the oracle the kernels are tested against.
+Result referenceDenoise(const AovStack& stack, const Params& params);
+
+// Validation shared by the CLI and the engine: throws Error(Usage) naming the parameter.
+void validateParams(const Params& params);
+
+}  // namespace fhd

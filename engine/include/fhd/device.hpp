@@ -1,0 +1,34 @@
+// SPDX-License-Identifier: Apache-2.0
+// OpenCL devices as fhdenoise shows and selects them.
+#pragma once
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace fhd {
+
+struct DeviceInfo {
+  int index = -1;  // position in listDevices(), stable for one machine
+  std::string platform;
+  std::string name;
+  std::string vendor;
+  std::string version;  // the device's OpenCL version string
+  bool gpu = false;
+  bool cpu = false;
+  unsigned computeUnits = 0;
+  std::uint64_t globalMemory = 0;  // bytes
+  std::uint64_t maxAlloc = 0;      // bytes, largest single buffer
+};
+
+// Every device of every platform. Throws Error(NoDevice) when there is no OpenCL platform.
+std::vector<DeviceInfo> listDevices();
+
+// spec: an index, "cpu", "gpu", or a case-insensitive substring of the device name. Empty:
+// $FHD_DEVICE if set, else the first GPU, else the first CPU. Throws Error(NoDevice).
+DeviceInfo selectDevice(const std::string& spec);
+
+// Points POCL_CACHE_DIR at a per-user cache folder when it is unset, so that repeated runs
+// reuse PoCL's compiled kernels. Called before the first OpenCL call; idempotent.
+void prepareOpenCLEnvironment();
+
+}  // namespace fhd

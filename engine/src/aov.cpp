@@ -1,0 +1,48 @@
+// SPDX-License-Identifier: Apache-2.0
+// Role names and AovStack helpers.
+#include <fhd/aov.hpp>
+#include <fhd/error.hpp>
+
+namespace fhd {
+
+const char* roleName(Role role) {
+  switch (role) {
+    case Role::Beauty: return "beauty";
+    case Role::Albedo: return "albedo";
+    case Role::Normal: return "normal";
+    case Role::Depth: return "depth";
+    case Role::Position: return "position";
+    case Role::DiffuseLight: return "diffuse_light";
+    case Role::DiffuseColor: return "diffuse_color";
+    case Role::GlossyLight: return "glossy_light";
+    case Role::GlossyColor: return "glossy_color";
+    case Role::TransmissionLight: return "transmission_light";
+    case Role::TransmissionColor: return "transmission_color";
+    case Role::Emission: return "emission";
+  }
+  return "?";
+}
+
+std::optional<Role> roleFromName(const std::string& name) {
+  for (Role r : kAllRoles)
+    if (name == roleName(r)) return r;
+  return std::nullopt;
+}
+
+int roleChannels(Role role) { return role == Role::Depth ? 1 : 3; }
+
+const Plane& AovStack::at(Role r) const {
+  auto it = planes.find(r);
+  if (it == planes.end())
+    throw Error(ErrorCode::BadInput, std::string("the AOV stack has no ") + roleName(r) + " plane");
+  return it->second;
+}
+
+Plane& AovStack::set(Role r, int channels) {
+  Plane& p = planes[r];
+  p.channels = channels;
+  p.data.assign(pixels() * std::size_t(channels), 0.0f);
+  return p;
+}
+
+}  // namespace fhd

@@ -1,0 +1,112 @@
+// SPDX-License-Identifier: Apache-2.0
+// Device listing and selection: --device, $FHD_DEVICE, default GPU-then-CPU.
+#include <fhd/device.hpp>
+#include <fhd/error.hpp>
+
+#include <sys/stat.h>
+
+#include <CL/opencl.hpp>
+#include <algorithm>
+#include <cctype>
+#include <cstdlib>
+#include <string>
+
+namespace fhd {
+
+namespace {
+void mkdirs(const std::string& path) {
+  for (std::size_t i = 1; i <= path.size(); ++i)
+    if (i == path.size() || path[i] == '/') ::mkdir(path.substr(0, i).c_str(), 0755);
+}
+std::string lower(std::string s) {
+  std::transform(s.begin(), s.end(), s.begin(), [](unsigned char c) { return std::tolower(c); });
+  return s;
+}
+const char* kNoPlatform =
+    "no OpenCL platform found: install pocl-opencl-icd (the CPU device) or a GPU vendor's "
+    "OpenCL driver, and check that /etc/OpenCL/vendors lists it";
+}  // namespace
+
+void prepareOpenCLEnvironment() {
+  const char* cur = std::getenv("POCL_CACHE_DIR");
+  if (cur && *cur) return;
+  std::string base;
+  if (const char* x = std::getenv("XDG_CACHE_HOME"); x && *x)
+    base = x;
+  else if (const char* h = std::getenv("HOME"); h && *h)
+    base = std::string(h) + "/.cache";
+  else
+    base = "/tmp";
+  std::string dir = base + "/fhdenoise/pocl";
+  mkdirs(dir);
+  ::setenv("POCL_CACHE_DIR", dir.c_str(), 0);
+}
+
+std::vector<DeviceInfo> listDevices() {
+  prepareOpenCLEnvironment();
+  std::vector<cl::Platform> platforms;
+  try {
+    cl::Platform::get(&platforms);
+  } catch (const cl::Error&) {
+    throw Error(ErrorCode::NoDevice, kNoPlatform);
+  }
+  if (platforms.empty()) throw Error(ErrorCode::NoDevice, kNoPlatform);
+  std::vector<DeviceInfo> out;
+  for (auto& pl : platforms) {
+    std::vector<cl::Device> devs;
+    try {
+      pl.getDevices(CL_DEVICE_TYPE_ALL, &devs);
+    } catch (const cl::Error&) {
+      continue;  // a platform without devices
+    }
+    for (auto& d : devs) {
+      DeviceInfo info;
+      info.index = int(out.size());
+      info.platform = pl.getInfo<CL_PLATFORM_NAME>();
+      info.name = d.getInfo<CL_DEVICE_NAME>();
+      info.vendor = d.getInfo<CL_DEVICE_VENDOR>();
+      info.version = d.getInfo<CL_DEVICE_VERSION>();
+      cl_device_type t = d.getInfo<CL_DEVICE_TYPE>();
+      info.gpu = (t & CL_DEVICE_TYPE_GPU) != 0;
+      info.cpu = (t & CL_DEVICE_TYPE_CPU) != 0;
+      info.computeUnits = d.getInfo<CL_DEVICE_MAX_COMPUTE_UNITS>();
+      info.globalMemory = d.getInfo<CL_DEVICE_GLOBAL_MEM_SIZE>();
+      info.maxAlloc = d.getInfo<CL_DEVICE_MAX_MEM_ALLOC_SIZE>();
+      out.push_back(info);
+    }
+  }
+  if (out.empty()) throw Error(ErrorCode::NoDevice, kNoPlatform);
+  return out;
+}
+
+DeviceInfo selectDevice(const std::string& specIn) {
+  std::string spec = specIn;
+  std::string from = "--device";
+  if (spec.empty())
+    if (const char* e = std::getenv("FHD_DEVICE"); e && *e) spec = e, from = "FHD_DEVICE";
+  const auto devs = listDevices();
+  if (spec.empty()) {
+    for (const auto& d : devs)
+      if (d.gpu) return d;
+    for (const auto& d : devs)
+      if (d.cpu) return d;
+    return devs.front();
+  }
+  const std::string s = lower(spec);
+  if (std::all_of(s.begin(), s.end(), [](unsigned char c) { return std::isdigit(c); })) {
+    std::size_t i = std::stoul(s);
+    if (i < devs.size()) return devs[i];
+    throw Error(ErrorCode::NoDevice, from + " " + spec + ": no such device index (there are " +
+                                         std::to_string(devs.size()) +
+                                         "; see `fhdenoise devices`)");
+  }
+  for (const auto& d : devs)
+    if ((s == "gpu" && d.gpu) || (s == "cpu" && d.cpu)) return d;
+  if (s != "gpu" && s != "cpu")
+    for (const auto& d : devs)
+      if (lower(d.name).find(s) != std::string::npos) return d;
+  throw Error(ErrorCode::NoDevice,
+              from + " " + spec + ": no OpenCL device matches (see `fhdenoise devices`)");
+}
+
+}  // namespace fhd

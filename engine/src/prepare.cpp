@@ -1,0 +1,234 @@
+// SPDX-License-Identifier: Apache-2.0
+// Host-side preparation: component plan, validity flags, guides, tolerance block, defines.
+#include "prepare.hpp"
+
+#include <fhd/error.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+
+namespace fhd {
+
+ComponentPlan planComponents(const AovStack& stack) {
+  ComponentPlan plan;
+  auto addPair = [&](Role light, Role colour) {
+    if (!stack.has(light)) return;
+    ComponentPlan::Entry e{light, -1, false};
+    if (stack.has(colour)) {
+      e.colour = int(plan.entries.size()) + 1;
+      plan.entries.push_back(e);
+      plan.entries.push_back({colour, -1, true});
+    } else {
+      plan.entries.push_back(e);
+    }
+  };
+  if (stack.has(Role::DiffuseLight) || stack.has(Role::GlossyLight) ||
+      stack.has(Role::TransmissionLight)) {
+    addPair(Role::DiffuseLight, Role::DiffuseColor);
+    addPair(Role::GlossyLight, Role::GlossyColor);
+    addPair(Role::TransmissionLight, Role::TransmissionColor);
+    if (stack.has(Role::Emission)) plan.entries.push_back({Role::Emission, -1, false});
+  } else if (stack.has(Role::Albedo)) {
+    // beauty = E * albedo: the diffuse light is the beauty demodulated by the albedo.
+    plan.demodulateBeauty = true;
+    plan.entries.push_back({Role::DiffuseLight, 1, false});
+    plan.entries.push_back({Role::Albedo, -1, true});
+  } else {
+    plan.entries.push_back({Role::Beauty, -1, false});
+  }
+  return plan;
+}
+
+std::string ComponentPlan::summary() const {
+  std::ostringstream s;
+  bool first = true;
+  for (const Entry& e : entries) {
+    if (e.isColour) continue;
+    s << (first ? "" : " + ");
+    first = false;
+    if (demodulateBeauty)
+      s << "F(beauty / albedo) * F(albedo)";
+    else if (e.colour >= 0)
+      s << "F(" << roleName(e.role) << ") * F(" << roleName(entries[e.colour].role) << ")";
+    else
+      s << "F(" << roleName(e.role) << ")";
+  }
+  return s.str();
+}
+
+long long Result::nonFiniteTotal() const {
+  long long n = 0;
+  for (const auto& kv : inputStats) n += kv.second.nonFinite;
+  return n;
+}
+
+namespace detail {
+namespace {
+
+// A sample is usable when every channel is finite and none is negative.
+F4 sanitize(const float* v, int channels, InputStats& st) {
+  F4 out;
+  float c[3] = {v[0], channels > 1 ? v[1] : v[0], channels > 2 ? v[2] : v[0]};
+  bool finite = std::isfinite(c[0]) && std::isfinite(c[1]) && std::isfinite(c[2]);
+  if (!finite) {
+    ++st.nonFinite;
+    return out;
+  }
+  if (c[0] < 0 || c[1] < 0 || c[2] < 0) {
+    ++st.negative;
+    return out;
+  }
+  out.x = c[0], out.y = c[1], out.z = c[2], out.w = 1.0f;
+  return out;
+}
+
+void uploadPlane(const AovStack& s, Role r, F4* dst, std::map<Role, InputStats>& stats) {
+  const Plane& p = s.at(r);
+  InputStats& st = stats[r];
+  for (std::size_t i = 0; i < s.pixels(); ++i)
+    dst[i] = sanitize(&p.data[i * std::size_t(p.channels)], p.channels, st);
+}
+
+bool isHitDepth(float z) { return std::isfinite(z) && z > 0.0f && z < 1e9f; }
+
+}  // namespace
+
+float estimatePixelAngle(const AovStack& stack, float fovDegrees) {
+  const float kPi = 3.14159265358979f;
+  if (fovDegrees <= 0) fovDegrees = stack.fovDegrees;
+  if (fovDegrees > 0 && fovDegrees < 180)
+    return 2.0f * std::tan(0.5f * fovDegrees * kPi / 180.0f) / float(stack.width);
+  if (stack.has(Role::Position) && stack.has(Role::Depth)) {
+    // Neighbours on a surface facing the camera are z * angle apart; tilted surfaces are
+    // farther apart, so a low percentile of |x(p+1) - x(p)| / z is the pixel angle.
+    const Plane& P = stack.at(Role::Position);
+    const Plane& Z = stack.at(Role::Depth);
+    std::vector<float> ratios;
+    for (int y = 0; y < stack.height; y += 2)
+      for (int x = 0; x + 1 < stack.width; x += 2) {
+        std::size_t i = std::size_t(y) * stack.width + x;
+        float z0 = Z.data[i], z1 = Z.data[i + 1];
+        if (!isHitDepth(z0) || !isHitDepth(z1) || std::fabs(z1 - z0) > 0.01f * z0) continue;
+        float dx = P.data[3 * (i + 1)] - P.data[3 * i];
+        float dy = P.data[3 * (i + 1) + 1] - P.data[3 * i + 1];
+        float dz = P.data[3 * (i + 1) + 2] - P.data[3 * i + 2];
+        float d = std::sqrt(dx * dx + dy * dy + dz * dz);
+        if (d > 0 && std::isfinite(d)) ratios.push_back(d / z0);
+      }
+    if (ratios.size() >= 16) {
+      std::size_t k = ratios.size() / 20;
+      std::nth_element(ratios.begin(), ratios.begin() + k, ratios.end());
+      return ratios[k];
+    }
+  }
+  return 2.0f * std::tan(0.5f * 39.6f * kPi / 180.0f) / float(std::max(stack.width, 1));
+}
+
+Prepared prepare(const AovStack& stack, const Params& params) {
+  if (stack.width <= 0 || stack.height <= 0)
+    throw Error(ErrorCode::BadInput, "the AOV stack is empty");
+  if (!stack.has(Role::Beauty)) throw Error(ErrorCode::BadInput, "the AOV stack has no beauty");
+  for (const auto& kv : stack.planes)
+    if (kv.second.data.size() != stack.pixels() * std::size_t(kv.second.channels) ||
+        kv.second.channels < 1)
+      throw Error(ErrorCode::BadInput,
+                  std::string("the ") + roleName(kv.first) + " plane has the wrong size");
+
+  Prepared prep;
+  prep.width = stack.width;
+  prep.height = stack.height;
+  prep.plan = planComponents(stack);
+  const std::size_t n = stack.pixels();
+  prep.beauty.resize(n);
+  uploadPlane(stack, Role::Beauty, prep.beauty.data(), prep.stats);
+  prep.planes.resize(n * prep.plan.entries.size());
+  if (prep.plan.demodulateBeauty) {
+    std::copy(prep.beauty.begin(), prep.beauty.end(), prep.planes.begin());
+    uploadPlane(stack, Role::Albedo, prep.planes.data() + n, prep.stats);
+  } else {
+    for (std::size_t c = 0; c < prep.plan.entries.size(); ++c) {
+      Role r = prep.plan.entries[c].role;
+      if (r == Role::Beauty)
+        std::copy(prep.beauty.begin(), prep.beauty.end(), prep.planes.begin() + c * n);
+      else
+        uploadPlane(stack, r, prep.planes.data() + c * n, prep.stats);
+    }
+  }
+
+  // Guides. A pixel is a hit when its depth is finite and short of the far plane; without
+  // depth, when its position or normal is non-zero.
+  prep.geo0.resize(n);
+  prep.geo1.resize(n);
+  const Plane* N = stack.has(Role::Normal) ? &stack.at(Role::Normal) : nullptr;
+  const Plane* Z = stack.has(Role::Depth) ? &stack.at(Role::Depth) : nullptr;
+  const Plane* P = stack.has(Role::Position) ? &stack.at(Role::Position) : nullptr;
+  Vertex vx = params.vertex;
+  if (vx == Vertex::Auto) vx = P && Z ? Vertex::Position : Vertex::Depth;
+  if (vx == Vertex::Position && !(P && Z))
+    throw Error(ErrorCode::Usage, "--vertex position needs both a position and a depth plane");
+  if (vx == Vertex::Depth && !Z && P) vx = Vertex::Position;  // handled below without depth
+  prep.hasNormal = N != nullptr;
+  prep.hasVertex = Z != nullptr;
+  prep.vertexSource = !Z ? "none" : (vx == Vertex::Position ? "position" : "depth");
+  prep.pixelAngle = estimatePixelAngle(stack, params.fovDegrees);
+  for (std::size_t i = 0; i < n; ++i) {
+    F4 g0, g1;
+    bool hit = true;
+    if (Z)
+      hit = isHitDepth(Z->data[i]);
+    else if (P)
+      hit = P->data[3 * i] != 0 || P->data[3 * i + 1] != 0 || P->data[3 * i + 2] != 0;
+    else if (N)
+      hit = N->data[3 * i] != 0 || N->data[3 * i + 1] != 0 || N->data[3 * i + 2] != 0;
+    if (N) {
+      float a = N->data[3 * i], b = N->data[3 * i + 1], c = N->data[3 * i + 2];
+      float len = std::sqrt(a * a + b * b + c * c);
+      if (std::isfinite(len) && len > 1e-6f) g0.x = a / len, g0.y = b / len, g0.z = c / len;
+    }
+    g0.w = hit ? 1.0f : 0.0f;
+    if (Z && hit) {
+      float z = Z->data[i];
+      g1.w = prep.pixelAngle * z;  // world size of one pixel at this vertex
+      if (vx == Vertex::Position) {
+        g1.x = P->data[3 * i], g1.y = P->data[3 * i + 1], g1.z = P->data[3 * i + 2];
+      } else {
+        g1.x = z;
+      }
+      if (!std::isfinite(g1.x + g1.y + g1.z)) g1 = F4{};
+    }
+    prep.geo0[i] = g0;
+    prep.geo1[i] = g1;
+  }
+  return prep;
+}
+
+std::vector<float> toleranceBlock(const Params& p, int width, int height) {
+  const float s = p.scheduleScale;
+  // Layout: common.cl P_TAU_D .. P_HEIGHT.
+  return {p.tauD * s, p.tauN * s, p.tauX * s, p.kOut, p.kappa, p.epsRel, p.epsAbs,
+          float(width), float(height), 0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f};
+}
+
+std::string kernelDefines(const Params& p, const Prepared& prep) {
+  std::ostringstream d;
+  const auto& e = prep.plan.entries;
+  d << " -DRADIUS=" << p.radius << " -DNPLANES=" << e.size()
+    << " -DSIM_GEOMETRY=" << (p.similarity == Similarity::Geometry ? 1 : 0)
+    << " -DDESC_LITERAL=" << (p.descriptor == DescriptorVariant::Literal ? 1 : 0)
+    << " -DWEIGHTS_SMOOTH=" << (p.weights == Weights::Smooth ? 1 : 0)
+    << " -DOUTLIERS=" << int(p.outliers)
+    << " -DCOLOR_FILTER=" << (p.colorFilter == ColorFilter::Descriptor ? 1 : 0)
+    << " -DSHARED_DESC=" << (p.descriptorSource == DescriptorSource::Shared ? 1 : 0)
+    << " -DHAS_NORMAL=" << (prep.hasNormal ? 1 : 0) << " -DHAS_VERTEX=" << (prep.hasVertex ? 1 : 0);
+  // Per-plane tables as initialiser lists, e.g. -DPLANE_IS_COLOUR={0,1}.
+  d << " -DPLANE_IS_COLOUR={";
+  for (std::size_t i = 0; i < e.size(); ++i) d << (i ? "," : "") << (e[i].isColour ? 1 : 0);
+  d << "} -DPLANE_COLOUR_OF={";
+  for (std::size_t i = 0; i < e.size(); ++i) d << (i ? "," : "") << e[i].colour;
+  d << "}";
+  return d.str();
+}
+
+}  // namespace detail
+}  // namespace fhd

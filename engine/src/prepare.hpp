@@ -1,0 +1,49 @@
+// SPDX-License-Identifier: Apache-2.0
+// Host-side preparation shared by the kernels and the reference: planes as float4 with a
+// validity flag, the guide buffers, the tolerance block. Both paths start from this.
+#pragma once
+#include <fhd/denoiser.hpp>
+
+#include <vector>
+
+namespace fhd::detail {
+
+struct F4 {
+  float x = 0, y = 0, z = 0, w = 0;
+};
+static_assert(sizeof(F4) == 16, "F4 must match cl_float4");
+
+struct Prepared {
+  int width = 0, height = 0;
+  ComponentPlan plan;
+  std::vector<F4> beauty;  // w = 1 valid, 0 excluded
+  // plan.entries.size() planes of width*height, plane-major. With plan.demodulateBeauty,
+  // planes 0 and 1 hold the raw beauty and albedo until demodulation rewrites them.
+  std::vector<F4> planes;
+  std::vector<F4> geo0;  // normal xyz (unit or 0), w = 1 for a hit, 0 for background
+  std::vector<F4> geo1;  // vertex: position xyz or (depth, 0, 0); w = footprint s_p
+  bool hasNormal = false;
+  bool hasVertex = false;
+  float pixelAngle = 0.0f;
+  std::string vertexSource = "none";
+  std::map<Role, InputStats> stats;
+};
+
+Prepared prepare(const AovStack& stack, const Params& params);
+
+// The tolerance block, in the order the kernels read it (common.cl PARAM_*).
+std::vector<float> toleranceBlock(const Params& params, int width, int height);
+
+// Build-time switches for the kernels (-D...), from the parameters and the plan.
+std::string kernelDefines(const Params& params, const Prepared& prep);
+
+// ALGORITHM.md 5: below this a colour channel does not demodulate (the light keeps it).
+inline constexpr float kMinColour = 1e-3f;
+
+inline float luminance(const F4& v) { return 0.2126f * v.x + 0.7152f * v.y + 0.0722f * v.z; }
+
+// Pixel angle (radians per pixel) from the field of view, or estimated from position and
+// depth, or a 50 mm lens (39.6 degrees) when neither is known.
+float estimatePixelAngle(const AovStack& stack, float fovDegrees);
+
+}  // namespace fhd::detail

@@ -1,0 +1,284 @@
+// SPDX-License-Identifier: Apache-2.0
+// Scalar reference of kernels/*.cl. Clarity over speed; same float operations as the kernels.
+#include "reference/reference.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <complex>
+
+namespace fhd {
+namespace reference {
+using detail::F4;
+using detail::luminance;
+using cf = std::complex<float>;
+
+void describe(const float* values, int n, const Params& P, float epsAbs, Interval& iv,
+              Descriptor& d) {
+  std::vector<float> s(values, values + n);
+  std::sort(s.begin(), s.end());
+  float sum = 0;
+  for (int i = 0; i < n; ++i) sum += values[i];
+  const float med = s[n / 2];
+  const float mean = sum / float(n);
+  const float iqr = s[std::min((3 * n) / 4, n - 1)] - s[n / 4];
+  float h = std::fabs(med - mean);
+  h = std::max(h, P.kappa * 0.5f * iqr);
+  h = std::max(h, epsAbs + P.epsRel * std::fabs(med));
+  const float lo = med - h, hi = med + h;
+  cf c[5];
+  int m = 0;
+  const float scale = 6.28318530717958647692f / (hi - lo);
+  for (int i = 0; i < n; ++i) {
+    const float v = values[i];
+    if (v < lo || v > hi) continue;
+    const float th = (v - lo) * scale;
+    const cf z1(std::cos(th), -std::sin(th));
+    const cf z2 = z1 * z1;
+    c[1] += z1;
+    c[2] += z2;
+    c[3] += z2 * z1;
+    c[4] += z2 * z2;
+    ++m;
+  }
+  for (int k = 1; k <= 4; ++k) c[k] *= 1.0f / float(m);
+  const float mag = std::abs(c[1]);
+  const cf u = mag < 1e-3f ? cf(1, 0) : cf(c[1].real() / mag, -c[1].imag() / mag);
+  const cf u2 = u * u;
+  c[2] *= u2;
+  c[3] *= u2 * u;
+  c[4] *= u2 * u2;
+  if (P.descriptor == DescriptorVariant::Literal) {
+    const float sc = 1.0f / std::max(mag, 0.1f);
+    d = {0.0f,
+         c[2].real() * sc, c[2].imag() * sc, c[3].real() * sc,
+         c[3].imag() * sc, c[4].real() * sc, c[4].imag() * sc, 0.0f};
+  } else {
+    d = {mag, c[2].real(), c[2].imag(), c[3].real(), c[3].imag(), c[4].real(), c[4].imag(), 0.0f};
+  }
+  iv.lo = lo;
+  iv.hi = hi;
+  iv.valid = 1;
+}
+
+float frameMean(const F4* plane, int W, int H) {
+  double s = 0, cnt = 0;
+  for (int y = 0; y < H; ++y) {
+    float rs = 0, rn = 0;  // per row in float, as row_sums does
+    for (int x = 0; x < W; ++x) {
+      const F4& v = plane[std::size_t(y) * W + x];
+      if (v.w != 0.0f) rs += luminance(v), rn += 1.0f;
+    }
+    s += rs, cnt += rn;
+  }
+  return cnt > 0 ? float(s / cnt) : 0.0f;
+}
+
+void descriptors(const F4* plane, int W, int H, const Params& P, std::vector<Interval>& intv,
+                 std::vector<Descriptor>& desc) {
+  const float epsAbs = std::max(P.epsAbs * frameMean(plane, W, H), 1e-8f);
+  const std::size_t n = std::size_t(W) * H;
+  intv.assign(n, Interval{});
+  desc.assign(n, Descriptor{});
+  float vals[25];
+  for (int y = 0; y < H; ++y)
+    for (int x = 0; x < W; ++x) {
+      int m = 0;
+      for (int t = 0; t < 25; ++t) {
+        int xx = x + t % 5 - 2, yy = y + t / 5 - 2;
+        if (xx < 0 || xx >= W || yy < 0 || yy >= H) continue;
+        const F4& s = plane[std::size_t(yy) * W + xx];
+        if (s.w != 0.0f) vals[m++] = luminance(s);
+      }
+      const std::size_t p = std::size_t(y) * W + x;
+      if (m == 0) continue;
+      describe(vals, m, P, epsAbs, intv[p], desc[p]);
+      const F4& c = plane[p];
+      intv[p].centre = c.w != 0.0f ? luminance(c) : 0.0f;
+    }
+}
+
+void demodulate(detail::Prepared& prep) {
+  const std::size_t n = std::size_t(prep.width) * prep.height;
+  for (std::size_t i = 0; i < n; ++i) {
+    const F4 b = prep.planes[i], a = prep.planes[n + i];
+    auto safe = [](float c) { return c >= detail::kMinColour ? c : 1.0f; };
+    F4 m{safe(a.x), safe(a.y), safe(a.z), 1.0f};
+    if (a.w == 0.0f) m = F4{1, 1, 1, 1};
+    prep.planes[n + i] = m;
+    prep.planes[i] = b.w != 0.0f ? F4{b.x / m.x, b.y / m.y, b.z / m.z, 1.0f} : F4{};
+  }
+}
+
+namespace {
+F4 sumComponents(const detail::Prepared& prep, const std::vector<F4>& planes, std::size_t i,
+                 bool& ok) {
+  const std::size_t n = std::size_t(prep.width) * prep.height;
+  F4 s;
+  ok = true;
+  for (std::size_t c = 0; c < prep.plan.entries.size(); ++c) {
+    const auto& e = prep.plan.entries[c];
+    if (e.isColour) continue;
+    const F4 v = planes[c * n + i];
+    const F4 m = e.colour >= 0 ? planes[std::size_t(e.colour) * n + i] : F4{1, 1, 1, 1};
+    if (v.w == 0.0f || m.w == 0.0f) ok = false;
+    s.x += v.x * m.x, s.y += v.y * m.y, s.z += v.z * m.z, s.w += v.w * m.w;
+  }
+  return s;
+}
+}  // namespace
+
+std::vector<F4> residual(const detail::Prepared& prep) {
+  const std::size_t n = std::size_t(prep.width) * prep.height;
+  std::vector<F4> r(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    bool ok;
+    const F4 s = sumComponents(prep, prep.planes, i, ok);
+    const F4 b = prep.beauty[i];
+    if (ok && b.w != 0.0f) r[i] = F4{b.x - s.x, b.y - s.y, b.z - s.z, 0.0f};
+  }
+  return r;
+}
+
+std::vector<F4> combine(const detail::Prepared& prep, const std::vector<F4>& f,
+                        const std::vector<F4>& res) {
+  const std::size_t n = std::size_t(prep.width) * prep.height;
+  std::vector<F4> out(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    bool ok;
+    const F4 s = sumComponents(prep, f, i, ok);
+    out[i] = F4{std::max(s.x + res[i].x, 0.0f), std::max(s.y + res[i].y, 0.0f),
+                std::max(s.z + res[i].z, 0.0f), 0.0f};
+  }
+  return out;
+}
+
+std::vector<F4> filter(const detail::Prepared& prep, const Params& P,
+                       const std::vector<Interval>& intv, const std::vector<Descriptor>& desc) {
+  const int W = prep.width, H = prep.height, R = P.radius;
+  const std::size_t n = std::size_t(W) * H;
+  const std::size_t np = prep.plan.entries.size();
+  const bool geomOnly = P.similarity == Similarity::Geometry;
+  const bool shared = P.descriptorSource == DescriptorSource::Shared;
+  const float s = P.scheduleScale;
+  const float tauD2 = (P.tauD * s) * (P.tauD * s), tauN = P.tauN * s, tauX = P.tauX * s;
+  std::vector<F4> out(n * np);
+  std::vector<F4> acc(np);
+  std::vector<float> wsum(np);
+  std::vector<char> active(np);
+  for (int y = 0; y < H; ++y)
+    for (int x = 0; x < W; ++x) {
+      const std::size_t p = std::size_t(y) * W + x;
+      const F4 g0p = prep.geo0[p], g1p = prep.geo1[p];
+      for (std::size_t c = 0; c < np; ++c) {
+        const F4 v = prep.planes[c * n + p];
+        acc[c] = v.w != 0.0f ? v : F4{};
+        wsum[c] = v.w != 0.0f ? 1.0f : 0.0f;
+        active[c] = prep.plan.entries[c].isColour
+                        ? (P.colorFilter == ColorFilter::Descriptor && !geomOnly)
+                        : 1;
+        const std::size_t k = shared ? 0 : c;
+        if (!geomOnly && intv[k * n + p].valid == 0.0f) active[c] = 0;
+      }
+      if (R > 0)
+        for (int yy = std::max(y - R, 0); yy <= std::min(y + R, H - 1); ++yy)
+          for (int xx = std::max(x - R, 0); xx <= std::min(x + R, W - 1); ++xx) {
+            const std::size_t q = std::size_t(yy) * W + xx;
+            if (q == p) continue;
+            const F4 g0q = prep.geo0[q];
+            if (g0q.w != g0p.w) continue;
+            if (g0p.w != 0.0f) {
+              if (prep.hasNormal) {
+                float dot = g0p.x * g0q.x + g0p.y * g0q.y + g0p.z * g0q.z;
+                if (std::sqrt(std::max(0.0f, 1.0f - dot)) > tauN) continue;
+              }
+              if (prep.hasVertex) {
+                const F4 g1q = prep.geo1[q];
+                float dx = float(xx - x), dy = float(yy - y);
+                float bound = tauX * g1p.w * (1.0f + std::sqrt(dx * dx + dy * dy));
+                float ex = g1q.x - g1p.x, ey = g1q.y - g1p.y, ez = g1q.z - g1p.z;
+                if (std::sqrt(ex * ex + ey * ey + ez * ez) > bound) continue;
+              }
+            }
+            for (std::size_t c = 0; c < np; ++c) {
+              if (!active[c]) continue;
+              F4 v = prep.planes[c * n + q];
+              if (v.w == 0.0f) continue;
+              float wt = 1.0f;
+              if (!geomOnly) {
+                const std::size_t k = shared ? 0 : c;
+                const Interval& ip = intv[k * n + p];
+                const Interval& iq = intv[k * n + q];
+                if (iq.valid == 0.0f || ip.lo > iq.hi || iq.lo > ip.hi) continue;
+                const Descriptor& dp = desc[k * n + p];
+                const Descriptor& dq = desc[k * n + q];
+                float d2 = 0;
+                for (int i = 0; i < 7; ++i) d2 += (dp[i] - dq[i]) * (dp[i] - dq[i]);
+                if (P.weights == Weights::Smooth)
+                  wt = std::exp(-d2 / tauD2);
+                else if (d2 > tauD2)
+                  continue;
+                if (P.outliers != Outliers::None) {
+                  const float bound = ip.hi + P.kOut * (ip.hi - ip.lo);
+                  const float lq = shared ? iq.centre : luminance(v);
+                  if (lq > bound) {
+                    if (P.outliers == Outliers::Reject) continue;
+                    const float f = bound / lq;
+                    v.x *= f, v.y *= f, v.z *= f;
+                  }
+                }
+              }
+              acc[c].x += wt * v.x, acc[c].y += wt * v.y, acc[c].z += wt * v.z;
+              wsum[c] += wt;
+            }
+          }
+      for (std::size_t c = 0; c < np; ++c) {
+        F4 r;
+        if (wsum[c] > 0.0f)
+          r = F4{acc[c].x / wsum[c], acc[c].y / wsum[c], acc[c].z / wsum[c], 1.0f};
+        out[c * n + p] = r;
+      }
+    }
+  return out;
+}
+
+}  // namespace reference
+
+namespace detail {
+void fillResult(Result& r, const Prepared& prep, const std::vector<F4>& filtered,
+                const std::vector<F4>& residual, const std::vector<F4>& out);
+}
+
+Result referenceDenoise(const AovStack& stack, const Params& P) {
+  validateParams(P);
+  detail::Prepared prep = detail::prepare(stack, P);
+  if (prep.plan.demodulateBeauty) reference::demodulate(prep);
+  const std::vector<detail::F4> res = reference::residual(prep);
+  const std::size_t n = stack.pixels();
+  std::vector<reference::Interval> intv;
+  std::vector<reference::Descriptor> desc;
+  if (P.similarity == Similarity::Full && P.radius > 0) {
+    const bool shared = P.descriptorSource == DescriptorSource::Shared;
+    const std::size_t nd = shared ? 1 : prep.plan.entries.size();
+    intv.resize(n * nd);
+    desc.resize(n * nd);
+    for (std::size_t c = 0; c < nd; ++c) {
+      std::vector<reference::Interval> i1;
+      std::vector<reference::Descriptor> d1;
+      const detail::F4* src = shared ? prep.beauty.data() : prep.planes.data() + c * n;
+      reference::descriptors(src, stack.width, stack.height, P, i1, d1);
+      std::copy(i1.begin(), i1.end(), intv.begin() + c * n);
+      std::copy(d1.begin(), d1.end(), desc.begin() + c * n);
+    }
+  }
+  std::vector<detail::F4> filt =
+      P.radius > 0 ? reference::filter(prep, P, intv, desc) : prep.planes;
+  if (P.radius == 0)  // the device copies the planes; keep the same validity semantics
+    for (auto& v : filt)
+      if (v.w == 0.0f) v = detail::F4{};
+  const std::vector<detail::F4> out = reference::combine(prep, filt, res);
+  Result r;
+  detail::fillResult(r, prep, filt, res, out);
+  return r;
+}
+
+}  // namespace fhd

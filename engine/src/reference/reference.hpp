@@ -1,0 +1,39 @@
+// SPDX-License-Identifier: Apache-2.0
+// The scalar C++ reference of every kernel: the oracle of the kernel tests. Each function
+// mirrors one kernel of kernels/*.cl, operation for operation, in float.
+#pragma once
+#include <array>
+#include <vector>
+
+#include "prepare.hpp"
+
+namespace fhd::reference {
+
+struct Interval {
+  float lo = 0, hi = 0, centre = 0, valid = 0;  // as descriptor.cl writes intv
+};
+using Descriptor = std::array<float, 8>;
+
+// The descriptor of one window of luminances (ALGORITHM.md 2, steps 2 to 8). n >= 1.
+void describe(const float* values, int n, const Params& params, float epsAbs, Interval& iv,
+              Descriptor& d);
+
+// Mean luminance of the usable samples of a plane, as the engine computes it for eps_abs.
+float frameMean(const detail::F4* plane, int width, int height);
+
+// descriptor.cl: intervals and descriptors of one plane.
+void descriptors(const detail::F4* plane, int width, int height, const Params& params,
+                 std::vector<Interval>& intv, std::vector<Descriptor>& desc);
+
+// combine.cl demodulate, in place on prep.planes.
+void demodulate(detail::Prepared& prep);
+// combine.cl residual and combine.
+std::vector<detail::F4> residual(const detail::Prepared& prep);
+std::vector<detail::F4> combine(const detail::Prepared& prep, const std::vector<detail::F4>& f,
+                                const std::vector<detail::F4>& res);
+// filter.cl: every plane, with intv/desc per plane (or one shared plane).
+std::vector<detail::F4> filter(const detail::Prepared& prep, const Params& params,
+                               const std::vector<Interval>& intv,
+                               const std::vector<Descriptor>& desc);
+
+}  // namespace fhd::reference

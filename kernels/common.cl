@@ -1,0 +1,61 @@
+// SPDX-License-Identifier: Apache-2.0
+// common.cl: prepended to every kernel file. Shared constants and small helpers.
+//
+// Build-time switches (-D) come from engine/src/prepare.cpp kernelDefines(); defaults here
+// let every file build on its own (the build test does exactly that).
+#ifndef RADIUS
+#define RADIUS 10
+#endif
+#ifndef NPLANES
+#define NPLANES 2
+#define PLANE_IS_COLOUR {0, 1}
+#define PLANE_COLOUR_OF {1, -1}
+#endif
+#ifndef SIM_GEOMETRY
+#define SIM_GEOMETRY 0
+#endif
+#ifndef DESC_LITERAL
+#define DESC_LITERAL 0
+#endif
+#ifndef WEIGHTS_SMOOTH
+#define WEIGHTS_SMOOTH 0
+#endif
+#ifndef OUTLIERS
+#define OUTLIERS 1
+#endif
+#ifndef COLOR_FILTER
+#define COLOR_FILTER 1
+#endif
+#ifndef SHARED_DESC
+#define SHARED_DESC 0
+#endif
+#ifndef HAS_NORMAL
+#define HAS_NORMAL 1
+#endif
+#ifndef HAS_VERTEX
+#define HAS_VERTEX 1
+#endif
+
+// The tolerance block (engine/src/prepare.cpp toleranceBlock), a __constant float buffer.
+#define P_TAU_D 0
+#define P_TAU_N 1
+#define P_TAU_X 2
+#define P_K_OUT 3
+#define P_KAPPA 4
+#define P_EPS_REL 5
+#define P_EPS_ABS 6
+
+// Below this a colour channel does not demodulate (engine/src/prepare.hpp kMinColour).
+#define MIN_COLOUR 1e-3f
+#define TWO_PI 6.28318530717958647692f
+
+__constant int plane_is_colour[NPLANES] = PLANE_IS_COLOUR;
+__constant int plane_colour_of[NPLANES] = PLANE_COLOUR_OF;
+
+// Rec.709 luminance.
+inline float lum(float4 v) { return 0.2126f * v.x + 0.7152f * v.y + 0.0722f * v.z; }
+
+// Complex multiply on float2 (re, im).
+inline float2 cmul(float2 a, float2 b) {
+  return (float2)(a.x * b.x - a.y * b.y, a.x * b.y + a.y * b.x);
+}

@@ -1,0 +1,125 @@
+// SPDX-License-Identifier: Apache-2.0
+// descriptor.cl: per plane and pixel, the 5x5 radiance interval and the Fourier histogram
+// descriptor (ALGORITHM.md 2). One work-item per pixel.
+
+// Per row: sum and count of the usable luminances, for the frame mean behind eps_abs.
+__kernel void row_sums(__global const float4* planes, int src, __global float2* out, int width,
+                       int height) {
+  int y = get_global_id(0);
+  if (y >= height) return;
+  __global const float4* plane = planes + src;
+  float s = 0.0f, n = 0.0f;
+  for (int x = 0; x < width; ++x) {
+    float4 v = plane[y * width + x];
+    if (v.w != 0.0f) {
+      s += lum(v);
+      n += 1.0f;
+    }
+  }
+  out[y] = (float2)(s, n);
+}
+
+// intv: (lo, hi, luminance at p, 1) or all 0 when the window has no usable sample.
+// desc: D_0..D_6 (ALGORITHM.md 2.8), s7 unused.
+// planes + src is the plane to describe; intv + dst and desc + dst receive the result.
+__kernel void descriptor(__global const float4* planes, int src, __global float4* intv,
+                         __global float8* desc, int dst, int width, int height, float eps_abs,
+                         __constant float* P) {
+  int x = get_global_id(0), y = get_global_id(1);
+  if (x >= width || y >= height) return;
+  __global const float4* plane = planes + src;
+  intv += dst;
+  desc += dst;
+  const int p = y * width + x;
+
+  // The 25 taps, unusable or outside the image as +inf so that they sort last.
+  float a[32];
+  float w[25];
+  int n = 0;
+  float sum = 0.0f;
+#pragma unroll
+  for (int t = 0; t < 32; ++t) a[t] = INFINITY;
+#pragma unroll
+  for (int t = 0; t < 25; ++t) {
+    int xx = x + t % 5 - 2, yy = y + t / 5 - 2;
+    float v = INFINITY;
+    if (xx >= 0 && xx < width && yy >= 0 && yy < height) {
+      float4 s = plane[yy * width + xx];
+      if (s.w != 0.0f) {
+        v = lum(s);
+        sum += v;
+        ++n;
+      }
+    }
+    a[t] = v;
+    w[t] = v;
+  }
+  if (n == 0) {
+    intv[p] = (float4)(0.0f);
+    desc[p] = (float8)(0.0f);
+    return;
+  }
+  // Bitonic sorting network on 32 entries.
+#pragma unroll
+  for (int k = 2; k <= 32; k <<= 1) {
+#pragma unroll
+    for (int j = k >> 1; j > 0; j >>= 1) {
+#pragma unroll
+      for (int i = 0; i < 32; ++i) {
+        int l = i ^ j;
+        if (l > i) {
+          float lo = fmin(a[i], a[l]), hi = fmax(a[i], a[l]);
+          int up = (i & k) == 0;
+          a[i] = up ? lo : hi;
+          a[l] = up ? hi : lo;
+        }
+      }
+    }
+  }
+  const float med = a[n / 2];
+  const float mean = sum / (float)n;
+  const float iqr = a[min((3 * n) / 4, n - 1)] - a[n / 4];
+  float h = fabs(med - mean);
+  h = fmax(h, P[P_KAPPA] * 0.5f * iqr);
+  h = fmax(h, eps_abs + P[P_EPS_REL] * fabs(med));
+  const float lo = med - h, hi = med + h;
+
+  // Fourier coefficients c_1..c_4 of the inlier histogram on the circle.
+  float2 c1 = (float2)(0.0f), c2 = c1, c3 = c1, c4 = c1;
+  int m = 0;
+  const float scale = TWO_PI / (hi - lo);
+#pragma unroll
+  for (int t = 0; t < 25; ++t) {
+    float v = w[t];
+    if (v >= lo && v <= hi) {
+      float cs;
+      float sn = sincos((v - lo) * scale, &cs);
+      float2 z1 = (float2)(cs, -sn);
+      float2 z2 = cmul(z1, z1);
+      c1 += z1;
+      c2 += z2;
+      c3 += cmul(z2, z1);
+      c4 += cmul(z2, z2);
+      ++m;
+    }
+  }
+  const float inv = 1.0f / (float)m;
+  c1 *= inv;
+  c2 *= inv;
+  c3 *= inv;
+  c4 *= inv;
+  // Phase removal: u = conj(c1) / |c1|, c'_k = c_k u^k.
+  const float mag = length(c1);
+  float2 u = mag < 1e-3f ? (float2)(1.0f, 0.0f) : (float2)(c1.x / mag, -c1.y / mag);
+  float2 u2 = cmul(u, u);
+  c2 = cmul(c2, u2);
+  c3 = cmul(c3, cmul(u2, u));
+  c4 = cmul(c4, cmul(u2, u2));
+#if DESC_LITERAL
+  const float s = 1.0f / fmax(mag, 0.1f);
+  desc[p] = (float8)(0.0f, c2.x * s, c2.y * s, c3.x * s, c3.y * s, c4.x * s, c4.y * s, 0.0f);
+#else
+  desc[p] = (float8)(mag, c2.x, c2.y, c3.x, c3.y, c4.x, c4.y, 0.0f);
+#endif
+  intv[p] = (float4)(lo, hi, w[12] == INFINITY ? 0.0f : w[12], 1.0f);
+}

@@ -1,0 +1,97 @@
+// SPDX-License-Identifier: Apache-2.0
+// filter.cl: the path-space similarity filter (ALGORITHM.md 3 and 4). One work-item per
+// pixel p averages, per plane, the usable samples q of its window that pass the tests.
+
+inline float desc_dist2(float8 a, float8 b) {
+  float8 d = a - b;
+  d *= d;
+  return d.s0 + d.s1 + d.s2 + d.s3 + d.s4 + d.s5 + d.s6;
+}
+
+__kernel void filter(__global const float4* planes, __global const float4* intv,
+                     __global const float8* desc, __global const float4* geo0,
+                     __global const float4* geo1, __global float4* out, int width, int height,
+                     __constant float* P) {
+  int x = get_global_id(0), y = get_global_id(1);
+  if (x >= width || y >= height) return;
+  const int npix = width * height;
+  const int p = y * width + x;
+  const float tau_d2 = P[P_TAU_D] * P[P_TAU_D];
+  const float tau_n = P[P_TAU_N], tau_x = P[P_TAU_X], k_out = P[P_K_OUT];
+  const float4 g0p = geo0[p], g1p = geo1[p];
+
+  float4 acc[NPLANES];
+  float wsum[NPLANES];
+  int active[NPLANES];  // 0: this plane is copied, not filtered
+  float4 ip[NPLANES];
+  float8 dp[NPLANES];
+  for (int c = 0; c < NPLANES; ++c) {
+    float4 v = planes[c * npix + p];
+    acc[c] = v.w != 0.0f ? v : (float4)(0.0f);
+    wsum[c] = v.w != 0.0f ? 1.0f : 0.0f;
+    active[c] = plane_is_colour[c] ? (COLOR_FILTER && !SIM_GEOMETRY) : 1;
+    int k = SHARED_DESC ? 0 : c;
+    ip[c] = intv[k * npix + p];
+    dp[c] = desc[k * npix + p];
+    if (!SIM_GEOMETRY && ip[c].w == 0.0f) active[c] = 0;
+  }
+
+  const int y0 = max(y - RADIUS, 0), y1 = min(y + RADIUS, height - 1);
+  const int x0 = max(x - RADIUS, 0), x1 = min(x + RADIUS, width - 1);
+  for (int yy = y0; yy <= y1; ++yy) {
+    for (int xx = x0; xx <= x1; ++xx) {
+      const int q = yy * width + xx;
+      if (q == p) continue;
+      // Geometry, shared by every plane: same kind of pixel, normals, vertex distance.
+      const float4 g0q = geo0[q];
+      if (g0q.w != g0p.w) continue;
+      if (g0p.w != 0.0f) {
+#if HAS_NORMAL
+        float nd = sqrt(fmax(0.0f, 1.0f - dot(g0p.xyz, g0q.xyz)));
+        if (nd > tau_n) continue;
+#endif
+#if HAS_VERTEX
+        const float4 g1q = geo1[q];
+        float dx = (float)(xx - x), dy = (float)(yy - y);
+        float bound = tau_x * g1p.w * (1.0f + sqrt(dx * dx + dy * dy));
+        if (length(g1q.xyz - g1p.xyz) > bound) continue;
+#endif
+      }
+      for (int c = 0; c < NPLANES; ++c) {
+        if (!active[c]) continue;
+        float4 v = planes[c * npix + q];
+        if (v.w == 0.0f) continue;
+        float wt = 1.0f;
+#if !SIM_GEOMETRY
+        const int k = SHARED_DESC ? 0 : c;
+        const float4 iq = intv[k * npix + q];
+        if (iq.w == 0.0f || ip[c].x > iq.y || iq.x > ip[c].y) continue;
+        const float d2 = desc_dist2(dp[c], desc[k * npix + q]);
+#if WEIGHTS_SMOOTH
+        wt = exp(-d2 / tau_d2);
+#else
+        if (d2 > tau_d2) continue;
+#endif
+#if OUTLIERS
+        const float bound = ip[c].y + k_out * (ip[c].y - ip[c].x);
+        const float lq = SHARED_DESC ? iq.z : lum(v);
+        if (lq > bound) {
+#if OUTLIERS == 1
+          continue;
+#else
+          v *= bound / lq;
+#endif
+        }
+#endif
+#endif
+        acc[c] += wt * v;
+        wsum[c] += wt;
+      }
+    }
+  }
+  for (int c = 0; c < NPLANES; ++c) {
+    float4 r = wsum[c] > 0.0f ? acc[c] / wsum[c] : (float4)(0.0f);
+    r.w = wsum[c] > 0.0f ? 1.0f : 0.0f;
+    out[c * npix + p] = r;
+  }
+}
