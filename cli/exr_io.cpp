@@ -83,6 +83,10 @@ static void groupLayers(ExrFile& f) {
         continue;
       }
       const std::string lc = lower(ch);
+      if (multipart && !bareLayer.empty()) {  // a part is a layer: "normal" with X,Y,Z
+        add(bareLayer, ch, c);
+        continue;
+      }
       if (lc == "r" || lc == "g" || lc == "b" || lc == "a") {
         add(bareLayer, ch, c);
         continue;
@@ -96,7 +100,7 @@ static void groupLayers(ExrFile& f) {
           continue;
         }
       }
-      add(multipart && bareLayer != "" ? bareLayer + "." + ch : ch, ch, c);
+      add(ch, ch, c);
     }
   }
 }

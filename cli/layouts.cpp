@@ -140,7 +140,8 @@ struct Matcher {
         continue;
       }
       rs.fromDenoisingPass |= l->name.find("Denoising") != std::string::npos;
-      rs.layers.push_back(l);
+      rs.layers.push_back(int(l - file.layers.data()));
+      rs.names.push_back(l->name);
       if (single) break;
     }
     if (rs.layers.empty()) return false;
@@ -185,7 +186,7 @@ std::string layerList(const ExrFile& f) {
 
 std::string RoleSource::describe() const {
   std::string s;
-  for (const Layer* l : layers) s += (s.empty() ? "" : " + ") + (l->name.empty() ? "R,G,B" : l->name);
+  for (const std::string& n : names) s += (s.empty() ? "" : " + ") + (n.empty() ? "R,G,B" : n);
   if (!channel.empty()) s += " (" + channel + ")";
   return s;
 }
@@ -239,7 +240,7 @@ Binding bindRoles(const ExrFile& file, const std::string& layoutIn,
       if (!found) continue;
     }
     if (r == Role::Beauty) {
-      const std::string& n = rs.layers[0]->name;
+      const std::string& n = rs.names[0];
       if (auto d = n.rfind('.'); d != std::string::npos) m.viewLayer = n.substr(0, d + 1);
     }
     b.roles[r] = rs;
@@ -248,7 +249,7 @@ Binding bindRoles(const ExrFile& file, const std::string& layoutIn,
   if (bi == b.roles.end())
     throw Error(ErrorCode::BadInput, file.path + ": no beauty layer found (layers: " +
                                          layerList(file) + "); name one with --map beauty=LAYER");
-  const Layer& beauty = *bi->second.layers[0];
+  const Layer& beauty = file.layers[bi->second.layers[0]];
   b.beautyPart = beauty.part;
   for (const char* s : {"r", "g", "b", "a"})
     if (beauty.suffix.count(s)) b.beautyChannels.push_back(beauty.suffix.at(s));
@@ -275,7 +276,8 @@ AovStack buildStack(const ExrFile& file, const Binding& b) {
   s.width = bs.width;
   s.height = bs.height;
   for (const auto& [role, src] : b.roles) {
-    for (const Layer* l : src.layers) {
+    for (int li : src.layers) {
+      const Layer* l = &file.layers[li];
       const OIIO::ImageSpec& ps = file.parts[l->part].spec;
       if (ps.width != bs.width || ps.height != bs.height || ps.x != bs.x || ps.y != bs.y)
         throw Error(ErrorCode::BadInput,
@@ -286,7 +288,8 @@ AovStack buildStack(const ExrFile& file, const Binding& b) {
     }
     const int nc = roleChannels(role);
     Plane& p = s.set(role, nc);
-    for (const Layer* l : src.layers) {
+    for (int li : src.layers) {
+      const Layer* l = &file.layers[li];
       const Part& part = file.parts[l->part];
       std::vector<std::string> sufs;
       if (nc == 1)

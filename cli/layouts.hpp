@@ -17,7 +17,8 @@ namespace fhd::io {
 enum class Guides { Denoising, Primary };
 
 struct RoleSource {
-  std::vector<const Layer*> layers;  // summed
+  std::vector<int> layers;           // indices into ExrFile::layers, summed
+  std::vector<std::string> names;    // their names
   std::string channel;               // for a 1-channel role: the suffix read ("z", "t")
   bool fromDenoisingPass = false;
   std::string describe() const;      // "ViewLayer.DiffDir + ViewLayer.DiffInd"

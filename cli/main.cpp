@@ -234,8 +234,8 @@ int runInfo(const std::string& path, Options& o) {
     }
     std::string role;
     for (const auto& [r, src] : l.binding.roles)
-      for (const auto* x : src.layers)
-        if (x == &L) role += (role.empty() ? "" : ", ") + std::string(roleName(r));
+      for (int x : src.layers)
+        if (&f.layers[x] == &L) role += (role.empty() ? "" : ", ") + std::string(roleName(r));
     std::printf("  %-36s %-8s %-6s %s\n", L.name.empty() ? "(bare)" : L.name.c_str(),
                 chans.c_str(), s.channelformat(L.channels[0]).c_str(),
                 role.empty() ? "" : ("-> " + role).c_str());

@@ -52,6 +52,9 @@
 __constant int plane_is_colour[NPLANES] = PLANE_IS_COLOUR;
 __constant int plane_colour_of[NPLANES] = PLANE_COLOUR_OF;
 
+// The reference computes in plain float; contraction into fma would round differently.
+#pragma OPENCL FP_CONTRACT OFF
+
 // Rec.709 luminance.
 inline float lum(float4 v) { return 0.2126f * v.x + 0.7152f * v.y + 0.0722f * v.z; }
 

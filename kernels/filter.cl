@@ -20,6 +20,8 @@ __kernel void filter(__global const float4* planes, __global const float4* intv,
   const float tau_n = P[P_TAU_N], tau_x = P[P_TAU_X], k_out = P[P_K_OUT];
   const float4 g0p = geo0[p], g1p = geo1[p];
 
+  // Sums of (v_q - v_p): a window of equal values averages to exactly v_p.
+  float4 base[NPLANES];
   float4 acc[NPLANES];
   float wsum[NPLANES];
   int active[NPLANES];  // 0: this plane is copied, not filtered
@@ -27,7 +29,8 @@ __kernel void filter(__global const float4* planes, __global const float4* intv,
   float8 dp[NPLANES];
   for (int c = 0; c < NPLANES; ++c) {
     float4 v = planes[c * npix + p];
-    acc[c] = v.w != 0.0f ? v : (float4)(0.0f);
+    base[c] = v.w != 0.0f ? v : (float4)(0.0f);
+    acc[c] = (float4)(0.0f);
     wsum[c] = v.w != 0.0f ? 1.0f : 0.0f;
     active[c] = plane_is_colour[c] ? (COLOR_FILTER && !SIM_GEOMETRY) : 1;
     int k = SHARED_DESC ? 0 : c;
@@ -84,13 +87,13 @@ __kernel void filter(__global const float4* planes, __global const float4* intv,
         }
 #endif
 #endif
-        acc[c] += wt * v;
+        acc[c] += wt * (v - base[c]);
         wsum[c] += wt;
       }
     }
   }
   for (int c = 0; c < NPLANES; ++c) {
-    float4 r = wsum[c] > 0.0f ? acc[c] / wsum[c] : (float4)(0.0f);
+    float4 r = wsum[c] > 0.0f ? base[c] + acc[c] / wsum[c] : (float4)(0.0f);
     r.w = wsum[c] > 0.0f ? 1.0f : 0.0f;
     out[c * npix + p] = r;
   }

@@ -1,4 +1,57 @@
 # SPDX-License-Identifier: Apache-2.0
+# Unit, kernel-vs-reference and CLI tests; all run on the PoCL CPU device, no GPU needed.
 find_package(Catch2 REQUIRED)
-include(CTest)
 include(Catch)
+
+add_executable(fhd_tests test_main.cpp test_layouts.cpp test_roundtrip.cpp test_reference.cpp
+                         test_kernels.cpp)
+target_include_directories(fhd_tests PRIVATE ${CMAKE_SOURCE_DIR}/engine/src)
+target_compile_definitions(fhd_tests PRIVATE
+  FHD_SOURCE_DIR="${CMAKE_SOURCE_DIR}" FHD_BINARY_DIR="${CMAKE_BINARY_DIR}"
+  CL_HPP_TARGET_OPENCL_VERSION=120 CL_HPP_MINIMUM_OPENCL_VERSION=120 CL_HPP_ENABLE_EXCEPTIONS)
+target_link_libraries(fhd_tests PRIVATE fhd_io Catch2::Catch2 OpenCL::OpenCL OpenCL::HeadersCpp)
+catch_discover_tests(fhd_tests)
+
+# Command-line behaviour: exit codes, messages, no output on failure.
+add_executable(fhd_make_inputs make_inputs.cpp)
+target_include_directories(fhd_make_inputs PRIVATE ${CMAKE_SOURCE_DIR}/tests)
+target_compile_definitions(fhd_make_inputs PRIVATE
+  FHD_SOURCE_DIR="${CMAKE_SOURCE_DIR}" FHD_BINARY_DIR="${CMAKE_BINARY_DIR}")
+target_link_libraries(fhd_make_inputs PRIVATE fhd_io)
+set(CLI_DIR ${CMAKE_BINARY_DIR}/cli-tests)
+add_test(NAME cli.make_inputs COMMAND fhd_make_inputs ${CLI_DIR})
+set_tests_properties(cli.make_inputs PROPERTIES FIXTURES_SETUP cli_inputs)
+
+function(cli_test name code pattern)
+  add_test(NAME cli.${name}
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/expect.sh ${code} "${pattern}"
+                   ${CLI_DIR}/${name}.out.exr $<TARGET_FILE:fhdenoise> ${ARGN})
+  set_tests_properties(cli.${name} PROPERTIES FIXTURES_REQUIRED cli_inputs)
+endfunction()
+# name, exit code, stderr must match, then the arguments (OUT is the output path).
+cli_test(missing_file 66 "nosuch.exr: no such file" ${CLI_DIR}/nosuch.exr -o OUT)
+cli_test(not_exr 66 "not_exr.exr: cannot open" ${CLI_DIR}/not_exr.exr -o OUT)
+cli_test(truncated 65 "truncated.exr: cannot read the pixels" ${CLI_DIR}/truncated.exr -o OUT)
+cli_test(no_beauty 65 "no_beauty.exr: no beauty layer found" ${CLI_DIR}/no_beauty.exr -o OUT)
+cli_test(part_sizes 65 "every part must share the data window" ${CLI_DIR}/part_sizes.exr -o OUT)
+cli_test(nonfinite_strict 65 "non-finite samples in the input" ${CLI_DIR}/nonfinite.exr -o OUT --fail-on-nonfinite)
+cli_test(unwritable 73 "does not exist" ${CLI_DIR}/good.exr -o ${CLI_DIR}/no/such/folder/out.exr)
+cli_test(map_missing 65 "--map albedo=nosuch: no such layer" ${CLI_DIR}/good.exr -o OUT --map albedo=nosuch)
+cli_test(bad_option 64 "--radius" ${CLI_DIR}/good.exr -o OUT --radius -3)
+cli_test(unknown_option 64 "--frobnicate" ${CLI_DIR}/good.exr -o OUT --frobnicate)
+cli_test(no_platform 69 "pocl-opencl-icd.*/etc/OpenCL/vendors" ${CLI_DIR}/good.exr -o OUT ENV:OCL_ICD_VENDORS=${CLI_DIR}/no-vendors)
+cli_test(bad_device 69 "--device nosuchdevice: no OpenCL device matches" ${CLI_DIR}/good.exr -o OUT --device nosuchdevice)
+cli_test(nonfinite_repaired 0 "3 non-finite input samples .beauty: 3. were excluded" ${CLI_DIR}/nonfinite.exr -o OUT EXPECT_OUTPUT)
+cli_test(good 0 "" ${CLI_DIR}/good.exr -o OUT EXPECT_OUTPUT)
+cli_test(denoise_word 0 "" denoise ${CLI_DIR}/good.exr -o OUT --radius 3 EXPECT_OUTPUT)
+
+add_test(NAME cli.info_json COMMAND bash -c
+  "$<TARGET_FILE:fhdenoise> info --json ${CMAKE_SOURCE_DIR}/data/crops/room_1spp_s0.exr | /usr/bin/python3 -c 'import json,sys; d=json.load(sys.stdin); assert d[\"layout\"]==\"blender\", d; assert d[\"roles\"][\"diffuse_light\"]==\"ViewLayer.DiffDir + ViewLayer.DiffInd\", d; print(\"ok\")'")
+add_test(NAME cli.devices COMMAND bash -c "$<TARGET_FILE:fhdenoise> devices | grep -q '^0: '")
+add_test(NAME cli.help_lists_defaults COMMAND bash -c
+  "$<TARGET_FILE:fhdenoise> --help | grep -q -- '--radius INT=10' && $<TARGET_FILE:fhdenoise> --help | grep -q 'Exit codes: 0 ok, 64 usage'")
+add_test(NAME cli.version COMMAND bash -c "$<TARGET_FILE:fhdenoise> --version | grep -q '^fhdenoise ${PROJECT_VERSION}$'")
+
+# The README's first command, on the bundled sample, as a new user runs it.
+add_test(NAME readme.first_command COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/readme_first_command.sh
+         ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR})

@@ -162,7 +162,7 @@ std::vector<F4> filter(const detail::Prepared& prep, const Params& P,
   const float s = P.scheduleScale;
   const float tauD2 = (P.tauD * s) * (P.tauD * s), tauN = P.tauN * s, tauX = P.tauX * s;
   std::vector<F4> out(n * np);
-  std::vector<F4> acc(np);
+  std::vector<F4> acc(np), base(np);  // sums of (v_q - v_p), as filter.cl
   std::vector<float> wsum(np);
   std::vector<char> active(np);
   for (int y = 0; y < H; ++y)
@@ -171,7 +171,8 @@ std::vector<F4> filter(const detail::Prepared& prep, const Params& P,
       const F4 g0p = prep.geo0[p], g1p = prep.geo1[p];
       for (std::size_t c = 0; c < np; ++c) {
         const F4 v = prep.planes[c * n + p];
-        acc[c] = v.w != 0.0f ? v : F4{};
+        base[c] = v.w != 0.0f ? v : F4{};
+        acc[c] = F4{};
         wsum[c] = v.w != 0.0f ? 1.0f : 0.0f;
         active[c] = prep.plan.entries[c].isColour
                         ? (P.colorFilter == ColorFilter::Descriptor && !geomOnly)
@@ -227,14 +228,16 @@ std::vector<F4> filter(const detail::Prepared& prep, const Params& P,
                   }
                 }
               }
-              acc[c].x += wt * v.x, acc[c].y += wt * v.y, acc[c].z += wt * v.z;
+              acc[c].x += wt * (v.x - base[c].x), acc[c].y += wt * (v.y - base[c].y),
+                  acc[c].z += wt * (v.z - base[c].z);
               wsum[c] += wt;
             }
           }
       for (std::size_t c = 0; c < np; ++c) {
         F4 r;
         if (wsum[c] > 0.0f)
-          r = F4{acc[c].x / wsum[c], acc[c].y / wsum[c], acc[c].z / wsum[c], 1.0f};
+          r = F4{base[c].x + acc[c].x / wsum[c], base[c].y + acc[c].y / wsum[c],
+                 base[c].z + acc[c].z / wsum[c], 1.0f};
         out[c * n + p] = r;
       }
     }

@@ -1,0 +1,13 @@
+#!/usr/bin/env bash
+# SPDX-License-Identifier: Apache-2.0
+# Installs the dependencies, builds fhdenoise and denoises the bundled sample stack.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+bash scripts/install-deps.sh
+build=${FHD_BUILD_DIR:-build}
+out=${FHD_DEMO_OUT:-out/room_denoised.exr}
+cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=Release >/dev/null
+cmake --build "$build" -j"$(nproc)" >/dev/null
+mkdir -p "$(dirname "$out")"
+"$build/fhdenoise" data/sample/room_1spp.exr -o "$out"
+echo "Result: $out (the noisy input is data/sample/room_1spp.exr)"

@@ -1,0 +1,54 @@
+// SPDX-License-Identifier: Apache-2.0
+// Writes the inputs of the command-line tests into a folder: good and deliberately bad files.
+#include <OpenImageIO/filesystem.h>
+#include <filesystem>
+#include <OpenImageIO/imageio.h>
+#include <cmath>
+#include <fstream>
+#include <iostream>
+#include <iterator>
+
+#include "helpers.hpp"
+
+using namespace fhd::test;
+
+int main(int argc, char** argv) {
+  if (argc != 2) return 64;
+  const std::string d = argv[1];
+  std::filesystem::create_directories(d);
+  std::filesystem::create_directories(d + "/no-vendors");
+  const auto plain = concat({layer("", "R,G,B,A"), layer("albedo", "R,G,B"), layer("N", "X,Y,Z"), {"Z"}});
+  writeTestExr(d + "/good.exr", plain, 24, 16);
+  writeTestExr(d + "/no_beauty.exr", concat({layer("albedo", "R,G,B"), layer("N", "X,Y,Z")}), 8, 8);
+  writeTestExr(d + "/nonfinite.exr", plain, 24, 16, OIIO::TypeDesc::FLOAT, [](int c, int x, int y) {
+    if (c == 0 && y == 3 && (x == 4 || x == 9)) return std::nanf("");
+    if (c == 1 && y == 7 && x == 2) return INFINITY;
+    return pattern(c, x, y);
+  });
+  std::ofstream(d + "/not_exr.exr") << "this is not an EXR file\n";
+  {  // the first half of a real file
+    std::ifstream in(FHD_SOURCE_DIR "/data/crops/room_1spp_s0.exr", std::ios::binary);
+    std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    std::ofstream(d + "/truncated.exr", std::ios::binary) << bytes.substr(0, bytes.size() / 2);
+  }
+  {  // two parts of different sizes
+    const std::string path = d + "/part_sizes.exr";
+    OIIO::ImageSpec a(16, 12, 3, OIIO::TypeDesc::HALF), b(8, 6, 3, OIIO::TypeDesc::HALF);
+    b.full_width = 16, b.full_height = 12;  // EXR parts share the display window
+    a.attribute("oiio:subimagename", "rgba");
+    b.attribute("oiio:subimagename", "albedo");
+    OIIO::ImageSpec specs[2] = {a, b};
+    auto out = OIIO::ImageOutput::create(path);
+    if (!out->open(path, 2, specs)) {
+      std::cerr << path << ": " << out->geterror() << "\n";
+      return 1;
+    }
+    std::vector<float> px(16 * 12 * 3, 0.5f);
+    out->write_image(OIIO::TypeDesc::FLOAT, px.data());
+    out->open(path, b, OIIO::ImageOutput::AppendSubimage);
+    out->write_image(OIIO::TypeDesc::FLOAT, px.data());
+    out->close();
+  }
+  std::cout << "wrote the test inputs to " << d << "\n";
+  return 0;
+}

@@ -1,0 +1,42 @@
+// SPDX-License-Identifier: Apache-2.0
+// Synthetic AOV stacks with known answers, built in memory with a fixed seed.
+#pragma once
+#include <fhd/aov.hpp>
+
+#include <random>
+
+namespace fhd::test {
+
+// A plane facing the camera: beauty = f(x, y), normal (0,0,1), depth z(x, y).
+template <class F, class Z>
+AovStack planeStack(int w, int h, F beauty, Z depth, bool withNormal = true) {
+  AovStack s;
+  s.width = w;
+  s.height = h;
+  s.fovDegrees = 40.0f;
+  Plane& b = s.set(Role::Beauty, 3);
+  Plane& n = s.set(Role::Normal, 3);
+  Plane& d = s.set(Role::Depth, 1);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      const std::size_t i = std::size_t(y) * w + x;
+      for (int c = 0; c < 3; ++c) b.data[3 * i + c] = beauty(x, y, c);
+      n.data[3 * i + 2] = 1.0f;
+      d.data[i] = depth(x, y);
+    }
+  if (!withNormal) s.planes.erase(Role::Normal);
+  return s;
+}
+
+// Gaussian noise around `mean` (clamped at 0), the same for every call with this seed.
+inline AovStack noisyFlat(int w, int h, float mean, float sigma, unsigned seed = 7) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<float> g(mean, sigma);
+  std::vector<float> v(std::size_t(w) * h);
+  for (auto& x : v) x = std::max(0.0f, g(rng));
+  return planeStack(
+      w, h, [&](int x, int y, int) { return v[std::size_t(y) * w + x]; },
+      [](int, int) { return 2.0f; });
+}
+
+}  // namespace fhd::test

@@ -1,0 +1,161 @@
+// SPDX-License-Identifier: Apache-2.0
+// Kernels against the scalar reference, and every kernel file built on the test device.
+#include <fhd/denoiser.hpp>
+#include <fhd/error.hpp>
+
+#include <catch2/catch.hpp>
+#include <OpenImageIO/filesystem.h>
+#include <filesystem>
+#include <cmath>
+#include <cstdlib>
+#include <fstream>
+
+#include "cl/runtime.hpp"
+#include "helpers.hpp"
+#include "layouts.hpp"
+#include "synthetic.hpp"
+
+using namespace fhd;
+using namespace fhd::test;
+
+TEST_CASE("Every kernel file builds on the test device", "[kernels]") {
+  cl_detail::Runtime rt(testDevice());
+  const auto files = cl_detail::kernelFiles();
+  REQUIRE(files.size() >= 3);
+  for (const auto& f : files) {
+    INFO(f);
+    try {
+      rt.program(f, "");
+    } catch (const fhd::Error& e) {
+      FAIL(e.what() << "\n" << e.detail());
+    }
+  }
+}
+
+TEST_CASE("A kernel build failure carries the build log", "[kernels]") {
+  const std::string dir = tmpDir() + "/broken-kernels";
+  std::filesystem::create_directories(dir);
+  std::ofstream(dir + "/common.cl") << "// empty\n";
+  std::ofstream(dir + "/filter.cl") << "__kernel void filter(__global float* a) { a[0] = undeclared_name; }\n";
+  ::setenv("FHD_KERNEL_DIR", dir.c_str(), 1);
+  cl_detail::Runtime rt(testDevice());
+  try {
+    rt.program("filter.cl", "");
+    ::unsetenv("FHD_KERNEL_DIR");
+    FAIL("a broken kernel must not build");
+  } catch (const fhd::Error& e) {
+    ::unsetenv("FHD_KERNEL_DIR");
+    CHECK(e.code() == ErrorCode::Internal);
+    CHECK(std::string(e.what()).find("filter.cl") != std::string::npos);
+    CHECK(e.detail().find("undeclared_name") != std::string::npos);
+  }
+}
+
+namespace {
+struct Diff {
+  double maxAbs = 0;
+  double fracOver = 0;  // fraction of values off by more than 1e-4 relative
+};
+Diff compare(const std::vector<float>& a, const std::vector<float>& b) {
+  Diff d;
+  std::size_t over = 0;
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    const double e = std::fabs(double(a[i]) - b[i]);
+    d.maxAbs = std::max(d.maxAbs, e);
+    if (e > 1e-4 * std::max(1e-3, std::fabs(double(b[i])))) ++over;
+  }
+  d.fracOver = double(over) / double(a.size());
+  return d;
+}
+
+// Kernel and reference agree to 1e-4 relative on all but 0.2% of the values: a sample whose
+// distance sits at a tolerance can flip between accepted and rejected with the last bit of
+// a sincos, and then that pixel's average moves.
+void agree(const AovStack& s, const Params& p, const std::string& what) {
+  Denoiser dn(testDevice());
+  dn.setParams(p);
+  dn.commit();
+  const Result k = dn.execute(s);
+  const Result r = referenceDenoise(s, p);
+  const Diff db = compare(k.beauty.data, r.beauty.data);
+  INFO(what << ": beauty max abs diff " << db.maxAbs << ", fraction over tolerance "
+            << db.fracOver);
+  CHECK(db.fracOver <= 0.002);
+  for (const auto& [role, plane] : r.components) {
+    const Diff dc = compare(k.components.at(role).data, plane.data);
+    INFO(roleName(role) << ": fraction over " << dc.fracOver);
+    CHECK(dc.fracOver <= 0.002);
+  }
+  for (float v : k.beauty.data) REQUIRE(std::isfinite(v));
+}
+
+AovStack crop(const std::string& name) {
+  const io::ExrFile f = io::readExr(dataDir() + "/crops/" + name);
+  return io::buildStack(f, io::bindRoles(f, "auto", {}, io::Guides::Denoising));
+}
+}  // namespace
+
+TEST_CASE("Kernels match the reference on synthetic stacks", "[kernels]") {
+  agree(noisyFlat(70, 45, 1.0f, 0.3f), Params{}, "noisy flat, defaults");
+  const AovStack steps = planeStack(
+      50, 40, [](int x, int y, int c) { return (x < 25 ? 0.2f : 2.0f) + 0.05f * ((x * 3 + y * 5 + c) % 7); },
+      [](int x, int) { return x < 25 ? 1.0f : 1.3f; });
+  agree(steps, Params{}, "depth step");
+  Params geo;
+  geo.similarity = Similarity::Geometry;
+  agree(steps, geo, "depth step, geometry only");
+}
+
+TEST_CASE("Kernels match the reference on suite crops, every variant", "[kernels]") {
+  for (const char* name : {"room_1spp_s0.exr", "cornell-box_1spp_s0.exr", "veach-mis_1spp_s0.exr"}) {
+    const AovStack s = crop(name);
+    std::vector<std::pair<std::string, Params>> variants;
+    variants.push_back({"defaults", Params{}});
+    Params v;
+    v.similarity = Similarity::Geometry;
+    variants.push_back({"geometry", v});
+    v = Params{};
+    v.descriptor = DescriptorVariant::Literal;
+    v.kappa = 0.0f;
+    variants.push_back({"literal descriptor, literal interval", v});
+    v = Params{};
+    v.weights = Weights::Smooth;
+    v.outliers = Outliers::Clamp;
+    variants.push_back({"smooth weights, clamp", v});
+    v = Params{};
+    v.outliers = Outliers::None;
+    v.colorFilter = ColorFilter::None;
+    v.descriptorSource = DescriptorSource::Shared;
+    v.radius = 4;
+    variants.push_back({"shared descriptor, no colour filter, radius 4", v});
+    v = Params{};
+    v.vertex = Vertex::Position;
+    variants.push_back({"position vertex", v});
+    for (const auto& [what, p] : variants) agree(s, p, std::string(name) + ", " + what);
+  }
+}
+
+TEST_CASE("Non-finite input samples are excluded, counted, and never reach the output", "[kernels]") {
+  AovStack s = noisyFlat(30, 20, 1.0f, 0.2f);
+  auto& b = s.planes[Role::Beauty].data;
+  b[3 * 47] = std::nanf("");
+  b[3 * 200 + 1] = INFINITY;
+  b[3 * 300 + 2] = -1.0f;
+  Denoiser dn(testDevice());
+  dn.setParams(Params{});
+  dn.commit();
+  const Result r = dn.execute(s);
+  CHECK(r.inputStats.at(Role::Beauty).nonFinite == 2);
+  CHECK(r.inputStats.at(Role::Beauty).negative == 1);
+  for (float v : r.beauty.data) REQUIRE(std::isfinite(v));
+  // The repaired pixel is an average of its neighbours, close to the mean.
+  CHECK(r.beauty.data[3 * 47] == Approx(1.0).margin(0.3));
+  const Result id = [&] {
+    Params p;
+    p.radius = 0;
+    dn.setParams(p);
+    dn.commit();
+    return dn.execute(s);
+  }();
+  for (float v : id.beauty.data) REQUIRE(std::isfinite(v));
+}

@@ -1,0 +1,161 @@
+// SPDX-License-Identifier: Apache-2.0
+// Exact answers of the scalar reference (ALGORITHM.md 2 to 4).
+#include <fhd/denoiser.hpp>
+
+#include <catch2/catch.hpp>
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+#include <random>
+
+#include "reference/reference.hpp"
+#include "synthetic.hpp"
+
+using namespace fhd;
+using namespace fhd::test;
+
+namespace {
+double dist(const reference::Descriptor& a, const reference::Descriptor& b) {
+  double s = 0;
+  for (int i = 0; i < 7; ++i) s += (a[i] - b[i]) * (a[i] - b[i]);
+  return std::sqrt(s);
+}
+std::vector<float> noise(int n, float mean, float sigma, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<float> g(mean, sigma);
+  std::vector<float> v(n);
+  for (auto& x : v) x = g(rng);
+  return v;
+}
+double meanOf(const std::vector<float>& v, int ch = 0) {
+  double s = 0;
+  for (std::size_t i = ch; i < v.size(); i += 3) s += v[i];
+  return s / (v.size() / 3);
+}
+double varOf(const std::vector<float>& v, int ch = 0) {
+  const double m = meanOf(v, ch);
+  double s = 0;
+  for (std::size_t i = ch; i < v.size(); i += 3) s += (v[i] - m) * (v[i] - m);
+  return s / (v.size() / 3);
+}
+}  // namespace
+
+TEST_CASE("A constant image is returned unchanged", "[reference]") {
+  const AovStack s = planeStack(32, 24, [](int, int, int c) { return 0.3f + 0.2f * c; },
+                                [](int x, int y) { return 3.0f + 0.001f * (x + y); });
+  for (auto sim : {Similarity::Full, Similarity::Geometry}) {
+    Params p;
+    p.similarity = sim;
+    const Result r = referenceDenoise(s, p);
+    const auto& in = s.at(Role::Beauty).data;
+    for (std::size_t i = 0; i < in.size(); ++i) REQUIRE(r.beauty.data[i] == in[i]);
+  }
+}
+
+TEST_CASE("All tolerances zero is the identity", "[reference]") {
+  const AovStack s = planeStack(
+      24, 20, [](int x, int y, int c) { return 0.5f + 0.4f * std::sin(0.7f * x + 1.3f * y + c); },
+      [](int x, int y) { return 2.0f + 0.01f * x + 0.02f * y; });
+  Params p;
+  p.tauD = p.tauN = p.tauX = 0.0f;
+  const Result r = referenceDenoise(s, p);
+  const auto& in = s.at(Role::Beauty).data;
+  for (std::size_t i = 0; i < in.size(); ++i) REQUIRE(r.beauty.data[i] == Approx(in[i]).epsilon(1e-6));
+}
+
+TEST_CASE("The descriptor is invariant under v -> a*v + b and under permutation", "[reference]") {
+  Params p;
+  p.epsRel = 0.0f;  // the floors that carry units are off: only then is D scale-free
+  const std::vector<float> v = noise(25, 1.0f, 0.3f, 11);
+  reference::Interval i0, i1;
+  reference::Descriptor d0, d1;
+  reference::describe(v.data(), 25, p, 1e-12f, i0, d0);
+  for (auto [a, b] : {std::pair{2.5f, 0.0f}, {0.1f, 3.0f}, {7.0f, -2.0f}}) {
+    std::vector<float> w(v);
+    for (auto& x : w) x = a * x + b;
+    reference::describe(w.data(), 25, p, 1e-12f, i1, d1);
+    CHECK(dist(d0, d1) < 1e-4);
+    CHECK(i1.lo == Approx(a * i0.lo + b).epsilon(1e-4));
+  }
+  std::vector<float> w(v);
+  std::mt19937 rng(3);
+  for (int k = 0; k < 5; ++k) {
+    std::shuffle(w.begin(), w.end(), rng);
+    reference::describe(w.data(), 25, p, 1e-12f, i1, d1);
+    CHECK(dist(d0, d1) < 1e-5);
+  }
+}
+
+TEST_CASE("A unimodal and a bimodal window give distant descriptors", "[reference]") {
+  // 60 seeded draws of each: windows of one noisy level, and windows that straddle a shadow
+  // edge (two levels). Any two unimodal windows are closer than a unimodal and a bimodal one.
+  Params p;
+  std::vector<double> same, edge;
+  for (unsigned t = 0; t < 60; ++t) {
+    std::vector<float> u1 = noise(25, 1.0f, 0.15f, 100 + t), u2 = noise(25, 1.0f, 0.15f, 200 + t);
+    std::vector<float> bi = noise(25, 0.0f, 0.05f, 300 + t);
+    for (int i = 0; i < 25; ++i) bi[i] += i % 2 ? 0.4f : 1.6f;
+    reference::Interval i1, i2, ib;
+    reference::Descriptor d1, d2, db;
+    reference::describe(u1.data(), 25, p, 1e-6f, i1, d1);
+    reference::describe(u2.data(), 25, p, 1e-6f, i2, d2);
+    reference::describe(bi.data(), 25, p, 1e-6f, ib, db);
+    same.push_back(dist(d1, d2));
+    edge.push_back(dist(d1, db));
+  }
+  std::sort(same.begin(), same.end());
+  std::sort(edge.begin(), edge.end());
+  INFO("unimodal pairs: median " << same[30] << ", 90th percentile " << same[54]
+       << "; unimodal-bimodal: median " << edge[30] << ", 10th percentile " << edge[6]);
+  CHECK(edge[30] > 2.0 * same[30]);
+  CHECK(edge[6] > same[54]);
+}
+
+TEST_CASE("A depth step and a normal step are never crossed", "[reference]") {
+  // Left half: depth 1, radiance about 1. Right half: depth 1.5 (or a turned normal) and
+  // radiance 1000: one leaked sample would lift a left pixel above 1000/441 > 2.
+  std::mt19937 rng(1);
+  std::uniform_real_distribution<float> u(0.5f, 1.5f);
+  std::vector<float> v(40 * 30);
+  for (auto& x : v) x = u(rng);
+  for (bool normalStep : {false, true}) {
+    AovStack s = planeStack(
+        40, 30, [&](int x, int y, int) { return x < 20 ? v[y * 40 + x] : 1000.0f * v[y * 40 + x]; },
+        [&](int x, int) { return normalStep || x < 20 ? 1.0f : 1.5f; });
+    s.fovDegrees = 2.5f;  // the pixel footprint of a 640-pixel-wide, 40-degree view
+    if (normalStep)
+      for (int y = 0; y < 30; ++y)
+        for (int x = 20; x < 40; ++x) {
+          float* n = &s.planes[Role::Normal].data[3 * (y * 40 + x)];
+          n[0] = 0.6f, n[1] = 0.0f, n[2] = 0.8f;  // 37 degrees from the left half's
+        }
+    for (auto sim : {Similarity::Full, Similarity::Geometry}) {
+      Params p;
+      p.similarity = sim;
+      p.outliers = Outliers::None;
+      const Result r = referenceDenoise(s, p);
+      float worstLeft = 0, leastRight = 1e30f;
+      for (int y = 0; y < 30; ++y)
+        for (int x = 0; x < 40; ++x) {
+          const float o = r.beauty.data[3 * (y * 40 + x)];
+          if (x < 20) worstLeft = std::max(worstLeft, o);
+          else leastRight = std::min(leastRight, o);
+        }
+      INFO("normal step " << normalStep << ", geometry-only " << (sim == Similarity::Geometry));
+      CHECK(worstLeft <= 1.5f);
+      CHECK(leastRight >= 500.0f);
+    }
+  }
+}
+
+TEST_CASE("A flat noisy region: variance drops 10x at radius 10, mean kept", "[reference]") {
+  const AovStack s = noisyFlat(64, 64, 1.0f, 0.25f);
+  Params p;
+  p.outliers = Outliers::None;
+  const Result r = referenceDenoise(s, p);
+  const double vin = varOf(s.at(Role::Beauty).data), vout = varOf(r.beauty.data);
+  const double min = meanOf(s.at(Role::Beauty).data), mout = meanOf(r.beauty.data);
+  INFO("variance " << vin << " -> " << vout << ", mean " << min << " -> " << mout);
+  CHECK(vout * 10.0 <= vin);
+  CHECK(std::fabs(mout - min) <= 0.01 * min);
+}
