@@ -2,16 +2,16 @@
 // EXR reading and writing with OpenImageIO.
 #include "exr_io.hpp"
 
-#include <fhd/error.hpp>
-#include <unistd.h>
-
 #include <Imath/half.h>
 #include <OpenImageIO/filesystem.h>
+#include <unistd.h>
+
 #include <algorithm>
 #include <atomic>
 #include <cctype>
 #include <cstdio>
 #include <cstring>
+#include <fhd/error.hpp>
 #include <regex>
 
 namespace fhd::io {
@@ -106,19 +106,17 @@ static void groupLayers(ExrFile& f) {
 }
 
 ExrFile readExr(const std::string& path) {
-  if (!OIIO::Filesystem::exists(path))
-    throw Error(ErrorCode::NoInput, path + ": no such file");
+  if (!OIIO::Filesystem::exists(path)) throw Error(ErrorCode::NoInput, path + ": no such file");
   if (OIIO::Filesystem::is_directory(path))
     throw Error(ErrorCode::NoInput, path + ": is a folder, not an EXR file");
   auto in = OIIO::ImageInput::open(path);
   if (!in) {
     std::string e = OIIO::geterror();
-    throw Error(ErrorCode::NoInput, path + ": cannot open as an image" +
-                                        (e.empty() ? std::string() : " (" + e + ")"));
+    throw Error(ErrorCode::NoInput,
+                path + ": cannot open as an image" + (e.empty() ? std::string() : " (" + e + ")"));
   }
   if (std::strcmp(in->format_name(), "openexr") != 0)
-    throw Error(ErrorCode::NoInput,
-                path + ": is a " + in->format_name() + " file, not OpenEXR");
+    throw Error(ErrorCode::NoInput, path + ": is a " + in->format_name() + " file, not OpenEXR");
   ExrFile f;
   f.path = path;
   for (int s = 0; in->seek_subimage(s, 0); ++s) {
@@ -128,8 +126,8 @@ ExrFile readExr(const std::string& path) {
     if (part.spec.channelformats.empty())
       part.spec.channelformats.assign(part.spec.nchannels, part.spec.format);
     if (part.spec.depth > 1 || part.spec.nchannels < 1)
-      throw Error(ErrorCode::BadInput, path + ": part " + std::to_string(s) +
-                                           " is not a flat 2D image");
+      throw Error(ErrorCode::BadInput,
+                  path + ": part " + std::to_string(s) + " is not a flat 2D image");
     part.native.resize(part.pixelBytes() * std::size_t(part.spec.width) * part.spec.height);
     if (!in->read_image(s, 0, 0, part.spec.nchannels, TypeDesc::UNKNOWN, part.native.data())) {
       std::string e = in->geterror();
@@ -150,7 +148,8 @@ std::string temporaryPathFor(const std::string& path) {
   const std::string base = OIIO::Filesystem::filename(path);
   const std::string ext = OIIO::Filesystem::extension(path);
   return (dir.empty() ? std::string() : dir + "/") + "." + base + ".tmp-" +
-         std::to_string(::getpid()) + "-" + std::to_string(counter++) + (ext.empty() ? ".exr" : ext);
+         std::to_string(::getpid()) + "-" + std::to_string(counter++) +
+         (ext.empty() ? ".exr" : ext);
 }
 
 void checkWritable(const std::string& path) {
@@ -194,9 +193,8 @@ void writeExr(const ExrFile& in, const WriteSpec& ws, const std::string& outPath
         cols.push_back({ws.alphaFrom, nullptr, 0, "A", src.spec.channelformat(ws.alphaFrom)});
     }
     for (int c = 0; c < src.spec.nchannels; ++c) {
-      const bool dropped =
-          isBeauty && std::find(ws.dropChannels.begin(), ws.dropChannels.end(), c) !=
-                          ws.dropChannels.end();
+      const bool dropped = isBeauty && std::find(ws.dropChannels.begin(), ws.dropChannels.end(),
+                                                 c) != ws.dropChannels.end();
       const std::string& nm = src.spec.channelnames[c];
       if (dropped || !ws.passthrough) continue;
       bool clash = false;

@@ -11,8 +11,8 @@
 namespace fhd::io {
 
 struct Part {
-  std::string name;              // oiio:subimagename, may be empty
-  OIIO::ImageSpec spec;          // with per-channel formats
+  std::string name;                   // oiio:subimagename, may be empty
+  OIIO::ImageSpec spec;               // with per-channel formats
   std::vector<unsigned char> native;  // pixels in their own formats, channel-interleaved
   std::size_t pixelBytes() const { return spec.pixel_bytes(true); }
   // Channel `c` of every pixel as float.
@@ -21,7 +21,7 @@ struct Part {
 
 // A layer: channels sharing the name before the last dot, within one part.
 struct Layer {
-  std::string name;                   // "ViewLayer.DiffDir", "" for bare R,G,B,A
+  std::string name;  // "ViewLayer.DiffDir", "" for bare R,G,B,A
   int part = 0;
   std::map<std::string, int> suffix;  // lower-case suffix ("r", "x", "z", "t") -> channel
   std::vector<int> channels;          // in file order
@@ -40,7 +40,7 @@ ExrFile readExr(const std::string& path);
 
 // A layer to add to the output: name (without suffix), RGB floats, half or float.
 struct NewLayer {
-  std::string name;  // "" writes bare R,G,B
+  std::string name;                         // "" writes bare R,G,B
   const std::vector<float>* rgb = nullptr;  // width*height*3
   OIIO::TypeDesc type = OIIO::TypeDesc::HALF;
 };

@@ -11,13 +11,16 @@ namespace fhd::io {
 inline std::string jsonString(const std::string& s) {
   std::string o = "\"";
   for (unsigned char c : s) {
-    if (c == '"' || c == '\\') o += '\\', o += char(c);
-    else if (c == '\n') o += "\\n";
+    if (c == '"' || c == '\\')
+      o += '\\', o += char(c);
+    else if (c == '\n')
+      o += "\\n";
     else if (c < 0x20) {
       char b[8];
       std::snprintf(b, sizeof b, "\\u%04x", c);
       o += b;
-    } else o += char(c);
+    } else
+      o += char(c);
   }
   return o + "\"";
 }

@@ -2,10 +2,9 @@
 // Role detection from renderer channel names (docs/aov-layouts.md) and stack building.
 #include "layouts.hpp"
 
-#include <fhd/error.hpp>
-
 #include <algorithm>
 #include <cctype>
+#include <fhd/error.hpp>
 #include <sstream>
 
 namespace fhd::io {
@@ -161,8 +160,8 @@ std::string detectLayout(const ExrFile& f) {
   for (const Layer& l : f.layers) {
     for (const char* b : {"Combined", "Noisy Image"}) {
       const std::string s = b;
-      if (l.name == s || (l.name.size() > s.size() && l.name.substr(l.name.size() - s.size() - 1) ==
-                                                          "." + s))
+      if (l.name == s ||
+          (l.name.size() > s.size() && l.name.substr(l.name.size() - s.size() - 1) == "." + s))
         return "blender";
     }
   }
@@ -178,7 +177,8 @@ std::string detectLayout(const ExrFile& f) {
 
 std::string layerList(const ExrFile& f) {
   std::string s;
-  for (const Layer& l : f.layers) s += (s.empty() ? "" : ", ") + (l.name.empty() ? "(bare)" : l.name);
+  for (const Layer& l : f.layers)
+    s += (s.empty() ? "" : ", ") + (l.name.empty() ? "(bare)" : l.name);
   return s;
 }
 
@@ -207,7 +207,8 @@ Binding bindRoles(const ExrFile& file, const std::string& layoutIn,
   if (!preset) {
     std::string names;
     for (const auto& n : layoutNames()) names += (names.empty() ? "" : ", ") + n;
-    throw Error(ErrorCode::Usage, "--layout " + layoutIn + ": unknown layout (one of " + names + ")");
+    throw Error(ErrorCode::Usage,
+                "--layout " + layoutIn + ": unknown layout (one of " + names + ")");
   }
   const Preset& plain = all.back();
   Binding b;
@@ -226,10 +227,9 @@ Binding bindRoles(const ExrFile& file, const std::string& layoutIn,
     auto ov = overrides.find(roleName(r));
     if (ov != overrides.end()) {
       if (!m.match(ov->second, r, false, rs))
-        throw Error(ErrorCode::BadInput,
-                    file.path + ": --map " + ov->first + "=" + ov->second +
-                        ": no such layer with the channels a " + roleName(r) +
-                        " needs (layers: " + layerList(file) + ")");
+        throw Error(ErrorCode::BadInput, file.path + ": --map " + ov->first + "=" + ov->second +
+                                             ": no such layer with the channels a " + roleName(r) +
+                                             " needs (layers: " + layerList(file) + ")");
     } else {
       auto it = preset->roles.find(r);
       bool found = it != preset->roles.end() && m.find(it->second, r, rs);
@@ -256,15 +256,17 @@ Binding bindRoles(const ExrFile& file, const std::string& layoutIn,
   if (beauty.suffix.count("a")) b.alphaChannel = beauty.suffix.at("a");
 
   auto has = [&](Role r) { return b.roles.count(r) != 0; };
-  const bool lights = has(Role::DiffuseLight) || has(Role::GlossyLight) ||
-                      has(Role::TransmissionLight);
+  const bool lights =
+      has(Role::DiffuseLight) || has(Role::GlossyLight) || has(Role::TransmissionLight);
   if (!lights && has(Role::Albedo))
     b.notes.push_back("no light passes: the diffuse light is beauty / albedo");
   if (!lights && !has(Role::Albedo))
     b.notes.push_back("no albedo and no light passes: the beauty is filtered as one component");
   if (!has(Role::Normal)) b.notes.push_back("no normal: the normal test is off");
-  if (!has(Role::Depth)) b.notes.push_back("no depth: the vertex-distance test is off");
-  else if (!has(Role::Position)) b.notes.push_back("no position: the vertex test compares depth");
+  if (!has(Role::Depth))
+    b.notes.push_back("no depth: the vertex-distance test is off");
+  else if (!has(Role::Position))
+    b.notes.push_back("no position: the vertex test compares depth");
   if (layout == "arnold")
     b.notes.push_back("Arnold light AOVs are not demodulated: beauty / albedo is used");
   return b;

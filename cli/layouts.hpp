@@ -3,7 +3,6 @@
 // stack built from them.
 #pragma once
 #include <fhd/aov.hpp>
-
 #include <map>
 #include <string>
 #include <vector>
@@ -17,11 +16,11 @@ namespace fhd::io {
 enum class Guides { Denoising, Primary };
 
 struct RoleSource {
-  std::vector<int> layers;           // indices into ExrFile::layers, summed
-  std::vector<std::string> names;    // their names
-  std::string channel;               // for a 1-channel role: the suffix read ("z", "t")
+  std::vector<int> layers;         // indices into ExrFile::layers, summed
+  std::vector<std::string> names;  // their names
+  std::string channel;             // for a 1-channel role: the suffix read ("z", "t")
   bool fromDenoisingPass = false;
-  std::string describe() const;      // "ViewLayer.DiffDir + ViewLayer.DiffInd"
+  std::string describe() const;  // "ViewLayer.DiffDir + ViewLayer.DiffInd"
 };
 
 struct Binding {
@@ -30,7 +29,7 @@ struct Binding {
   int beautyPart = 0;
   std::vector<int> beautyChannels;  // R,G,B (and A) of the beauty layer
   int alphaChannel = -1;
-  std::vector<std::string> notes;   // what is missing and what the filter does instead
+  std::vector<std::string> notes;  // what is missing and what the filter does instead
 };
 
 // The names of the presets --layout accepts.

@@ -1,13 +1,13 @@
 // SPDX-License-Identifier: Apache-2.0
 // fhdenoise command line: an options struct filled by CLI11, library calls, an exit code.
+#include <OpenImageIO/filesystem.h>
+
+#include <CLI/CLI.hpp>
+#include <cmath>
+#include <cstdio>
 #include <fhd/denoiser.hpp>
 #include <fhd/device.hpp>
 #include <fhd/error.hpp>
-
-#include <CLI/CLI.hpp>
-#include <OpenImageIO/filesystem.h>
-#include <cmath>
-#include <cstdio>
 #include <iostream>
 #include <map>
 #include <sstream>
@@ -30,16 +30,15 @@ struct Options {
   std::string device;
   std::string layout = "auto";
   std::vector<std::string> maps;
-  std::string guides = "denoising";
+  std::string guides = "primary";
   bool passthrough = true;
   bool writeComponents = false;
   bool failOnNonFinite = false;
   bool verbose = false;
   bool json = false;
   Params params;
-  std::string similarity = "full", descriptor = "mass", weights = "binary",
-              outliers = "reject", colorFilter = "descriptor", descriptorSource = "component",
-              vertex = "auto";
+  std::string similarity = "full", descriptor = "mass", weights = "binary", outliers = "reject",
+              colorFilter = "descriptor", descriptorSource = "component", vertex = "auto";
 };
 
 std::map<std::string, std::string> parseMaps(const std::vector<std::string>& maps) {
@@ -111,9 +110,8 @@ void reportNonFinite(const std::string& path, const Result& r) {
     neg += st.negative;
   }
   if (total > 0)
-    std::cerr << "fhdenoise: warning: " << path << ": " << total
-              << " non-finite input samples (" << s.str().substr(1)
-              << ") were excluded from every average\n";
+    std::cerr << "fhdenoise: warning: " << path << ": " << total << " non-finite input samples ("
+              << s.str().substr(1) << ") were excluded from every average\n";
   if (neg > 0)
     std::cerr << "fhdenoise: warning: " << path << ": " << neg
               << " negative input samples were excluded from every average\n";
@@ -123,7 +121,8 @@ int runDenoise(Options& o) {
   resolveEnums(o);
   validateParams(o.params);
   if (o.inputs.size() != 1)
-    throw Error(ErrorCode::Usage, "expected one INPUT (got " + std::to_string(o.inputs.size()) + ")");
+    throw Error(ErrorCode::Usage,
+                "expected one INPUT (got " + std::to_string(o.inputs.size()) + ")");
   const std::string& in = o.inputs[0];
   const std::string out = o.output.empty() ? defaultOutput(in) : o.output;
   io::checkWritable(out);
@@ -141,7 +140,8 @@ int runDenoise(Options& o) {
   Result r = dn.execute(l.stack);
   reportNonFinite(in, r);
   if (o.failOnNonFinite && r.nonFiniteTotal() > 0)
-    throw Error(ErrorCode::BadInput, in + ": non-finite samples in the input (--fail-on-nonfinite)");
+    throw Error(ErrorCode::BadInput,
+                in + ": non-finite samples in the input (--fail-on-nonfinite)");
   for (float v : r.beauty.data)
     if (!std::isfinite(v))
       throw Error(ErrorCode::Internal, "the filter produced a non-finite value; nothing written");
@@ -156,8 +156,8 @@ int runDenoise(Options& o) {
   ws.add.push_back({"", &r.beauty.data, btype});
   if (o.writeComponents) {
     for (const auto& [role, plane] : r.components)
-      ws.add.push_back({std::string("fhdenoise.") + roleName(role), &plane.data,
-                        OIIO::TypeDesc::FLOAT});
+      ws.add.push_back(
+          {std::string("fhdenoise.") + roleName(role), &plane.data, OIIO::TypeDesc::FLOAT});
     ws.add.push_back({"fhdenoise.residual", &r.residual.data, OIIO::TypeDesc::FLOAT});
   }
   ws.attributes["fhdenoise:version"] = version();
@@ -215,13 +215,13 @@ int runInfo(const std::string& path, Options& o) {
     std::cout << j.str();
     return 0;
   }
-  std::printf("%s: %dx%d, %zu part(s), layout %s\n", path.c_str(), l.stack.width,
-              l.stack.height, f.parts.size(), l.binding.layout.c_str());
+  std::printf("%s: %dx%d, %zu part(s), layout %s\n", path.c_str(), l.stack.width, l.stack.height,
+              f.parts.size(), l.binding.layout.c_str());
   for (std::size_t i = 0; i < f.parts.size(); ++i) {
     const auto& s = f.parts[i].spec;
     std::printf("  part %zu%s%s: %dx%d at (%d,%d), display %dx%d, %d channels\n", i,
-                f.parts[i].name.empty() ? "" : " ", f.parts[i].name.c_str(), s.width, s.height,
-                s.x, s.y, s.full_width, s.full_height, s.nchannels);
+                f.parts[i].name.empty() ? "" : " ", f.parts[i].name.c_str(), s.width, s.height, s.x,
+                s.y, s.full_width, s.full_height, s.nchannels);
   }
   std::printf("layers:\n");
   for (const auto& L : f.layers) {
@@ -236,9 +236,8 @@ int runInfo(const std::string& path, Options& o) {
     for (const auto& [r, src] : l.binding.roles)
       for (int x : src.layers)
         if (&f.layers[x] == &L) role += (role.empty() ? "" : ", ") + std::string(roleName(r));
-    std::printf("  %-36s %-8s %-6s %s\n", L.name.empty() ? "(bare)" : L.name.c_str(),
-                chans.c_str(), s.channelformat(L.channels[0]).c_str(),
-                role.empty() ? "" : ("-> " + role).c_str());
+    std::printf("  %-36s %-8s %-6s %s\n", L.name.empty() ? "(bare)" : L.name.c_str(), chans.c_str(),
+                s.channelformat(L.channels[0]).c_str(), role.empty() ? "" : ("-> " + role).c_str());
   }
   std::printf("roles:\n");
   for (Role r : kAllRoles) {
@@ -261,8 +260,10 @@ int runDevices(bool json) {
                 << ", \"platform\": " << io::jsonString(d.platform)
                 << ", \"name\": " << io::jsonString(d.name)
                 << ", \"vendor\": " << io::jsonString(d.vendor)
-                << ", \"version\": " << io::jsonString(d.version)
-                << ", \"type\": " << io::jsonString(d.gpu ? "gpu" : d.cpu ? "cpu" : "other")
+                << ", \"version\": " << io::jsonString(d.version) << ", \"type\": "
+                << io::jsonString(d.gpu   ? "gpu"
+                                  : d.cpu ? "cpu"
+                                          : "other")
                 << ", \"compute_units\": " << d.computeUnits
                 << ", \"global_memory\": " << d.globalMemory << "}";
     }
@@ -270,49 +271,66 @@ int runDevices(bool json) {
     return 0;
   }
   for (const auto& d : devs)
-    std::printf("%d: %s [%s] %s, %s, %u compute units, %.1f GiB (%s)\n", d.index,
-                d.name.c_str(), d.gpu ? "gpu" : d.cpu ? "cpu" : "other", d.vendor.c_str(),
-                d.version.c_str(), d.computeUnits, double(d.globalMemory) / (1 << 30),
-                d.platform.c_str());
+    std::printf("%d: %s [%s] %s, %s, %u compute units, %.1f GiB (%s)\n", d.index, d.name.c_str(),
+                d.gpu   ? "gpu"
+                : d.cpu ? "cpu"
+                        : "other",
+                d.vendor.c_str(), d.version.c_str(), d.computeUnits,
+                double(d.globalMemory) / (1 << 30), d.platform.c_str());
   return 0;
 }
 
 void addFilterOptions(CLI::App& app, Options& o) {
   Params& p = o.params;
   const std::string g = "Filter";
-  app.add_option("--radius", p.radius, "filter window radius: (2r+1)^2 pixels; 0 = identity")->group(g);
+  app.add_option("--radius", p.radius, "filter window radius: (2r+1)^2 pixels; 0 = identity")
+      ->group(g);
   app.add_option("--tau-d", p.tauD, "descriptor distance tolerance")->group(g);
   app.add_option("--tau-n", p.tauN, "normal divergence tolerance, sqrt(1 - n.n')")->group(g);
   app.add_option("--tau-x", p.tauX, "vertex distance tolerance, in pixel footprints")->group(g);
-  app.add_option("--kappa", p.kappa, "interval floor kappa*IQR/2; 0 = the literal |median-mean|")->group(g);
+  app.add_option("--kappa", p.kappa, "interval floor kappa*IQR/2; 0 = the literal |median-mean|")
+      ->group(g);
   app.add_option("--eps-rel", p.epsRel, "interval floor relative to |median|")->group(g);
-  app.add_option("--eps-abs", p.epsAbs, "interval floor relative to the frame-mean luminance")->group(g);
+  app.add_option("--eps-abs", p.epsAbs, "interval floor relative to the frame-mean luminance")
+      ->group(g);
   app.add_option("--k-out", p.kOut, "outlier bound: hi + k_out*(hi - lo)")->group(g);
   app.add_option("--similarity", o.similarity, "full, or geometry (the classical baseline)")
-      ->check(CLI::IsMember({"full", "geometry"}))->group(g);
+      ->check(CLI::IsMember({"full", "geometry"}))
+      ->group(g);
   app.add_option("--descriptor", o.descriptor, "mass (7 floats) or literal (6, scale-divided)")
-      ->check(CLI::IsMember({"mass", "literal"}))->group(g);
+      ->check(CLI::IsMember({"mass", "literal"}))
+      ->group(g);
   app.add_option("--weights", o.weights, "binary or smooth exp(-(d/tau_d)^2)")
-      ->check(CLI::IsMember({"binary", "smooth"}))->group(g);
+      ->check(CLI::IsMember({"binary", "smooth"}))
+      ->group(g);
   app.add_option("--outliers", o.outliers, "none, reject or clamp samples above the bound")
-      ->check(CLI::IsMember({"none", "reject", "clamp"}))->group(g);
+      ->check(CLI::IsMember({"none", "reject", "clamp"}))
+      ->group(g);
   app.add_option("--color-filter", o.colorFilter, "colour planes: descriptor (own tests) or none")
-      ->check(CLI::IsMember({"descriptor", "none"}))->group(g);
+      ->check(CLI::IsMember({"descriptor", "none"}))
+      ->group(g);
   app.add_option("--descriptor-source", o.descriptorSource,
                  "component (one descriptor per component) or shared (beauty luminance)")
-      ->check(CLI::IsMember({"component", "shared"}))->group(g);
+      ->check(CLI::IsMember({"component", "shared"}))
+      ->group(g);
   app.add_option("--vertex", o.vertex, "vertex test: auto, position or depth")
-      ->check(CLI::IsMember({"auto", "position", "depth"}))->group(g);
-  app.add_option("--fov", p.fovDegrees, "horizontal field of view in degrees; 0 = estimate")->group(g);
+      ->check(CLI::IsMember({"auto", "position", "depth"}))
+      ->group(g);
+  app.add_option("--fov", p.fovDegrees, "horizontal field of view in degrees; 0 = estimate")
+      ->group(g);
 }
 
 void addInputOptions(CLI::App& app, Options& o) {
   const std::string g = "Input";
-  app.add_option("--layout", o.layout, "AOV naming preset: auto, blender, pbrt, arnold, mitsuba, plain")
-      ->check(CLI::IsMember(io::layoutNames()))->group(g);
-  app.add_option("--map", o.maps, "override a role: ROLE=LAYER (repeatable; '+' sums layers)")->group(g);
+  app.add_option("--layout", o.layout,
+                 "AOV naming preset: auto, blender, pbrt, arnold, mitsuba, plain")
+      ->check(CLI::IsMember(io::layoutNames()))
+      ->group(g);
+  app.add_option("--map", o.maps, "override a role: ROLE=LAYER (repeatable; '+' sums layers)")
+      ->group(g);
   app.add_option("--guides", o.guides, "denoising (first non-specular hit) or primary passes")
-      ->check(CLI::IsMember({"denoising", "primary"}))->group(g);
+      ->check(CLI::IsMember({"denoising", "primary"}))
+      ->group(g);
 }
 
 int exitCode(const Error& e) { return int(e.code()); }

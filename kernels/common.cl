@@ -8,8 +8,10 @@
 #endif
 #ifndef NPLANES
 #define NPLANES 2
-#define PLANE_IS_COLOUR {0, 1}
-#define PLANE_COLOUR_OF {1, -1}
+#define PLANE_IS_COLOUR \
+  { 0, 1 }
+#define PLANE_COLOUR_OF \
+  { 1, -1 }
 #endif
 #ifndef SIM_GEOMETRY
 #define SIM_GEOMETRY 0

@@ -8,6 +8,13 @@ inline float desc_dist2(float8 a, float8 b) {
   return d.s0 + d.s1 + d.s2 + d.s3 + d.s4 + d.s5 + d.s6;
 }
 
+// Colour planes are filtered only with their own photometric tests (ALGORITHM.md 5).
+#if COLOR_FILTER && !SIM_GEOMETRY
+#define COLOUR_ACTIVE 1
+#else
+#define COLOUR_ACTIVE 0
+#endif
+
 __kernel void filter(__global const float4* planes, __global const float4* intv,
                      __global const float8* desc, __global const float4* geo0,
                      __global const float4* geo1, __global float4* out, int width, int height,
@@ -32,7 +39,7 @@ __kernel void filter(__global const float4* planes, __global const float4* intv,
     base[c] = v.w != 0.0f ? v : (float4)(0.0f);
     acc[c] = (float4)(0.0f);
     wsum[c] = v.w != 0.0f ? 1.0f : 0.0f;
-    active[c] = plane_is_colour[c] ? (COLOR_FILTER && !SIM_GEOMETRY) : 1;
+    active[c] = plane_is_colour[c] ? COLOUR_ACTIVE : 1;
     int k = SHARED_DESC ? 0 : c;
     ip[c] = intv[k * npix + p];
     dp[c] = desc[k * npix + p];

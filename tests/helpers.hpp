@@ -1,10 +1,10 @@
 // SPDX-License-Identifier: Apache-2.0
 // Test helpers: small EXR files with chosen channel names, the test device, data paths.
 #pragma once
+#include <OpenImageIO/imageio.h>
+
 #include <fhd/aov.hpp>
 #include <fhd/device.hpp>
-
-#include <OpenImageIO/imageio.h>
 #include <functional>
 #include <random>
 #include <string>

@@ -1,9 +1,10 @@
 // SPDX-License-Identifier: Apache-2.0
 // Writes the inputs of the command-line tests into a folder: good and deliberately bad files.
 #include <OpenImageIO/filesystem.h>
-#include <filesystem>
 #include <OpenImageIO/imageio.h>
+
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <iterator>
@@ -17,7 +18,8 @@ int main(int argc, char** argv) {
   const std::string d = argv[1];
   std::filesystem::create_directories(d);
   std::filesystem::create_directories(d + "/no-vendors");
-  const auto plain = concat({layer("", "R,G,B,A"), layer("albedo", "R,G,B"), layer("N", "X,Y,Z"), {"Z"}});
+  const auto plain =
+      concat({layer("", "R,G,B,A"), layer("albedo", "R,G,B"), layer("N", "X,Y,Z"), {"Z"}});
   writeTestExr(d + "/good.exr", plain, 24, 16);
   writeTestExr(d + "/no_beauty.exr", concat({layer("albedo", "R,G,B"), layer("N", "X,Y,Z")}), 8, 8);
   writeTestExr(d + "/nonfinite.exr", plain, 24, 16, OIIO::TypeDesc::FLOAT, [](int c, int x, int y) {

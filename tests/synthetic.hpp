@@ -2,7 +2,6 @@
 // Synthetic AOV stacks with known answers, built in memory with a fixed seed.
 #pragma once
 #include <fhd/aov.hpp>
-
 #include <random>
 
 namespace fhd::test {

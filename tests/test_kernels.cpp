@@ -1,13 +1,13 @@
 // SPDX-License-Identifier: Apache-2.0
 // Kernels against the scalar reference, and every kernel file built on the test device.
-#include <fhd/denoiser.hpp>
-#include <fhd/error.hpp>
+#include <OpenImageIO/filesystem.h>
 
 #include <catch2/catch.hpp>
-#include <OpenImageIO/filesystem.h>
-#include <filesystem>
 #include <cmath>
 #include <cstdlib>
+#include <fhd/denoiser.hpp>
+#include <fhd/error.hpp>
+#include <filesystem>
 #include <fstream>
 
 #include "cl/runtime.hpp"
@@ -36,7 +36,8 @@ TEST_CASE("A kernel build failure carries the build log", "[kernels]") {
   const std::string dir = tmpDir() + "/broken-kernels";
   std::filesystem::create_directories(dir);
   std::ofstream(dir + "/common.cl") << "// empty\n";
-  std::ofstream(dir + "/filter.cl") << "__kernel void filter(__global float* a) { a[0] = undeclared_name; }\n";
+  std::ofstream(dir + "/filter.cl")
+      << "__kernel void filter(__global float* a) { a[0] = undeclared_name; }\n";
   ::setenv("FHD_KERNEL_DIR", dir.c_str(), 1);
   cl_detail::Runtime rt(testDevice());
   try {
@@ -98,7 +99,10 @@ AovStack crop(const std::string& name) {
 TEST_CASE("Kernels match the reference on synthetic stacks", "[kernels]") {
   agree(noisyFlat(70, 45, 1.0f, 0.3f), Params{}, "noisy flat, defaults");
   const AovStack steps = planeStack(
-      50, 40, [](int x, int y, int c) { return (x < 25 ? 0.2f : 2.0f) + 0.05f * ((x * 3 + y * 5 + c) % 7); },
+      50, 40,
+      [](int x, int y, int c) {
+        return (x < 25 ? 0.2f : 2.0f) + 0.05f * ((x * 3 + y * 5 + c) % 7);
+      },
       [](int x, int) { return x < 25 ? 1.0f : 1.3f; });
   agree(steps, Params{}, "depth step");
   Params geo;
@@ -107,7 +111,8 @@ TEST_CASE("Kernels match the reference on synthetic stacks", "[kernels]") {
 }
 
 TEST_CASE("Kernels match the reference on suite crops, every variant", "[kernels]") {
-  for (const char* name : {"room_1spp_s0.exr", "cornell-box_1spp_s0.exr", "veach-mis_1spp_s0.exr"}) {
+  for (const char* name :
+       {"room_1spp_s0.exr", "cornell-box_1spp_s0.exr", "veach-mis_1spp_s0.exr"}) {
     const AovStack s = crop(name);
     std::vector<std::pair<std::string, Params>> variants;
     variants.push_back({"defaults", Params{}});
@@ -129,13 +134,19 @@ TEST_CASE("Kernels match the reference on suite crops, every variant", "[kernels
     v.radius = 4;
     variants.push_back({"shared descriptor, no colour filter, radius 4", v});
     v = Params{};
-    v.vertex = Vertex::Position;
-    variants.push_back({"position vertex", v});
+    v.colorFilter = ColorFilter::Descriptor;
+    v.outliers = Outliers::Reject;
+    v.kOut = 3.0f;
+    variants.push_back({"colour planes filtered, reject at k_out 3", v});
+    v = Params{};
+    v.vertex = Vertex::Depth;
+    variants.push_back({"depth vertex", v});
     for (const auto& [what, p] : variants) agree(s, p, std::string(name) + ", " + what);
   }
 }
 
-TEST_CASE("Non-finite input samples are excluded, counted, and never reach the output", "[kernels]") {
+TEST_CASE("Non-finite input samples are excluded, counted, and never reach the output",
+          "[kernels]") {
   AovStack s = noisyFlat(30, 20, 1.0f, 0.2f);
   auto& b = s.planes[Role::Beauty].data;
   b[3 * 47] = std::nanf("");

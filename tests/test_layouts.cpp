@@ -1,9 +1,9 @@
 // SPDX-License-Identifier: Apache-2.0
 // Role detection for every preset on small EXRs written with each renderer's names.
-#include <fhd/error.hpp>
+#include <OpenImageIO/filesystem.h>
 
 #include <catch2/catch.hpp>
-#include <OpenImageIO/filesystem.h>
+#include <fhd/error.hpp>
 
 #include "helpers.hpp"
 #include "layouts.hpp"
@@ -30,16 +30,16 @@ std::string src(const io::Binding& b, Role r) {
 
 TEST_CASE("Blender 4.x names: every light pass and the denoising guides", "[layouts]") {
   const std::string V = "ViewLayer.";
-  auto b = bindFile("blender4",
-                    concat({layer(V + "Combined", "R,G,B,A"), layer(V + "Denoising Albedo", "R,G,B"),
-                            layer(V + "Denoising Normal", "X,Y,Z"), layer(V + "Denoising Depth", "Z"),
-                            layer(V + "Normal", "X,Y,Z"), layer(V + "Position", "X,Y,Z"),
-                            layer(V + "Depth", "Z"), layer(V + "DiffDir", "R,G,B"),
-                            layer(V + "DiffInd", "R,G,B"), layer(V + "DiffCol", "R,G,B"),
-                            layer(V + "GlossDir", "R,G,B"), layer(V + "GlossInd", "R,G,B"),
-                            layer(V + "GlossCol", "R,G,B"), layer(V + "TransDir", "R,G,B"),
-                            layer(V + "TransInd", "R,G,B"), layer(V + "TransCol", "R,G,B"),
-                            layer(V + "Emit", "R,G,B"), layer(V + "Env", "R,G,B")}));
+  auto b = bindFile(
+      "blender4", concat({layer(V + "Combined", "R,G,B,A"), layer(V + "Denoising Albedo", "R,G,B"),
+                          layer(V + "Denoising Normal", "X,Y,Z"), layer(V + "Denoising Depth", "Z"),
+                          layer(V + "Normal", "X,Y,Z"), layer(V + "Position", "X,Y,Z"),
+                          layer(V + "Depth", "Z"), layer(V + "DiffDir", "R,G,B"),
+                          layer(V + "DiffInd", "R,G,B"), layer(V + "DiffCol", "R,G,B"),
+                          layer(V + "GlossDir", "R,G,B"), layer(V + "GlossInd", "R,G,B"),
+                          layer(V + "GlossCol", "R,G,B"), layer(V + "TransDir", "R,G,B"),
+                          layer(V + "TransInd", "R,G,B"), layer(V + "TransCol", "R,G,B"),
+                          layer(V + "Emit", "R,G,B"), layer(V + "Env", "R,G,B")}));
   CHECK(b.layout == "blender");
   CHECK(src(b, Role::Beauty) == "ViewLayer.Combined");
   CHECK(src(b, Role::Albedo) == "ViewLayer.Denoising Albedo");
@@ -56,24 +56,25 @@ TEST_CASE("Blender 4.x names: every light pass and the denoising guides", "[layo
 
 TEST_CASE("Blender 4.x: --guides primary prefers Normal and Depth", "[layouts]") {
   const std::string V = "ViewLayer.";
-  auto b = bindFile("blender4p",
-                    concat({layer(V + "Combined", "R,G,B,A"), layer(V + "Denoising Normal", "X,Y,Z"),
-                            layer(V + "Denoising Depth", "Z"), layer(V + "Normal", "X,Y,Z"),
-                            layer(V + "Depth", "Z")}),
-                    "auto", {}, io::Guides::Primary);
+  auto b =
+      bindFile("blender4p",
+               concat({layer(V + "Combined", "R,G,B,A"), layer(V + "Denoising Normal", "X,Y,Z"),
+                       layer(V + "Denoising Depth", "Z"), layer(V + "Normal", "X,Y,Z"),
+                       layer(V + "Depth", "Z")}),
+               "auto", {}, io::Guides::Primary);
   CHECK(src(b, Role::Normal) == "ViewLayer.Normal");
   CHECK(src(b, Role::Depth) == "ViewLayer.Depth (z)");
 }
 
 TEST_CASE("Blender 5.x names and the raw beauty of Blender's denoiser", "[layouts]") {
   const std::string V = "Scene Layer.";
-  auto b = bindFile("blender5",
-                    concat({layer(V + "Combined", "R,G,B,A"), layer(V + "Noisy Image", "R,G,B,A"),
-                            layer(V + "Diffuse Direct", "R,G,B"),
-                            layer(V + "Diffuse Indirect", "R,G,B"),
-                            layer(V + "Diffuse Color", "R,G,B"), layer(V + "Glossy Direct", "R,G,B"),
-                            layer(V + "Glossy Color", "R,G,B"), layer(V + "Emission", "R,G,B"),
-                            layer(V + "Environment", "R,G,B"), layer(V + "Denoising Normal", "X,Y,Z")}));
+  auto b =
+      bindFile("blender5",
+               concat({layer(V + "Combined", "R,G,B,A"), layer(V + "Noisy Image", "R,G,B,A"),
+                       layer(V + "Diffuse Direct", "R,G,B"), layer(V + "Diffuse Indirect", "R,G,B"),
+                       layer(V + "Diffuse Color", "R,G,B"), layer(V + "Glossy Direct", "R,G,B"),
+                       layer(V + "Glossy Color", "R,G,B"), layer(V + "Emission", "R,G,B"),
+                       layer(V + "Environment", "R,G,B"), layer(V + "Denoising Normal", "X,Y,Z")}));
   CHECK(b.layout == "blender");
   CHECK(src(b, Role::Beauty) == "Scene Layer.Noisy Image");
   CHECK(src(b, Role::DiffuseLight) == "Scene Layer.Diffuse Direct + Scene Layer.Diffuse Indirect");
@@ -84,9 +85,12 @@ TEST_CASE("Blender 5.x names and the raw beauty of Blender's denoiser", "[layout
 }
 
 TEST_CASE("pbrt-v4 gbuffer, new and old names", "[layouts]") {
-  auto nw = bindFile("pbrt_new", concat({layer("", "R,G,B"), layer("Albedo", "R,G,B"),
-                                         layer("P", "X,Y,Z"), layer("N", "X,Y,Z"),
-                                         layer("Ns", "X,Y,Z"), {"dzdx", "dzdy", "u", "v"},
+  auto nw = bindFile("pbrt_new", concat({layer("", "R,G,B"),
+                                         layer("Albedo", "R,G,B"),
+                                         layer("P", "X,Y,Z"),
+                                         layer("N", "X,Y,Z"),
+                                         layer("Ns", "X,Y,Z"),
+                                         {"dzdx", "dzdy", "u", "v"},
                                          layer("Variance", "R,G,B")}));
   CHECK(nw.layout == "pbrt");
   CHECK(src(nw, Role::Beauty) == "R,G,B");
@@ -94,8 +98,10 @@ TEST_CASE("pbrt-v4 gbuffer, new and old names", "[layouts]") {
   CHECK(src(nw, Role::Normal) == "Ns");
   CHECK(src(nw, Role::Position) == "P");
   CHECK(src(nw, Role::Depth) == "P (z)");
-  auto old = bindFile("pbrt_old", concat({layer("", "R,G,B"), layer("Albedo", "R,G,B"),
-                                          {"Px", "Py", "Pz", "Nsx", "Nsy", "Nsz", "Nx", "Ny", "Nz"}}));
+  auto old =
+      bindFile("pbrt_old", concat({layer("", "R,G,B"),
+                                   layer("Albedo", "R,G,B"),
+                                   {"Px", "Py", "Pz", "Nsx", "Nsy", "Nsz", "Nx", "Ny", "Nz"}}));
   CHECK(old.layout == "pbrt");
   CHECK(src(old, Role::Normal) == "Ns");
   CHECK(src(old, Role::Position) == "P");
@@ -121,8 +127,8 @@ TEST_CASE("Arnold AOVs", "[layouts]") {
 }
 
 TEST_CASE("Plain R,G,B + albedo + N + Z, and case-insensitive matching", "[layouts]") {
-  auto b = bindFile("plain", concat({layer("", "R,G,B"), layer("ALBEDO", "R,G,B"),
-                                     layer("N", "X,Y,Z"), {"Z"}}));
+  auto b = bindFile(
+      "plain", concat({layer("", "R,G,B"), layer("ALBEDO", "R,G,B"), layer("N", "X,Y,Z"), {"Z"}}));
   CHECK(b.layout == "plain");
   CHECK(src(b, Role::Beauty) == "R,G,B");
   CHECK(src(b, Role::Albedo) == "ALBEDO");
@@ -134,8 +140,8 @@ TEST_CASE("Plain R,G,B + albedo + N + Z, and case-insensitive matching", "[layou
 }
 
 TEST_CASE("A preset forced by --layout, and roles overridden by --map", "[layouts]") {
-  auto chans = concat({layer("", "R,G,B"), layer("albedo", "R,G,B"), layer("myalb", "R,G,B"),
-                       layer("N", "X,Y,Z")});
+  auto chans = concat(
+      {layer("", "R,G,B"), layer("albedo", "R,G,B"), layer("myalb", "R,G,B"), layer("N", "X,Y,Z")});
   auto b = bindFile("mapped", chans, "plain", {{"albedo", "myalb"}});
   CHECK(b.layout == "plain");
   CHECK(src(b, Role::Albedo) == "myalb");
@@ -163,8 +169,8 @@ TEST_CASE("Multi-part EXR: one layer per part", "[layouts]") {
   std::vector<OIIO::ImageSpec> specs;
   for (int p = 0; p < 3; ++p) {
     OIIO::ImageSpec s(8, 6, 3, OIIO::TypeDesc::HALF);
-    s.channelnames = p == 2 ? std::vector<std::string>{"X", "Y", "Z"}
-                            : std::vector<std::string>{"R", "G", "B"};
+    s.channelnames =
+        p == 2 ? std::vector<std::string>{"X", "Y", "Z"} : std::vector<std::string>{"R", "G", "B"};
     s.attribute("oiio:subimagename", names[p]);
     specs.push_back(s);
   }

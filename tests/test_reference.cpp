@@ -1,10 +1,9 @@
 // SPDX-License-Identifier: Apache-2.0
 // Exact answers of the scalar reference (ALGORITHM.md 2 to 4).
-#include <fhd/denoiser.hpp>
-
-#include <catch2/catch.hpp>
 #include <algorithm>
+#include <catch2/catch.hpp>
 #include <cmath>
+#include <fhd/denoiser.hpp>
 #include <numeric>
 #include <random>
 
@@ -41,8 +40,9 @@ double varOf(const std::vector<float>& v, int ch = 0) {
 }  // namespace
 
 TEST_CASE("A constant image is returned unchanged", "[reference]") {
-  const AovStack s = planeStack(32, 24, [](int, int, int c) { return 0.3f + 0.2f * c; },
-                                [](int x, int y) { return 3.0f + 0.001f * (x + y); });
+  const AovStack s = planeStack(
+      32, 24, [](int, int, int c) { return 0.3f + 0.2f * c; },
+      [](int x, int y) { return 3.0f + 0.001f * (x + y); });
   for (auto sim : {Similarity::Full, Similarity::Geometry}) {
     Params p;
     p.similarity = sim;
@@ -60,7 +60,8 @@ TEST_CASE("All tolerances zero is the identity", "[reference]") {
   p.tauD = p.tauN = p.tauX = 0.0f;
   const Result r = referenceDenoise(s, p);
   const auto& in = s.at(Role::Beauty).data;
-  for (std::size_t i = 0; i < in.size(); ++i) REQUIRE(r.beauty.data[i] == Approx(in[i]).epsilon(1e-6));
+  for (std::size_t i = 0; i < in.size(); ++i)
+    REQUIRE(r.beauty.data[i] == Approx(in[i]).epsilon(1e-6));
 }
 
 TEST_CASE("The descriptor is invariant under v -> a*v + b and under permutation", "[reference]") {
@@ -106,7 +107,8 @@ TEST_CASE("A unimodal and a bimodal window give distant descriptors", "[referenc
   std::sort(same.begin(), same.end());
   std::sort(edge.begin(), edge.end());
   INFO("unimodal pairs: median " << same[30] << ", 90th percentile " << same[54]
-       << "; unimodal-bimodal: median " << edge[30] << ", 10th percentile " << edge[6]);
+                                 << "; unimodal-bimodal: median " << edge[30]
+                                 << ", 10th percentile " << edge[6]);
   CHECK(edge[30] > 2.0 * same[30]);
   CHECK(edge[6] > same[54]);
 }
@@ -138,8 +140,10 @@ TEST_CASE("A depth step and a normal step are never crossed", "[reference]") {
       for (int y = 0; y < 30; ++y)
         for (int x = 0; x < 40; ++x) {
           const float o = r.beauty.data[3 * (y * 40 + x)];
-          if (x < 20) worstLeft = std::max(worstLeft, o);
-          else leastRight = std::min(leastRight, o);
+          if (x < 20)
+            worstLeft = std::max(worstLeft, o);
+          else
+            leastRight = std::min(leastRight, o);
         }
       INFO("normal step " << normalStep << ", geometry-only " << (sim == Similarity::Geometry));
       CHECK(worstLeft <= 1.5f);

@@ -1,12 +1,12 @@
 // SPDX-License-Identifier: Apache-2.0
 // Round trip: read, demodulate/remodulate on the device (radius 0), write. The beauty comes
 // back within 1e-6 relative, passed-through layers bit for bit, half stays half.
-#include <fhd/denoiser.hpp>
+#include <OpenImageIO/filesystem.h>
 
 #include <catch2/catch.hpp>
-#include <OpenImageIO/filesystem.h>
 #include <cmath>
 #include <cstring>
+#include <fhd/denoiser.hpp>
 
 #include "helpers.hpp"
 #include "layouts.hpp"
@@ -27,7 +27,8 @@ Result runIdentity(const AovStack& s) {
 double maxRelError(const std::vector<float>& a, const std::vector<float>& b) {
   double worst = 0;
   for (std::size_t i = 0; i < a.size(); ++i)
-    worst = std::max(worst, std::fabs(double(a[i]) - b[i]) / std::max(1e-6, std::fabs(double(b[i]))));
+    worst =
+        std::max(worst, std::fabs(double(a[i]) - b[i]) / std::max(1e-6, std::fabs(double(b[i]))));
   return worst;
 }
 
@@ -57,7 +58,10 @@ void roundTrip(const std::string& in, const std::string& out) {
     REQUIRE(gi >= 0);
     CHECK(gs.channelformat(gi) == bt);
     const std::vector<float> v = g.parts[b.beautyPart].channelAsFloat(gi);
-    const std::vector<float> want = f.parts[b.beautyPart].channelAsFloat(b.beautyChannels[*c == 'R' ? 0 : *c == 'G' ? 1 : 2]);
+    const std::vector<float> want =
+        f.parts[b.beautyPart].channelAsFloat(b.beautyChannels[*c == 'R'   ? 0
+                                                              : *c == 'G' ? 1
+                                                                          : 2]);
     CHECK(maxRelError(v, want) <= (bt == OIIO::TypeDesc::HALF ? 0.0 : 1e-6));
   }
   int compared = 0;

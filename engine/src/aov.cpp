@@ -7,18 +7,30 @@ namespace fhd {
 
 const char* roleName(Role role) {
   switch (role) {
-    case Role::Beauty: return "beauty";
-    case Role::Albedo: return "albedo";
-    case Role::Normal: return "normal";
-    case Role::Depth: return "depth";
-    case Role::Position: return "position";
-    case Role::DiffuseLight: return "diffuse_light";
-    case Role::DiffuseColor: return "diffuse_color";
-    case Role::GlossyLight: return "glossy_light";
-    case Role::GlossyColor: return "glossy_color";
-    case Role::TransmissionLight: return "transmission_light";
-    case Role::TransmissionColor: return "transmission_color";
-    case Role::Emission: return "emission";
+    case Role::Beauty:
+      return "beauty";
+    case Role::Albedo:
+      return "albedo";
+    case Role::Normal:
+      return "normal";
+    case Role::Depth:
+      return "depth";
+    case Role::Position:
+      return "position";
+    case Role::DiffuseLight:
+      return "diffuse_light";
+    case Role::DiffuseColor:
+      return "diffuse_color";
+    case Role::GlossyLight:
+      return "glossy_light";
+    case Role::GlossyColor:
+      return "glossy_color";
+    case Role::TransmissionLight:
+      return "transmission_light";
+    case Role::TransmissionColor:
+      return "transmission_color";
+    case Role::Emission:
+      return "emission";
   }
   return "?";
 }

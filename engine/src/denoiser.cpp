@@ -1,10 +1,9 @@
 // SPDX-License-Identifier: Apache-2.0
 // The engine pass on the device: upload, demodulate, descriptors, filter, recombine, download.
-#include <fhd/denoiser.hpp>
-#include <fhd/error.hpp>
-
 #include <chrono>
 #include <cmath>
+#include <fhd/denoiser.hpp>
+#include <fhd/error.hpp>
 #include <sstream>
 
 #include "cl/runtime.hpp"
@@ -16,18 +15,20 @@ std::string version() { return FHD_VERSION; }
 
 std::string Params::describe() const {
   std::ostringstream s;
-  s << "radius=" << radius << " kappa=" << kappa << " eps_rel=" << epsRel
-    << " eps_abs=" << epsAbs << " tau_d=" << tauD << " tau_n=" << tauN << " tau_x=" << tauX
-    << " k_out=" << kOut
+  s << "radius=" << radius << " kappa=" << kappa << " eps_rel=" << epsRel << " eps_abs=" << epsAbs
+    << " tau_d=" << tauD << " tau_n=" << tauN << " tau_x=" << tauX << " k_out=" << kOut
     << " similarity=" << (similarity == Similarity::Full ? "full" : "geometry")
     << " descriptor=" << (descriptor == DescriptorVariant::Mass ? "mass" : "literal")
     << " weights=" << (weights == Weights::Binary ? "binary" : "smooth") << " outliers="
-    << (outliers == Outliers::None ? "none" : outliers == Outliers::Reject ? "reject" : "clamp")
+    << (outliers == Outliers::None     ? "none"
+        : outliers == Outliers::Reject ? "reject"
+                                       : "clamp")
     << " color_filter=" << (colorFilter == ColorFilter::Descriptor ? "descriptor" : "none")
     << " descriptor_source="
-    << (descriptorSource == DescriptorSource::PerComponent ? "component" : "shared")
-    << " vertex="
-    << (vertex == Vertex::Auto ? "auto" : vertex == Vertex::Position ? "position" : "depth");
+    << (descriptorSource == DescriptorSource::PerComponent ? "component" : "shared") << " vertex="
+    << (vertex == Vertex::Auto       ? "auto"
+        : vertex == Vertex::Position ? "position"
+                                     : "depth");
   if (fovDegrees > 0) s << " fov=" << fovDegrees;
   if (scheduleScale != 1.0f) s << " schedule_scale=" << scheduleScale;
   return s.str();
@@ -185,10 +186,10 @@ Result Denoiser::execute(const AovStack& stack) {
         rows.setArg(2, bRows);
         rows.setArg(3, cl_int(W));
         rows.setArg(4, cl_int(H));
-        q.enqueueNDRangeKernel(rows, cl::NullRange, cl::NDRange(roundUp(H, kGroup)), l1,
-                               nullptr, ev("descriptor"));
-        q.enqueueReadBuffer(bRows, CL_TRUE, 0, sums.size() * sizeof(float), sums.data(),
-                            nullptr, ev("descriptor"));
+        q.enqueueNDRangeKernel(rows, cl::NullRange, cl::NDRange(roundUp(H, kGroup)), l1, nullptr,
+                               ev("descriptor"));
+        q.enqueueReadBuffer(bRows, CL_TRUE, 0, sums.size() * sizeof(float), sums.data(), nullptr,
+                            ev("descriptor"));
         double s = 0, cnt = 0;
         for (int y = 0; y < H; ++y) s += sums[2 * y], cnt += sums[2 * y + 1];
         const float frameMean = cnt > 0 ? float(s / cnt) : 0.0f;
@@ -242,10 +243,10 @@ Result Denoiser::execute(const AovStack& stack) {
   } catch (const cl::Error& e) {
     if (e.err() == CL_MEM_OBJECT_ALLOCATION_FAILURE || e.err() == CL_OUT_OF_RESOURCES ||
         e.err() == CL_INVALID_BUFFER_SIZE)
-      throw Error(ErrorCode::Internal,
-                  "the device " + rt.info().name + " has too little memory for a " +
-                      std::to_string(W) + "x" + std::to_string(H) + " stack (" +
-                      cl_detail::clErrorName(e.err()) + ")");
+      throw Error(ErrorCode::Internal, "the device " + rt.info().name +
+                                           " has too little memory for a " + std::to_string(W) +
+                                           "x" + std::to_string(H) + " stack (" +
+                                           cl_detail::clErrorName(e.err()) + ")");
     cl_detail::rethrow(e, "running the filter on " + rt.info().name);
   }
   res.totalMs =

@@ -1,14 +1,13 @@
 // SPDX-License-Identifier: Apache-2.0
 // Device listing and selection: --device, $FHD_DEVICE, default GPU-then-CPU.
-#include <fhd/device.hpp>
-#include <fhd/error.hpp>
-
 #include <sys/stat.h>
 
 #include <CL/opencl.hpp>
 #include <algorithm>
 #include <cctype>
 #include <cstdlib>
+#include <fhd/device.hpp>
+#include <fhd/error.hpp>
 #include <string>
 
 namespace fhd {

@@ -2,10 +2,9 @@
 // Host-side preparation: component plan, validity flags, guides, tolerance block, defines.
 #include "prepare.hpp"
 
-#include <fhd/error.hpp>
-
 #include <algorithm>
 #include <cmath>
+#include <fhd/error.hpp>
 #include <sstream>
 
 namespace fhd {
@@ -206,8 +205,8 @@ Prepared prepare(const AovStack& stack, const Params& params) {
 std::vector<float> toleranceBlock(const Params& p, int width, int height) {
   const float s = p.scheduleScale;
   // Layout: common.cl P_TAU_D .. P_HEIGHT.
-  return {p.tauD * s, p.tauN * s, p.tauX * s, p.kOut, p.kappa, p.epsRel, p.epsAbs,
-          float(width), float(height), 0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f};
+  return {p.tauD * s,    p.tauN * s, p.tauX * s, p.kOut, p.kappa, p.epsRel, p.epsAbs, float(width),
+          float(height), 0.0f,       0.0f,       0.0f,   0.0f,    0.0f,     0.0f,     0.0f};
 }
 
 std::string kernelDefines(const Params& p, const Prepared& prep) {

@@ -3,7 +3,6 @@
 // validity flag, the guide buffers, the tolerance block. Both paths start from this.
 #pragma once
 #include <fhd/denoiser.hpp>
-
 #include <vector>
 
 namespace fhd::detail {

@@ -26,10 +26,18 @@ enum class Role {
   TransmissionColor,
   Emission,
 };
-inline constexpr std::array<Role, 12> kAllRoles = {
-    Role::Beauty,       Role::Albedo,           Role::Normal,      Role::Depth,
-    Role::Position,     Role::DiffuseLight,     Role::DiffuseColor, Role::GlossyLight,
-    Role::GlossyColor,  Role::TransmissionLight, Role::TransmissionColor, Role::Emission};
+inline constexpr std::array<Role, 12> kAllRoles = {Role::Beauty,
+                                                   Role::Albedo,
+                                                   Role::Normal,
+                                                   Role::Depth,
+                                                   Role::Position,
+                                                   Role::DiffuseLight,
+                                                   Role::DiffuseColor,
+                                                   Role::GlossyLight,
+                                                   Role::GlossyColor,
+                                                   Role::TransmissionLight,
+                                                   Role::TransmissionColor,
+                                                   Role::Emission};
 
 // "beauty", "diffuse_light", ...: the names used by --map and in reports.
 const char* roleName(Role role);

@@ -3,7 +3,6 @@
 #pragma once
 #include <fhd/aov.hpp>
 #include <fhd/device.hpp>
-
 #include <map>
 #include <memory>
 #include <string>
@@ -29,12 +28,12 @@ struct Params {
   float tauD = 2.0f;     // descriptor distance tolerance
   float tauN = 0.3f;     // normal divergence tolerance, sqrt(1 - n_p.n_q)
   float tauX = 2.0f;     // vertex distance tolerance, in pixel footprints
-  float kOut = 3.0f;     // outlier bound hi + kOut * (hi - lo)
+  float kOut = 8.0f;     // outlier bound hi + kOut * (hi - lo)
   Similarity similarity = Similarity::Full;
   DescriptorVariant descriptor = DescriptorVariant::Mass;
   Weights weights = Weights::Binary;
-  Outliers outliers = Outliers::Reject;
-  ColorFilter colorFilter = ColorFilter::Descriptor;
+  Outliers outliers = Outliers::Clamp;
+  ColorFilter colorFilter = ColorFilter::None;
   DescriptorSource descriptorSource = DescriptorSource::PerComponent;
   Vertex vertex = Vertex::Auto;
   float fovDegrees = 0.0f;  // horizontal field of view; 0: from the stack, else estimated
@@ -52,15 +51,15 @@ struct InputStats {
 
 struct Result {
   int width = 0, height = 0;
-  Plane beauty;                              // RGB, the filtered beauty
-  std::map<Role, Plane> components;          // filtered planes that make up the beauty
-  Plane residual;                            // beauty - sum of components, added unfiltered
-  std::map<Role, InputStats> inputStats;     // per input role
-  std::map<std::string, double> stageMs;     // device time per stage (profiling events)
-  double totalMs = 0.0;                      // whole engine pass, host wall clock
-  float pixelAngle = 0.0f;                   // radians per pixel used by the vertex test
-  std::string vertexSource;                  // "position", "depth" or "none"
-  bool filtered = true;                      // false once the schedule switched filtering off
+  Plane beauty;                           // RGB, the filtered beauty
+  std::map<Role, Plane> components;       // filtered planes that make up the beauty
+  Plane residual;                         // beauty - sum of components, added unfiltered
+  std::map<Role, InputStats> inputStats;  // per input role
+  std::map<std::string, double> stageMs;  // device time per stage (profiling events)
+  double totalMs = 0.0;                   // whole engine pass, host wall clock
+  float pixelAngle = 0.0f;                // radians per pixel used by the vertex test
+  std::string vertexSource;               // "position", "depth" or "none"
+  bool filtered = true;                   // false once the schedule switched filtering off
   long long nonFiniteTotal() const;
 };
 

@@ -2,9 +2,8 @@
 // RAII over the Khronos C++ bindings: one context and profiling queue per device, and a
 // program cache keyed by (source hash, options). Private to the engine.
 #pragma once
-#include <fhd/device.hpp>
-
 #include <CL/opencl.hpp>
+#include <fhd/device.hpp>
 #include <map>
 #include <mutex>
 #include <string>

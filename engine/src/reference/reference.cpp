@@ -50,8 +50,13 @@ void describe(const float* values, int n, const Params& P, float epsAbs, Interva
   if (P.descriptor == DescriptorVariant::Literal) {
     const float sc = 1.0f / std::max(mag, 0.1f);
     d = {0.0f,
-         c[2].real() * sc, c[2].imag() * sc, c[3].real() * sc,
-         c[3].imag() * sc, c[4].real() * sc, c[4].imag() * sc, 0.0f};
+         c[2].real() * sc,
+         c[2].imag() * sc,
+         c[3].real() * sc,
+         c[3].imag() * sc,
+         c[4].real() * sc,
+         c[4].imag() * sc,
+         0.0f};
   } else {
     d = {mag, c[2].real(), c[2].imag(), c[3].real(), c[3].imag(), c[4].real(), c[4].imag(), 0.0f};
   }
