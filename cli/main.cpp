@@ -37,8 +37,8 @@ struct Options {
   bool verbose = false;
   bool json = false;
   Params params;
-  std::string similarity = "full", descriptor = "mass", weights = "binary", outliers = "reject",
-              colorFilter = "descriptor", descriptorSource = "component", vertex = "auto";
+  std::string similarity = "full", descriptor = "mass", weights = "binary", outliers = "clamp",
+              colorFilter = "none", descriptorSource = "component", vertex = "auto";
 };
 
 std::map<std::string, std::string> parseMaps(const std::vector<std::string>& maps) {
