@@ -37,8 +37,6 @@ struct Options {
   bool verbose = false;
   bool json = false;
   Params params;
-  std::string similarity = "full", descriptor = "mass", weights = "binary", outliers = "clamp",
-              colorFilter = "none", descriptorSource = "component", vertex = "auto";
 };
 
 std::map<std::string, std::string> parseMaps(const std::vector<std::string>& maps) {
@@ -50,22 +48,6 @@ std::map<std::string, std::string> parseMaps(const std::vector<std::string>& map
     out[m.substr(0, eq)] = m.substr(eq + 1);
   }
   return out;
-}
-
-void resolveEnums(Options& o) {
-  Params& p = o.params;
-  p.similarity = o.similarity == "geometry" ? Similarity::Geometry : Similarity::Full;
-  p.descriptor = o.descriptor == "literal" ? DescriptorVariant::Literal : DescriptorVariant::Mass;
-  p.weights = o.weights == "smooth" ? Weights::Smooth : Weights::Binary;
-  p.outliers = o.outliers == "none"    ? Outliers::None
-               : o.outliers == "clamp" ? Outliers::Clamp
-                                       : Outliers::Reject;
-  p.colorFilter = o.colorFilter == "none" ? ColorFilter::None : ColorFilter::Descriptor;
-  p.descriptorSource =
-      o.descriptorSource == "shared" ? DescriptorSource::Shared : DescriptorSource::PerComponent;
-  p.vertex = o.vertex == "position" ? Vertex::Position
-             : o.vertex == "depth"  ? Vertex::Depth
-                                    : Vertex::Auto;
 }
 
 struct Loaded {
@@ -118,7 +100,6 @@ void reportNonFinite(const std::string& path, const Result& r) {
 }
 
 int runDenoise(Options& o) {
-  resolveEnums(o);
   validateParams(o.params);
   if (o.inputs.size() != 1)
     throw Error(ErrorCode::Usage,
@@ -280,6 +261,19 @@ int runDevices(bool json) {
   return 0;
 }
 
+// An option spelled by the engine's names for a variant; its default is the current value.
+template <class E>
+void addEnum(CLI::App& app, const std::string& flag, E& target, const std::string& help,
+             const std::string& group) {
+  std::vector<std::string> names;
+  for (const auto& kv : enumNames<E>()) names.push_back(kv.first);
+  app.add_option_function<std::string>(
+         flag, [&target](const std::string& s) { target = *parseName<E>(s); }, help)
+      ->check(CLI::IsMember(names))
+      ->default_str(nameOf(target))
+      ->group(group);
+}
+
 void addFilterOptions(CLI::App& app, Options& o) {
   Params& p = o.params;
   const std::string g = "Filter";
@@ -294,28 +288,15 @@ void addFilterOptions(CLI::App& app, Options& o) {
   app.add_option("--eps-abs", p.epsAbs, "interval floor relative to the frame-mean luminance")
       ->group(g);
   app.add_option("--k-out", p.kOut, "outlier bound: hi + k_out*(hi - lo)")->group(g);
-  app.add_option("--similarity", o.similarity, "full, or geometry (the classical baseline)")
-      ->check(CLI::IsMember({"full", "geometry"}))
-      ->group(g);
-  app.add_option("--descriptor", o.descriptor, "mass (7 floats) or literal (6, scale-divided)")
-      ->check(CLI::IsMember({"mass", "literal"}))
-      ->group(g);
-  app.add_option("--weights", o.weights, "binary or smooth exp(-(d/tau_d)^2)")
-      ->check(CLI::IsMember({"binary", "smooth"}))
-      ->group(g);
-  app.add_option("--outliers", o.outliers, "none, reject or clamp samples above the bound")
-      ->check(CLI::IsMember({"none", "reject", "clamp"}))
-      ->group(g);
-  app.add_option("--color-filter", o.colorFilter, "colour planes: descriptor (own tests) or none")
-      ->check(CLI::IsMember({"descriptor", "none"}))
-      ->group(g);
-  app.add_option("--descriptor-source", o.descriptorSource,
-                 "component (one descriptor per component) or shared (beauty luminance)")
-      ->check(CLI::IsMember({"component", "shared"}))
-      ->group(g);
-  app.add_option("--vertex", o.vertex, "vertex test: auto, position or depth")
-      ->check(CLI::IsMember({"auto", "position", "depth"}))
-      ->group(g);
+  addEnum(app, "--similarity", p.similarity, "full, or geometry (the classical baseline)", g);
+  addEnum(app, "--descriptor", p.descriptor, "mass (7 floats) or literal (6, scale-divided)", g);
+  addEnum(app, "--weights", p.weights, "binary or smooth exp(-(d/tau_d)^2)", g);
+  addEnum(app, "--outliers", p.outliers, "none, reject or clamp samples above the bound", g);
+  addEnum(app, "--color-filter", p.colorFilter,
+          "colour planes: none (unfiltered) or descriptor (own tests)", g);
+  addEnum(app, "--descriptor-source", p.descriptorSource,
+          "component (one descriptor per component) or shared (beauty luminance)", g);
+  addEnum(app, "--vertex", p.vertex, "vertex test: auto, position or depth", g);
   app.add_option("--fov", p.fovDegrees, "horizontal field of view in degrees; 0 = estimate")
       ->group(g);
 }
@@ -370,7 +351,7 @@ int main(int argc, char** argv) {
   app.require_subcommand(0, 1);
 
   try {
-    std::reverse(args.begin(), args.end());
+    std::reverse(args.begin(), args.end());  // CLI11 takes a vector last-argument first
     app.parse(args);
   } catch (const CLI::ParseError& e) {
     if (e.get_exit_code() == 0) return app.exit(e);

@@ -2,12 +2,14 @@
 // descriptor.cl: per plane and pixel, the 5x5 radiance interval and the Fourier histogram
 // descriptor (ALGORITHM.md 2). One work-item per pixel.
 
-// Per row: sum and count of the usable luminances, for the frame mean behind eps_abs.
-__kernel void row_sums(__global const float4* planes, int src, __global float2* out, int width,
+// Per row y of plane c (global ids 0 and 1): sum and count of the usable luminances, for
+// the frame mean behind eps_abs. out[c * height + y].
+__kernel void row_sums(__global const float4* planes, __global float2* out, int width,
                        int height) {
-  int y = get_global_id(0);
+  int y = get_global_id(0), c = get_global_id(1);
   if (y >= height) return;
-  __global const float4* plane = planes + src;
+  __global const float4* plane = planes + c * width * height;
+  out += c * height;
   float s = 0.0f, n = 0.0f;
   for (int x = 0; x < width; ++x) {
     float4 v = plane[y * width + x];

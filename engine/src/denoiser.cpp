@@ -13,22 +13,57 @@ namespace fhd {
 
 std::string version() { return FHD_VERSION; }
 
+template <>
+const std::vector<std::pair<std::string, Similarity>>& enumNames() {
+  static const std::vector<std::pair<std::string, Similarity>> t = {
+      {"full", Similarity::Full}, {"geometry", Similarity::Geometry}};
+  return t;
+}
+template <>
+const std::vector<std::pair<std::string, DescriptorVariant>>& enumNames() {
+  static const std::vector<std::pair<std::string, DescriptorVariant>> t = {
+      {"mass", DescriptorVariant::Mass}, {"literal", DescriptorVariant::Literal}};
+  return t;
+}
+template <>
+const std::vector<std::pair<std::string, Weights>>& enumNames() {
+  static const std::vector<std::pair<std::string, Weights>> t = {{"binary", Weights::Binary},
+                                                                 {"smooth", Weights::Smooth}};
+  return t;
+}
+template <>
+const std::vector<std::pair<std::string, Outliers>>& enumNames() {
+  static const std::vector<std::pair<std::string, Outliers>> t = {
+      {"none", Outliers::None}, {"reject", Outliers::Reject}, {"clamp", Outliers::Clamp}};
+  return t;
+}
+template <>
+const std::vector<std::pair<std::string, ColorFilter>>& enumNames() {
+  static const std::vector<std::pair<std::string, ColorFilter>> t = {
+      {"descriptor", ColorFilter::Descriptor}, {"none", ColorFilter::None}};
+  return t;
+}
+template <>
+const std::vector<std::pair<std::string, DescriptorSource>>& enumNames() {
+  static const std::vector<std::pair<std::string, DescriptorSource>> t = {
+      {"component", DescriptorSource::PerComponent}, {"shared", DescriptorSource::Shared}};
+  return t;
+}
+template <>
+const std::vector<std::pair<std::string, Vertex>>& enumNames() {
+  static const std::vector<std::pair<std::string, Vertex>> t = {
+      {"auto", Vertex::Auto}, {"position", Vertex::Position}, {"depth", Vertex::Depth}};
+  return t;
+}
+
 std::string Params::describe() const {
   std::ostringstream s;
   s << "radius=" << radius << " kappa=" << kappa << " eps_rel=" << epsRel << " eps_abs=" << epsAbs
     << " tau_d=" << tauD << " tau_n=" << tauN << " tau_x=" << tauX << " k_out=" << kOut
-    << " similarity=" << (similarity == Similarity::Full ? "full" : "geometry")
-    << " descriptor=" << (descriptor == DescriptorVariant::Mass ? "mass" : "literal")
-    << " weights=" << (weights == Weights::Binary ? "binary" : "smooth") << " outliers="
-    << (outliers == Outliers::None     ? "none"
-        : outliers == Outliers::Reject ? "reject"
-                                       : "clamp")
-    << " color_filter=" << (colorFilter == ColorFilter::Descriptor ? "descriptor" : "none")
-    << " descriptor_source="
-    << (descriptorSource == DescriptorSource::PerComponent ? "component" : "shared") << " vertex="
-    << (vertex == Vertex::Auto       ? "auto"
-        : vertex == Vertex::Position ? "position"
-                                     : "depth");
+    << " similarity=" << nameOf(similarity) << " descriptor=" << nameOf(descriptor)
+    << " weights=" << nameOf(weights) << " outliers=" << nameOf(outliers)
+    << " color_filter=" << nameOf(colorFilter) << " descriptor_source=" << nameOf(descriptorSource)
+    << " vertex=" << nameOf(vertex);
   if (fovDegrees > 0) s << " fov=" << fovDegrees;
   if (scheduleScale != 1.0f) s << " schedule_scale=" << scheduleScale;
   return s.str();
@@ -60,35 +95,7 @@ using detail::F4;
 std::size_t roundUp(std::size_t n, std::size_t m) { return (n + m - 1) / m * m; }
 constexpr std::size_t kGroup = 64;  // row-shaped work-groups, one fixed size
 
-Plane toPlane(const F4* src, std::size_t n) {
-  Plane p;
-  p.channels = 3;
-  p.data.resize(n * 3);
-  for (std::size_t i = 0; i < n; ++i) {
-    p.data[3 * i] = src[i].x;
-    p.data[3 * i + 1] = src[i].y;
-    p.data[3 * i + 2] = src[i].z;
-  }
-  return p;
-}
 }  // namespace
-
-namespace detail {
-// Fills a Result from the prepared stack and the host copies of the device outputs.
-void fillResult(Result& r, const Prepared& prep, const std::vector<F4>& filtered,
-                const std::vector<F4>& residual, const std::vector<F4>& out) {
-  const std::size_t n = std::size_t(prep.width) * prep.height;
-  r.width = prep.width;
-  r.height = prep.height;
-  r.beauty = toPlane(out.data(), n);
-  r.residual = toPlane(residual.data(), n);
-  for (std::size_t c = 0; c < prep.plan.entries.size(); ++c)
-    r.components[prep.plan.entries[c].role] = toPlane(filtered.data() + c * n, n);
-  r.inputStats = prep.stats;
-  r.pixelAngle = prep.pixelAngle;
-  r.vertexSource = prep.vertexSource;
-}
-}  // namespace detail
 
 struct Denoiser::Impl {
   cl_detail::Runtime rt;
@@ -96,8 +103,29 @@ struct Denoiser::Impl {
   bool committed = false;
   explicit Impl(const DeviceInfo& d) : rt(d) {}
 
-  cl::Buffer buffer(std::size_t bytes) {
-    return cl::Buffer(rt.context(), CL_MEM_READ_WRITE, std::max<std::size_t>(bytes, 16));
+  // Device buffers, kept from one execute() to the next while the stack's shape is the same
+  // (a frame sequence allocates once).
+  struct Buffers {
+    std::size_t n = 0, np = 0, nd = 0, rows = 0;
+    cl::Buffer beauty, planes, geo0, geo1, res, out, filt, intv, desc, rowSums, tol;
+  } buf;
+
+  Buffers& buffers(std::size_t n, std::size_t np, std::size_t nd, std::size_t rows,
+                   std::size_t tolFloats) {
+    if (buf.n == n && buf.np == np && buf.nd == nd && buf.rows == rows) return buf;
+    auto make = [&](std::size_t bytes) {
+      return cl::Buffer(rt.context(), CL_MEM_READ_WRITE, std::max<std::size_t>(bytes, 16));
+    };
+    const std::size_t f4 = sizeof(detail::F4);
+    buf = Buffers{};
+    buf.beauty = make(n * f4), buf.planes = make(n * np * f4);
+    buf.geo0 = make(n * f4), buf.geo1 = make(n * f4);
+    buf.res = make(n * f4), buf.out = make(n * f4), buf.filt = make(n * np * f4);
+    buf.intv = make(n * nd * f4), buf.desc = make(n * nd * 2 * f4);
+    buf.rowSums = make(rows * 2 * sizeof(float));
+    buf.tol = make(tolFloats * sizeof(float));
+    buf.n = n, buf.np = np, buf.nd = nd, buf.rows = rows;
+    return buf;
   }
 };
 
@@ -139,14 +167,11 @@ Result Denoiser::execute(const AovStack& stack) {
     cl::Program pd = rt.program("descriptor.cl", defs);
     cl::Program pf = rt.program("filter.cl", defs);
     const std::size_t f4 = sizeof(F4);
-    cl::Buffer bBeauty = impl_->buffer(n * f4), bPlanes = impl_->buffer(n * np * f4);
-    cl::Buffer bGeo0 = impl_->buffer(n * f4), bGeo1 = impl_->buffer(n * f4);
-    cl::Buffer bRes = impl_->buffer(n * f4), bOut = impl_->buffer(n * f4);
-    cl::Buffer bFilt = impl_->buffer(n * np * f4);
-    cl::Buffer bIntv = impl_->buffer(n * nd * f4), bDesc = impl_->buffer(n * nd * 2 * f4);
-    cl::Buffer bRows = impl_->buffer(std::size_t(H) * 2 * sizeof(float));
-    const std::vector<float> tol = detail::toleranceBlock(P, W, H);
-    cl::Buffer bTol(rt.context(), CL_MEM_READ_ONLY, tol.size() * sizeof(float));
+    const std::vector<float> tol = detail::toleranceBlock(P);
+    auto& B = impl_->buffers(n, np, nd, nd * H, tol.size());
+    cl::Buffer &bBeauty = B.beauty, &bPlanes = B.planes, &bGeo0 = B.geo0, &bGeo1 = B.geo1;
+    cl::Buffer &bRes = B.res, &bOut = B.out, &bFilt = B.filt, &bIntv = B.intv, &bDesc = B.desc;
+    cl::Buffer &bRows = B.rowSums, &bTol = B.tol;
 
     auto ev = [&](const char* stage) -> cl::Event* {
       events.emplace_back(stage, cl::Event());
@@ -176,24 +201,24 @@ Result Denoiser::execute(const AovStack& stack) {
       q.enqueueNDRangeKernel(k, cl::NullRange, g1, l1, nullptr, ev("demodulate"));
     }
     if (photometric) {
+      // Frame-mean luminance of every described plane, for eps_abs: one launch, one read.
+      const cl::Buffer& src = shared ? bBeauty : bPlanes;
       cl::Kernel rows(pd, "row_sums"), kd(pd, "descriptor");
-      std::vector<float> sums(std::size_t(H) * 2);
+      rows.setArg(0, src);
+      rows.setArg(1, bRows);
+      rows.setArg(2, cl_int(W));
+      rows.setArg(3, cl_int(H));
+      q.enqueueNDRangeKernel(rows, cl::NullRange, cl::NDRange(roundUp(H, kGroup), nd),
+                             cl::NDRange(kGroup, 1), nullptr, ev("descriptor"));
+      std::vector<float> sums(nd * H * 2);
+      q.enqueueReadBuffer(bRows, CL_TRUE, 0, sums.size() * sizeof(float), sums.data(), nullptr,
+                          ev("descriptor"));
       for (std::size_t c = 0; c < nd; ++c) {
-        const cl::Buffer& src = shared ? bBeauty : bPlanes;
-        const cl_int off = shared ? 0 : cl_int(c * n);
-        rows.setArg(0, src);
-        rows.setArg(1, off);
-        rows.setArg(2, bRows);
-        rows.setArg(3, cl_int(W));
-        rows.setArg(4, cl_int(H));
-        q.enqueueNDRangeKernel(rows, cl::NullRange, cl::NDRange(roundUp(H, kGroup)), l1, nullptr,
-                               ev("descriptor"));
-        q.enqueueReadBuffer(bRows, CL_TRUE, 0, sums.size() * sizeof(float), sums.data(), nullptr,
-                            ev("descriptor"));
         double s = 0, cnt = 0;
-        for (int y = 0; y < H; ++y) s += sums[2 * y], cnt += sums[2 * y + 1];
+        for (int y = 0; y < H; ++y) s += sums[2 * (c * H + y)], cnt += sums[2 * (c * H + y) + 1];
         const float frameMean = cnt > 0 ? float(s / cnt) : 0.0f;
         const float epsAbs = std::max(P.epsAbs * frameMean, 1e-8f);
+        const cl_int off = cl_int(c * n);
         kd.setArg(0, src);
         kd.setArg(1, off);
         kd.setArg(2, bIntv);

@@ -202,11 +202,37 @@ Prepared prepare(const AovStack& stack, const Params& params) {
   return prep;
 }
 
-std::vector<float> toleranceBlock(const Params& p, int width, int height) {
+namespace {
+Plane toPlane(const F4* src, std::size_t n) {
+  Plane p;
+  p.channels = 3;
+  p.data.resize(n * 3);
+  for (std::size_t i = 0; i < n; ++i) {
+    p.data[3 * i] = src[i].x;
+    p.data[3 * i + 1] = src[i].y;
+    p.data[3 * i + 2] = src[i].z;
+  }
+  return p;
+}
+}  // namespace
+
+void fillResult(Result& r, const Prepared& prep, const std::vector<F4>& filtered,
+                const std::vector<F4>& residual, const std::vector<F4>& out) {
+  const std::size_t n = std::size_t(prep.width) * prep.height;
+  r.width = prep.width;
+  r.height = prep.height;
+  r.beauty = toPlane(out.data(), n);
+  r.residual = toPlane(residual.data(), n);
+  for (std::size_t c = 0; c < prep.plan.entries.size(); ++c)
+    r.components[prep.plan.entries[c].role] = toPlane(filtered.data() + c * n, n);
+  r.inputStats = prep.stats;
+  r.pixelAngle = prep.pixelAngle;
+  r.vertexSource = prep.vertexSource;
+}
+
+std::vector<float> toleranceBlock(const Params& p) {
   const float s = p.scheduleScale;
-  // Layout: common.cl P_TAU_D .. P_HEIGHT.
-  return {p.tauD * s,    p.tauN * s, p.tauX * s, p.kOut, p.kappa, p.epsRel, p.epsAbs, float(width),
-          float(height), 0.0f,       0.0f,       0.0f,   0.0f,    0.0f,     0.0f,     0.0f};
+  return {p.tauD * s, p.tauN * s, p.tauX * s, p.kOut, p.kappa, p.epsRel, p.epsAbs};
 }
 
 std::string kernelDefines(const Params& p, const Prepared& prep) {

@@ -30,8 +30,13 @@ struct Prepared {
 
 Prepared prepare(const AovStack& stack, const Params& params);
 
-// The tolerance block, in the order the kernels read it (common.cl PARAM_*).
-std::vector<float> toleranceBlock(const Params& params, int width, int height);
+// The tolerance block, in the order the kernels read it (common.cl P_*).
+std::vector<float> toleranceBlock(const Params& params);
+
+// Fills a Result from the prepared stack and host copies of the filtered planes, residual and
+// output: the one place both the device path and the reference build their results.
+void fillResult(Result& r, const Prepared& prep, const std::vector<F4>& filtered,
+                const std::vector<F4>& residual, const std::vector<F4>& out);
 
 // Build-time switches for the kernels (-D...), from the parameters and the plan.
 std::string kernelDefines(const Params& params, const Prepared& prep);

@@ -5,7 +5,9 @@
 #include <fhd/device.hpp>
 #include <map>
 #include <memory>
+#include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace fhd {
@@ -19,6 +21,37 @@ enum class Outliers { None, Reject, Clamp };     // ALGORITHM.md 4, the k_out ru
 enum class ColorFilter { Descriptor, None };     // colour planes: own tests, or unfiltered
 enum class DescriptorSource { PerComponent, Shared };
 enum class Vertex { Auto, Position, Depth };  // what the vertex-distance test compares
+
+// The names of each variant as options and reports spell them ("clamp", "geometry", ...).
+template <class E>
+const std::vector<std::pair<std::string, E>>& enumNames();
+template <>
+const std::vector<std::pair<std::string, Similarity>>& enumNames();
+template <>
+const std::vector<std::pair<std::string, DescriptorVariant>>& enumNames();
+template <>
+const std::vector<std::pair<std::string, Weights>>& enumNames();
+template <>
+const std::vector<std::pair<std::string, Outliers>>& enumNames();
+template <>
+const std::vector<std::pair<std::string, ColorFilter>>& enumNames();
+template <>
+const std::vector<std::pair<std::string, DescriptorSource>>& enumNames();
+template <>
+const std::vector<std::pair<std::string, Vertex>>& enumNames();
+
+template <class E>
+std::string nameOf(E value) {
+  for (const auto& [name, v] : enumNames<E>())
+    if (v == value) return name;
+  return "?";
+}
+template <class E>
+std::optional<E> parseName(const std::string& name) {
+  for (const auto& [n, v] : enumNames<E>())
+    if (n == name) return v;
+  return std::nullopt;
+}
 
 struct Params {
   int radius = 10;       // filter window (2*radius+1)^2; 0 is the identity

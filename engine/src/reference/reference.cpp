@@ -251,11 +251,6 @@ std::vector<F4> filter(const detail::Prepared& prep, const Params& P,
 
 }  // namespace reference
 
-namespace detail {
-void fillResult(Result& r, const Prepared& prep, const std::vector<F4>& filtered,
-                const std::vector<F4>& residual, const std::vector<F4>& out);
-}
-
 Result referenceDenoise(const AovStack& stack, const Params& P) {
   validateParams(P);
   detail::Prepared prep = detail::prepare(stack, P);
