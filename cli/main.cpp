@@ -8,6 +8,7 @@
 #include <fhd/denoiser.hpp>
 #include <fhd/device.hpp>
 #include <fhd/error.hpp>
+#include <fhd/progressive.hpp>
 #include <iostream>
 #include <map>
 #include <sstream>
@@ -15,6 +16,7 @@
 #include "exr_io.hpp"
 #include "json.hpp"
 #include "layouts.hpp"
+#include "sequence.hpp"
 
 namespace {
 using namespace fhd;
@@ -37,6 +39,11 @@ struct Options {
   bool verbose = false;
   bool json = false;
   Params params;
+  bool useProgressive = false;
+  ProgressiveParams progressive;
+  std::string writeAccumulated;
+  std::string writeDoublings;
+  std::string frames;
 };
 
 std::map<std::string, std::string> parseMaps(const std::vector<std::string>& maps) {
@@ -99,34 +106,13 @@ void reportNonFinite(const std::string& path, const Result& r) {
               << " negative input samples were excluded from every average\n";
 }
 
-int runDenoise(Options& o) {
-  validateParams(o.params);
-  if (o.inputs.size() != 1)
-    throw Error(ErrorCode::Usage,
-                "expected one INPUT (got " + std::to_string(o.inputs.size()) + ")");
-  const std::string& in = o.inputs[0];
-  const std::string out = o.output.empty() ? defaultOutput(in) : o.output;
-  io::checkWritable(out);
-  Loaded l = load(in, o);
-  const Params params = effectiveParams(o, l.binding);
-  const DeviceInfo dev = selectDevice(o.device);
-  if (o.verbose)
-    std::cerr << "fhdenoise: device " << dev.index << ": " << dev.name << " (" << dev.platform
-              << ", " << dev.computeUnits << " compute units)\n"
-              << "fhdenoise: layout " << l.binding.layout << ", "
-              << planComponents(l.stack).summary() << "\n";
-  Denoiser dn(dev);
-  dn.setParams(params);
-  dn.commit();
-  Result r = dn.execute(l.stack);
-  reportNonFinite(in, r);
-  if (o.failOnNonFinite && r.nonFiniteTotal() > 0)
-    throw Error(ErrorCode::BadInput,
-                in + ": non-finite samples in the input (--fail-on-nonfinite)");
-  for (float v : r.beauty.data)
+// Writes `beauty` (and, with --write-components, the components of `r`) into a copy of the
+// loaded file's layers.
+void writeOutput(const Loaded& l, const Options& o, const Plane& beauty, const Result* r,
+                 const std::string& paramText, const DeviceInfo& dev, const std::string& out) {
+  for (float v : beauty.data)
     if (!std::isfinite(v))
       throw Error(ErrorCode::Internal, "the filter produced a non-finite value; nothing written");
-
   io::WriteSpec ws;
   ws.beautyPart = l.binding.beautyPart;
   ws.dropChannels = l.binding.beautyChannels;
@@ -134,23 +120,129 @@ int runDenoise(Options& o) {
   ws.passthrough = o.passthrough;
   const auto& bs = l.file.parts[ws.beautyPart].spec;
   const OIIO::TypeDesc btype = bs.channelformat(l.binding.beautyChannels[0]);
-  ws.add.push_back({"", &r.beauty.data, btype});
-  if (o.writeComponents) {
-    for (const auto& [role, plane] : r.components)
+  ws.add.push_back({"", &beauty.data, btype});
+  if (o.writeComponents && r) {
+    for (const auto& [role, plane] : r->components)
       ws.add.push_back(
           {std::string("fhdenoise.") + roleName(role), &plane.data, OIIO::TypeDesc::FLOAT});
-    ws.add.push_back({"fhdenoise.residual", &r.residual.data, OIIO::TypeDesc::FLOAT});
+    ws.add.push_back({"fhdenoise.residual", &r->residual.data, OIIO::TypeDesc::FLOAT});
   }
   ws.attributes["fhdenoise:version"] = version();
-  ws.attributes["fhdenoise:params"] = params.describe();
+  ws.attributes["fhdenoise:params"] = paramText;
   ws.attributes["fhdenoise:device"] = dev.name;
   io::writeExr(l.file, ws, out);
+}
+
+void printVerboseSetup(const Options& o, const DeviceInfo& dev, const Loaded& l) {
+  if (!o.verbose) return;
+  std::cerr << "fhdenoise: device " << dev.index << ": " << dev.name << " (" << dev.platform
+            << ", " << dev.computeUnits << " compute units)\n"
+            << "fhdenoise: layout " << l.binding.layout << ", "
+            << planComponents(l.stack).summary() << "\n";
+}
+
+void printStages(const Options& o, const Result& r) {
+  if (!o.verbose) return;
+  for (const auto& [stage, ms] : r.stageMs)
+    std::fprintf(stderr, "fhdenoise:   %-11s %8.2f ms\n", stage.c_str(), ms);
+}
+
+void checkNonFinite(const Options& o, const std::string& path, const Result& r) {
+  reportNonFinite(path, r);
+  if (o.failOnNonFinite && r.nonFiniteTotal() > 0)
+    throw Error(ErrorCode::BadInput,
+                path + ": non-finite samples in the input (--fail-on-nonfinite)");
+}
+
+// Several one-sample frames of one view: the progressive schedule (ALGORITHM.md 6).
+int runProgressive(const Options& o, const std::vector<std::string>& files,
+                   const std::string& out) {
+  if (!o.writeAccumulated.empty()) io::checkWritable(o.writeAccumulated);
+  if (!o.writeDoublings.empty()) io::checkWritable(o.writeDoublings + "/progressive_1.exr");
+  Loaded first = load(files[0], o);
+  const Params params = effectiveParams(o, first.binding);
+  const DeviceInfo dev = selectDevice(o.device);
+  printVerboseSetup(o, dev, first);
+  Denoiser dn(dev);
+  dn.setParams(params);
+  dn.commit();
+  Result r;
+  Plane accumulated;
+  {
+    Progressive prog(dn, o.progressive);
+    for (std::size_t i = 0; i < files.size(); ++i) {
+      const int n = int(i) + 1;
+      try {
+        if (i == 0) {
+          prog.add(first.stack);
+        } else {
+          Loaded l = load(files[i], o);
+          prog.add(l.stack);
+        }
+      } catch (const Error& e) {
+        const std::string what = e.what();
+        if (what.rfind(files[i], 0) == 0) throw;
+        throw Error(e.code(), files[i] + ": " + what, e.detail());
+      }
+      if (o.verbose)
+        std::fprintf(stderr, "fhdenoise: frame %d %s: tolerance scale %.4f%s\n", n,
+                     files[i].c_str(), prog.scale(n), prog.filters(n) ? "" : " (not filtered)");
+      if (!o.writeDoublings.empty() && (n & (n - 1)) == 0) {  // n = 1, 2, 4, ...
+        const std::string tag = std::to_string(n);
+        const Result snap = prog.result();
+        writeOutput(first, o, snap.beauty, &snap, params.describe() + " frames=" + tag, dev,
+                    o.writeDoublings + "/progressive_" + tag + ".exr");
+        writeOutput(first, o, prog.accumulatedBeauty(), nullptr, "accumulated frames=" + tag,
+                    dev, o.writeDoublings + "/accumulated_" + tag + ".exr");
+      }
+    }
+    r = prog.result();
+    accumulated = prog.accumulatedBeauty();
+  }
+  checkNonFinite(o, files[0] + " (and the frames after it)", r);
+  const std::string text = params.describe() + " progressive=" +
+                           nameOf(o.progressive.mode) + " alpha=" +
+                           std::to_string(o.progressive.alpha) + " frames=" +
+                           std::to_string(files.size());
+  writeOutput(first, o, r.beauty, &r, text, dev, out);
+  std::printf("fhdenoise: wrote %s (%zu frames, %dx%d, %.0f ms on %s)\n", out.c_str(),
+              files.size(), r.width, r.height, r.totalMs, dev.name.c_str());
+  if (!o.writeAccumulated.empty()) {
+    writeOutput(first, o, accumulated, nullptr, "accumulated, unfiltered, frames=" +
+                std::to_string(files.size()), dev, o.writeAccumulated);
+    std::printf("fhdenoise: wrote %s (the unfiltered mean of %zu frames)\n",
+                o.writeAccumulated.c_str(), files.size());
+  }
+  printStages(o, r);
+  return 0;
+}
+
+int runDenoise(Options& o) {
+  validateParams(o.params);
+  const std::vector<std::string> files = io::expandFrames(o.inputs, o.frames);
+  if (files.empty()) throw Error(ErrorCode::Usage, "no INPUT given");
+  const std::string out = o.output.empty() ? defaultOutput(files[0]) : o.output;
+  io::checkWritable(out);
+  if (o.useProgressive) return runProgressive(o, files, out);
+  if (!o.writeAccumulated.empty() || !o.writeDoublings.empty())
+    throw Error(ErrorCode::Usage, "--write-accumulated and --write-doublings need --progressive");
+  if (files.size() != 1)
+    throw Error(ErrorCode::Usage, "expected one INPUT (got " + std::to_string(files.size()) +
+                                      "); several frames of one view need --progressive");
+  const std::string& in = files[0];
+  Loaded l = load(in, o);
+  const Params params = effectiveParams(o, l.binding);
+  const DeviceInfo dev = selectDevice(o.device);
+  printVerboseSetup(o, dev, l);
+  Denoiser dn(dev);
+  dn.setParams(params);
+  dn.commit();
+  Result r = dn.execute(l.stack);
+  checkNonFinite(o, in, r);
+  writeOutput(l, o, r.beauty, &r, params.describe(), dev, out);
   std::printf("fhdenoise: wrote %s (%dx%d, %.0f ms on %s)\n", out.c_str(), r.width, r.height,
               r.totalMs, dev.name.c_str());
-  if (o.verbose) {
-    for (const auto& [stage, ms] : r.stageMs)
-      std::fprintf(stderr, "fhdenoise:   %-11s %8.2f ms\n", stage.c_str(), ms);
-  }
+  printStages(o, r);
   return 0;
 }
 
@@ -338,6 +430,26 @@ int main(int argc, char** argv) {
   app.add_flag("--fail-on-nonfinite", o.failOnNonFinite,
                "exit 65 instead of repairing non-finite input samples");
   app.add_flag("-v,--verbose", o.verbose, "print the device, roles and per-stage times");
+  app.add_option("--frames", o.frames, "frames of an INPUT pattern (beauty.####.exr): 1-100, 1-100x2, 3,7,10-20");
+  const std::string pg = "Progressive (several 1 spp frames of one view)";
+  app.add_flag("--progressive", o.useProgressive,
+               "accumulate the INPUT frames with tolerances tau(n) = tau(1) n^-alpha")
+      ->group(pg);
+  app.add_option("--alpha", o.progressive.alpha, "schedule exponent alpha")->group(pg);
+  app.add_option("--stop-tau-d", o.progressive.stopTauD,
+                 "filtering switches off once tau_d(n) falls below this")
+      ->group(pg);
+  app.add_flag("!--schedule-tau-d-only", o.params.scheduleGeometry,
+               "tighten only tau_d with n, keep tau_n and tau_x")
+      ->group(pg);
+  app.add_option("--write-doublings", o.writeDoublings,
+                 "write progressive_N.exr and accumulated_N.exr into this folder at N = 1, 2, 4, ...")
+      ->group(pg);
+  addEnum(app, "--progressive-mode", o.progressive.mode,
+          "frames: filter each frame, average; mean: filter the running mean", pg);
+  app.add_option("--write-accumulated", o.writeAccumulated,
+                 "also write the unfiltered running mean to this EXR")
+      ->group(pg);
   addInputOptions(app, o);
   addFilterOptions(app, o);
 

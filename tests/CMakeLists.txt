@@ -4,7 +4,7 @@ find_package(Catch2 REQUIRED)
 include(Catch)
 
 add_executable(fhd_tests test_main.cpp test_layouts.cpp test_roundtrip.cpp test_reference.cpp
-                         test_kernels.cpp)
+                         test_kernels.cpp test_progressive.cpp)
 target_include_directories(fhd_tests PRIVATE ${CMAKE_SOURCE_DIR}/engine/src)
 target_compile_definitions(fhd_tests PRIVATE
   FHD_SOURCE_DIR="${CMAKE_SOURCE_DIR}" FHD_BINARY_DIR="${CMAKE_BINARY_DIR}"

@@ -22,6 +22,11 @@ def crop(src, dst, x, y, w, h):
     out.close()
 
 if __name__ == "__main__":
+    if sys.argv[1] == "--frames":  # make_crops.py --frames DIR COUNT OUTDIR: room frames 0..COUNT-1
+        frames, count, outdir = sys.argv[2], int(sys.argv[3]), sys.argv[4]
+        for k in range(count):
+            crop(f"{frames}/1spp_s{k}.exr", f"{outdir}/room_frame_s{k}.exr", 260, 150, 96, 96)
+        sys.exit(0)
     suite, outdir = sys.argv[1], sys.argv[2]
     cuts = {"room": (260, 150, "ref1024"), "cornell-box": (208, 60, "ref1024"),
             "veach-mis": (272, 100, "ref8192")}

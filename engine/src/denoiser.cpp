@@ -65,7 +65,8 @@ std::string Params::describe() const {
     << " color_filter=" << nameOf(colorFilter) << " descriptor_source=" << nameOf(descriptorSource)
     << " vertex=" << nameOf(vertex);
   if (fovDegrees > 0) s << " fov=" << fovDegrees;
-  if (scheduleScale != 1.0f) s << " schedule_scale=" << scheduleScale;
+  if (scheduleScale != 1.0f)
+    s << " schedule_scale=" << scheduleScale << (scheduleGeometry ? "" : " (tau_d only)");
   return s.str();
 }
 

@@ -231,8 +231,8 @@ void fillResult(Result& r, const Prepared& prep, const std::vector<F4>& filtered
 }
 
 std::vector<float> toleranceBlock(const Params& p) {
-  const float s = p.scheduleScale;
-  return {p.tauD * s, p.tauN * s, p.tauX * s, p.kOut, p.kappa, p.epsRel, p.epsAbs};
+  const float s = p.scheduleScale, g = p.scheduleGeometry ? s : 1.0f;
+  return {p.tauD * s, p.tauN * g, p.tauX * g, p.kOut, p.kappa, p.epsRel, p.epsAbs};
 }
 
 std::string kernelDefines(const Params& p, const Prepared& prep) {

@@ -70,8 +70,10 @@ struct Params {
   DescriptorSource descriptorSource = DescriptorSource::PerComponent;
   Vertex vertex = Vertex::Auto;
   float fovDegrees = 0.0f;  // horizontal field of view; 0: from the stack, else estimated
-  // Progressive schedule: every tolerance is scaled by scheduleScale (n^-alpha for frame n).
+  // Progressive schedule: tau_d (and tau_n, tau_x when scheduleGeometry) are scaled by
+  // scheduleScale, n^-alpha for frame n.
   float scheduleScale = 1.0f;
+  bool scheduleGeometry = true;
 
   std::string describe() const;  // "radius=10 kappa=1 ..." for headers and reports
 };

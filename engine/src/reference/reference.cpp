@@ -164,8 +164,8 @@ std::vector<F4> filter(const detail::Prepared& prep, const Params& P,
   const std::size_t np = prep.plan.entries.size();
   const bool geomOnly = P.similarity == Similarity::Geometry;
   const bool shared = P.descriptorSource == DescriptorSource::Shared;
-  const float s = P.scheduleScale;
-  const float tauD2 = (P.tauD * s) * (P.tauD * s), tauN = P.tauN * s, tauX = P.tauX * s;
+  const float s = P.scheduleScale, g = P.scheduleGeometry ? s : 1.0f;
+  const float tauD2 = (P.tauD * s) * (P.tauD * s), tauN = P.tauN * g, tauX = P.tauX * g;
   std::vector<F4> out(n * np);
   std::vector<F4> acc(np), base(np);  // sums of (v_q - v_p), as filter.cl
   std::vector<float> wsum(np);

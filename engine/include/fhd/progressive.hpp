@@ -1,0 +1,57 @@
+// SPDX-License-Identifier: Apache-2.0
+// fhd::Progressive: one-sample frames of one view accumulated with tightening tolerances
+// (ALGORITHM.md 6), so that the filtered estimate converges to the unfiltered mean.
+#pragma once
+#include <fhd/denoiser.hpp>
+
+namespace fhd {
+
+enum class ProgressiveMode {
+  Frames,  // filter frame n with tau(n) = tau(1) n^-alpha, keep the running mean (default)
+  Mean,    // keep the running mean of every plane, filter it with tau(n)
+};
+template <>
+const std::vector<std::pair<std::string, ProgressiveMode>>& enumNames();
+
+struct ProgressiveParams {
+  float alpha = 0.5f;     // tau(n) = tau(1) * n^-alpha
+  float stopTauD = 0.02f; // filtering switches off once tau_d(n) falls below this
+  ProgressiveMode mode = ProgressiveMode::Frames;
+};
+
+class Progressive {
+ public:
+  // `denoiser` carries the frame-1 parameters; it is re-parameterised per frame (no rebuild:
+  // tolerances are kernel arguments) and restored when this object is destroyed.
+  Progressive(Denoiser& denoiser, const ProgressiveParams& params);
+  ~Progressive();
+  Progressive(const Progressive&) = delete;
+  Progressive& operator=(const Progressive&) = delete;
+
+  // Adds the next frame. Throws Error(BadInput) when its size or roles differ from frame 1.
+  void add(const AovStack& frame);
+  int frames() const { return n_; }
+  // The scale of every tolerance at frame n, and whether frame n is filtered at all.
+  float scale(int n) const;
+  bool filters(int n) const;
+
+  // The current estimate (beauty and components). Frames mode: the running mean of the
+  // filtered frames; Mean mode: the running mean, filtered with tau(n).
+  Result result();
+  // The unfiltered running mean of the beauty (RGB), for comparison.
+  Plane accumulatedBeauty() const;
+
+ private:
+  Result filterWith(const AovStack& stack, int n);
+
+  Denoiser& dn_;
+  Params base_;
+  ProgressiveParams pp_;
+  int n_ = 0;
+  AovStack first_;                                // frame 1's shape and roles
+  std::map<Role, std::vector<double>> sum_;       // per role, sums of usable samples
+  std::map<Role, std::vector<int>> count_;        // per role and pixel, usable samples
+  Result filteredSum_;                            // Frames mode: sums of the filtered frames
+};
+
+}  // namespace fhd

@@ -1,0 +1,90 @@
+// SPDX-License-Identifier: Apache-2.0
+// Progressive mode on eight real one-sample frames of the room crop: the error against the
+// 1024 spp reference falls at each doubling of n and stays below the plain running mean's.
+#include <fhd/error.hpp>
+#include <fhd/progressive.hpp>
+
+#include <catch2/catch.hpp>
+#include <cmath>
+
+#include "helpers.hpp"
+#include "layouts.hpp"
+#include "synthetic.hpp"
+
+using namespace fhd;
+using namespace fhd::test;
+
+namespace {
+AovStack load(const std::string& path) {
+  const io::ExrFile f = io::readExr(path);
+  return io::buildStack(f, io::bindRoles(f, "auto", {}, io::Guides::Primary));
+}
+// relMSE on linear values, as docs/quality.md defines it.
+double relMSE(const std::vector<float>& x, const std::vector<float>& r) {
+  double s = 0;
+  for (std::size_t i = 0; i < x.size(); ++i) s += (x[i] - r[i]) * (x[i] - r[i]) / (r[i] * r[i] + 0.01);
+  return s / double(x.size());
+}
+}  // namespace
+
+TEST_CASE("Progressive: relMSE falls at each doubling and stays below the running mean",
+          "[progressive]") {
+  const std::vector<float> ref = load(dataDir() + "/crops/room_ref1024.exr").at(Role::Beauty).data;
+  for (ProgressiveMode mode : {ProgressiveMode::Frames, ProgressiveMode::Mean}) {
+    Denoiser dn(testDevice());
+    dn.setParams(Params{});
+    dn.commit();
+    ProgressiveParams pp;
+    pp.mode = mode;
+    Progressive prog(dn, pp);
+    double last = 1e30;
+    for (int n = 1; n <= 8; ++n) {
+      prog.add(load(dataDir() + "/frames/room_frame_s" + std::to_string(n - 1) + ".exr"));
+      if ((n & (n - 1)) != 0) continue;  // n = 1, 2, 4, 8
+      const double filtered = relMSE(prog.result().beauty.data, ref);
+      const double mean = relMSE(prog.accumulatedBeauty().data, ref);
+      INFO("mode " << nameOf(mode) << ", n = " << n << ": filtered " << filtered
+                   << ", running mean " << mean);
+      // The default mode converges monotonically; filtering the running mean is a variant
+      // that only has to beat the running mean (docs/quality.md has both curves).
+      if (mode == ProgressiveMode::Frames) CHECK(filtered < last);
+      CHECK(filtered < mean);
+      last = filtered;
+    }
+  }
+}
+
+TEST_CASE("Progressive: the schedule tightens as n^-alpha and switches filtering off",
+          "[progressive]") {
+  Denoiser dn(testDevice());
+  Params p;
+  p.tauD = 0.1f;
+  dn.setParams(p);
+  dn.commit();
+  ProgressiveParams pp;
+  pp.alpha = 0.5f;
+  Progressive prog(dn, pp);
+  CHECK(prog.scale(4) == Approx(0.5f));
+  CHECK(prog.filters(24));       // 0.1 / sqrt(24) = 0.0204
+  CHECK_FALSE(prog.filters(26)); // 0.1 / sqrt(26) = 0.0196 < 0.02
+  // Once off, a frame passes through unchanged: the estimator is the plain mean.
+  const AovStack f = load(dataDir() + "/frames/room_frame_s0.exr");
+  for (int n = 0; n < 26; ++n) prog.add(f);
+  const auto& b = f.at(Role::Beauty).data;
+  const auto& acc = prog.accumulatedBeauty().data;
+  for (std::size_t i = 0; i < acc.size(); ++i) REQUIRE(acc[i] == Approx(b[i]).epsilon(1e-5));
+}
+
+TEST_CASE("Progressive: frames of another size or with fewer planes are refused",
+          "[progressive]") {
+  Denoiser dn(testDevice());
+  dn.setParams(Params{});
+  dn.commit();
+  Progressive prog(dn, ProgressiveParams{});
+  AovStack f = load(dataDir() + "/frames/room_frame_s0.exr");
+  prog.add(f);
+  CHECK_THROWS_AS(prog.add(noisyFlat(32, 32, 1.0f, 0.1f)), fhd::Error);
+  f.planes.erase(Role::GlossyLight);
+  CHECK_THROWS_AS(prog.add(f), fhd::Error);
+  CHECK(prog.frames() == 1);
+}
