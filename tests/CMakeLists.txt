@@ -43,6 +43,16 @@ cli_test(no_platform 69 "pocl-opencl-icd.*/etc/OpenCL/vendors" ${CLI_DIR}/good.e
 cli_test(bad_device 69 "--device nosuchdevice: no OpenCL device matches" ${CLI_DIR}/good.exr -o OUT --device nosuchdevice)
 cli_test(nonfinite_repaired 0 "3 non-finite input samples .beauty: 3. were excluded" ${CLI_DIR}/nonfinite.exr -o OUT EXPECT_OUTPUT)
 cli_test(good 0 "" ${CLI_DIR}/good.exr -o OUT EXPECT_OUTPUT)
+set(FRAMES ${CMAKE_SOURCE_DIR}/data/frames)
+cli_test(progressive_pattern 0 "frame 4 .*room_frame_s3.exr: tolerance scale 0.5000"
+         ${FRAMES}/room_frame_s@.exr --frames 0-3 --progressive -o OUT -v EXPECT_OUTPUT)
+cli_test(progressive_list 0 "" ${FRAMES}/room_frame_s0.exr ${FRAMES}/room_frame_s1.exr
+         --progressive --progressive-mode mean --alpha 0.25 -o OUT EXPECT_OUTPUT)
+cli_test(progressive_no_match 66 "no file matches the pattern" "${CLI_DIR}/nothing.####.exr" --progressive -o OUT)
+cli_test(progressive_bad_frames 64 "--frames 1-x" ${FRAMES}/room_frame_s@.exr --frames 1-x --progressive -o OUT)
+cli_test(progressive_missing_frame 66 "room_frame_s9.exr: no such file" ${FRAMES}/room_frame_s@.exr --frames 0,9 --progressive -o OUT)
+cli_test(several_without_progressive 64 "need --progressive" ${FRAMES}/room_frame_s0.exr ${FRAMES}/room_frame_s1.exr -o OUT)
+cli_test(accumulated_without_progressive 64 "need --progressive" ${CLI_DIR}/good.exr -o OUT --write-accumulated ${CLI_DIR}/acc.exr)
 cli_test(denoise_word 0 "" denoise ${CLI_DIR}/good.exr -o OUT --radius 3 EXPECT_OUTPUT)
 
 add_test(NAME cli.info_json COMMAND bash -c
