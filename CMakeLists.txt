@@ -58,7 +58,7 @@ target_compile_definitions(fhd_engine PRIVATE
 target_link_libraries(fhd_engine PRIVATE OpenCL::OpenCL OpenCL::HeadersCpp Threads::Threads)
 
 # --- fhd_io: EXR files and AOV layouts; knows nothing of OpenCL ---------------------------
-add_library(fhd_io cli/exr_io.cpp cli/layouts.cpp cli/sequence.cpp)
+add_library(fhd_io cli/exr_io.cpp cli/layouts.cpp cli/metrics.cpp cli/sequence.cpp)
 target_include_directories(fhd_io PUBLIC cli)
 target_link_libraries(fhd_io PUBLIC fhd::engine OpenImageIO::OpenImageIO OpenEXR::OpenEXR Imath::Imath)
 target_compile_definitions(fhd_io PUBLIC FHD_VERSION="${PROJECT_VERSION}")

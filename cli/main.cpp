@@ -16,13 +16,14 @@
 #include "exr_io.hpp"
 #include "json.hpp"
 #include "layouts.hpp"
+#include "metrics.hpp"
 #include "sequence.hpp"
 
 namespace {
 using namespace fhd;
 
 const char* kExitCodes =
-    "Exit codes: 0 ok, 64 usage, 65 bad input data, 66 cannot open input, 69 no OpenCL device,\n"
+    "Exit codes: 0 ok, 1 --max-error exceeded, 64 usage, 65 bad input data, 66 cannot open input, 69 no OpenCL device,\n"
     "70 internal or kernel error, 73 cannot create output.\n"
     "`fhdenoise INPUT -o OUTPUT` is short for `fhdenoise denoise INPUT -o OUTPUT`.";
 
@@ -44,6 +45,8 @@ struct Options {
   std::string writeAccumulated;
   std::string writeDoublings;
   std::string frames;
+  std::string refPath;   // --ref: regression check against this reference
+  double maxError = -1;  // --max-error on relMSE; < 0 = no check
 };
 
 std::map<std::string, std::string> parseMaps(const std::vector<std::string>& maps) {
@@ -104,6 +107,68 @@ void reportNonFinite(const std::string& path, const Result& r) {
   if (neg > 0)
     std::cerr << "fhdenoise: warning: " << path << ": " << neg
               << " negative input samples were excluded from every average\n";
+}
+
+// The beauty (or `layer`) of an EXR file as RGB floats.
+AovStack loadBeauty(const std::string& path, const std::string& layer, const Options& o) {
+  Options q = o;
+  q.maps.clear();
+  if (!layer.empty()) q.maps.push_back("beauty=" + layer);
+  const io::ExrFile f = io::readExr(path);
+  const io::Binding b = io::bindRoles(f, "auto", parseMaps(q.maps), io::Guides::Primary);
+  io::Binding only = b;
+  only.roles = {{Role::Beauty, b.roles.at(Role::Beauty)}};
+  return io::buildStack(f, only);
+}
+
+io::Metrics compareFiles(const std::string& test, const std::vector<float>& x, int w, int h,
+                         const std::string& ref, const std::string& refLayer, const Options& o) {
+  const AovStack r = loadBeauty(ref, refLayer, o);
+  if (r.width != w || r.height != h)
+    throw Error(ErrorCode::BadInput, test + " is " + std::to_string(w) + "x" +
+                                         std::to_string(h) + " but the reference " + ref +
+                                         " is " + std::to_string(r.width) + "x" +
+                                         std::to_string(r.height));
+  return io::computeMetrics(x, r.at(Role::Beauty).data, w, h);
+}
+
+std::string metricsJson(const io::Metrics& m) {
+  std::ostringstream j;
+  j << "{\"ssim\": " << io::jsonNumber(m.ssim) << ", \"psnr\": " << io::jsonNumber(m.psnr)
+    << ", \"relmse\": " << io::jsonNumber(m.relmse) << ", \"smape\": " << io::jsonNumber(m.smape)
+    << ", \"nonfinite\": " << m.nonFinite << "}";
+  return j.str();
+}
+
+int runCompare(const std::string& test, const std::string& ref, const std::string& layer,
+               const std::string& refLayer, const Options& o) {
+  const AovStack x = loadBeauty(test, layer, o);
+  const io::Metrics m = compareFiles(test, x.at(Role::Beauty).data, x.width, x.height, ref,
+                                     refLayer.empty() ? layer : refLayer, o);
+  if (o.json) {
+    std::cout << "{\"test\": " << io::jsonString(test) << ", \"ref\": " << io::jsonString(ref)
+              << ", \"width\": " << x.width << ", \"height\": " << x.height
+              << ", \"metrics\": " << metricsJson(m) << "}\n";
+  } else {
+    std::printf("%s vs %s (%dx%d): SSIM %.4f  PSNR %.2f dB  relMSE %.5g  SMAPE %.5g  non-finite %lld\n",
+                test.c_str(), ref.c_str(), x.width, x.height, m.ssim, m.psnr, m.relmse, m.smape,
+                m.nonFinite);
+  }
+  return 0;
+}
+
+// --ref/--max-error: exit 1 when the result is further from the reference than allowed.
+int regressionCheck(const Options& o, const std::string& out, const Result& r) {
+  if (o.refPath.empty()) return 0;
+  const io::Metrics m = compareFiles(out, r.beauty.data, r.width, r.height, o.refPath, "", o);
+  std::printf("fhdenoise: against %s: SSIM %.4f  PSNR %.2f dB  relMSE %.5g\n", o.refPath.c_str(),
+              m.ssim, m.psnr, m.relmse);
+  if (o.maxError >= 0 && !(m.relmse <= o.maxError)) {
+    std::fprintf(stderr, "fhdenoise: %s: relMSE %.5g against %s exceeds --max-error %g\n",
+                 out.c_str(), m.relmse, o.refPath.c_str(), o.maxError);
+    return 1;
+  }
+  return 0;
 }
 
 // Writes `beauty` (and, with --write-components, the components of `r`) into a copy of the
@@ -214,7 +279,7 @@ int runProgressive(const Options& o, const std::vector<std::string>& files,
                 o.writeAccumulated.c_str(), files.size());
   }
   printStages(o, r);
-  return 0;
+  return regressionCheck(o, out, r);
 }
 
 int runDenoise(Options& o) {
@@ -223,6 +288,9 @@ int runDenoise(Options& o) {
   if (files.empty()) throw Error(ErrorCode::Usage, "no INPUT given");
   const std::string out = o.output.empty() ? defaultOutput(files[0]) : o.output;
   io::checkWritable(out);
+  if (o.maxError >= 0 && o.refPath.empty()) throw Error(ErrorCode::Usage, "--max-error needs --ref");
+  if (!o.refPath.empty() && !OIIO::Filesystem::exists(o.refPath))
+    throw Error(ErrorCode::NoInput, o.refPath + ": no such file (--ref)");
   if (o.useProgressive) return runProgressive(o, files, out);
   if (!o.writeAccumulated.empty() || !o.writeDoublings.empty())
     throw Error(ErrorCode::Usage, "--write-accumulated and --write-doublings need --progressive");
@@ -243,7 +311,7 @@ int runDenoise(Options& o) {
   std::printf("fhdenoise: wrote %s (%dx%d, %.0f ms on %s)\n", out.c_str(), r.width, r.height,
               r.totalMs, dev.name.c_str());
   printStages(o, r);
-  return 0;
+  return regressionCheck(o, out, r);
 }
 
 int runInfo(const std::string& path, Options& o) {
@@ -430,6 +498,9 @@ int main(int argc, char** argv) {
   app.add_flag("--fail-on-nonfinite", o.failOnNonFinite,
                "exit 65 instead of repairing non-finite input samples");
   app.add_flag("-v,--verbose", o.verbose, "print the device, roles and per-stage times");
+  app.add_option("--ref", o.refPath, "reference EXR: print SSIM, PSNR and relMSE of the result");
+  app.add_option("--max-error", o.maxError,
+                 "with --ref: exit 1 when relMSE exceeds this (a regression check)");
   app.add_option("--frames", o.frames, "frames of an INPUT pattern (beauty.####.exr): 1-100, 1-100x2, 3,7,10-20");
   const std::string pg = "Progressive (several 1 spp frames of one view)";
   app.add_flag("--progressive", o.useProgressive,
@@ -458,6 +529,13 @@ int main(int argc, char** argv) {
   info->add_option("file", infoPath, "EXR file")->required();
   info->add_flag("--json", o.json, "machine-readable output");
   addInputOptions(*info, o);
+  std::string cmpTest, cmpRef, cmpLayer, cmpRefLayer;
+  auto* compare = app.add_subcommand("compare", "SSIM, PSNR, relMSE and SMAPE of TEST against REF");
+  compare->add_option("test", cmpTest, "EXR under test")->required();
+  compare->add_option("ref", cmpRef, "reference EXR")->required();
+  compare->add_option("--layer", cmpLayer, "layer to compare (default: each file's beauty)");
+  compare->add_option("--ref-layer", cmpRefLayer, "layer of REF, when it differs from --layer");
+  compare->add_flag("--json", o.json, "machine-readable output");
   auto* devices = app.add_subcommand("devices", "list every OpenCL platform and device");
   devices->add_flag("--json", o.json, "machine-readable output");
   app.require_subcommand(0, 1);
@@ -473,6 +551,7 @@ int main(int argc, char** argv) {
   try {
     if (*info) return runInfo(infoPath, o);
     if (*devices) return runDevices(o.json);
+    if (*compare) return runCompare(cmpTest, cmpRef, cmpLayer, cmpRefLayer, o);
     if (o.inputs.empty()) {
       std::cerr << "fhdenoise: no INPUT given (see fhdenoise --help)\n";
       return 64;

@@ -53,13 +53,20 @@ cli_test(progressive_bad_frames 64 "--frames 1-x" ${FRAMES}/room_frame_s@.exr --
 cli_test(progressive_missing_frame 66 "room_frame_s9.exr: no such file" ${FRAMES}/room_frame_s@.exr --frames 0,9 --progressive -o OUT)
 cli_test(several_without_progressive 64 "need --progressive" ${FRAMES}/room_frame_s0.exr ${FRAMES}/room_frame_s1.exr -o OUT)
 cli_test(accumulated_without_progressive 64 "need --progressive" ${CLI_DIR}/good.exr -o OUT --write-accumulated ${CLI_DIR}/acc.exr)
+cli_test(max_error_ok 0 "" ${CMAKE_SOURCE_DIR}/data/crops/room_1spp_s0.exr -o OUT --ref ${CMAKE_SOURCE_DIR}/data/crops/room_ref1024.exr --max-error 1.0 EXPECT_OUTPUT)
+cli_test(max_error_exceeded 1 "relMSE .* exceeds --max-error 0.001" ${CMAKE_SOURCE_DIR}/data/crops/room_1spp_s0.exr -o OUT --ref ${CMAKE_SOURCE_DIR}/data/crops/room_ref1024.exr --max-error 0.001 EXPECT_OUTPUT)
+cli_test(max_error_without_ref 64 "--max-error needs --ref" ${CLI_DIR}/good.exr -o OUT --max-error 0.1)
+cli_test(compare_sizes 65 "is 96x96 but the reference .*good.exr is 24x16" compare ${CMAKE_SOURCE_DIR}/data/crops/room_1spp_s0.exr ${CLI_DIR}/good.exr)
+cli_test(compare_missing 66 "nosuch.exr: no such file" compare ${CLI_DIR}/good.exr ${CLI_DIR}/nosuch.exr)
+add_test(NAME cli.compare_matches_skimage COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/cross_check_metrics.py
+         $<TARGET_FILE:fhdenoise> ${CMAKE_SOURCE_DIR}/data)
 cli_test(denoise_word 0 "" denoise ${CLI_DIR}/good.exr -o OUT --radius 3 EXPECT_OUTPUT)
 
 add_test(NAME cli.info_json COMMAND bash -c
   "$<TARGET_FILE:fhdenoise> info --json ${CMAKE_SOURCE_DIR}/data/crops/room_1spp_s0.exr | /usr/bin/python3 -c 'import json,sys; d=json.load(sys.stdin); assert d[\"layout\"]==\"blender\", d; assert d[\"roles\"][\"diffuse_light\"]==\"ViewLayer.DiffDir + ViewLayer.DiffInd\", d; print(\"ok\")'")
 add_test(NAME cli.devices COMMAND bash -c "$<TARGET_FILE:fhdenoise> devices | grep -q '^0: '")
 add_test(NAME cli.help_lists_defaults COMMAND bash -c
-  "$<TARGET_FILE:fhdenoise> --help | grep -q -- '--radius INT=10' && $<TARGET_FILE:fhdenoise> --help | grep -q 'Exit codes: 0 ok, 64 usage'")
+  "$<TARGET_FILE:fhdenoise> --help | grep -q -- '--radius INT=10' && $<TARGET_FILE:fhdenoise> --help | grep -q 'Exit codes: 0 ok, 1 --max-error exceeded, 64 usage'")
 add_test(NAME cli.version COMMAND bash -c "$<TARGET_FILE:fhdenoise> --version | grep -q '^fhdenoise ${PROJECT_VERSION}$'")
 
 # The README's first command, on the bundled sample, as a new user runs it.
