@@ -164,9 +164,12 @@ Result Denoiser::execute(const AovStack& stack) {
   Result res;
   std::vector<std::pair<std::string, cl::Event>> events;
   try {
+    const auto b0 = std::chrono::steady_clock::now();
     cl::Program pc = rt.program("combine.cl", defs);
     cl::Program pd = rt.program("descriptor.cl", defs);
     cl::Program pf = rt.program("filter.cl", defs);
+    res.buildMs =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - b0).count();
     const std::size_t f4 = sizeof(F4);
     const std::vector<float> tol = detail::toleranceBlock(P);
     auto& B = impl_->buffers(n, np, nd, nd * H, tol.size());
@@ -276,7 +279,8 @@ Result Denoiser::execute(const AovStack& stack) {
     cl_detail::rethrow(e, "running the filter on " + rt.info().name);
   }
   res.totalMs =
-      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count() -
+      res.buildMs;
   return res;
 }
 

@@ -1,0 +1,204 @@
+#!/usr/bin/python3
+# SPDX-License-Identifier: Apache-2.0
+# Writes docs/benchmarks.md and docs/images/: every system on every suite scene at 1 spp
+# (table of SSIM, PSNR, relMSE and time), image crops side by side, and the progressive curve
+# (relMSE against accumulated spp, log-log). Run through bench/run_all.sh, which installs,
+# builds and renders what this needs.
+import argparse, datetime, json, os, platform, re, shlex, subprocess, sys, tempfile
+import numpy as np
+import OpenImageIO as oiio
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from quality import SCENES, find_ref, metrics, read_rgb, srgb
+
+VARIANTS = [  # (column, fhdenoise options, what it changes)
+    ("fhdenoise", "", "defaults"),
+    ("geometry-only", "--similarity geometry", "the classical edge-avoiding baseline"),
+    ("guides denoising", "--guides denoising", "Blender's first-non-specular-hit guides"),
+    ("colour descriptor", "--color-filter descriptor", "colour planes filtered with their own tests"),
+    ("reject k3", "--outliers reject --k-out 3", "outliers rejected at k_out 3"),
+    ("no outliers", "--outliers none", "no outlier rule"),
+    ("literal", "--descriptor literal --kappa 0", "the talk's literal interval and descriptor"),
+    ("smooth", "--weights smooth", "smooth weights exp(-(d/tau_d)^2)"),
+    ("shared", "--descriptor-source shared", "one descriptor on the beauty's luminance"),
+]
+CROPS = {"room": (300, 150, 200, 150), "room-dof": (300, 150, 200, 150),
+         "room-motion": (300, 150, 200, 150), "cornell-box": (156, 200, 200, 150),
+         "veach-mis": (220, 60, 200, 150)}
+
+def run(cmd, **kw):
+    return subprocess.run(cmd, check=True, capture_output=True, text=True, **kw).stdout
+
+def fhd(bin_, inputs, out, args):
+    text = run([bin_, *inputs, "-o", out, "--no-passthrough"] + shlex.split(args))
+    m = re.search(r"([0-9.]+) ms on", text)
+    return float(m.group(1)) if m else float("nan")
+
+def oidn(py, inputs, out):
+    if not py:
+        return float("nan")
+    text = run([py, os.path.join(os.path.dirname(__file__), "oidn.py"), inputs[0], out, *inputs[1:]])
+    return float(re.search(r"in ([0-9.]+) ms", text).group(1))
+
+def write_png(path, rows):
+    img = np.concatenate(rows, axis=1)
+    spec = oiio.ImageSpec(img.shape[1], img.shape[0], 3, oiio.UINT8)
+    o = oiio.ImageOutput.create(path)
+    o.open(path, spec)
+    o.write_image((np.clip(img, 0, 1) * 255 + 0.5).astype(np.uint8))
+    o.close()
+
+def machine(bin_):
+    cpu = next((l.split(":", 1)[1].strip() for l in open("/proc/cpuinfo") if l.startswith("model name")), "?")
+    devices = run([bin_, "devices"]).strip()
+    return cpu, os.cpu_count(), devices, run([bin_, "--version"]).strip()
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--suite", required=True)
+    ap.add_argument("--frames", help="cache of bench/render_frames.sh (SCENE/1spp_s<k>.exr)")
+    ap.add_argument("--bin", default="build/fhdenoise")
+    ap.add_argument("--oidn-python", default="", help="python of a venv with pyoidn")
+    ap.add_argument("--oidn-status", default="", help="why OIDN is missing, when it is")
+    ap.add_argument("--curve-scenes", default="room,cornell-box")
+    ap.add_argument("--max-spp", type=int, default=64)
+    ap.add_argument("--docs", default="docs")
+    a = ap.parse_args()
+    tmp = tempfile.mkdtemp(prefix="fhd-report-")
+    img_dir = os.path.join(a.docs, "images")
+    os.makedirs(img_dir, exist_ok=True)
+    systems = ["noisy"] + [v[0] for v in VARIANTS] + (["OIDN"] if a.oidn_python else [])
+    table = {}
+    for scene in SCENES:
+        d = os.path.join(a.suite, scene)
+        ref_path, spp = find_ref(d)
+        ref = read_rgb(ref_path, "ViewLayer.Combined")
+        noisy = os.path.join(d, "1spp_s0.exr")
+        res = {"noisy": dict(metrics(read_rgb(noisy, "ViewLayer.Combined"), ref), ms=float("nan")),
+               "ref_spp": spp}
+        outs = {}
+        for name, args, _ in VARIANTS:
+            out = os.path.join(tmp, f"{scene}-{len(outs)}.exr")
+            ms = fhd(a.bin, [noisy], out, args)
+            res[name] = dict(metrics(read_rgb(out, ""), ref), ms=ms)
+            outs[name] = out
+            print(f"{scene} {name}: {res[name]['ssim']:.4f}", file=sys.stderr, flush=True)
+        if a.oidn_python:
+            out = os.path.join(tmp, f"{scene}-oidn.exr")
+            ms = oidn(a.oidn_python, [noisy], out)
+            res["OIDN"] = dict(metrics(read_rgb(out, ""), ref), ms=ms)
+            outs["OIDN"] = out
+        table[scene] = res
+        x, y, w, h = CROPS[scene]
+        tiles = [read_rgb(noisy, "ViewLayer.Combined"), read_rgb(outs["fhdenoise"], "")]
+        if "OIDN" in outs:
+            tiles.append(read_rgb(outs["OIDN"], ""))
+        tiles.append(ref)
+        write_png(os.path.join(img_dir, f"crops_{scene}.png"), [srgb(t[y:y + h, x:x + w]) for t in tiles])
+
+    curves = {}
+    for scene in [s for s in a.curve_scenes.split(",") if s] if a.frames else []:
+        fdir = os.path.join(a.frames, scene)
+        count = 0
+        while count < a.max_spp and os.path.exists(os.path.join(fdir, f"1spp_s{count}.exr")):
+            count += 1
+        if count < 2:
+            continue
+        files = [os.path.join(fdir, f"1spp_s{k}.exr") for k in range(count)]
+        ref = read_rgb(find_ref(os.path.join(a.suite, scene))[0], "ViewLayer.Combined")
+        snap = os.path.join(tmp, f"curve-{scene}")
+        os.makedirs(snap)
+        subprocess.run([a.bin, *files, "-o", os.path.join(snap, "final.exr"), "--no-passthrough",
+                        "--progressive", "--write-doublings", snap], check=True, stdout=subprocess.DEVNULL)
+        rows, n = [], 1
+        while n <= count:
+            row = {"spp": n,
+                   "accumulated": metrics(read_rgb(os.path.join(snap, f"accumulated_{n}.exr"), ""), ref),
+                   "fhdenoise progressive": metrics(read_rgb(os.path.join(snap, f"progressive_{n}.exr"), ""), ref)}
+            if a.oidn_python:
+                out = os.path.join(snap, f"oidn_{n}.exr")
+                oidn(a.oidn_python, files[:n], out)
+                row["OIDN on the accumulated frames"] = metrics(read_rgb(out, ""), ref)
+            rows.append(row)
+            print(f"curve {scene} n={n}", file=sys.stderr, flush=True)
+            n *= 2
+        curves[scene] = rows
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+        fig, ax = plt.subplots(figsize=(5.5, 4))
+        for key in [k for k in rows[0] if k != "spp"]:
+            ax.loglog([r["spp"] for r in rows], [r[key]["relmse"] for r in rows], "o-", label=key)
+        ax.set_xlabel("accumulated samples per pixel")
+        ax.set_ylabel("relMSE against the reference")
+        ax.set_title(scene)
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend()
+        fig.tight_layout()
+        fig.savefig(os.path.join(img_dir, f"progressive_{scene}.png"), dpi=100)
+        plt.close(fig)
+
+    cpu, ncpu, devices, version = machine(a.bin)
+    with open(os.path.join(a.docs, "benchmarks-data.json"), "w") as f:
+        json.dump({"quality": table, "curves": curves}, f, indent=1)
+    L = []
+    L += ["# Benchmarks", "",
+          f"Written by `bench/run_all.sh` on {datetime.date.today()}; do not edit by hand.", "",
+          f"- machine: {cpu}, {ncpu} cores, {platform.system()} {platform.release()}",
+          f"- {version}; OpenCL devices:", "", "```", devices, "```", "",
+          "- metrics as [quality.md](quality.md) defines them (SSIM and PSNR on clamped sRGB, "
+          "relMSE on linear values), computed with scikit-image's SSIM",
+          f"- Intel Open Image Denoise: {a.oidn_status or 'not run'}", "",
+          "## Every system on every scene, 1 sample per pixel", "",
+          "SSIM, higher is better (relMSE below it, lower is better). Columns after `fhdenoise` "
+          "change one choice from its defaults:", ""]
+    for name, args, what in VARIANTS[1:]:
+        L.append(f"- **{name}** (`{args}`): {what}")
+    L += ["", "| scene | " + " | ".join(systems) + " |", "|---" * (len(systems) + 1) + "|"]
+    for scene, res in table.items():
+        L.append(f"| {scene} ({res['ref_spp']} spp ref) | " +
+                 " | ".join(f"{res[s]['ssim']:.3f}<br>{res[s]['relmse']:.3g}" for s in systems) + " |")
+    means = {s: (np.mean([r[s]["ssim"] for r in table.values()]),
+                 np.mean([r[s]["relmse"] for r in table.values()]),
+                 np.mean([r[s]["psnr"] for r in table.values()])) for s in systems}
+    L.append("| **mean** | " + " | ".join(f"**{means[s][0]:.3f}**<br>{means[s][1]:.3g}" for s in systems) + " |")
+    L += ["", "PSNR (dB):", "", "| scene | " + " | ".join(systems) + " |", "|---" * (len(systems) + 1) + "|"]
+    for scene, res in table.items():
+        L.append(f"| {scene} | " + " | ".join(f"{res[s]['psnr']:.2f}" for s in systems) + " |")
+    L.append("| **mean** | " + " | ".join(f"**{means[s][2]:.2f}**" for s in systems) + " |")
+    timed = [s for s in systems if s != "noisy"]
+    L += ["", "Time per frame in ms, one run each (fhdenoise: the engine pass it reports, upload "
+          "to download, kernel build excluded; OIDN: the `pyoidn.denoise` call, CPU). Speed "
+          "is measured properly, with medians, by `fhdenoise bench`; these are for scale only:", "",
+          "| scene | " + " | ".join(timed) + " |", "|---" * (len(timed) + 1) + "|"]
+    for scene, res in table.items():
+        L.append(f"| {scene} | " + " | ".join(f"{res[s]['ms']:.0f}" for s in timed) + " |")
+    L += ["", "## Crops", "", "Noisy input, fhdenoise, " + ("OIDN, " if a.oidn_python else "") +
+          "reference, left to right (sRGB, clamped).", ""]
+    for scene in table:
+        L += [f"**{scene}**", "", f"![{scene}](images/crops_{scene}.png)", ""]
+    if curves:
+        L += ["## Progressive accumulation", "",
+              "relMSE (SSIM) against the reference as one-sample frames accumulate (frames "
+              "rendered by `bench/render_frames.sh`, seeds 0..N-1): the plain running mean, "
+              "fhdenoise `--progressive` with its defaults, and OIDN on the running mean.", ""]
+        for scene, rows in curves.items():
+            keys = [k for k in rows[0] if k != "spp"]
+            L += [f"**{scene}**", "", f"![{scene}](images/progressive_{scene}.png)", "",
+                  "| spp | " + " | ".join(keys) + " |", "|---" * (len(keys) + 1) + "|"]
+            for r in rows:
+                L.append(f"| {r['spp']} | " + " | ".join(f"{r[k]['relmse']:.4f} ({r[k]['ssim']:.3f})" for k in keys) + " |")
+            L.append("")
+    if a.oidn_python:
+        L += ["## Where fhdenoise loses", ""]
+        for scene, res in table.items():
+            d = res["OIDN"]["ssim"] - res["fhdenoise"]["ssim"]
+            L.append(f"- {scene}: OIDN {res['OIDN']['ssim']:.3f} against fhdenoise "
+                     f"{res['fhdenoise']['ssim']:.3f} SSIM ({'+' if d >= 0 else ''}{d:.3f} for OIDN); "
+                     f"relMSE {res['OIDN']['relmse']:.3g} against {res['fhdenoise']['relmse']:.3g}.")
+        L.append("")
+    with open(os.path.join(a.docs, "benchmarks.md"), "w") as f:
+        f.write("\n".join(L) + "\n")
+    print(f"wrote {a.docs}/benchmarks.md", file=sys.stderr)
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,36 @@
+#!/usr/bin/env bash
+# SPDX-License-Identifier: Apache-2.0
+# Runs every quality benchmark and rewrites docs/benchmarks.md and docs/images/:
+#   bash bench/run_all.sh [SUITE_DIR]
+# Installs what it needs (Debian: the build deps, blender, python3-matplotlib; PyPI: pyoidn in
+# a virtual environment), builds fhdenoise, renders 64 one-sample frames of room and
+# cornell-box into a cache outside the repository (bench/render_frames.sh; about 5 minutes
+# the first time), then runs bench/report.py. Takes about 30 minutes on 2 cores.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+suite=${1:-${FHD_SUITE:-../shared/data/suite}}
+[ -d "$suite/room" ] || { echo "run_all: no scene suite at $suite (pass its folder)" >&2; exit 66; }
+bash scripts/install-deps.sh
+SUDO=""; [ "$(id -u)" -eq 0 ] || SUDO=sudo
+for p in blender python3-matplotlib python3-venv; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" ||
+    { $SUDO apt-get update -qq && DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq "$p"; }
+done
+cmake -S . -B build -DCMAKE_BUILD_TYPE=Release >/dev/null
+cmake --build build -j"$(nproc)" >/dev/null
+cache=${XDG_CACHE_HOME:-$HOME/.cache}/fhdenoise
+venv=$cache/venv-bench
+oidn_py="" oidn_status=""
+if [ -x "$venv/bin/python" ] || /usr/bin/python3 -m venv --system-site-packages "$venv"; then
+  if "$venv/bin/python" -c "import pyoidn" 2>/dev/null || "$venv/bin/pip" install -q pyoidn; then
+    oidn_py=$venv/bin/python
+    oidn_status="pyoidn $("$oidn_py" -c 'from importlib.metadata import version; print(version("pyoidn"))') (PyPI), CPU device, beauty + Denoising Albedo + Denoising Normal, hdr, quality high"
+  else
+    oidn_status="pyoidn could not be installed from PyPI on this machine, so OIDN is missing from every table"
+  fi
+fi
+for scene in room cornell-box; do
+  bash bench/render_frames.sh "$scene" 0 63 "$cache/frames" >/dev/null
+done
+/usr/bin/python3 bench/report.py --suite "$suite" --frames "$cache/frames" --bin build/fhdenoise \
+  --oidn-python "$oidn_py" --oidn-status "$oidn_status" --docs docs
