@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <csignal>
 #include <cctype>
 #include <cstdio>
 #include <cstring>
@@ -142,6 +143,24 @@ ExrFile readExr(const std::string& path) {
   return f;
 }
 
+namespace {
+// The temporary file being written, for removeActiveTemporary(); empty when none.
+char g_activeTemporary[4096] = {0};
+volatile std::sig_atomic_t g_hasTemporary = 0;
+
+struct ActiveTemporary {
+  explicit ActiveTemporary(const std::string& path) {
+    std::snprintf(g_activeTemporary, sizeof g_activeTemporary, "%s", path.c_str());
+    g_hasTemporary = 1;
+  }
+  ~ActiveTemporary() { g_hasTemporary = 0; }
+};
+}  // namespace
+
+void removeActiveTemporary() noexcept {
+  if (g_hasTemporary) ::unlink(g_activeTemporary);
+}
+
 std::string temporaryPathFor(const std::string& path) {
   static std::atomic<int> counter{0};
   const std::string dir = OIIO::Filesystem::parent_path(path);
@@ -244,6 +263,7 @@ void writeExr(const ExrFile& in, const WriteSpec& ws, const std::string& outPath
   }
 
   const std::string tmp = temporaryPathFor(outPath);
+  ActiveTemporary active(tmp);
   auto fail = [&](const std::string& why) {
     OIIO::Filesystem::remove(tmp);
     throw Error(ErrorCode::CannotCreate, outPath + ": cannot write (" + why + ")");

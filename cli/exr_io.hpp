@@ -58,6 +58,10 @@ struct WriteSpec {
 // temporary file in the target folder, renamed at the end. Throws Error(CannotCreate).
 void writeExr(const ExrFile& in, const WriteSpec& ws, const std::string& out);
 
+// Removes the temporary file a writeExr() in progress is writing, if any. Async-signal-safe:
+// for SIGINT/SIGTERM handlers, so that an interrupted run leaves no partial file.
+void removeActiveTemporary() noexcept;
+
 // A temporary name beside `path` that keeps its extension (OpenImageIO picks the format by it).
 std::string temporaryPathFor(const std::string& path);
 

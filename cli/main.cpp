@@ -4,6 +4,10 @@
 
 #include <CLI/CLI.hpp>
 #include <cmath>
+#include <unistd.h>
+#include <fstream>
+#include <csignal>
+#include <chrono>
 #include <cstdio>
 #include <fhd/denoiser.hpp>
 #include <fhd/device.hpp>
@@ -24,7 +28,7 @@ using namespace fhd;
 
 const char* kExitCodes =
     "Exit codes: 0 ok, 1 --max-error exceeded, 64 usage, 65 bad input data, 66 cannot open input, 69 no OpenCL device,\n"
-    "70 internal or kernel error, 73 cannot create output.\n"
+    "70 internal or kernel error, 73 cannot create output, 130/143 interrupted (SIGINT/SIGTERM).\n"
     "`fhdenoise INPUT -o OUTPUT` is short for `fhdenoise denoise INPUT -o OUTPUT`.";
 
 struct Options {
@@ -45,6 +49,9 @@ struct Options {
   std::string writeAccumulated;
   std::string writeDoublings;
   std::string frames;
+  std::string jsonReport;  // --json FILE or - for a frame sequence
+  bool skipExisting = false;
+  bool continueOnError = false;
   std::string refPath;   // --ref: regression check against this reference
   double maxError = -1;  // --max-error on relMSE; < 0 = no check
 };
@@ -282,15 +289,146 @@ int runProgressive(const Options& o, const std::vector<std::string>& files,
   return regressionCheck(o, out, r);
 }
 
+// SIGINT/SIGTERM: remove the temporary file being written, exit 128 + signal.
+extern "C" void onSignal(int sig) {
+  io::removeActiveTemporary();
+  std::_Exit(128 + sig);
+}
+
+std::string rolesJson(const io::Binding& b) {
+  std::string j = "{";
+  for (const auto& [role, src] : b.roles)
+    j += (j.size() > 1 ? ", " : "") + io::jsonString(roleName(role)) + ": " +
+         io::jsonString(src.describe());
+  return j + "}";
+}
+
+double msSince(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+}
+
+// A frame sequence: one device and one set of built kernels for every frame.
+int runBatch(const Options& o, const std::vector<io::Frame>& frames) {
+  const std::vector<std::string> outs = io::outputsFor(o.output, frames);
+  io::checkWritable(outs[0]);
+  const DeviceInfo dev = selectDevice(o.device);
+  Denoiser dn(dev);
+  bool committed = false;
+  std::string lastParams;
+  const bool jsonToStdout = o.jsonReport == "-";
+  FILE* lines = jsonToStdout ? stderr : stdout;
+  const bool bar = !jsonToStdout && ::isatty(1);
+  std::ostringstream js;
+  js << "{\"version\": " << io::jsonString(version()) << ", \"device\": "
+     << io::jsonString(dev.name) << ", \"frames\": [";
+  std::vector<int> failed;
+  int firstCode = 0;
+  for (std::size_t i = 0; i < frames.size(); ++i) {
+    const io::Frame& f = frames[i];
+    const std::string& out = outs[i];
+    const auto t0 = std::chrono::steady_clock::now();
+    std::string status = "ok", error, roles = "{}", params;
+    long long nonFinite = 0;
+    std::map<std::string, double> stages;
+    if (o.skipExisting && OIIO::Filesystem::exists(out)) {
+      status = "skipped";
+    } else {
+      try {
+        Loaded l = load(f.path, o);
+        stages["read"] = msSince(t0);
+        roles = rolesJson(l.binding);
+        const Params p = effectiveParams(o, l.binding);
+        params = p.describe();
+        if (!committed || params != lastParams) {
+          dn.setParams(p);
+          dn.commit();
+          committed = true, lastParams = params;
+        }
+        if (o.verbose && i == 0) printVerboseSetup(o, dev, l);
+        const Result r = dn.execute(l.stack);
+        nonFinite = r.nonFiniteTotal();
+        checkNonFinite(o, f.path, r);
+        for (const auto& kv : r.stageMs) stages[kv.first] = kv.second;
+        stages["engine"] = r.totalMs;
+        stages["build"] = r.buildMs;
+        const auto tw = std::chrono::steady_clock::now();
+        writeOutput(l, o, r.beauty, &r, params, dev, out);
+        stages["write"] = msSince(tw);
+      } catch (const Error& e) {
+        status = "failed";
+        error = e.what();
+        if (!firstCode) firstCode = int(e.code());
+        failed.push_back(f.number);
+        std::fprintf(stderr, "fhdenoise: frame %d: %s\n", f.number, e.what());
+      }
+    }
+    const double ms = msSince(t0);
+    if (bar) std::printf("\r\033[K");
+    if (status == "ok")
+      std::fprintf(lines, "frame %d: ok %.0f ms\n", f.number, ms);
+    else
+      std::fprintf(lines, "frame %d: %s\n", f.number, status.c_str());
+    if (bar) {
+      const int w = 30, done = int(w * (i + 1) / frames.size());
+      std::printf("[%s%s] %zu/%zu", std::string(done, '#').c_str(),
+                  std::string(w - done, '.').c_str(), i + 1, frames.size());
+    }
+    std::fflush(lines);
+    js << (i ? ", " : "") << "{\"frame\": " << f.number << ", \"input\": " << io::jsonString(f.path)
+       << ", \"output\": " << io::jsonString(out) << ", \"status\": " << io::jsonString(status);
+    if (!error.empty()) js << ", \"error\": " << io::jsonString(error);
+    js << ", \"roles\": " << roles << ", \"params\": " << io::jsonString(params)
+       << ", \"nonfinite_samples\": " << nonFinite << ", \"ms\": " << io::jsonNumber(ms)
+       << ", \"stages_ms\": {";
+    bool first = true;
+    for (const auto& [k, v] : stages) {
+      js << (first ? "" : ", ") << io::jsonString(k) << ": " << io::jsonNumber(v);
+      first = false;
+    }
+    js << "}}";
+    if (status == "failed" && !o.continueOnError) break;
+  }
+  if (bar) std::printf("\r\033[K");
+  js << "], \"failed\": [";
+  for (std::size_t i = 0; i < failed.size(); ++i) js << (i ? ", " : "") << failed[i];
+  js << "]}\n";
+  if (!o.jsonReport.empty()) {
+    if (jsonToStdout) {
+      std::cout << js.str();
+    } else {
+      std::ofstream(o.jsonReport) << js.str();
+    }
+  }
+  if (!failed.empty()) {
+    std::string list;
+    for (int n : failed) list += (list.empty() ? "" : " ") + std::to_string(n);
+    std::fprintf(stderr, "fhdenoise: %zu frame(s) failed: %s\n", failed.size(), list.c_str());
+    return firstCode;
+  }
+  return 0;
+}
+
 int runDenoise(Options& o) {
   validateParams(o.params);
-  const std::vector<std::string> files = io::expandFrames(o.inputs, o.frames);
-  if (files.empty()) throw Error(ErrorCode::Usage, "no INPUT given");
-  const std::string out = o.output.empty() ? defaultOutput(files[0]) : o.output;
-  io::checkWritable(out);
+  std::signal(SIGINT, onSignal);
+  std::signal(SIGTERM, onSignal);
+  const std::vector<io::Frame> frames = io::expandFrames(o.inputs, o.frames);
+  if (frames.empty()) throw Error(ErrorCode::Usage, "no INPUT given");
+  std::vector<std::string> files;
+  for (const auto& f : frames) files.push_back(f.path);
   if (o.maxError >= 0 && o.refPath.empty()) throw Error(ErrorCode::Usage, "--max-error needs --ref");
   if (!o.refPath.empty() && !OIIO::Filesystem::exists(o.refPath))
     throw Error(ErrorCode::NoInput, o.refPath + ": no such file (--ref)");
+  const bool sequence = !o.useProgressive && (io::isFramePattern(o.output) ||
+                                              (frames.size() > 1 && frames[0].number >= 0));
+  if (sequence) {
+    if (!o.refPath.empty()) throw Error(ErrorCode::Usage, "--ref takes one INPUT, not a sequence");
+    return runBatch(o, frames);
+  }
+  if (!o.jsonReport.empty() || o.skipExisting || o.continueOnError)
+    throw Error(ErrorCode::Usage, "--json, --skip-existing and --continue-on-error are for frame sequences");
+  const std::string out = o.output.empty() ? defaultOutput(files[0]) : o.output;
+  io::checkWritable(out);
   if (o.useProgressive) return runProgressive(o, files, out);
   if (!o.writeAccumulated.empty() || !o.writeDoublings.empty())
     throw Error(ErrorCode::Usage, "--write-accumulated and --write-doublings need --progressive");
@@ -501,6 +639,13 @@ int main(int argc, char** argv) {
   app.add_option("--ref", o.refPath, "reference EXR: print SSIM, PSNR and relMSE of the result");
   app.add_option("--max-error", o.maxError,
                  "with --ref: exit 1 when relMSE exceeds this (a regression check)");
+  const std::string sg = "Frame sequences (INPUT and -o as patterns: in.####.exr -o out.####.exr)";
+  app.add_flag("--skip-existing", o.skipExisting, "skip frames whose output exists (resume)")->group(sg);
+  app.add_flag("--continue-on-error", o.continueOnError,
+               "go on past a failed frame; exit non-zero at the end, listing the failed frames")
+      ->group(sg);
+  app.add_option("--json", o.jsonReport, "write a JSON report of every frame to FILE (- for stdout)")
+      ->group(sg);
   app.add_option("--frames", o.frames, "frames of an INPUT pattern (beauty.####.exr): 1-100, 1-100x2, 3,7,10-20");
   const std::string pg = "Progressive (several 1 spp frames of one view)";
   app.add_flag("--progressive", o.useProgressive,

@@ -15,16 +15,36 @@ bool isFramePattern(const std::string& path) {
          std::regex_search(path, printf_style);
 }
 
-std::vector<std::string> expandFrames(const std::vector<std::string>& inputs,
-                                      const std::string& frames) {
-  std::vector<std::string> out;
+// oiiotool reads '#' as four digits and '@' as one; a run like '####' is read the way
+// compositors write it, one digit per character (beauty.####.exr is beauty.1001.exr).
+static std::string normalizeHashes(const std::string& p) {
+  std::string out;
+  for (std::size_t i = 0; i < p.size();) {
+    std::size_t j = i;
+    while (j < p.size() && p[j] == '#') ++j;
+    if (j - i >= 2) {
+      out.append(j - i, '@');
+      i = j;
+    } else {
+      out += p[i++];
+    }
+  }
+  return out;
+}
+
+static bool parsePattern(const std::string& in, std::string& pattern, std::string& spec) {
+  return OIIO::Filesystem::parse_pattern(normalizeHashes(in).c_str(), 0, pattern, spec);
+}
+
+std::vector<Frame> expandFrames(const std::vector<std::string>& inputs, const std::string& frames) {
+  std::vector<Frame> out;
   for (const std::string& in : inputs) {
     if (!isFramePattern(in)) {
-      out.push_back(in);
+      out.push_back({in, -1});
       continue;
     }
     std::string pattern, spec;
-    if (!OIIO::Filesystem::parse_pattern(in.c_str(), 0, pattern, spec))
+    if (!parsePattern(in, pattern, spec))
       throw Error(ErrorCode::Usage, in + ": not a frame pattern OpenImageIO understands");
     if (!frames.empty()) spec = frames;
     std::vector<int> numbers;
@@ -37,9 +57,26 @@ std::vector<std::string> expandFrames(const std::vector<std::string>& inputs,
       OIIO::Filesystem::scan_for_matching_filenames(pattern, numbers, files);
       if (files.empty()) throw Error(ErrorCode::NoInput, in + ": no file matches the pattern");
     }
-    out.insert(out.end(), files.begin(), files.end());
+    for (std::size_t i = 0; i < files.size(); ++i) out.push_back({files[i], numbers[i]});
   }
   return out;
+}
+
+std::vector<std::string> outputsFor(const std::string& outPattern, const std::vector<Frame>& frames) {
+  std::string pattern, spec;
+  if (!isFramePattern(outPattern) ||
+      !parsePattern(outPattern, pattern, spec))
+    throw Error(ErrorCode::Usage, "-o " + outPattern +
+                                      ": several frames need an output pattern such as out.####.exr");
+  std::vector<int> numbers;
+  for (const Frame& f : frames) {
+    if (f.number < 0)
+      throw Error(ErrorCode::Usage, f.path + ": a frame sequence takes an input pattern, not a list");
+    numbers.push_back(f.number);
+  }
+  std::vector<std::string> outs;
+  OIIO::Filesystem::enumerate_file_sequence(pattern, numbers, outs);
+  return outs;
 }
 
 }  // namespace fhd::io

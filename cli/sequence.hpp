@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: Apache-2.0
-// Frame patterns as oiiotool writes them (beauty.####.exr, beauty.@.exr, beauty.%04d.exr),
-// expanded with OpenImageIO's Filesystem sequence utilities.
+// Frame patterns: beauty.#.exr (oiiotool: four digits), beauty.####.exr (one digit per '#'),
+// beauty.@@@@.exr, beauty.%04d.exr; expanded with OpenImageIO's Filesystem sequence utilities.
 #pragma once
 #include <string>
 #include <vector>
@@ -9,10 +9,17 @@ namespace fhd::io {
 
 bool isFramePattern(const std::string& path);
 
+struct Frame {
+  std::string path;
+  int number = -1;  // the frame number, -1 for a file named outright
+};
+
 // Expands each pattern (others pass through): the frames of `frames` ("1-100", "1-100x2",
 // "3,7,10-20") when given, else the frames found on disk. Throws Error(Usage) for a bad
 // frame list, Error(NoInput) for a pattern that matches no file.
-std::vector<std::string> expandFrames(const std::vector<std::string>& inputs,
-                                      const std::string& frames);
+std::vector<Frame> expandFrames(const std::vector<std::string>& inputs, const std::string& frames);
+
+// The output file of each frame: `pattern` with the frames' numbers. Throws Error(Usage).
+std::vector<std::string> outputsFor(const std::string& pattern, const std::vector<Frame>& frames);
 
 }  // namespace fhd::io
