@@ -72,3 +72,18 @@ add_test(NAME cli.version COMMAND bash -c "$<TARGET_FILE:fhdenoise> --version | 
 # The README's first command, on the bundled sample, as a new user runs it.
 add_test(NAME readme.first_command COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/readme_first_command.sh
          ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR})
+
+# Frame sequences and the farm.
+cli_test(sequence_needs_pattern 64 "several frames need an output pattern" "${FRAMES}/room_frame_s@.exr" --frames 0-2 -o ${CLI_DIR}/plain.exr)
+add_test(NAME cli.sequence_report COMMAND bash -c
+  "d=$(mktemp -d) && for k in 1 2 3; do cp ${FRAMES}/room_frame_s$k.exr $d/in.100$k.exr; done && echo bad > $d/in.1002.exr && \
+   ! $<TARGET_FILE:fhdenoise> $d/in.####.exr -o $d/out.####.exr --frames 1001-1003 --continue-on-error --json $d/r.json > $d/stdout 2> $d/stderr && \
+   grep -qx 'frame 1001: ok [0-9]* ms' $d/stdout && grep -qx 'frame 1002: failed' $d/stdout && grep -qx 'frame 1003: ok [0-9]* ms' $d/stdout && \
+   grep -q '1 frame(s) failed: 1002' $d/stderr && \
+   /usr/bin/python3 -c \"import json; r=json.load(open('$d/r.json')); assert r['failed']==[1002]; assert [f['status'] for f in r['frames']]==['ok','failed','ok']; assert 'filter' in r['frames'][0]['stages_ms']; assert r['frames'][0]['roles']['beauty']=='ViewLayer.Combined'\" && \
+   test ! -e $d/out.1002.exr && $<TARGET_FILE:fhdenoise> $d/in.####.exr -o $d/out.####.exr --frames 1001 --skip-existing | grep -qx 'frame 1001: skipped' && \
+   ! $<TARGET_FILE:fhdenoise> $d/in.####.exr -o $d/out.####.exr --frames 1001-1003 > $d/stop 2>/dev/null && ! grep -q 'frame 1003' $d/stop")
+add_test(NAME cli.interrupt COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/interrupt.sh ${CMAKE_SOURCE_DIR} $<TARGET_FILE:fhdenoise>)
+add_test(NAME farm.openjd COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/farm/openjd_test.sh
+         ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR} $<TARGET_FILE:fhdenoise>)
+set_tests_properties(farm.openjd PROPERTIES TIMEOUT 900)
