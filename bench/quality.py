@@ -4,7 +4,7 @@
 # beauty against the reference with the metrics of docs/benchmarks.md, prints a Markdown
 # table and writes a JSON file. Debian's python3-skimage and python3-openimageio only.
 #
-#   bench/quality.py --suite ../shared/data/suite --bin build/fhdenoise \
+#   bench/quality.py --suite data/suite --bin build/fhdenoise \
 #       --variant default= --variant geometry="--similarity geometry" --json out.json
 import argparse, json, os, shlex, subprocess, sys, tempfile, time
 import numpy as np

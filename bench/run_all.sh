@@ -8,7 +8,7 @@
 # the first time), then runs bench/report.py. Takes about 30 minutes on 2 cores.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-suite=${1:-${FHD_SUITE:-../shared/data/suite}}
+suite=${1:-${FHD_SUITE:-data/suite}}
 [ -d "$suite/room" ] || { echo "run_all: no scene suite at $suite (pass its folder)" >&2; exit 66; }
 bash scripts/install-deps.sh
 SUDO=""; [ "$(id -u)" -eq 0 ] || SUDO=sudo

@@ -9,5 +9,5 @@ out=${FHD_DEMO_OUT:-out/room_denoised.exr}
 cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=Release >/dev/null
 cmake --build "$build" -j"$(nproc)" >/dev/null
 mkdir -p "$(dirname "$out")"
-"$build/fhdenoise" data/sample/room_1spp.exr -o "$out"
-echo "Result: $out (the noisy input is data/sample/room_1spp.exr)"
+"$build/fhdenoise" data/suite/room/1spp_s0.exr -o "$out"
+echo "Result: $out (the noisy input is data/suite/room/1spp_s0.exr)"

@@ -6,7 +6,7 @@ set -u
 src=$1 bin=$2
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
-for k in 1 2 3 4 5 6 7 8; do ln -s "$src/data/sample/room_1spp.exr" "$work/in.$k.exr"; done
+for k in 1 2 3 4 5 6 7 8; do ln -s "$src/data/suite/room/1spp_s0.exr" "$work/in.$k.exr"; done
 for sig in TERM INT; do
   rm -f "$work"/out.*
   "$bin" "$work/in.@.exr" -o "$work/out.@.exr" --frames 1-8 >/dev/null 2>&1 &
