@@ -231,8 +231,9 @@ void fillResult(Result& r, const Prepared& prep, const std::vector<F4>& filtered
 }
 
 std::vector<float> toleranceBlock(const Params& p) {
+  // The outlier bound loosens as the others tighten: the clamp's bias must fade too.
   const float s = p.scheduleScale, g = p.scheduleGeometry ? s : 1.0f;
-  return {p.tauD * s, p.tauN * g, p.tauX * g, p.kOut, p.kappa, p.epsRel, p.epsAbs};
+  return {p.tauD * s, p.tauN * g, p.tauX * g, p.kOut / s, p.kappa, p.epsRel, p.epsAbs};
 }
 
 std::string kernelDefines(const Params& p, const Prepared& prep) {
