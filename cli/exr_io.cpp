@@ -8,8 +8,8 @@
 
 #include <algorithm>
 #include <atomic>
-#include <csignal>
 #include <cctype>
+#include <csignal>
 #include <cstdio>
 #include <cstring>
 #include <fhd/error.hpp>

@@ -46,7 +46,8 @@ std::vector<double> blur(const std::vector<double>& a, int w, int h) {
 double ssimChannel(const std::vector<double>& X, const std::vector<double>& Y, int w, int h) {
   const double C1 = 0.01 * 0.01, C2 = 0.03 * 0.03;
   std::vector<double> xx(X.size()), yy(X.size()), xy(X.size());
-  for (std::size_t i = 0; i < X.size(); ++i) xx[i] = X[i] * X[i], yy[i] = Y[i] * Y[i], xy[i] = X[i] * Y[i];
+  for (std::size_t i = 0; i < X.size(); ++i)
+    xx[i] = X[i] * X[i], yy[i] = Y[i] * Y[i], xy[i] = X[i] * Y[i];
   const auto ux = blur(X, w, h), uy = blur(Y, w, h);
   const auto uxx = blur(xx, w, h), uyy = blur(yy, w, h), uxy = blur(xy, w, h);
   const int pad = 5;
@@ -66,8 +67,7 @@ double ssimChannel(const std::vector<double>& X, const std::vector<double>& Y, i
 
 }  // namespace
 
-Metrics computeMetrics(const std::vector<float>& xin, const std::vector<float>& r, int w,
-                       int h) {
+Metrics computeMetrics(const std::vector<float>& xin, const std::vector<float>& r, int w, int h) {
   Metrics m;
   const std::size_t n = std::size_t(w) * h;
   std::vector<double> x(n * 3);

@@ -2,9 +2,9 @@
 // Frame pattern expansion through OIIO::Filesystem.
 #include "sequence.hpp"
 
-#include <fhd/error.hpp>
-
 #include <OpenImageIO/filesystem.h>
+
+#include <fhd/error.hpp>
 #include <regex>
 
 namespace fhd::io {
@@ -51,7 +51,8 @@ std::vector<Frame> expandFrames(const std::vector<std::string>& inputs, const st
     std::vector<std::string> files;
     if (!spec.empty()) {
       if (!OIIO::Filesystem::enumerate_sequence(spec, numbers) || numbers.empty())
-        throw Error(ErrorCode::Usage, "--frames " + spec + ": expected a list like 1-100, 1-100x2 or 3,7,10-20");
+        throw Error(ErrorCode::Usage,
+                    "--frames " + spec + ": expected a list like 1-100, 1-100x2 or 3,7,10-20");
       OIIO::Filesystem::enumerate_file_sequence(pattern, numbers, files);
     } else {
       OIIO::Filesystem::scan_for_matching_filenames(pattern, numbers, files);
@@ -62,16 +63,18 @@ std::vector<Frame> expandFrames(const std::vector<std::string>& inputs, const st
   return out;
 }
 
-std::vector<std::string> outputsFor(const std::string& outPattern, const std::vector<Frame>& frames) {
+std::vector<std::string> outputsFor(const std::string& outPattern,
+                                    const std::vector<Frame>& frames) {
   std::string pattern, spec;
-  if (!isFramePattern(outPattern) ||
-      !parsePattern(outPattern, pattern, spec))
-    throw Error(ErrorCode::Usage, "-o " + outPattern +
-                                      ": several frames need an output pattern such as out.####.exr");
+  if (!isFramePattern(outPattern) || !parsePattern(outPattern, pattern, spec))
+    throw Error(
+        ErrorCode::Usage,
+        "-o " + outPattern + ": several frames need an output pattern such as out.####.exr");
   std::vector<int> numbers;
   for (const Frame& f : frames) {
     if (f.number < 0)
-      throw Error(ErrorCode::Usage, f.path + ": a frame sequence takes an input pattern, not a list");
+      throw Error(ErrorCode::Usage,
+                  f.path + ": a frame sequence takes an input pattern, not a list");
     numbers.push_back(f.number);
   }
   std::vector<std::string> outs;

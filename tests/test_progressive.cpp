@@ -1,11 +1,10 @@
 // SPDX-License-Identifier: Apache-2.0
 // Progressive mode on eight real one-sample frames of the room crop: the error against the
 // 1024 spp reference falls at each doubling of n and stays below the plain running mean's.
-#include <fhd/error.hpp>
-#include <fhd/progressive.hpp>
-
 #include <catch2/catch.hpp>
 #include <cmath>
+#include <fhd/error.hpp>
+#include <fhd/progressive.hpp>
 
 #include "helpers.hpp"
 #include "layouts.hpp"
@@ -22,7 +21,8 @@ AovStack load(const std::string& path) {
 // relMSE on linear values, as docs/quality.md defines it.
 double relMSE(const std::vector<float>& x, const std::vector<float>& r) {
   double s = 0;
-  for (std::size_t i = 0; i < x.size(); ++i) s += (x[i] - r[i]) * (x[i] - r[i]) / (r[i] * r[i] + 0.01);
+  for (std::size_t i = 0; i < x.size(); ++i)
+    s += (x[i] - r[i]) * (x[i] - r[i]) / (r[i] * r[i] + 0.01);
   return s / double(x.size());
 }
 }  // namespace
@@ -65,8 +65,8 @@ TEST_CASE("Progressive: the schedule tightens as n^-alpha and switches filtering
   pp.alpha = 0.5f;
   Progressive prog(dn, pp);
   CHECK(prog.scale(4) == Approx(0.5f));
-  CHECK(prog.filters(24));       // 0.1 / sqrt(24) = 0.0204
-  CHECK_FALSE(prog.filters(26)); // 0.1 / sqrt(26) = 0.0196 < 0.02
+  CHECK(prog.filters(24));        // 0.1 / sqrt(24) = 0.0204
+  CHECK_FALSE(prog.filters(26));  // 0.1 / sqrt(26) = 0.0196 < 0.02
   // Once off, a frame passes through unchanged: the estimator is the plain mean.
   const AovStack f = load(dataDir() + "/frames/room_frame_s0.exr");
   for (int n = 0; n < 26; ++n) prog.add(f);
@@ -75,8 +75,7 @@ TEST_CASE("Progressive: the schedule tightens as n^-alpha and switches filtering
   for (std::size_t i = 0; i < acc.size(); ++i) REQUIRE(acc[i] == Approx(b[i]).epsilon(1e-5));
 }
 
-TEST_CASE("Progressive: frames of another size or with fewer planes are refused",
-          "[progressive]") {
+TEST_CASE("Progressive: frames of another size or with fewer planes are refused", "[progressive]") {
   Denoiser dn(testDevice());
   dn.setParams(Params{});
   dn.commit();

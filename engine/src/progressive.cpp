@@ -1,9 +1,8 @@
 // SPDX-License-Identifier: Apache-2.0
 // Progressive accumulation with the tolerance schedule tau(n) = tau(1) n^-alpha.
+#include <cmath>
 #include <fhd/error.hpp>
 #include <fhd/progressive.hpp>
-
-#include <cmath>
 
 namespace fhd {
 
@@ -61,11 +60,10 @@ void Progressive::add(const AovStack& frame) {
     }
   } else {
     if (frame.width != first_.width || frame.height != first_.height)
-      throw Error(ErrorCode::BadInput, "frame " + std::to_string(n_ + 1) + " is " +
-                                           std::to_string(frame.width) + "x" +
-                                           std::to_string(frame.height) + ", frame 1 is " +
-                                           std::to_string(first_.width) + "x" +
-                                           std::to_string(first_.height));
+      throw Error(ErrorCode::BadInput,
+                  "frame " + std::to_string(n_ + 1) + " is " + std::to_string(frame.width) + "x" +
+                      std::to_string(frame.height) + ", frame 1 is " +
+                      std::to_string(first_.width) + "x" + std::to_string(first_.height));
     for (const auto& kv : first_.planes)
       if (!frame.has(kv.first))
         throw Error(ErrorCode::BadInput, "frame " + std::to_string(n_ + 1) + " has no " +

@@ -91,11 +91,11 @@ struct Result {
   Plane residual;                         // beauty - sum of components, added unfiltered
   std::map<Role, InputStats> inputStats;  // per input role
   std::map<std::string, double> stageMs;  // device time per stage (profiling events)
-  double totalMs = 0.0;  // whole engine pass, host wall clock, kernel builds excluded
-  double buildMs = 0.0;  // kernel builds (or program-cache look-ups) during this call
-  float pixelAngle = 0.0f;                // radians per pixel used by the vertex test
-  std::string vertexSource;               // "position", "depth" or "none"
-  bool filtered = true;                   // false once the schedule switched filtering off
+  double totalMs = 0.0;      // whole engine pass, host wall clock, kernel builds excluded
+  double buildMs = 0.0;      // kernel builds (or program-cache look-ups) during this call
+  float pixelAngle = 0.0f;   // radians per pixel used by the vertex test
+  std::string vertexSource;  // "position", "depth" or "none"
+  bool filtered = true;      // false once the schedule switched filtering off
   long long nonFiniteTotal() const;
 };
 

@@ -14,8 +14,8 @@ template <>
 const std::vector<std::pair<std::string, ProgressiveMode>>& enumNames();
 
 struct ProgressiveParams {
-  float alpha = 0.5f;     // tau(n) = tau(1) * n^-alpha
-  float stopTauD = 0.02f; // filtering switches off once tau_d(n) falls below this
+  float alpha = 0.5f;      // tau(n) = tau(1) * n^-alpha
+  float stopTauD = 0.02f;  // filtering switches off once tau_d(n) falls below this
   ProgressiveMode mode = ProgressiveMode::Frames;
 };
 
@@ -48,10 +48,10 @@ class Progressive {
   Params base_;
   ProgressiveParams pp_;
   int n_ = 0;
-  AovStack first_;                                // frame 1's shape and roles
-  std::map<Role, std::vector<double>> sum_;       // per role, sums of usable samples
-  std::map<Role, std::vector<int>> count_;        // per role and pixel, usable samples
-  Result filteredSum_;                            // Frames mode: sums of the filtered frames
+  AovStack first_;                           // frame 1's shape and roles
+  std::map<Role, std::vector<double>> sum_;  // per role, sums of usable samples
+  std::map<Role, std::vector<int>> count_;   // per role and pixel, usable samples
+  Result filteredSum_;                       // Frames mode: sums of the filtered frames
 };
 
 }  // namespace fhd

@@ -1,0 +1,67 @@
+// SPDX-License-Identifier: Apache-2.0
+// The command line's shared pieces: the options struct CLI11 fills, loading a file into an
+// AOV stack with its roles, and the commands main() dispatches to.
+#pragma once
+#include <fhd/denoiser.hpp>
+#include <fhd/progressive.hpp>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "exr_io.hpp"
+#include "layouts.hpp"
+#include "metrics.hpp"
+
+namespace fhd::cli {
+
+struct Options {
+  std::vector<std::string> inputs;
+  std::string output;
+  std::string device;
+  std::string layout = "auto";
+  std::vector<std::string> maps;
+  std::string guides = "primary";
+  bool passthrough = true;
+  bool writeComponents = false;
+  bool failOnNonFinite = false;
+  bool verbose = false;
+  bool json = false;
+  Params params;
+  bool useProgressive = false;
+  ProgressiveParams progressive;
+  std::string writeAccumulated;
+  std::string writeDoublings;
+  std::string frames;
+  std::string jsonReport;  // --json FILE or - for a frame sequence
+  bool skipExisting = false;
+  bool continueOnError = false;
+  std::string refPath;   // --ref: regression check against this reference
+  double maxError = -1;  // --max-error on relMSE; < 0 = no check
+};
+
+struct Loaded {
+  io::ExrFile file;
+  io::Binding binding;
+  AovStack stack;
+};
+
+// "role=layer" pairs of --map. Throws Error(Usage).
+std::map<std::string, std::string> parseMaps(const std::vector<std::string>& maps);
+// Reads an EXR and finds its roles with the options' layout, maps and guides.
+Loaded load(const std::string& path, const Options& o);
+// The parameters for this file: the options', with the vertex test adapted to its guides.
+Params effectiveParams(const Options& o, const io::Binding& b);
+// The beauty (or `layer`) of an EXR file as RGB floats.
+AovStack loadBeauty(const std::string& path, const std::string& layer, const Options& o);
+// Metrics of x (width*height RGB) against the beauty (or refLayer) of `ref`.
+io::Metrics compareFiles(const std::string& test, const std::vector<float>& x, int w, int h,
+                         const std::string& ref, const std::string& refLayer, const Options& o);
+std::string metricsJson(const io::Metrics& m);
+
+int runDenoise(Options& o);  // one file, a frame sequence, or --progressive
+int runInfo(const std::string& path, Options& o);
+int runDevices(bool json);
+int runCompare(const std::string& test, const std::string& ref, const std::string& layer,
+               const std::string& refLayer, const Options& o);
+
+}  // namespace fhd::cli
