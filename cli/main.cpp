@@ -133,8 +133,8 @@ int main(int argc, char** argv) {
   app.add_option("--stop-tau-d", o.progressive.stopTauD,
                  "filtering switches off once tau_d(n) falls below this")
       ->group(pg);
-  app.add_flag("!--schedule-tau-d-only", o.params.scheduleGeometry,
-               "tighten only tau_d with n, keep tau_n and tau_x")
+  app.add_flag("--schedule-geometry", o.progressive.scheduleGeometry,
+               "also tighten tau_n and tau_x with n (default: tau_d alone)")
       ->group(pg);
   app.add_option(
          "--write-doublings", o.writeDoublings,

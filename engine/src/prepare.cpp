@@ -231,9 +231,10 @@ void fillResult(Result& r, const Prepared& prep, const std::vector<F4>& filtered
 }
 
 std::vector<float> toleranceBlock(const Params& p) {
-  // The outlier bound loosens as the others tighten: the clamp's bias must fade too.
+  // k_out stays fixed: loosening it with n let fireflies back in and raised relMSE on room
+  // at every n from 4 to 64 (docs/quality.md).
   const float s = p.scheduleScale, g = p.scheduleGeometry ? s : 1.0f;
-  return {p.tauD * s, p.tauN * g, p.tauX * g, p.kOut / s, p.kappa, p.epsRel, p.epsAbs};
+  return {p.tauD * s, p.tauN * g, p.tauX * g, p.kOut, p.kappa, p.epsRel, p.epsAbs};
 }
 
 std::string kernelDefines(const Params& p, const Prepared& prep) {

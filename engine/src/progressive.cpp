@@ -33,6 +33,7 @@ bool Progressive::filters(int n) const { return base_.tauD * scale(n) >= pp_.sto
 Result Progressive::filterWith(const AovStack& stack, int n) {
   Params p = base_;
   p.scheduleScale = scale(n);
+  p.scheduleGeometry = pp_.scheduleGeometry;
   if (!filters(n)) p.radius = 0;  // the identity: the estimator is the plain mean from here
   dn_.setParams(p);
   dn_.commit();

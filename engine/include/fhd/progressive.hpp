@@ -17,6 +17,7 @@ struct ProgressiveParams {
   float alpha = 0.5f;      // tau(n) = tau(1) * n^-alpha
   float stopTauD = 0.02f;  // filtering switches off once tau_d(n) falls below this
   ProgressiveMode mode = ProgressiveMode::Frames;
+  bool scheduleGeometry = false;  // also tighten tau_n and tau_x (off: tau_d alone)
 };
 
 class Progressive {

@@ -224,7 +224,7 @@ std::vector<F4> filter(const detail::Prepared& prep, const Params& P,
                 else if (d2 > tauD2)
                   continue;
                 if (P.outliers != Outliers::None) {
-                  const float bound = ip.hi + (P.kOut / s) * (ip.hi - ip.lo);
+                  const float bound = ip.hi + P.kOut * (ip.hi - ip.lo);
                   const float lq = shared ? iq.centre : luminance(v);
                   if (lq > bound) {
                     if (P.outliers == Outliers::Reject) continue;
