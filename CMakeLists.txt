@@ -63,7 +63,8 @@ target_include_directories(fhd_io PUBLIC cli)
 target_link_libraries(fhd_io PUBLIC fhd::engine OpenImageIO::OpenImageIO OpenEXR::OpenEXR Imath::Imath)
 target_compile_definitions(fhd_io PUBLIC FHD_VERSION="${PROJECT_VERSION}")
 
-add_executable(fhdenoise cli/main.cpp cli/app_common.cpp cli/cmd_denoise.cpp cli/cmd_inspect.cpp)
+add_executable(fhdenoise cli/main.cpp cli/app_common.cpp cli/cmd_bench.cpp cli/cmd_denoise.cpp
+                         cli/cmd_inspect.cpp)
 target_link_libraries(fhdenoise PRIVATE fhd_io CLI11::CLI11)
 
 include(GNUInstallDirs)

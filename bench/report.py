@@ -44,7 +44,7 @@ def write_png(path, rows):
     spec = oiio.ImageSpec(img.shape[1], img.shape[0], 3, oiio.UINT8)
     o = oiio.ImageOutput.create(path)
     o.open(path, spec)
-    o.write_image((np.clip(img, 0, 1) * 255 + 0.5).astype(np.uint8))
+    o.write_image(np.ascontiguousarray((np.clip(img, 0, 1) * 255 + 0.5).astype(np.uint8)))
     o.close()
 
 def machine(bin_):

@@ -58,9 +58,17 @@ io::Metrics compareFiles(const std::string& test, const std::vector<float>& x, i
                          const std::string& ref, const std::string& refLayer, const Options& o);
 std::string metricsJson(const io::Metrics& m);
 
+struct BenchOptions {
+  std::string input;  // an AOV stack; default: the bundled room frame
+  std::string size;   // WxH: resample the stack to this size
+  int runs = 7;
+  std::string json;   // FILE or -
+};
+
 int runDenoise(Options& o);  // one file, a frame sequence, or --progressive
 int runInfo(const std::string& path, Options& o);
 int runDevices(bool json);
+int runBench(const BenchOptions& b, Options& o);
 int runCompare(const std::string& test, const std::string& ref, const std::string& layer,
                const std::string& refLayer, const Options& o);
 

@@ -160,6 +160,16 @@ int main(int argc, char** argv) {
   compare->add_option("--layer", cmpLayer, "layer to compare (default: each file's beauty)");
   compare->add_option("--ref-layer", cmpRefLayer, "layer of REF, when it differs from --layer");
   compare->add_flag("--json", o.json, "machine-readable output");
+  BenchOptions bench;
+  bench.input = "data/suite/room/1spp_s0.exr";  // the bundled frame, from the source tree
+  auto* benchCmd = app.add_subcommand("bench", "time the engine pass and each kernel");
+  benchCmd->add_option("input", bench.input, "AOV stack to time");
+  benchCmd->add_option("--size", bench.size, "resample the stack to WxH first (e.g. 1280x720)");
+  benchCmd->add_option("--runs", bench.runs, "timed runs after one warm-up");
+  benchCmd->add_option("--json", bench.json, "also write the figures as JSON to FILE (- for stdout)");
+  benchCmd->add_option("-d,--device", o.device, "OpenCL device: index, name substring, cpu or gpu");
+  addInputOptions(*benchCmd, o);
+  addFilterOptions(*benchCmd, o);
   auto* devices = app.add_subcommand("devices", "list every OpenCL platform and device");
   devices->add_flag("--json", o.json, "machine-readable output");
   app.require_subcommand(0, 1);
@@ -175,6 +185,7 @@ int main(int argc, char** argv) {
   try {
     if (*info) return runInfo(infoPath, o);
     if (*devices) return runDevices(o.json);
+    if (*benchCmd) return runBench(bench, o);
     if (*compare) return runCompare(cmpTest, cmpRef, cmpLayer, cmpRefLayer, o);
     if (o.inputs.empty()) {
       std::cerr << "fhdenoise: no INPUT given (see fhdenoise --help)\n";

@@ -87,3 +87,7 @@ add_test(NAME cli.interrupt COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/interru
 add_test(NAME farm.openjd COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/farm/openjd_test.sh
          ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR} $<TARGET_FILE:fhdenoise>)
 set_tests_properties(farm.openjd PROPERTIES TIMEOUT 900)
+
+add_test(NAME cli.bench_json COMMAND bash -c
+  "cd ${CMAKE_SOURCE_DIR} && $<TARGET_FILE:fhdenoise> bench --size 64x48 --runs 3 --radius 3 --json - | tail -n 1 | /usr/bin/python3 -c \"import json,sys; d=json.load(sys.stdin); assert d['width']==64 and d['height']==48 and d['runs']==3, d; e=d['engine_ms']; assert 0 < e['min'] <= e['median'] <= e['max'], e; assert 'filter' in d['stages_ms'] and 'descriptor' in d['stages_ms'], d; print('ok')\"")
+cli_test(bench_bad_size 64 "--size 12by5" bench ${CMAKE_SOURCE_DIR}/data/crops/room_1spp_s0.exr --size 12by5)
