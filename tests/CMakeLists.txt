@@ -44,7 +44,7 @@ cli_test(bad_device 69 "--device nosuchdevice: no OpenCL device matches" ${CLI_D
 cli_test(nonfinite_repaired 0 "3 non-finite input samples .beauty: 3. were excluded" ${CLI_DIR}/nonfinite.exr -o OUT EXPECT_OUTPUT)
 cli_test(good 0 "" ${CLI_DIR}/good.exr -o OUT EXPECT_OUTPUT)
 set(FRAMES ${CMAKE_SOURCE_DIR}/data/frames)
-cli_test(progressive_pattern 0 "frame 4 .*room_frame_s3.exr: tolerance scale 0.5000"
+cli_test(progressive_pattern 0 "frame 4 .*room_frame_s3.exr: tolerance scale 0.7071"
          ${FRAMES}/room_frame_s@.exr --frames 0-3 --progressive -o OUT -v EXPECT_OUTPUT)
 cli_test(progressive_list 0 "" ${FRAMES}/room_frame_s0.exr ${FRAMES}/room_frame_s1.exr
          --progressive --progressive-mode mean --alpha 0.25 -o OUT EXPECT_OUTPUT)

@@ -14,7 +14,7 @@ template <>
 const std::vector<std::pair<std::string, ProgressiveMode>>& enumNames();
 
 struct ProgressiveParams {
-  float alpha = 0.5f;      // tau(n) = tau(1) * n^-alpha
+  float alpha = 0.25f;     // tau(n) = tau(1) * n^-alpha (docs/quality.md: 0.25 against 0.5)
   float stopTauD = 0.02f;  // filtering switches off once tau_d(n) falls below this
   ProgressiveMode mode = ProgressiveMode::Frames;
   bool scheduleGeometry = false;  // also tighten tau_n and tau_x (off: tau_d alone)
