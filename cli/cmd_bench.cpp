@@ -1,10 +1,9 @@
 // SPDX-License-Identifier: Apache-2.0
 // `fhdenoise bench`: times the engine pass (upload to download, kernel builds excluded) and
 // each stage from OpenCL profiling events: one warm-up, then N runs; min, median and max.
-#include <fhd/error.hpp>
-
 #include <algorithm>
 #include <cstdio>
+#include <fhd/error.hpp>
 #include <fstream>
 #include <iostream>
 #include <sstream>
@@ -71,12 +70,13 @@ int runBench(const BenchOptions& b, Options& o) {
   const Stats t = stats(total);
   std::ostringstream j;
   j << "{\"version\": " << io::jsonString(version()) << ", \"device\": " << io::jsonString(dev.name)
-    << ", \"platform\": " << io::jsonString(dev.platform) << ", \"compute_units\": " << dev.computeUnits
-    << ", \"input\": " << io::jsonString(b.input) << ", \"width\": " << stack.width
-    << ", \"height\": " << stack.height << ", \"planes\": " << planes
-    << ", \"params\": " << io::jsonString(params.describe()) << ", \"runs\": " << b.runs
-    << ", \"engine_ms\": {\"min\": " << io::jsonNumber(t.min) << ", \"median\": " << io::jsonNumber(t.median)
-    << ", \"max\": " << io::jsonNumber(t.max) << "}, \"stages_ms\": {";
+    << ", \"platform\": " << io::jsonString(dev.platform)
+    << ", \"compute_units\": " << dev.computeUnits << ", \"input\": " << io::jsonString(b.input)
+    << ", \"width\": " << stack.width << ", \"height\": " << stack.height
+    << ", \"planes\": " << planes << ", \"params\": " << io::jsonString(params.describe())
+    << ", \"runs\": " << b.runs << ", \"engine_ms\": {\"min\": " << io::jsonNumber(t.min)
+    << ", \"median\": " << io::jsonNumber(t.median) << ", \"max\": " << io::jsonNumber(t.max)
+    << "}, \"stages_ms\": {";
   std::printf("fhdenoise bench: %dx%d, %zu planes, device %d: %s (%s, %u compute units)\n",
               stack.width, stack.height, planes, dev.index, dev.name.c_str(), dev.platform.c_str(),
               dev.computeUnits);
@@ -88,7 +88,8 @@ int runBench(const BenchOptions& b, Options& o) {
     const Stats s = stats(v);
     std::printf("  %-10s %10.2f %10.2f %10.2f\n", k.c_str(), s.min, s.median, s.max);
     j << (first ? "" : ", ") << io::jsonString(k) << ": {\"min\": " << io::jsonNumber(s.min)
-      << ", \"median\": " << io::jsonNumber(s.median) << ", \"max\": " << io::jsonNumber(s.max) << "}";
+      << ", \"median\": " << io::jsonNumber(s.median) << ", \"max\": " << io::jsonNumber(s.max)
+      << "}";
     first = false;
   }
   j << "}}\n";

@@ -206,8 +206,7 @@ int runBatch(const Options& o, const std::vector<io::Frame>& frames) {
   const bool bar = !jsonToStdout && ::isatty(1);
   std::ostringstream js;
   js << "{\"version\": " << io::jsonString(version())
-     << ", \"device\": " << io::jsonString(dev.name)
-     << ", \"compute_units\": " << dev.computeUnits
+     << ", \"device\": " << io::jsonString(dev.name) << ", \"compute_units\": " << dev.computeUnits
      << ", \"parameters\": " << io::jsonString(o.params.describe()) << ", \"frames\": [";
   std::vector<int> failed;
   int firstCode = 0;

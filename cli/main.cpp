@@ -166,7 +166,8 @@ int main(int argc, char** argv) {
   benchCmd->add_option("input", bench.input, "AOV stack to time");
   benchCmd->add_option("--size", bench.size, "resample the stack to WxH first (e.g. 1280x720)");
   benchCmd->add_option("--runs", bench.runs, "timed runs after one warm-up");
-  benchCmd->add_option("--json", bench.json, "also write the figures as JSON to FILE (- for stdout)");
+  benchCmd->add_option("--json", bench.json,
+                       "also write the figures as JSON to FILE (- for stdout)");
   benchCmd->add_option("-d,--device", o.device, "OpenCL device: index, name substring, cpu or gpu");
   addInputOptions(*benchCmd, o);
   addFilterOptions(*benchCmd, o);

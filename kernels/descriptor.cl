@@ -4,8 +4,7 @@
 
 // Per row y of plane c (global ids 0 and 1): sum and count of the usable luminances, for
 // the frame mean behind eps_abs. out[c * height + y].
-__kernel void row_sums(__global const float4* planes, __global float2* out, int width,
-                       int height) {
+__kernel void row_sums(__global const float4* planes, __global float2* out, int width, int height) {
   int y = get_global_id(0), c = get_global_id(1);
   if (y >= height) return;
   __global const float4* plane = planes + c * width * height;
