@@ -72,6 +72,16 @@ void addFilterOptions(CLI::App& app, Options& o) {
   addEnum(app, "--vertex", p.vertex, "vertex test: auto, position or depth", g);
   app.add_option("--fov", p.fovDegrees, "horizontal field of view in degrees; 0 = estimate")
       ->group(g);
+  const std::string d = "Device";
+  addEnum(app, "--kernels", p.kernels, "fast, or naive (the first correct kernels, a baseline)",
+          d);
+  app.add_option("--tile-rows", p.tileRows,
+                 "filter in bands of N rows (fast kernels; 0 = only when over --device-memory)")
+      ->group(d);
+  app.add_option("--device-memory", p.deviceMemoryMB,
+                 "device memory budget in MiB; larger frames are filtered in bands (0 = 3/4 of "
+                 "the device, at most 4096)")
+      ->group(d);
 }
 
 void addInputOptions(CLI::App& app, Options& o) {

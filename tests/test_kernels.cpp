@@ -72,22 +72,26 @@ Diff compare(const std::vector<float>& a, const std::vector<float>& b) {
 // Kernel and reference agree to 1e-4 relative on all but 0.2% of the values: a sample whose
 // distance sits at a tolerance can flip between accepted and rejected with the last bit of
 // a sincos, and then that pixel's average moves.
-void agree(const AovStack& s, const Params& p, const std::string& what) {
-  Denoiser dn(testDevice());
-  dn.setParams(p);
-  dn.commit();
-  const Result k = dn.execute(s);
-  const Result r = referenceDenoise(s, p);
-  const Diff db = compare(k.beauty.data, r.beauty.data);
-  INFO(what << ": beauty max abs diff " << db.maxAbs << ", fraction over tolerance "
-            << db.fracOver);
-  CHECK(db.fracOver <= 0.002);
-  for (const auto& [role, plane] : r.components) {
-    const Diff dc = compare(k.components.at(role).data, plane.data);
-    INFO(roleName(role) << ": fraction over " << dc.fracOver);
-    CHECK(dc.fracOver <= 0.002);
+void agree(const AovStack& s, const Params& params, const std::string& what) {
+  const Result r = referenceDenoise(s, params);
+  for (KernelSet set : {KernelSet::Fast, KernelSet::Naive}) {
+    Params p = params;
+    p.kernels = set;
+    Denoiser dn(testDevice());
+    dn.setParams(p);
+    dn.commit();
+    const Result k = dn.execute(s);
+    const Diff db = compare(k.beauty.data, r.beauty.data);
+    INFO(what << ", " << nameOf(set) << " kernels: beauty max abs diff " << db.maxAbs
+              << ", fraction over tolerance " << db.fracOver);
+    CHECK(db.fracOver <= 0.002);
+    for (const auto& [role, plane] : r.components) {
+      const Diff dc = compare(k.components.at(role).data, plane.data);
+      INFO(roleName(role) << ": fraction over " << dc.fracOver);
+      CHECK(dc.fracOver <= 0.002);
+    }
+    for (float v : k.beauty.data) REQUIRE(std::isfinite(v));
   }
-  for (float v : k.beauty.data) REQUIRE(std::isfinite(v));
 }
 
 AovStack crop(const std::string& name) {

@@ -56,6 +56,13 @@ const std::vector<std::pair<std::string, Vertex>>& enumNames() {
   return t;
 }
 
+template <>
+const std::vector<std::pair<std::string, KernelSet>>& enumNames() {
+  static const std::vector<std::pair<std::string, KernelSet>> t = {{"fast", KernelSet::Fast},
+                                                                   {"naive", KernelSet::Naive}};
+  return t;
+}
+
 std::string Params::describe() const {
   std::ostringstream s;
   s << "radius=" << radius << " kappa=" << kappa << " eps_rel=" << epsRel << " eps_abs=" << epsAbs
@@ -85,6 +92,7 @@ void validateParams(const Params& p) {
   nonneg(p.kOut, "--k-out");
   nonneg(p.fovDegrees, "--fov");
   if (p.fovDegrees >= 180.0f) bad("--fov must be below 180 degrees");
+  if (p.tileRows < 0) bad("--tile-rows must be >= 0");
   if (!(p.scheduleScale > 0.0f) || !std::isfinite(p.scheduleScale))
     bad("the schedule scale must be > 0");
 }
@@ -95,6 +103,25 @@ using detail::F4;
 // Rounds n up to a multiple of m: PoCL has no non-uniform work-groups.
 std::size_t roundUp(std::size_t n, std::size_t m) { return (n + m - 1) / m * m; }
 constexpr std::size_t kGroup = 64;  // row-shaped work-groups, one fixed size
+constexpr std::size_t kGroup8 = 16;  // fast kernels: 16 work-items of 8 pixels each
+
+// The padded structure-of-arrays layout of the fast kernels (kernels/fast.cl).
+struct Layout {
+  int W = 0, H = 0, M = 0, PW = 0, PH = 0;
+  std::size_t PN = 0;
+  Layout(int w, int h, int radius) : W(w), H(h), M(std::max(radius, 2)) {
+    PW = int(roundUp(roundUp(std::size_t(W), 8) + 2 * M, 8));
+    PH = H + 2 * M;
+    PN = std::size_t(PW) * PH;
+  }
+};
+
+// Device bytes of the fast pass on a W x h band: float4 planes in and out, and the padded
+// arrays (8 geometry, 3 per plane, 11 per descriptor plane).
+std::uint64_t fastBytes(int W, int h, int radius, std::size_t np, std::size_t nd) {
+  const Layout L(W, h, radius);
+  return std::uint64_t(16) * (5 + 2 * np) * W * h + std::uint64_t(4) * (8 + 3 * np + 11 * nd) * L.PN;
+}
 
 }  // namespace
 
@@ -104,19 +131,23 @@ struct Denoiser::Impl {
   bool committed = false;
   explicit Impl(const DeviceInfo& d) : rt(d) {}
 
-  // Device buffers, kept from one execute() to the next while the stack's shape is the same
-  // (a frame sequence allocates once).
+  // Device buffers, kept from one execute() to the next while the shape is the same (a
+  // frame sequence allocates once). The fast set uses the last four as well.
   struct Buffers {
-    std::size_t n = 0, np = 0, nd = 0, rows = 0;
+    std::size_t n = 0, np = 0, nd = 0, rows = 0, pn = 0;
     cl::Buffer beauty, planes, geo0, geo1, res, out, filt, intv, desc, rowSums, tol;
+    cl::Buffer G, V, L, D;
+    std::uint64_t bytes = 0;
   } buf;
 
-  Buffers& buffers(std::size_t n, std::size_t np, std::size_t nd, std::size_t rows,
-                   std::size_t tolFloats) {
-    if (buf.n == n && buf.np == np && buf.nd == nd && buf.rows == rows) return buf;
-    auto make = [&](std::size_t bytes) {
-      return cl::Buffer(rt.context(), CL_MEM_READ_WRITE, std::max<std::size_t>(bytes, 16));
-    };
+  cl::Buffer make(std::size_t bytes) {
+    buf.bytes += bytes;
+    return cl::Buffer(rt.context(), CL_MEM_READ_WRITE, std::max<std::size_t>(bytes, 16));
+  }
+
+  Buffers& naiveBuffers(std::size_t n, std::size_t np, std::size_t nd, std::size_t rows,
+                        std::size_t tolFloats) {
+    if (buf.n == n && buf.np == np && buf.nd == nd && buf.rows == rows && buf.pn == 0) return buf;
     const std::size_t f4 = sizeof(detail::F4);
     buf = Buffers{};
     buf.beauty = make(n * f4), buf.planes = make(n * np * f4);
@@ -128,6 +159,31 @@ struct Denoiser::Impl {
     buf.n = n, buf.np = np, buf.nd = nd, buf.rows = rows;
     return buf;
   }
+
+  Buffers& fastBuffers(std::size_t n, std::size_t np, std::size_t nd, std::size_t pn,
+                       std::size_t tolFloats) {
+    if (buf.n == n && buf.np == np && buf.nd == nd && buf.pn == pn) return buf;
+    const std::size_t f4 = sizeof(detail::F4), f = sizeof(float);
+    buf = Buffers{};
+    buf.beauty = make(n * f4), buf.planes = make(n * np * f4);
+    buf.geo0 = make(n * f4), buf.geo1 = make(n * f4);
+    buf.res = make(n * f4), buf.out = make(n * f4), buf.filt = make(n * np * f4);
+    buf.tol = make(tolFloats * f);
+    buf.G = make(8 * pn * f), buf.V = make(3 * np * pn * f), buf.L = make(nd * pn * f);
+    buf.D = make(10 * nd * pn * f);
+    // The descriptor margin is never read through an accepted tap (the geometry margin
+    // rejects it), but it is read: keep it defined.
+    rt.queue().enqueueFillBuffer(buf.D, 0.0f, 0, 10 * nd * pn * f);
+    buf.n = n, buf.np = np, buf.nd = nd, buf.pn = pn;
+    return buf;
+  }
+
+  using Events = std::vector<std::pair<std::string, cl::Event>>;
+  void runNaive(const detail::Prepared& prep, const std::string& defs, std::vector<F4>& filt,
+                std::vector<F4>& resid, std::vector<F4>& out, Events& events);
+  void runFast(const detail::Prepared& prep, const std::string& defs,
+               const std::vector<float>& means, std::vector<F4>& filt, std::vector<F4>& resid,
+               std::vector<F4>& out, Events& events);
 };
 
 Denoiser::Denoiser(const DeviceInfo& device) : impl_(std::make_unique<Impl>(device)) {}
@@ -147,6 +203,218 @@ void Denoiser::commit() {
   impl_->committed = true;
 }
 
+namespace {
+cl::Event* stageEvent(std::vector<std::pair<std::string, cl::Event>>& events, const char* stage) {
+  events.emplace_back(stage, cl::Event());
+  return &events.back().second;
+}
+}  // namespace
+
+// The first correct kernels: float4 planes, one work-item per pixel.
+void Denoiser::Impl::runNaive(const detail::Prepared& prep, const std::string& defs,
+                              std::vector<F4>& filt, std::vector<F4>& resid, std::vector<F4>& out,
+                              Events& events) {
+  const Params& P = params;
+  const int W = prep.width, H = prep.height;
+  const std::size_t n = std::size_t(W) * H;
+  const std::size_t np = prep.plan.entries.size();
+  const bool shared = P.descriptorSource == DescriptorSource::Shared;
+  const bool photometric = P.similarity == Similarity::Full && P.radius > 0;
+  const std::size_t nd = shared ? 1 : np;
+  auto& q = rt.queue();
+  cl::Program pc = rt.program("combine.cl", defs);
+  cl::Program pd = rt.program("descriptor.cl", defs);
+  cl::Program pf = rt.program("filter.cl", defs);
+  const std::size_t f4 = sizeof(F4);
+  const std::vector<float> tol = detail::toleranceBlock(P);
+  auto& B = naiveBuffers(n, np, nd, nd * H, tol.size());
+  auto ev = [&](const char* stage) { return stageEvent(events, stage); };
+  q.enqueueWriteBuffer(B.beauty, CL_FALSE, 0, n * f4, prep.beauty.data(), nullptr, ev("upload"));
+  q.enqueueWriteBuffer(B.planes, CL_FALSE, 0, n * np * f4, prep.planes.data(), nullptr,
+                       ev("upload"));
+  q.enqueueWriteBuffer(B.geo0, CL_FALSE, 0, n * f4, prep.geo0.data(), nullptr, ev("upload"));
+  q.enqueueWriteBuffer(B.geo1, CL_FALSE, 0, n * f4, prep.geo1.data(), nullptr, ev("upload"));
+  q.enqueueWriteBuffer(B.tol, CL_FALSE, 0, tol.size() * sizeof(float), tol.data(), nullptr,
+                       ev("upload"));
+  const cl::NDRange g1(roundUp(n, kGroup)), l1(kGroup);
+  const cl::NDRange g2(roundUp(W, kGroup), H), l2(kGroup, 1);
+  if (prep.plan.demodulateBeauty) {
+    cl::Kernel k(pc, "demodulate");
+    k.setArg(0, B.planes);
+    k.setArg(1, cl_int(n));
+    q.enqueueNDRangeKernel(k, cl::NullRange, g1, l1, nullptr, ev("demodulate"));
+  }
+  {
+    cl::Kernel k(pc, "residual");
+    k.setArg(0, B.beauty);
+    k.setArg(1, B.planes);
+    k.setArg(2, B.res);
+    k.setArg(3, cl_int(n));
+    q.enqueueNDRangeKernel(k, cl::NullRange, g1, l1, nullptr, ev("demodulate"));
+  }
+  if (photometric) {
+    // Frame-mean luminance of every described plane, for eps_abs: one launch, one read.
+    const cl::Buffer& src = shared ? B.beauty : B.planes;
+    cl::Kernel rows(pd, "row_sums"), kd(pd, "descriptor");
+    rows.setArg(0, src);
+    rows.setArg(1, B.rowSums);
+    rows.setArg(2, cl_int(W));
+    rows.setArg(3, cl_int(H));
+    q.enqueueNDRangeKernel(rows, cl::NullRange, cl::NDRange(roundUp(H, kGroup), nd),
+                           cl::NDRange(kGroup, 1), nullptr, ev("descriptor"));
+    std::vector<float> sums(nd * H * 2);
+    q.enqueueReadBuffer(B.rowSums, CL_TRUE, 0, sums.size() * sizeof(float), sums.data(), nullptr,
+                        ev("descriptor"));
+    for (std::size_t c = 0; c < nd; ++c) {
+      double s = 0, cnt = 0;
+      for (int y = 0; y < H; ++y) s += sums[2 * (c * H + y)], cnt += sums[2 * (c * H + y) + 1];
+      const float frameMean = cnt > 0 ? float(s / cnt) : 0.0f;
+      const float epsAbs = std::max(P.epsAbs * frameMean, 1e-8f);
+      kd.setArg(0, src);
+      kd.setArg(1, cl_int(c * n));
+      kd.setArg(2, B.intv);
+      kd.setArg(3, B.desc);
+      kd.setArg(4, cl_int(c * n));
+      kd.setArg(5, cl_int(W));
+      kd.setArg(6, cl_int(H));
+      kd.setArg(7, cl_float(epsAbs));
+      kd.setArg(8, B.tol);
+      q.enqueueNDRangeKernel(kd, cl::NullRange, g2, l2, nullptr, ev("descriptor"));
+    }
+  }
+  if (P.radius > 0) {
+    cl::Kernel k(pf, "filter");
+    k.setArg(0, B.planes);
+    k.setArg(1, B.intv);
+    k.setArg(2, B.desc);
+    k.setArg(3, B.geo0);
+    k.setArg(4, B.geo1);
+    k.setArg(5, B.filt);
+    k.setArg(6, cl_int(W));
+    k.setArg(7, cl_int(H));
+    k.setArg(8, B.tol);
+    q.enqueueNDRangeKernel(k, cl::NullRange, g2, l2, nullptr, ev("filter"));
+  } else {
+    q.enqueueCopyBuffer(B.planes, B.filt, 0, 0, n * np * f4, nullptr, ev("filter"));
+  }
+  {
+    cl::Kernel k(pc, "combine");
+    k.setArg(0, B.filt);
+    k.setArg(1, B.res);
+    k.setArg(2, B.out);
+    k.setArg(3, cl_int(n));
+    q.enqueueNDRangeKernel(k, cl::NullRange, g1, l1, nullptr, ev("combine"));
+  }
+  filt.resize(n * np), resid.resize(n), out.resize(n);
+  q.enqueueReadBuffer(B.filt, CL_FALSE, 0, n * np * f4, filt.data(), nullptr, ev("download"));
+  q.enqueueReadBuffer(B.res, CL_FALSE, 0, n * f4, resid.data(), nullptr, ev("download"));
+  q.enqueueReadBuffer(B.out, CL_FALSE, 0, n * f4, out.data(), nullptr, ev("download"));
+  q.finish();
+}
+
+// The optimised kernels (kernels/fast.cl) on one band; `means` are the whole frame's.
+void Denoiser::Impl::runFast(const detail::Prepared& prep, const std::string& defs,
+                             const std::vector<float>& means, std::vector<F4>& filt,
+                             std::vector<F4>& resid, std::vector<F4>& out, Events& events) {
+  const Params& P = params;
+  const int W = prep.width, H = prep.height;
+  const std::size_t n = std::size_t(W) * H;
+  const std::size_t np = prep.plan.entries.size();
+  const bool shared = P.descriptorSource == DescriptorSource::Shared;
+  const bool photometric = P.similarity == Similarity::Full && P.radius > 0;
+  const std::size_t nd = shared ? 1 : np;
+  const Layout L(W, H, P.radius);
+  auto& q = rt.queue();
+  cl::Program pc = rt.program("combine.cl", defs);
+  cl::Program pk = rt.program("fast.cl", defs);
+  const std::size_t f4 = sizeof(F4);
+  const std::vector<float> tol = detail::toleranceBlock(P);
+  auto& B = fastBuffers(n, np, nd, L.PN, tol.size());
+  auto ev = [&](const char* stage) { return stageEvent(events, stage); };
+  q.enqueueWriteBuffer(B.beauty, CL_FALSE, 0, n * f4, prep.beauty.data(), nullptr, ev("upload"));
+  q.enqueueWriteBuffer(B.planes, CL_FALSE, 0, n * np * f4, prep.planes.data(), nullptr,
+                       ev("upload"));
+  q.enqueueWriteBuffer(B.geo0, CL_FALSE, 0, n * f4, prep.geo0.data(), nullptr, ev("upload"));
+  q.enqueueWriteBuffer(B.geo1, CL_FALSE, 0, n * f4, prep.geo1.data(), nullptr, ev("upload"));
+  q.enqueueWriteBuffer(B.tol, CL_FALSE, 0, tol.size() * sizeof(float), tol.data(), nullptr,
+                       ev("upload"));
+  const cl::NDRange g1(roundUp(n, kGroup)), l1(kGroup);
+  const cl::NDRange g8(roundUp((std::size_t(W) + 7) / 8, kGroup8), H), l8(kGroup8, 1);
+  if (prep.plan.demodulateBeauty) {
+    cl::Kernel k(pc, "demodulate");
+    k.setArg(0, B.planes);
+    k.setArg(1, cl_int(n));
+    q.enqueueNDRangeKernel(k, cl::NullRange, g1, l1, nullptr, ev("demodulate"));
+  }
+  {
+    cl::Kernel k(pc, "residual");
+    k.setArg(0, B.beauty);
+    k.setArg(1, B.planes);
+    k.setArg(2, B.res);
+    k.setArg(3, cl_int(n));
+    q.enqueueNDRangeKernel(k, cl::NullRange, g1, l1, nullptr, ev("demodulate"));
+  }
+  if (P.radius > 0) {
+    cl::Kernel k(pk, "pack");
+    int a = 0;
+    k.setArg(a++, B.planes);
+    k.setArg(a++, B.beauty);
+    k.setArg(a++, B.geo0);
+    k.setArg(a++, B.geo1);
+    k.setArg(a++, B.G);
+    k.setArg(a++, B.V);
+    k.setArg(a++, B.L);
+    for (int v : {L.W, L.H, L.M, L.PW, L.PH}) k.setArg(a++, cl_int(v));
+    k.setArg(a++, cl_ulong(L.PN));
+    q.enqueueNDRangeKernel(k, cl::NullRange, cl::NDRange(roundUp(L.PW, kGroup), L.PH),
+                           cl::NDRange(kGroup, 1), nullptr, ev("pack"));
+  }
+  if (photometric) {
+    cl::Kernel kd(pk, "descriptor8");
+    for (std::size_t c = 0; c < nd; ++c) {
+      // Colour planes the filter does not read get no descriptor.
+      if (!shared && prep.plan.entries[c].isColour && P.colorFilter != ColorFilter::Descriptor)
+        continue;
+      int a = 0;
+      kd.setArg(a++, B.L);
+      kd.setArg(a++, B.D);
+      kd.setArg(a++, cl_int(c));
+      for (int v : {L.W, L.H, L.M, L.PW}) kd.setArg(a++, cl_int(v));
+      kd.setArg(a++, cl_ulong(L.PN));
+      kd.setArg(a++, cl_float(std::max(P.epsAbs * means[c], 1e-8f)));
+      kd.setArg(a++, B.tol);
+      q.enqueueNDRangeKernel(kd, cl::NullRange, g8, l8, nullptr, ev("descriptor"));
+    }
+  }
+  if (P.radius > 0) {
+    cl::Kernel k(pk, "filter8");
+    int a = 0;
+    k.setArg(a++, B.G);
+    k.setArg(a++, B.V);
+    k.setArg(a++, B.D);
+    k.setArg(a++, B.filt);
+    for (int v : {L.W, L.H, L.M, L.PW}) k.setArg(a++, cl_int(v));
+    k.setArg(a++, cl_ulong(L.PN));
+    k.setArg(a++, B.tol);
+    q.enqueueNDRangeKernel(k, cl::NullRange, g8, l8, nullptr, ev("filter"));
+  } else {
+    q.enqueueCopyBuffer(B.planes, B.filt, 0, 0, n * np * f4, nullptr, ev("filter"));
+  }
+  {
+    cl::Kernel k(pc, "combine");
+    k.setArg(0, B.filt);
+    k.setArg(1, B.res);
+    k.setArg(2, B.out);
+    k.setArg(3, cl_int(n));
+    q.enqueueNDRangeKernel(k, cl::NullRange, g1, l1, nullptr, ev("combine"));
+  }
+  filt.resize(n * np), resid.resize(n), out.resize(n);
+  q.enqueueReadBuffer(B.filt, CL_FALSE, 0, n * np * f4, filt.data(), nullptr, ev("download"));
+  q.enqueueReadBuffer(B.res, CL_FALSE, 0, n * f4, resid.data(), nullptr, ev("download"));
+  q.enqueueReadBuffer(B.out, CL_FALSE, 0, n * f4, out.data(), nullptr, ev("download"));
+  q.finish();
+}
+
 Result Denoiser::execute(const AovStack& stack) {
   if (!impl_->committed) throw Error(ErrorCode::Internal, "Denoiser::execute before commit");
   const auto t0 = std::chrono::steady_clock::now();
@@ -155,114 +423,64 @@ Result Denoiser::execute(const AovStack& stack) {
   const int W = prep.width, H = prep.height;
   const std::size_t n = std::size_t(W) * H;
   const std::size_t np = prep.plan.entries.size();
-  const bool shared = P.descriptorSource == DescriptorSource::Shared;
-  const bool photometric = P.similarity == Similarity::Full && P.radius > 0;
-  const std::size_t nd = shared ? 1 : np;  // descriptor planes
+  const std::size_t nd = P.descriptorSource == DescriptorSource::Shared ? 1 : np;
   const std::string defs = detail::kernelDefines(P, prep);
   auto& rt = impl_->rt;
-  auto& q = rt.queue();
   Result res;
-  std::vector<std::pair<std::string, cl::Event>> events;
+  Impl::Events events;
+  std::vector<F4> filt, resid, out;
+  int bandRows = H;
   try {
     const auto b0 = std::chrono::steady_clock::now();
-    cl::Program pc = rt.program("combine.cl", defs);
-    cl::Program pd = rt.program("descriptor.cl", defs);
-    cl::Program pf = rt.program("filter.cl", defs);
+    rt.program("combine.cl", defs);
+    rt.program(P.kernels == KernelSet::Fast ? "fast.cl" : "filter.cl", defs);
+    if (P.kernels == KernelSet::Naive) rt.program("descriptor.cl", defs);
     res.buildMs =
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - b0).count();
-    const std::size_t f4 = sizeof(F4);
-    const std::vector<float> tol = detail::toleranceBlock(P);
-    auto& B = impl_->buffers(n, np, nd, nd * H, tol.size());
-    cl::Buffer &bBeauty = B.beauty, &bPlanes = B.planes, &bGeo0 = B.geo0, &bGeo1 = B.geo1;
-    cl::Buffer &bRes = B.res, &bOut = B.out, &bFilt = B.filt, &bIntv = B.intv, &bDesc = B.desc;
-    cl::Buffer &bRows = B.rowSums, &bTol = B.tol;
-
-    auto ev = [&](const char* stage) -> cl::Event* {
-      events.emplace_back(stage, cl::Event());
-      return &events.back().second;
-    };
-    q.enqueueWriteBuffer(bBeauty, CL_FALSE, 0, n * f4, prep.beauty.data(), nullptr, ev("upload"));
-    q.enqueueWriteBuffer(bPlanes, CL_FALSE, 0, n * np * f4, prep.planes.data(), nullptr,
-                         ev("upload"));
-    q.enqueueWriteBuffer(bGeo0, CL_FALSE, 0, n * f4, prep.geo0.data(), nullptr, ev("upload"));
-    q.enqueueWriteBuffer(bGeo1, CL_FALSE, 0, n * f4, prep.geo1.data(), nullptr, ev("upload"));
-    q.enqueueWriteBuffer(bTol, CL_FALSE, 0, tol.size() * sizeof(float), tol.data(), nullptr,
-                         ev("upload"));
-    const cl::NDRange g1(roundUp(n, kGroup)), l1(kGroup);
-    const cl::NDRange g2(roundUp(W, kGroup), H), l2(kGroup, 1);
-    if (prep.plan.demodulateBeauty) {
-      cl::Kernel k(pc, "demodulate");
-      k.setArg(0, bPlanes);
-      k.setArg(1, cl_int(n));
-      q.enqueueNDRangeKernel(k, cl::NullRange, g1, l1, nullptr, ev("demodulate"));
-    }
-    {
-      cl::Kernel k(pc, "residual");
-      k.setArg(0, bBeauty);
-      k.setArg(1, bPlanes);
-      k.setArg(2, bRes);
-      k.setArg(3, cl_int(n));
-      q.enqueueNDRangeKernel(k, cl::NullRange, g1, l1, nullptr, ev("demodulate"));
-    }
-    if (photometric) {
-      // Frame-mean luminance of every described plane, for eps_abs: one launch, one read.
-      const cl::Buffer& src = shared ? bBeauty : bPlanes;
-      cl::Kernel rows(pd, "row_sums"), kd(pd, "descriptor");
-      rows.setArg(0, src);
-      rows.setArg(1, bRows);
-      rows.setArg(2, cl_int(W));
-      rows.setArg(3, cl_int(H));
-      q.enqueueNDRangeKernel(rows, cl::NullRange, cl::NDRange(roundUp(H, kGroup), nd),
-                             cl::NDRange(kGroup, 1), nullptr, ev("descriptor"));
-      std::vector<float> sums(nd * H * 2);
-      q.enqueueReadBuffer(bRows, CL_TRUE, 0, sums.size() * sizeof(float), sums.data(), nullptr,
-                          ev("descriptor"));
-      for (std::size_t c = 0; c < nd; ++c) {
-        double s = 0, cnt = 0;
-        for (int y = 0; y < H; ++y) s += sums[2 * (c * H + y)], cnt += sums[2 * (c * H + y) + 1];
-        const float frameMean = cnt > 0 ? float(s / cnt) : 0.0f;
-        const float epsAbs = std::max(P.epsAbs * frameMean, 1e-8f);
-        const cl_int off = cl_int(c * n);
-        kd.setArg(0, src);
-        kd.setArg(1, off);
-        kd.setArg(2, bIntv);
-        kd.setArg(3, bDesc);
-        kd.setArg(4, cl_int(c * n));
-        kd.setArg(5, cl_int(W));
-        kd.setArg(6, cl_int(H));
-        kd.setArg(7, cl_float(epsAbs));
-        kd.setArg(8, bTol);
-        q.enqueueNDRangeKernel(kd, cl::NullRange, g2, l2, nullptr, ev("descriptor"));
+    if (P.kernels == KernelSet::Naive) {
+      impl_->runNaive(prep, defs, filt, resid, out, events);
+    } else {
+      // Horizontal bands within the memory budget, each with an apron of radius + 2 rows
+      // (the filter's window and the descriptor's 5x5 around it), so no band sees a seam.
+      const std::uint64_t mb = 1024 * 1024;
+      const std::uint64_t budget =
+          P.deviceMemoryMB > 0 ? P.deviceMemoryMB * mb
+                               : std::min<std::uint64_t>(rt.info().globalMemory / 4 * 3, 4096 * mb);
+      const int apron = P.radius > 0 ? P.radius + 2 : 0;
+      if (P.tileRows > 0) {
+        bandRows = std::min(H, P.tileRows);
+      } else {
+        while (bandRows > 1 && fastBytes(W, std::min(H, bandRows + 2 * apron), P.radius, np, nd) >
+                                   budget)
+          bandRows = (bandRows + 1) / 2;
+      }
+      if (fastBytes(W, std::min(H, bandRows + 2 * apron), P.radius, np, nd) > budget &&
+          P.tileRows == 0)
+        throw Error(ErrorCode::Internal, "a " + std::to_string(W) + "-pixel row needs more than " +
+                                             "the device memory budget (--device-memory)");
+      const std::vector<float> means = detail::frameMeans(prep, P);
+      if (bandRows >= H) {
+        impl_->runFast(prep, defs, means, filt, resid, out, events);
+      } else {
+        filt.assign(n * np, F4{}), resid.assign(n, F4{}), out.assign(n, F4{});
+        std::vector<F4> bf, br, bo;
+        res.tiles = 0;
+        for (int y0 = 0; y0 < H; y0 += bandRows) {
+          const int y1 = std::min(H, y0 + bandRows);
+          const int a0 = std::max(0, y0 - apron), a1 = std::min(H, y1 + apron);
+          impl_->runFast(detail::rowsOf(prep, a0, a1), defs, means, bf, br, bo, events);
+          const std::size_t bn = std::size_t(W) * (a1 - a0), skip = std::size_t(W) * (y0 - a0);
+          const std::size_t len = std::size_t(W) * (y1 - y0), dst = std::size_t(W) * y0;
+          for (std::size_t c = 0; c < np; ++c)
+            std::copy_n(bf.begin() + c * bn + skip, len, filt.begin() + c * n + dst);
+          std::copy_n(br.begin() + skip, len, resid.begin() + dst);
+          std::copy_n(bo.begin() + skip, len, out.begin() + dst);
+          ++res.tiles;
+          res.deviceBytes = std::max(res.deviceBytes, impl_->buf.bytes);
+        }
       }
     }
-    if (P.radius > 0) {
-      cl::Kernel k(pf, "filter");
-      k.setArg(0, bPlanes);
-      k.setArg(1, bIntv);
-      k.setArg(2, bDesc);
-      k.setArg(3, bGeo0);
-      k.setArg(4, bGeo1);
-      k.setArg(5, bFilt);
-      k.setArg(6, cl_int(W));
-      k.setArg(7, cl_int(H));
-      k.setArg(8, bTol);
-      q.enqueueNDRangeKernel(k, cl::NullRange, g2, l2, nullptr, ev("filter"));
-    } else {
-      q.enqueueCopyBuffer(bPlanes, bFilt, 0, 0, n * np * f4, nullptr, ev("filter"));
-    }
-    {
-      cl::Kernel k(pc, "combine");
-      k.setArg(0, bFilt);
-      k.setArg(1, bRes);
-      k.setArg(2, bOut);
-      k.setArg(3, cl_int(n));
-      q.enqueueNDRangeKernel(k, cl::NullRange, g1, l1, nullptr, ev("combine"));
-    }
-    std::vector<F4> filt(n * np), resid(n), out(n);
-    q.enqueueReadBuffer(bFilt, CL_FALSE, 0, n * np * f4, filt.data(), nullptr, ev("download"));
-    q.enqueueReadBuffer(bRes, CL_FALSE, 0, n * f4, resid.data(), nullptr, ev("download"));
-    q.enqueueReadBuffer(bOut, CL_FALSE, 0, n * f4, out.data(), nullptr, ev("download"));
-    q.finish();
+    res.deviceBytes = std::max(res.deviceBytes, impl_->buf.bytes);
     detail::fillResult(res, prep, filt, resid, out);
     for (auto& [stage, e] : events) {
       const double ns = double(e.getProfilingInfo<CL_PROFILING_COMMAND_END>() -
@@ -275,7 +493,8 @@ Result Denoiser::execute(const AovStack& stack) {
       throw Error(ErrorCode::Internal, "the device " + rt.info().name +
                                            " has too little memory for a " + std::to_string(W) +
                                            "x" + std::to_string(H) + " stack (" +
-                                           cl_detail::clErrorName(e.err()) + ")");
+                                           cl_detail::clErrorName(e.err()) +
+                                           "); lower --device-memory to filter it in tiles");
     cl_detail::rethrow(e, "running the filter on " + rt.info().name);
   }
   res.totalMs =

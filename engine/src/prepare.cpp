@@ -230,6 +230,61 @@ void fillResult(Result& r, const Prepared& prep, const std::vector<F4>& filtered
   r.vertexSource = prep.vertexSource;
 }
 
+std::vector<float> frameMeans(const Prepared& prep, const Params& params) {
+  const int W = prep.width, H = prep.height;
+  const std::size_t n = std::size_t(W) * H;
+  const bool shared = params.descriptorSource == DescriptorSource::Shared;
+  const std::size_t nd = shared ? 1 : prep.plan.entries.size();
+  std::vector<float> means(nd, 0.0f);
+  for (std::size_t c = 0; c < nd; ++c) {
+    // The plane as the descriptor kernel sees it: demodulate (combine.cl) rewrites planes 0
+    // and 1 of a beauty-and-albedo stack.
+    auto sample = [&](std::size_t i) -> F4 {
+      if (shared) return prep.beauty[i];
+      if (!prep.plan.demodulateBeauty || c > 1) return prep.planes[c * n + i];
+      const F4 b = prep.planes[i], a = prep.planes[n + i];
+      F4 m{a.x >= kMinColour ? a.x : 1.0f, a.y >= kMinColour ? a.y : 1.0f,
+           a.z >= kMinColour ? a.z : 1.0f, 1.0f};
+      if (a.w == 0.0f) m = F4{1.0f, 1.0f, 1.0f, 1.0f};
+      if (c == 1) return m;
+      return b.w != 0.0f ? F4{b.x / m.x, b.y / m.y, b.z / m.z, 1.0f} : F4{};
+    };
+    double s = 0, cnt = 0;
+    for (int y = 0; y < H; ++y) {
+      float rs = 0, rn = 0;
+      for (int x = 0; x < W; ++x) {
+        const F4 v = sample(std::size_t(y) * W + x);
+        if (v.w != 0.0f) rs += luminance(v), rn += 1.0f;
+      }
+      s += rs, cnt += rn;
+    }
+    means[c] = cnt > 0 ? float(s / cnt) : 0.0f;
+  }
+  return means;
+}
+
+Prepared rowsOf(const Prepared& prep, int y0, int y1) {
+  Prepared t;
+  t.width = prep.width;
+  t.height = y1 - y0;
+  t.plan = prep.plan;
+  t.hasNormal = prep.hasNormal, t.hasVertex = prep.hasVertex;
+  t.pixelAngle = prep.pixelAngle, t.vertexSource = prep.vertexSource;
+  const std::size_t W = std::size_t(prep.width), n = W * prep.height, m = W * t.height;
+  const std::size_t off = W * y0;
+  auto rows = [&](const std::vector<F4>& src, std::size_t planes) {
+    std::vector<F4> out(m * planes);
+    for (std::size_t c = 0; c < planes; ++c)
+      std::copy(src.begin() + c * n + off, src.begin() + c * n + off + m, out.begin() + c * m);
+    return out;
+  };
+  t.beauty = rows(prep.beauty, 1);
+  t.planes = rows(prep.planes, prep.plan.entries.size());
+  t.geo0 = rows(prep.geo0, 1);
+  t.geo1 = rows(prep.geo1, 1);
+  return t;
+}
+
 std::vector<float> toleranceBlock(const Params& p) {
   // k_out stays fixed: loosening it with n let fireflies back in and raised relMSE on room
   // at every n from 4 to 64 (docs/quality.md).

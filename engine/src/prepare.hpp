@@ -38,6 +38,14 @@ std::vector<float> toleranceBlock(const Params& params);
 void fillResult(Result& r, const Prepared& prep, const std::vector<F4>& filtered,
                 const std::vector<F4>& residual, const std::vector<F4>& out);
 
+// The frame-mean luminance of each descriptor plane (the beauty when the descriptor is
+// shared), after demodulation, summed per row in float as the row_sums kernel does: the
+// eps_abs floor of a tile must come from the whole frame.
+std::vector<float> frameMeans(const Prepared& prep, const Params& params);
+
+// Rows [y0, y1) of a prepared stack: the tile a band of the fast pass filters.
+Prepared rowsOf(const Prepared& prep, int y0, int y1);
+
 // Build-time switches for the kernels (-D...), from the parameters and the plan.
 std::string kernelDefines(const Params& params, const Prepared& prep);
 

@@ -3,6 +3,7 @@
 #pragma once
 #include <fhd/aov.hpp>
 #include <fhd/device.hpp>
+#include <cstdint>
 #include <map>
 #include <memory>
 #include <optional>
@@ -21,6 +22,8 @@ enum class Outliers { None, Reject, Clamp };     // ALGORITHM.md 4, the k_out ru
 enum class ColorFilter { Descriptor, None };     // colour planes: own tests, or unfiltered
 enum class DescriptorSource { PerComponent, Shared };
 enum class Vertex { Auto, Position, Depth };  // what the vertex-distance test compares
+// Which kernels run the filter: the optimised set, or the first correct one (the baseline).
+enum class KernelSet { Fast, Naive };
 
 // The names of each variant as options and reports spell them ("clamp", "geometry", ...).
 template <class E>
@@ -39,6 +42,8 @@ template <>
 const std::vector<std::pair<std::string, DescriptorSource>>& enumNames();
 template <>
 const std::vector<std::pair<std::string, Vertex>>& enumNames();
+template <>
+const std::vector<std::pair<std::string, KernelSet>>& enumNames();
 
 template <class E>
 std::string nameOf(E value) {
@@ -74,6 +79,10 @@ struct Params {
   // scheduleScale, n^-alpha for frame n.
   float scheduleScale = 1.0f;
   bool scheduleGeometry = true;
+  // How the pass runs; none of these changes the result (tiled equals untiled).
+  KernelSet kernels = KernelSet::Fast;
+  int tileRows = 0;             // rows per tile (fast kernels); 0: from the memory budget
+  std::uint64_t deviceMemoryMB = 0;  // device memory budget; 0: 3/4 of the device, at most 4096
 
   std::string describe() const;  // "radius=10 kappa=1 ..." for headers and reports
 };
@@ -96,6 +105,8 @@ struct Result {
   float pixelAngle = 0.0f;   // radians per pixel used by the vertex test
   std::string vertexSource;  // "position", "depth" or "none"
   bool filtered = true;      // false once the schedule switched filtering off
+  int tiles = 1;             // horizontal bands the pass was split into
+  std::uint64_t deviceBytes = 0;  // device memory the pass allocated (largest band)
   long long nonFiniteTotal() const;
 };
 

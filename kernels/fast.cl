@@ -1,0 +1,456 @@
+// SPDX-License-Identifier: Apache-2.0
+// fast.cl: the optimised kernel set. The same filter as descriptor.cl and filter.cl (the
+// naive set, kept as the baseline and the agreement check), arranged for SIMD hardware:
+// - pack repacks the float4 planes into padded structure-of-arrays floats: the 8 pixels a
+//   work-item owns load as one float8 at every tap, and the margin of M pixels around the
+//   image holds sentinels (geometry kind -1, value -1, luminance +inf), so no tap tests bounds;
+// - every work-item computes 8 consecutive pixels of a row in float8 lanes, branch-free; a
+//   branch is taken only where all 8 lanes agree (a tap that no lane accepts is skipped);
+// - the geometric test runs once per tap and is shared by all planes, which then run one
+//   after the other (few live registers per plane);
+// - the 25-value sort is a 140-comparator network (tools/gen_sortnet.py), not 240.
+//
+// Padded layout: PW columns (at least round_up(W, 8) + 2M) by H + 2M rows; pixel (x, y) at
+// (y + M) * PW + x + M. PN = PW * (H + 2M) floats per array.
+//   G: 8 arrays: kind (1 hit, 0 background, -1 margin), normal xyz, vertex xyz, footprint.
+//   V: 3 arrays per plane (r, g, b); r = -1 where the sample is unusable.
+//   L: 1 array per descriptor plane: luminance, +inf where unusable.
+//   D: 10 arrays per descriptor plane: lo, hi (+inf, -inf for an empty window), centre
+//      luminance, D_0..D_6.
+
+#define NDESC (SHARED_DESC ? 1 : NPLANES)
+#define NTAPS ((2 * RADIUS + 1) * (2 * RADIUS + 1))
+#define ARR(base, k) ((base) + (ulong)(k) * PN)
+
+inline float8 lum8(float8 r, float8 g, float8 b) {
+  return 0.2126f * r + 0.7152f * g + 0.0722f * b;
+}
+
+__kernel void pack(__global const float4* planes, __global const float4* beauty,
+                   __global const float4* geo0, __global const float4* geo1, __global float* G,
+                   __global float* V, __global float* L, int W, int H, int M, int PW, int PH,
+                   ulong PN) {
+  const int px = get_global_id(0), py = get_global_id(1);
+  if (px >= PW || py >= PH) return;
+  const ulong o = (ulong)py * PW + px;
+  const int x = px - M, y = py - M;
+  const int inside = x >= 0 && x < W && y >= 0 && y < H;
+  const int npix = W * H;
+  const int p = inside ? y * W + x : 0;
+  const float4 g0 = inside ? geo0[p] : (float4)(0.0f, 0.0f, 0.0f, -1.0f);
+  const float4 g1 = inside ? geo1[p] : (float4)(0.0f);
+  ARR(G, 0)[o] = g0.w;
+  ARR(G, 1)[o] = g0.x;
+  ARR(G, 2)[o] = g0.y;
+  ARR(G, 3)[o] = g0.z;
+  ARR(G, 4)[o] = g1.x;
+  ARR(G, 5)[o] = g1.y;
+  ARR(G, 6)[o] = g1.z;
+  ARR(G, 7)[o] = g1.w;
+  for (int c = 0; c < NPLANES; ++c) {
+    const float4 v = inside ? planes[c * npix + p] : (float4)(0.0f);
+    const int ok = v.w != 0.0f;
+    ARR(V, 3 * c)[o] = ok ? v.x : -1.0f;
+    ARR(V, 3 * c + 1)[o] = ok ? v.y : -1.0f;
+    ARR(V, 3 * c + 2)[o] = ok ? v.z : -1.0f;
+  }
+  for (int k = 0; k < NDESC; ++k) {
+    const float4 v =
+        inside ? (SHARED_DESC ? beauty[p] : planes[k * npix + p]) : (float4)(0.0f);
+    ARR(L, k)[o] = v.w != 0.0f ? lum(v) : INFINITY;
+  }
+}
+
+#define CE(a, b)                  \
+  {                               \
+    const float8 t_ = fmin(a, b); \
+    b = fmax(a, b);               \
+    a = t_;                       \
+  }
+// 140 compare-exchanges (tools/gen_sortnet.py)
+#define SORT25(a) \
+  CE(a[0], a[1]); \
+  CE(a[2], a[3]); \
+  CE(a[4], a[5]); \
+  CE(a[6], a[7]); \
+  CE(a[8], a[9]); \
+  CE(a[10], a[11]); \
+  CE(a[12], a[13]); \
+  CE(a[14], a[15]); \
+  CE(a[16], a[17]); \
+  CE(a[18], a[19]); \
+  CE(a[20], a[21]); \
+  CE(a[22], a[23]); \
+  CE(a[0], a[2]); \
+  CE(a[1], a[3]); \
+  CE(a[4], a[6]); \
+  CE(a[5], a[7]); \
+  CE(a[8], a[10]); \
+  CE(a[9], a[11]); \
+  CE(a[12], a[14]); \
+  CE(a[13], a[15]); \
+  CE(a[16], a[18]); \
+  CE(a[17], a[19]); \
+  CE(a[20], a[22]); \
+  CE(a[21], a[23]); \
+  CE(a[1], a[2]); \
+  CE(a[5], a[6]); \
+  CE(a[9], a[10]); \
+  CE(a[13], a[14]); \
+  CE(a[17], a[18]); \
+  CE(a[21], a[22]); \
+  CE(a[0], a[4]); \
+  CE(a[1], a[5]); \
+  CE(a[2], a[6]); \
+  CE(a[3], a[7]); \
+  CE(a[8], a[12]); \
+  CE(a[9], a[13]); \
+  CE(a[10], a[14]); \
+  CE(a[11], a[15]); \
+  CE(a[16], a[20]); \
+  CE(a[17], a[21]); \
+  CE(a[18], a[22]); \
+  CE(a[19], a[23]); \
+  CE(a[2], a[4]); \
+  CE(a[3], a[5]); \
+  CE(a[10], a[12]); \
+  CE(a[11], a[13]); \
+  CE(a[18], a[20]); \
+  CE(a[19], a[21]); \
+  CE(a[1], a[2]); \
+  CE(a[3], a[4]); \
+  CE(a[5], a[6]); \
+  CE(a[9], a[10]); \
+  CE(a[11], a[12]); \
+  CE(a[13], a[14]); \
+  CE(a[17], a[18]); \
+  CE(a[19], a[20]); \
+  CE(a[21], a[22]); \
+  CE(a[0], a[8]); \
+  CE(a[1], a[9]); \
+  CE(a[2], a[10]); \
+  CE(a[3], a[11]); \
+  CE(a[4], a[12]); \
+  CE(a[5], a[13]); \
+  CE(a[6], a[14]); \
+  CE(a[7], a[15]); \
+  CE(a[16], a[24]); \
+  CE(a[4], a[8]); \
+  CE(a[5], a[9]); \
+  CE(a[6], a[10]); \
+  CE(a[7], a[11]); \
+  CE(a[20], a[24]); \
+  CE(a[2], a[4]); \
+  CE(a[3], a[5]); \
+  CE(a[6], a[8]); \
+  CE(a[7], a[9]); \
+  CE(a[10], a[12]); \
+  CE(a[11], a[13]); \
+  CE(a[18], a[20]); \
+  CE(a[19], a[21]); \
+  CE(a[22], a[24]); \
+  CE(a[1], a[2]); \
+  CE(a[3], a[4]); \
+  CE(a[5], a[6]); \
+  CE(a[7], a[8]); \
+  CE(a[9], a[10]); \
+  CE(a[11], a[12]); \
+  CE(a[13], a[14]); \
+  CE(a[17], a[18]); \
+  CE(a[19], a[20]); \
+  CE(a[21], a[22]); \
+  CE(a[23], a[24]); \
+  CE(a[0], a[16]); \
+  CE(a[1], a[17]); \
+  CE(a[2], a[18]); \
+  CE(a[3], a[19]); \
+  CE(a[4], a[20]); \
+  CE(a[5], a[21]); \
+  CE(a[6], a[22]); \
+  CE(a[7], a[23]); \
+  CE(a[8], a[24]); \
+  CE(a[8], a[16]); \
+  CE(a[9], a[17]); \
+  CE(a[10], a[18]); \
+  CE(a[11], a[19]); \
+  CE(a[12], a[20]); \
+  CE(a[13], a[21]); \
+  CE(a[14], a[22]); \
+  CE(a[15], a[23]); \
+  CE(a[4], a[8]); \
+  CE(a[5], a[9]); \
+  CE(a[6], a[10]); \
+  CE(a[7], a[11]); \
+  CE(a[12], a[16]); \
+  CE(a[13], a[17]); \
+  CE(a[14], a[18]); \
+  CE(a[15], a[19]); \
+  CE(a[20], a[24]); \
+  CE(a[2], a[4]); \
+  CE(a[3], a[5]); \
+  CE(a[6], a[8]); \
+  CE(a[7], a[9]); \
+  CE(a[10], a[12]); \
+  CE(a[11], a[13]); \
+  CE(a[14], a[16]); \
+  CE(a[15], a[17]); \
+  CE(a[18], a[20]); \
+  CE(a[19], a[21]); \
+  CE(a[22], a[24]); \
+  CE(a[1], a[2]); \
+  CE(a[3], a[4]); \
+  CE(a[5], a[6]); \
+  CE(a[7], a[8]); \
+  CE(a[9], a[10]); \
+  CE(a[11], a[12]); \
+  CE(a[13], a[14]); \
+  CE(a[15], a[16]); \
+  CE(a[17], a[18]); \
+  CE(a[19], a[20]); \
+  CE(a[21], a[22]); \
+  CE(a[23], a[24])
+
+
+// Descriptor plane k of 8 pixels (ALGORITHM.md 2), as descriptor() in descriptor.cl.
+__kernel void descriptor8(__global const float* L, __global float* D, int k, int W, int H, int M,
+                          int PW, ulong PN, float eps_abs, __constant float* P) {
+  const int x0 = get_global_id(0) * 8, y = get_global_id(1);
+  if (x0 >= W || y >= H) return;
+  __global const float* lp = ARR(L, k);
+  const long o = (long)(y + M) * PW + x0 + M;
+  float8 a[25];
+  float8 sum = 0.0f, n = 0.0f;
+#pragma unroll
+  for (int t = 0; t < 25; ++t) {
+    a[t] = vload8(0, lp + o + (t / 5 - 2) * PW + (t % 5 - 2));
+    const int8 fin = a[t] < INFINITY;
+    sum += select((float8)(0.0f), a[t], fin);
+    n += select((float8)(0.0f), (float8)(1.0f), fin);
+  }
+  SORT25(a);
+  const int8 ni = convert_int8(n);
+  const int8 im = ni / 2, iq1 = ni / 4, iq3 = min((3 * ni) / 4, ni - 1);
+  float8 med = a[0], q1 = a[0], q3 = a[0];
+#pragma unroll
+  for (int t = 1; t < 25; ++t) {
+    med = select(med, a[t], im == t);
+    q1 = select(q1, a[t], iq1 == t);
+    q3 = select(q3, a[t], iq3 == t);
+  }
+  const float8 mean = sum / n;
+  float8 h = fabs(med - mean);
+  h = fmax(h, P[P_KAPPA] * 0.5f * (q3 - q1));
+  h = fmax(h, eps_abs + P[P_EPS_REL] * fabs(med));
+  const float8 lo = med - h, hi = med + h;
+
+  float8 c1x = 0.0f, c1y = 0.0f, c2x = 0.0f, c2y = 0.0f, c3x = 0.0f, c3y = 0.0f, c4x = 0.0f,
+         c4y = 0.0f, m = 0.0f;
+  const float8 scale = TWO_PI / (hi - lo);
+#pragma unroll
+  for (int t = 0; t < 25; ++t) {
+    const float8 v = vload8(0, lp + o + (t / 5 - 2) * PW + (t % 5 - 2));
+    const int8 in = v >= lo && v <= hi;
+    float8 cs;
+    const float8 sn = sincos((v - lo) * scale, &cs);
+    const float8 zx = select((float8)(0.0f), cs, in), zy = select((float8)(0.0f), -sn, in);
+    const float8 z2x = zx * zx - zy * zy, z2y = zx * zy + zy * zx;
+    c1x += zx;
+    c1y += zy;
+    c2x += z2x;
+    c2y += z2y;
+    c3x += z2x * zx - z2y * zy;
+    c3y += z2x * zy + z2y * zx;
+    c4x += z2x * z2x - z2y * z2y;
+    c4y += z2x * z2y + z2y * z2x;
+    m += select((float8)(0.0f), (float8)(1.0f), in);
+  }
+  const float8 inv = 1.0f / m;
+  c1x *= inv, c1y *= inv, c2x *= inv, c2y *= inv;
+  c3x *= inv, c3y *= inv, c4x *= inv, c4y *= inv;
+  // Phase removal: u = conj(c1) / |c1|, c'_k = c_k u^k.
+  const float8 mag = sqrt(c1x * c1x + c1y * c1y);
+  const int8 small = mag < 1e-3f;
+  const float8 ux = select(c1x / mag, (float8)(1.0f), small);
+  const float8 uy = select(-c1y / mag, (float8)(0.0f), small);
+  const float8 u2x = ux * ux - uy * uy, u2y = ux * uy + uy * ux;
+  const float8 u3x = u2x * ux - u2y * uy, u3y = u2x * uy + u2y * ux;
+  const float8 u4x = u2x * u2x - u2y * u2y, u4y = u2x * u2y + u2y * u2x;
+  float8 d[7];
+  d[1] = c2x * u2x - c2y * u2y;
+  d[2] = c2x * u2y + c2y * u2x;
+  d[3] = c3x * u3x - c3y * u3y;
+  d[4] = c3x * u3y + c3y * u3x;
+  d[5] = c4x * u4x - c4y * u4y;
+  d[6] = c4x * u4y + c4y * u4x;
+#if DESC_LITERAL
+  const float8 s = 1.0f / fmax(mag, 0.1f);
+  d[0] = 0.0f;
+  for (int j = 1; j < 7; ++j) d[j] *= s;
+#else
+  d[0] = mag;
+#endif
+  // Lanes past the right edge or with no usable sample get the empty interval.
+  const int8 lane = (int8)(0, 1, 2, 3, 4, 5, 6, 7) + x0;
+  const int8 empty = (n == 0.0f) | (lane >= W);
+  const float8 zero = 0.0f;
+  __global float* dk = ARR(D, 10 * k);
+  const ulong u = (ulong)o;
+  vstore8(select(lo, (float8)(INFINITY), empty), 0, dk + u);
+  vstore8(select(hi, (float8)(-INFINITY), empty), 0, dk + PN + u);
+  const float8 centre = vload8(0, lp + o);
+  vstore8(select(select(centre, zero, centre == INFINITY), zero, empty), 0, dk + 2 * PN + u);
+  for (int j = 0; j < 7; ++j) vstore8(select(d[j], zero, empty), 0, dk + (ulong)(3 + j) * PN + u);
+}
+
+// Colour planes are filtered only with their own photometric tests (ALGORITHM.md 5).
+#if COLOR_FILTER && !SIM_GEOMETRY
+#define COLOUR_ACTIVE 1
+#else
+#define COLOUR_ACTIVE 0
+#endif
+
+// Writes the lanes of (r, g, b, w) that lie inside the row to out[p .. p + 7].
+inline void store_lanes(__global float4* out, int p, int count, float8 r, float8 g, float8 b,
+                        float8 w) {
+  float lr[8], lg[8], lb[8], lw[8];
+  vstore8(r, 0, lr);
+  vstore8(g, 0, lg);
+  vstore8(b, 0, lb);
+  vstore8(w, 0, lw);
+  for (int l = 0; l < count; ++l) out[p + l] = (float4)(lr[l], lg[l], lb[l], lw[l]);
+}
+
+// The filter of 8 pixels (ALGORITHM.md 3 and 4), as filter() in filter.cl: per plane, the
+// average of the usable samples of the window that pass the tests, as base + sum(v - base)/n.
+__kernel void filter8(__global const float* G, __global const float* V, __global const float* D,
+                      __global float4* out, int W, int H, int M, int PW, ulong PN,
+                      __constant float* P) {
+  const int x0 = get_global_id(0) * 8, y = get_global_id(1);
+  if (x0 >= W || y >= H) return;
+  const long o = (long)(y + M) * PW + x0 + M;
+  const int npix = W * H, p = y * W + x0, count = min(8, W - x0);
+  const float tau_d2 = P[P_TAU_D] * P[P_TAU_D];
+  const float tau_n = P[P_TAU_N], tau_x = P[P_TAU_X], k_out = P[P_K_OUT];
+
+  // Geometry, once for every plane: gm[t] is the lane mask of tap t, gany[t] whether any
+  // lane passes.
+  int8 gm[NTAPS];
+  int gany[NTAPS];
+  {
+    const float8 kp = vload8(0, ARR(G, 0) + o);
+    const float8 nx = vload8(0, ARR(G, 1) + o), ny = vload8(0, ARR(G, 2) + o),
+                 nz = vload8(0, ARR(G, 3) + o);
+    const float8 vx = vload8(0, ARR(G, 4) + o), vy = vload8(0, ARR(G, 5) + o),
+                 vz = vload8(0, ARR(G, 6) + o);
+    const float8 bnd = tau_x * vload8(0, ARR(G, 7) + o);
+    const int8 hit = kp != 0.0f;
+    int t = 0;
+    for (int dy = -RADIUS; dy <= RADIUS; ++dy) {
+      for (int dx = -RADIUS; dx <= RADIUS; ++dx, ++t) {
+        const long q = o + (long)dy * PW + dx;
+        int8 m = vload8(0, ARR(G, 0) + q) == kp;
+        int8 g = (int8)(-1);
+#if HAS_NORMAL
+        const float8 dn = nx * vload8(0, ARR(G, 1) + q) + ny * vload8(0, ARR(G, 2) + q) +
+                          nz * vload8(0, ARR(G, 3) + q);
+        g &= sqrt(fmax(0.0f, 1.0f - dn)) <= tau_n;
+#endif
+#if HAS_VERTEX
+        const float8 ex = vload8(0, ARR(G, 4) + q) - vx, ey = vload8(0, ARR(G, 5) + q) - vy,
+                     ez = vload8(0, ARR(G, 6) + q) - vz;
+        const float fx = (float)dx, fy = (float)dy;
+        g &= sqrt(ex * ex + ey * ey + ez * ez) <= bnd * (1.0f + sqrt(fx * fx + fy * fy));
+#endif
+        m &= g | ~hit;
+        if (dx == 0 && dy == 0) m = (int8)(0);
+        gm[t] = m;
+        gany[t] = any(m);
+      }
+    }
+  }
+
+  for (int c = 0; c < NPLANES; ++c) {
+    __global const float* vr = ARR(V, 3 * c);
+    __global const float* vg = ARR(V, 3 * c + 1);
+    __global const float* vb = ARR(V, 3 * c + 2);
+    const float8 pr = vload8(0, vr + o);
+    const int8 usable = pr >= 0.0f;
+    const float8 zero = 0.0f;
+    const float8 br = select(zero, pr, usable), bg = select(zero, vload8(0, vg + o), usable),
+                 bb = select(zero, vload8(0, vb + o), usable);
+    float8 wsum = select(zero, (float8)(1.0f), usable);
+    float8 ar = 0.0f, ag = 0.0f, ab = 0.0f;
+    const int active = plane_is_colour[c] ? COLOUR_ACTIVE : 1;
+    if (active) {
+#if !SIM_GEOMETRY
+      const int k = SHARED_DESC ? 0 : c;
+      __global const float* dk = ARR(D, 10 * k);
+      const float8 lop = vload8(0, dk + o), hip = vload8(0, dk + PN + o);
+      float8 dp[7];
+      for (int j = 0; j < 7; ++j) dp[j] = vload8(0, dk + (ulong)(3 + j) * PN + o);
+      const int8 act = lop <= hip;
+#if OUTLIERS
+      const float8 bound = hip + k_out * (hip - lop);
+#endif
+#else
+      const int8 act = (int8)(-1);
+#endif
+      if (any(act)) {
+        int t = 0;
+        for (int dy = -RADIUS; dy <= RADIUS; ++dy) {
+          for (int dx = -RADIUS; dx <= RADIUS; ++dx, ++t) {
+            if (!gany[t]) continue;
+            const long q = o + (long)dy * PW + dx;
+            int8 m = gm[t] & act;
+            float8 qr = vload8(0, vr + q);
+            m &= qr >= 0.0f;
+#if !SIM_GEOMETRY
+            m &= ~(lop > vload8(0, dk + PN + q)) & ~(vload8(0, dk + q) > hip);
+            if (!any(m)) continue;
+            float8 dd = dp[0] - vload8(0, dk + 3 * PN + q);
+            float8 d2 = dd * dd;
+            for (int j = 1; j < 7; ++j) {
+              dd = dp[j] - vload8(0, dk + (ulong)(3 + j) * PN + q);
+              d2 = d2 + dd * dd;
+            }
+#if WEIGHTS_SMOOTH
+            const float8 wt = exp(-d2 / tau_d2);
+#else
+            m &= ~(d2 > tau_d2);
+            if (!any(m)) continue;
+#endif
+#endif
+            float8 qg = vload8(0, vg + q), qb = vload8(0, vb + q);
+#if !SIM_GEOMETRY && OUTLIERS
+            const float8 lq = SHARED_DESC ? vload8(0, dk + 2 * PN + q) : lum8(qr, qg, qb);
+            const int8 over = m & (lq > bound);
+            if (any(over)) {
+#if OUTLIERS == 1
+              m &= ~over;
+#else
+              const float8 f = select((float8)(1.0f), bound / lq, over);
+              qr *= f, qg *= f, qb *= f;
+#endif
+            }
+#endif
+#if !SIM_GEOMETRY && WEIGHTS_SMOOTH
+            ar += select(zero, wt * (qr - br), m);
+            ag += select(zero, wt * (qg - bg), m);
+            ab += select(zero, wt * (qb - bb), m);
+            wsum += select(zero, wt, m);
+#else
+            ar += select(zero, qr - br, m);
+            ag += select(zero, qg - bg, m);
+            ab += select(zero, qb - bb, m);
+            wsum += select(zero, (float8)(1.0f), m);
+#endif
+          }
+        }
+      }
+    }
+    const int8 some = wsum > 0.0f;
+    store_lanes(out + c * npix, p, count, select(zero, br + ar / wsum, some),
+                select(zero, bg + ag / wsum, some), select(zero, bb + ab / wsum, some),
+                select(zero, (float8)(1.0f), some));
+  }
+}
