@@ -18,6 +18,16 @@
 //   D: 10 arrays per descriptor plane: lo, hi (+inf, -inf for an empty window), centre
 //      luminance, D_0..D_6.
 
+// LD8(p): 8 floats from p, which is only float-aligned. Clang-based compilers (PoCL) take a
+// 4-byte-aligned vector type and emit one unaligned load; vload8 is the portable spelling
+// (PoCL splits it into pieces in some loops).
+#if defined(__clang__) && !defined(FHD_PORTABLE_LOADS)
+typedef float float8u __attribute__((ext_vector_type(8), aligned(4)));
+#define LD8(p) (*(const __global float8u*)(p))
+#else
+#define LD8(p) vload8(0, (p))
+#endif
+
 #define NDESC (SHARED_DESC ? 1 : NPLANES)
 #define NTAPS ((2 * RADIUS + 1) * (2 * RADIUS + 1))
 #define ARR(base, k) ((base) + (ulong)(k) * PN)
@@ -222,7 +232,7 @@ __kernel void descriptor8(__global const float* L, __global float* D, int k, int
   float8 sum = 0.0f, n = 0.0f;
 #pragma unroll
   for (int t = 0; t < 25; ++t) {
-    a[t] = vload8(0, lp + o + (t / 5 - 2) * PW + (t % 5 - 2));
+    a[t] = LD8(lp + o + (t / 5 - 2) * PW + (t % 5 - 2));
     const int8 fin = a[t] < INFINITY;
     sum += select((float8)(0.0f), a[t], fin);
     n += select((float8)(0.0f), (float8)(1.0f), fin);
@@ -248,7 +258,7 @@ __kernel void descriptor8(__global const float* L, __global float* D, int k, int
   const float8 scale = TWO_PI / (hi - lo);
 #pragma unroll
   for (int t = 0; t < 25; ++t) {
-    const float8 v = vload8(0, lp + o + (t / 5 - 2) * PW + (t % 5 - 2));
+    const float8 v = LD8(lp + o + (t / 5 - 2) * PW + (t % 5 - 2));
     const int8 in = v >= lo && v <= hi;
     float8 cs;
     const float8 sn = sincos((v - lo) * scale, &cs);
@@ -297,7 +307,7 @@ __kernel void descriptor8(__global const float* L, __global float* D, int k, int
   const ulong u = (ulong)o;
   vstore8(select(lo, (float8)(INFINITY), empty), 0, dk + u);
   vstore8(select(hi, (float8)(-INFINITY), empty), 0, dk + PN + u);
-  const float8 centre = vload8(0, lp + o);
+  const float8 centre = LD8(lp + o);
   vstore8(select(select(centre, zero, centre == INFINITY), zero, empty), 0, dk + 2 * PN + u);
   for (int j = 0; j < 7; ++j) vstore8(select(d[j], zero, empty), 0, dk + (ulong)(3 + j) * PN + u);
 }
@@ -329,37 +339,40 @@ __kernel void filter8(__global const float* G, __global const float* V, __global
   if (x0 >= W || y >= H) return;
   const long o = (long)(y + M) * PW + x0 + M;
   const int npix = W * H, p = y * W + x0, count = min(8, W - x0);
+  const int8 lane = (int8)(0, 1, 2, 3, 4, 5, 6, 7) + x0;
   const float tau_d2 = P[P_TAU_D] * P[P_TAU_D];
-  const float tau_n = P[P_TAU_N], tau_x = P[P_TAU_X], k_out = P[P_K_OUT];
+  const float tau_n2 = P[P_TAU_N] * P[P_TAU_N], tau_x = P[P_TAU_X], k_out = P[P_K_OUT];
 
   // Geometry, once for every plane: gm[t] is the lane mask of tap t, gany[t] whether any
   // lane passes.
   int8 gm[NTAPS];
   int gany[NTAPS];
   {
-    const float8 kp = vload8(0, ARR(G, 0) + o);
-    const float8 nx = vload8(0, ARR(G, 1) + o), ny = vload8(0, ARR(G, 2) + o),
-                 nz = vload8(0, ARR(G, 3) + o);
-    const float8 vx = vload8(0, ARR(G, 4) + o), vy = vload8(0, ARR(G, 5) + o),
-                 vz = vload8(0, ARR(G, 6) + o);
-    const float8 bnd = tau_x * vload8(0, ARR(G, 7) + o);
+    const float8 kp = LD8(ARR(G, 0) + o);
+    const float8 nx = LD8(ARR(G, 1) + o), ny = LD8(ARR(G, 2) + o),
+                 nz = LD8(ARR(G, 3) + o);
+    const float8 vx = LD8(ARR(G, 4) + o), vy = LD8(ARR(G, 5) + o),
+                 vz = LD8(ARR(G, 6) + o);
+    const float8 bnd = tau_x * LD8(ARR(G, 7) + o);
     const int8 hit = kp != 0.0f;
     int t = 0;
     for (int dy = -RADIUS; dy <= RADIUS; ++dy) {
+#pragma clang loop vectorize(disable)
       for (int dx = -RADIUS; dx <= RADIUS; ++dx, ++t) {
         const long q = o + (long)dy * PW + dx;
-        int8 m = vload8(0, ARR(G, 0) + q) == kp;
+        int8 m = LD8(ARR(G, 0) + q) == kp;
         int8 g = (int8)(-1);
 #if HAS_NORMAL
-        const float8 dn = nx * vload8(0, ARR(G, 1) + q) + ny * vload8(0, ARR(G, 2) + q) +
-                          nz * vload8(0, ARR(G, 3) + q);
-        g &= sqrt(fmax(0.0f, 1.0f - dn)) <= tau_n;
+        const float8 dn = nx * LD8(ARR(G, 1) + q) + ny * LD8(ARR(G, 2) + q) +
+                          nz * LD8(ARR(G, 3) + q);
+        g &= fmax(0.0f, 1.0f - dn) <= tau_n2;  // sqrt(.) <= tau_n, without the sqrt
 #endif
 #if HAS_VERTEX
-        const float8 ex = vload8(0, ARR(G, 4) + q) - vx, ey = vload8(0, ARR(G, 5) + q) - vy,
-                     ez = vload8(0, ARR(G, 6) + q) - vz;
+        const float8 ex = LD8(ARR(G, 4) + q) - vx, ey = LD8(ARR(G, 5) + q) - vy,
+                     ez = LD8(ARR(G, 6) + q) - vz;
         const float fx = (float)dx, fy = (float)dy;
-        g &= sqrt(ex * ex + ey * ey + ez * ez) <= bnd * (1.0f + sqrt(fx * fx + fy * fy));
+        const float8 b = bnd * (1.0f + sqrt(fx * fx + fy * fy));
+        g &= ex * ex + ey * ey + ez * ez <= b * b;
 #endif
         m &= g | ~hit;
         if (dx == 0 && dy == 0) m = (int8)(0);
@@ -373,11 +386,11 @@ __kernel void filter8(__global const float* G, __global const float* V, __global
     __global const float* vr = ARR(V, 3 * c);
     __global const float* vg = ARR(V, 3 * c + 1);
     __global const float* vb = ARR(V, 3 * c + 2);
-    const float8 pr = vload8(0, vr + o);
+    const float8 pr = LD8(vr + o);
     const int8 usable = pr >= 0.0f;
     const float8 zero = 0.0f;
-    const float8 br = select(zero, pr, usable), bg = select(zero, vload8(0, vg + o), usable),
-                 bb = select(zero, vload8(0, vb + o), usable);
+    const float8 br = select(zero, pr, usable), bg = select(zero, LD8(vg + o), usable),
+                 bb = select(zero, LD8(vb + o), usable);
     float8 wsum = select(zero, (float8)(1.0f), usable);
     float8 ar = 0.0f, ag = 0.0f, ab = 0.0f;
     const int active = plane_is_colour[c] ? COLOUR_ACTIVE : 1;
@@ -385,9 +398,9 @@ __kernel void filter8(__global const float* G, __global const float* V, __global
 #if !SIM_GEOMETRY
       const int k = SHARED_DESC ? 0 : c;
       __global const float* dk = ARR(D, 10 * k);
-      const float8 lop = vload8(0, dk + o), hip = vload8(0, dk + PN + o);
+      const float8 lop = LD8(dk + o), hip = LD8(dk + PN + o);
       float8 dp[7];
-      for (int j = 0; j < 7; ++j) dp[j] = vload8(0, dk + (ulong)(3 + j) * PN + o);
+      for (int j = 0; j < 7; ++j) dp[j] = LD8(dk + (ulong)(3 + j) * PN + o);
       const int8 act = lop <= hip;
 #if OUTLIERS
       const float8 bound = hip + k_out * (hip - lop);
@@ -395,23 +408,35 @@ __kernel void filter8(__global const float* G, __global const float* V, __global
 #else
       const int8 act = (int8)(-1);
 #endif
-      if (any(act)) {
+      // A window whose samples are all zero (a light that does not reach here) averages to
+      // zero. Skip it when every lane's own sample is usable: its weight sum is then at
+      // least 1 and the result is exactly that of the loop below.
+      int skip = all(usable | (lane >= W));
+      for (int dy = -RADIUS; skip && dy <= RADIUS; ++dy) {
+        const long r0 = o + (long)dy * PW - RADIUS;
+        int8 nz = (int8)(0);
+        for (int j = 0; j < (2 * RADIUS + 15) / 8; ++j)
+          nz |= (LD8(vr + r0 + 8 * j) > 0.0f) | (LD8(vg + r0 + 8 * j) > 0.0f) |
+                (LD8(vb + r0 + 8 * j) > 0.0f);
+        skip = !any(nz);
+      }
+      if (any(act) && !skip) {
         int t = 0;
         for (int dy = -RADIUS; dy <= RADIUS; ++dy) {
           for (int dx = -RADIUS; dx <= RADIUS; ++dx, ++t) {
             if (!gany[t]) continue;
             const long q = o + (long)dy * PW + dx;
             int8 m = gm[t] & act;
-            float8 qr = vload8(0, vr + q);
+            float8 qr = LD8(vr + q);
             m &= qr >= 0.0f;
 #if !SIM_GEOMETRY
-            m &= ~(lop > vload8(0, dk + PN + q)) & ~(vload8(0, dk + q) > hip);
+            m &= ~(lop > LD8(dk + PN + q)) & ~(LD8(dk + q) > hip);
             if (!any(m)) continue;
-            float8 dd = dp[0] - vload8(0, dk + 3 * PN + q);
+            float8 dd = dp[0] - LD8(dk + 3 * PN + q);
             float8 d2 = dd * dd;
             for (int j = 1; j < 7; ++j) {
-              dd = dp[j] - vload8(0, dk + (ulong)(3 + j) * PN + q);
-              d2 = d2 + dd * dd;
+              dd = dp[j] - LD8(dk + (ulong)(3 + j) * PN + q);
+              d2 = mad(dd, dd, d2);
             }
 #if WEIGHTS_SMOOTH
             const float8 wt = exp(-d2 / tau_d2);
@@ -420,9 +445,9 @@ __kernel void filter8(__global const float* G, __global const float* V, __global
             if (!any(m)) continue;
 #endif
 #endif
-            float8 qg = vload8(0, vg + q), qb = vload8(0, vb + q);
+            float8 qg = LD8(vg + q), qb = LD8(vb + q);
 #if !SIM_GEOMETRY && OUTLIERS
-            const float8 lq = SHARED_DESC ? vload8(0, dk + 2 * PN + q) : lum8(qr, qg, qb);
+            const float8 lq = SHARED_DESC ? LD8(dk + 2 * PN + q) : lum8(qr, qg, qb);
             const int8 over = m & (lq > bound);
             if (any(over)) {
 #if OUTLIERS == 1

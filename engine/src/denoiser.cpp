@@ -110,7 +110,8 @@ struct Layout {
   int W = 0, H = 0, M = 0, PW = 0, PH = 0;
   std::size_t PN = 0;
   Layout(int w, int h, int radius) : W(w), H(h), M(std::max(radius, 2)) {
-    PW = int(roundUp(roundUp(std::size_t(W), 8) + 2 * M, 8));
+    // 8 floats of slack: the zero-window test of filter8 reads whole float8s past x + M.
+    PW = int(roundUp(roundUp(std::size_t(W), 8) + 2 * M + 8, 8));
     PH = H + 2 * M;
     PN = std::size_t(PW) * PH;
   }
