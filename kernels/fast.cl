@@ -221,6 +221,27 @@ __kernel void pack(__global const float4* planes, __global const float4* beauty,
   CE(a[23], a[24])
 
 
+// e^{-i theta} for theta in [0, 2 pi], as (cos, -sin): theta - pi halved to psi in
+// [-pi/2, pi/2], Taylor polynomials of degree 11 and 12 there (truncation below 6e-8),
+// then the double angle. Within a few float ulps of sincos, at a quarter of its cost.
+inline void expi8(float8 theta, float8* re, float8* im) {
+  const float8 psi = 0.5f * (theta - 3.14159265358979f), p2 = psi * psi;
+  float8 s = mad(p2, -1.0f / 39916800.0f, 1.0f / 362880.0f);
+  s = mad(p2, s, -1.0f / 5040.0f);
+  s = mad(p2, s, 1.0f / 120.0f);
+  s = mad(p2, s, -1.0f / 6.0f);
+  s = mad(p2 * psi, s, psi);
+  float8 c = mad(p2, 1.0f / 479001600.0f, -1.0f / 3628800.0f);
+  c = mad(p2, c, 1.0f / 40320.0f);
+  c = mad(p2, c, -1.0f / 720.0f);
+  c = mad(p2, c, 1.0f / 24.0f);
+  c = mad(p2, c, -0.5f);
+  c = mad(p2, c, 1.0f);
+  // theta = 2 psi + pi: cos(theta) = -(c^2 - s^2), sin(theta) = -2 s c.
+  *re = s * s - c * c;
+  *im = 2.0f * s * c;
+}
+
 // Descriptor plane k of 8 pixels (ALGORITHM.md 2), as descriptor() in descriptor.cl.
 __kernel void descriptor8(__global const float* L, __global float* D, int k, int W, int H, int M,
                           int PW, ulong PN, float eps_abs, __constant float* P) {
@@ -260,9 +281,9 @@ __kernel void descriptor8(__global const float* L, __global float* D, int k, int
   for (int t = 0; t < 25; ++t) {
     const float8 v = LD8(lp + o + (t / 5 - 2) * PW + (t % 5 - 2));
     const int8 in = v >= lo && v <= hi;
-    float8 cs;
-    const float8 sn = sincos((v - lo) * scale, &cs);
-    const float8 zx = select((float8)(0.0f), cs, in), zy = select((float8)(0.0f), -sn, in);
+    float8 re, im;
+    expi8((v - lo) * scale, &re, &im);
+    const float8 zx = select((float8)(0.0f), re, in), zy = select((float8)(0.0f), im, in);
     const float8 z2x = zx * zx - zy * zy, z2y = zx * zy + zy * zx;
     c1x += zx;
     c1y += zy;
