@@ -63,6 +63,7 @@ struct BenchOptions {
   std::string size;   // WxH: resample the stack to this size
   int runs = 7;
   std::string json;  // FILE or -
+  bool compareKernels = false;  // also run the naive kernels; compare speed and results
 };
 
 int runDenoise(Options& o);  // one file, a frame sequence, or --progressive

@@ -1,7 +1,13 @@
 // SPDX-License-Identifier: Apache-2.0
 // `fhdenoise bench`: times the engine pass (upload to download, kernel builds excluded) and
 // each stage from OpenCL profiling events: one warm-up, then N runs; min, median and max.
+#include <sys/resource.h>
+
 #include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <map>
+#include <memory>
 #include <cstdio>
 #include <fhd/error.hpp>
 #include <fstream>
@@ -38,6 +44,71 @@ Stats stats(std::vector<double> v) {
   return {v.front(), v[v.size() / 2], v.back()};
 }
 
+// The timings of one kernel set over the runs.
+struct Timings {
+  std::vector<double> total;
+  std::map<std::string, std::vector<double>> stages;
+  void add(const Result& r) {
+    total.push_back(r.totalMs);
+    for (const auto& [k, v] : r.stageMs) stages[k].push_back(v);
+  }
+};
+
+std::string statsJson(const Stats& s) {
+  return "{\"min\": " + io::jsonNumber(s.min) + ", \"median\": " + io::jsonNumber(s.median) +
+         ", \"max\": " + io::jsonNumber(s.max) + "}";
+}
+
+// Prints the table of one kernel set and returns its JSON object.
+std::string report(const Timings& t, const char* title) {
+  std::printf("\n%-12s %10s %10s %10s\n", title, "min", "median", "max");
+  const Stats e = stats(t.total);
+  std::printf("%-12s %10.2f %10.2f %10.2f\n", "engine pass", e.min, e.median, e.max);
+  std::string j = "{\"engine_ms\": " + statsJson(e) + ", \"stages_ms\": {";
+  bool first = true;
+  for (const auto& [k, v] : t.stages) {
+    const Stats s = stats(v);
+    std::printf("  %-10s %10.2f %10.2f %10.2f\n", k.c_str(), s.min, s.median, s.max);
+    j += (first ? "" : ", ") + io::jsonString(k) + ": " + statsJson(s);
+    first = false;
+  }
+  return j + "}}";
+}
+
+// How far two results are apart: the largest absolute difference, and the fraction of values
+// (beauty and every component) off by more than 1e-4 relative (1e-7 absolute near zero).
+struct Agreement {
+  double maxAbs = 0, fractionOver = 0;
+  std::size_t over = 0, values = 0;
+};
+Agreement agreement(const Result& a, const Result& b) {
+  Agreement g;
+  auto add = [&](const Plane& x, const Plane& y) {
+    for (std::size_t i = 0; i < x.data.size() && i < y.data.size(); ++i) {
+      const double e = std::fabs(double(x.data[i]) - y.data[i]);
+      g.maxAbs = std::max(g.maxAbs, e);
+      if (e > 1e-4 * std::max(1e-3, std::fabs(double(y.data[i])))) ++g.over;
+      ++g.values;
+    }
+  };
+  add(a.beauty, b.beauty);
+  for (const auto& [role, plane] : b.components)
+    if (a.components.count(role)) add(a.components.at(role), plane);
+  g.fractionOver = g.values ? double(g.over) / double(g.values) : 0.0;
+  return g;
+}
+
+// Peak resident memory of this process (PoCL's device buffers live in it too).
+std::uint64_t peakHostBytes() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return std::uint64_t(u.ru_maxrss) * 1024;
+}
+
+// The two kernel sets agree when at most this fraction of values differ by more than 1e-4
+// relative: a distance that sits at a tolerance can flip with the last bit of a rounding.
+constexpr double kAgreementFraction = 0.002;
+
 }  // namespace
 
 int runBench(const BenchOptions& b, Options& o) {
@@ -51,6 +122,7 @@ int runBench(const BenchOptions& b, Options& o) {
     if (!(in >> w >> x >> h) || (x != 'x' && x != 'X') || w < 8 || h < 8 || w > 16384 || h > 16384)
       throw Error(ErrorCode::Usage, "--size " + b.size + ": expected WxH, e.g. 1280x720");
     stack = resample(l.stack, w, h);
+    l.stack = AovStack{};  // the resampled copy is all that is needed from here on
   }
   const Params params = effectiveParams(o, l.binding);
   validateParams(params);
@@ -58,46 +130,76 @@ int runBench(const BenchOptions& b, Options& o) {
   Denoiser dn(dev);
   dn.setParams(params);
   dn.commit();
-  dn.execute(stack);  // warm-up: builds the kernels, allocates the buffers
-  std::vector<double> total;
-  std::map<std::string, std::vector<double>> stages;
-  for (int i = 0; i < b.runs; ++i) {
-    const Result r = dn.execute(stack);
-    total.push_back(r.totalMs);
-    for (const auto& [k, v] : r.stageMs) stages[k].push_back(v);
+  std::unique_ptr<Denoiser> naive;
+  if (b.compareKernels) {
+    Params np = params;
+    np.kernels = KernelSet::Naive;
+    naive = std::make_unique<Denoiser>(dev);
+    naive->setParams(np);
+    naive->commit();
+  }
+  // Warm-up: builds the kernels and allocates the buffers; its results are compared.
+  const Result first = dn.execute(stack);
+  Result firstNaive;
+  if (naive) firstNaive = naive->execute(stack);
+  Timings tf, tn;
+  for (int i = 0; i < b.runs; ++i) {  // interleaved, so that both see the same machine
+    tf.add(dn.execute(stack));
+    if (naive) tn.add(naive->execute(stack));
   }
   const std::size_t planes = planComponents(stack).entries.size();
-  const Stats t = stats(total);
+  const std::uint64_t mib = 1024 * 1024;
+  std::printf("fhdenoise bench: %dx%d, %zu planes, device %d: %s (%s, %u compute units)\n",
+              stack.width, stack.height, planes, dev.index, dev.name.c_str(), dev.platform.c_str(),
+              dev.computeUnits);
+  std::printf("params: %s\n", params.describe().c_str());
+  std::printf("kernels: %s, %d tile(s), %llu MiB of device buffers; peak host memory %llu MiB\n",
+              nameOf(params.kernels).c_str(), first.tiles,
+              (unsigned long long)((first.deviceBytes + mib - 1) / mib),
+              (unsigned long long)(peakHostBytes() / mib));
+  std::printf("runs: %d after one warm-up%s\n", b.runs,
+              naive ? ", interleaved with the naive kernels" : "");
   std::ostringstream j;
   j << "{\"version\": " << io::jsonString(version()) << ", \"device\": " << io::jsonString(dev.name)
     << ", \"platform\": " << io::jsonString(dev.platform)
     << ", \"compute_units\": " << dev.computeUnits << ", \"input\": " << io::jsonString(b.input)
     << ", \"width\": " << stack.width << ", \"height\": " << stack.height
     << ", \"planes\": " << planes << ", \"params\": " << io::jsonString(params.describe())
-    << ", \"runs\": " << b.runs << ", \"engine_ms\": {\"min\": " << io::jsonNumber(t.min)
-    << ", \"median\": " << io::jsonNumber(t.median) << ", \"max\": " << io::jsonNumber(t.max)
-    << "}, \"stages_ms\": {";
-  std::printf("fhdenoise bench: %dx%d, %zu planes, device %d: %s (%s, %u compute units)\n",
-              stack.width, stack.height, planes, dev.index, dev.name.c_str(), dev.platform.c_str(),
-              dev.computeUnits);
-  std::printf("params: %s\nruns: %d after one warm-up\n\n%-12s %10s %10s %10s\n",
-              params.describe().c_str(), b.runs, "ms", "min", "median", "max");
-  std::printf("%-12s %10.2f %10.2f %10.2f\n", "engine pass", t.min, t.median, t.max);
-  bool first = true;
-  for (const auto& [k, v] : stages) {
-    const Stats s = stats(v);
-    std::printf("  %-10s %10.2f %10.2f %10.2f\n", k.c_str(), s.min, s.median, s.max);
-    j << (first ? "" : ", ") << io::jsonString(k) << ": {\"min\": " << io::jsonNumber(s.min)
-      << ", \"median\": " << io::jsonNumber(s.median) << ", \"max\": " << io::jsonNumber(s.max)
-      << "}";
-    first = false;
+    << ", \"kernels\": " << io::jsonString(nameOf(params.kernels)) << ", \"tiles\": " << first.tiles
+    << ", \"device_bytes\": " << first.deviceBytes << ", \"peak_host_bytes\": " << peakHostBytes()
+    << ", \"runs\": " << b.runs << ", ";
+  const std::string main = report(tf, (nameOf(params.kernels) + " (ms)").c_str());
+  j << main.substr(1, main.size() - 2);
+  int rc = 0;
+  if (naive) {
+    j << ", \"naive\": " << report(tn, "naive (ms)");
+    const double ratio = stats(tn.total).median / stats(tf.total).median;
+    const Agreement g = agreement(first, firstNaive);
+    const bool ok = g.fractionOver <= kAgreementFraction;
+    std::printf("\n%s vs naive: %.2fx faster (median engine pass %.2f ms against %.2f ms)\n",
+                nameOf(params.kernels).c_str(), ratio, stats(tf.total).median,
+                stats(tn.total).median);
+    std::printf(
+        "agreement: max |difference| %.3g; %zu of %zu values (%.4f%%) differ by more than 1e-4 "
+        "relative, at most %.1f%% allowed: %s\n",
+        g.maxAbs, g.over, g.values, 100.0 * g.fractionOver, 100.0 * kAgreementFraction,
+        ok ? "ok" : "DISAGREE");
+    j << ", \"speedup\": " << io::jsonNumber(ratio) << ", \"agreement\": {\"max_abs\": "
+      << io::jsonNumber(g.maxAbs) << ", \"fraction_over\": " << io::jsonNumber(g.fractionOver)
+      << ", \"allowed_fraction\": " << io::jsonNumber(kAgreementFraction)
+      << ", \"ok\": " << (ok ? "true" : "false") << "}";
+    if (!ok) {
+      std::fprintf(stderr, "fhdenoise bench: the %s and naive kernels disagree\n",
+                   nameOf(params.kernels).c_str());
+      rc = 1;
+    }
   }
-  j << "}}\n";
+  j << "}\n";
   if (b.json == "-")
     std::cout << j.str();
   else if (!b.json.empty() && !(std::ofstream(b.json) << j.str()))
     throw Error(ErrorCode::CannotCreate, b.json + ": cannot write the JSON report");
-  return 0;
+  return rc;
 }
 
 }  // namespace fhd::cli

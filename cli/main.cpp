@@ -171,7 +171,7 @@ int main(int argc, char** argv) {
   compare->add_option("--ref-layer", cmpRefLayer, "layer of REF, when it differs from --layer");
   compare->add_flag("--json", o.json, "machine-readable output");
   BenchOptions bench;
-  bench.input = "data/suite/room/1spp_s0.exr";  // the bundled frame, from the source tree
+  bench.input = "data/bench/room_1280x720.exr";  // the bundled 1280x720 stack (source tree)
   auto* benchCmd = app.add_subcommand("bench", "time the engine pass and each kernel");
   benchCmd->add_option("input", bench.input, "AOV stack to time");
   benchCmd->add_option("--size", bench.size, "resample the stack to WxH first (e.g. 1280x720)");
@@ -179,6 +179,9 @@ int main(int argc, char** argv) {
   benchCmd->add_option("--json", bench.json,
                        "also write the figures as JSON to FILE (- for stdout)");
   benchCmd->add_option("-d,--device", o.device, "OpenCL device: index, name substring, cpu or gpu");
+  benchCmd->add_flag("--compare-kernels", bench.compareKernels,
+                     "also time the naive kernels in the same runs, print the ratio and check "
+                     "that both agree (exit 1 if not)");
   addInputOptions(*benchCmd, o);
   addFilterOptions(*benchCmd, o);
   auto* devices = app.add_subcommand("devices", "list every OpenCL platform and device");

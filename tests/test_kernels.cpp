@@ -174,3 +174,62 @@ TEST_CASE("Non-finite input samples are excluded, counted, and never reach the o
   }();
   for (float v : id.beauty.data) REQUIRE(std::isfinite(v));
 }
+
+namespace {
+double maxDiff(const Result& a, const Result& b) {
+  double m = 0;
+  auto add = [&](const Plane& x, const Plane& y) {
+    REQUIRE(x.data.size() == y.data.size());
+    for (std::size_t i = 0; i < x.data.size(); ++i)
+      m = std::max(m, std::fabs(double(x.data[i]) - y.data[i]));
+  };
+  add(a.beauty, b.beauty);
+  for (const auto& [role, plane] : b.components) add(a.components.at(role), plane);
+  return m;
+}
+}  // namespace
+
+TEST_CASE("A pass filtered in bands equals the whole-frame pass", "[kernels][tiles]") {
+  const AovStack s = crop("room_1spp_s0.exr");
+  for (Similarity sim : {Similarity::Full, Similarity::Geometry}) {
+    Params p;
+    p.similarity = sim;
+    Denoiser dn(testDevice());
+    dn.setParams(p);
+    dn.commit();
+    const Result whole = dn.execute(s);
+    REQUIRE(whole.tiles == 1);
+    for (int rows : {1, 7, 17, 40}) {
+      p.tileRows = rows;
+      dn.setParams(p);
+      dn.commit();
+      const Result banded = dn.execute(s);
+      INFO(nameOf(sim) << ", bands of " << rows << " rows");
+      CHECK(banded.tiles == (s.height + rows - 1) / rows);
+      CHECK(maxDiff(banded, whole) <= 1e-6);
+    }
+    // A memory budget below the whole frame's needs bands on its own.
+    p.tileRows = 0;
+    p.deviceMemoryMB = 5;
+    dn.setParams(p);
+    dn.commit();
+    const Result budget = dn.execute(s);
+    CHECK(budget.tiles > 1);
+    CHECK(budget.deviceBytes <= 5u * 1024 * 1024);
+    CHECK(maxDiff(budget, whole) <= 1e-6);
+  }
+}
+
+TEST_CASE("A memory budget too small for one band of rows is a clear error", "[kernels][tiles]") {
+  Params p;
+  p.deviceMemoryMB = 1;
+  Denoiser dn(testDevice());
+  dn.setParams(p);
+  dn.commit();
+  try {
+    dn.execute(crop("room_1spp_s0.exr"));
+    FAIL("a 1 MiB budget cannot hold a band of a 96-pixel-wide stack");
+  } catch (const fhd::Error& e) {
+    CHECK(std::string(e.what()).find("--device-memory") != std::string::npos);
+  }
+}
