@@ -23,7 +23,7 @@ namespace {
 // Nearest-neighbour resampling of every plane: a stack of any size with real statistics.
 AovStack resample(const AovStack& s, int w, int h) {
   AovStack o;
-  o.width = w, o.height = h, o.fovDegrees = s.fovDegrees;
+  o.width = w, o.height = h, o.fovDegrees = s.fovDegrees;  // the same view, resampled
   for (const auto& [role, p] : s.planes) {
     Plane& q = o.set(role, p.channels);
     for (int y = 0; y < h; ++y)

@@ -97,10 +97,21 @@ void printVerboseSetup(const Options& o, const DeviceInfo& dev, const Loaded& l)
             << dev.computeUnits << " compute units)\n"
             << "fhdenoise: layout " << l.binding.layout << ", " << planComponents(l.stack).summary()
             << "\n";
+  std::string src;
+  io::headerFovDegrees(l.file.parts[l.binding.beautyPart].spec, &src);
+  if (o.params.fovDegrees > 0)
+    std::cerr << "fhdenoise: field of view " << o.params.fovDegrees << " degrees (--fov)\n";
+  else if (l.stack.fovDegrees > 0)
+    std::cerr << "fhdenoise: field of view " << l.stack.fovDegrees << " degrees (header: " << src
+              << ")\n";
+  else
+    std::cerr << "fhdenoise: field of view not in the header: pixel footprint estimated\n";
 }
 
 void printStages(const Options& o, const Result& r) {
   if (!o.verbose) return;
+  std::fprintf(stderr, "fhdenoise: vertex test on %s, %.6g radians per pixel\n",
+               r.vertexSource.c_str(), r.pixelAngle);
   for (const auto& [stage, ms] : r.stageMs)
     std::fprintf(stderr, "fhdenoise:   %-11s %8.2f ms\n", stage.c_str(), ms);
 }

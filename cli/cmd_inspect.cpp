@@ -49,6 +49,8 @@ int runInfo(const std::string& path, Options& o) {
   const Params p = effectiveParams(o, l.binding);
   const ComponentPlan plan = planComponents(l.stack);
   const auto& f = l.file;
+  std::string fovSource;
+  io::headerFovDegrees(f.parts[l.binding.beautyPart].spec, &fovSource);
   if (o.json) {
     std::ostringstream j;
     j << "{\"file\": " << io::jsonString(path) << ", \"width\": " << l.stack.width
@@ -81,7 +83,9 @@ int runInfo(const std::string& path, Options& o) {
     j << "], \"notes\": [";
     for (std::size_t i = 0; i < l.binding.notes.size(); ++i)
       j << (i ? ", " : "") << io::jsonString(l.binding.notes[i]);
-    j << "], \"filter\": " << io::jsonString(plan.summary())
+    j << "], \"fov_degrees\": " << io::jsonNumber(l.stack.fovDegrees)
+      << ", \"fov_source\": " << io::jsonString(fovSource) << ", \"filter\": "
+      << io::jsonString(plan.summary())
       << ", \"params\": " << io::jsonString(p.describe()) << "}\n";
     std::cout << j.str();
     return 0;
@@ -116,6 +120,11 @@ int runInfo(const std::string& path, Options& o) {
     std::printf("  %-19s %s\n", roleName(r),
                 it == l.binding.roles.end() ? "(missing)" : it->second.describe().c_str());
   }
+  if (l.stack.fovDegrees > 0)
+    std::printf("field of view: %.4g degrees, from the header's %s\n", l.stack.fovDegrees,
+                fovSource.c_str());
+  else
+    std::printf("field of view: not in the header; estimated from position and depth\n");
   std::printf("filter: %s\n", plan.summary().c_str());
   for (const auto& n : l.binding.notes) std::printf("note: %s\n", n.c_str());
   return 0;

@@ -2,6 +2,9 @@
 // Role detection from renderer channel names (docs/aov-layouts.md) and stack building.
 #include "layouts.hpp"
 
+#include <Imath/ImathMatrix.h>
+#include <cmath>
+
 #include <algorithm>
 #include <cctype>
 #include <fhd/error.hpp>
@@ -272,11 +275,66 @@ Binding bindRoles(const ExrFile& file, const std::string& layoutIn,
   return b;
 }
 
+float headerFovDegrees(const OIIO::ImageSpec& spec, std::string* source) {
+  constexpr double kDeg = 180.0 / 3.14159265358979323846;
+  for (const char* name : {"fov", "fieldOfView", "cameraFov"}) {
+    const OIIO::ParamValue* p = spec.find_attribute(name, OIIO::TypeFloat, false);
+    if (!p) continue;
+    const float v = p->get_float();
+    if (v > 0 && v < 180) {
+      if (source) *source = name;
+      return v;
+    }
+  }
+  auto matrix = [&](std::initializer_list<const char*> names, const char** found,
+                    Imath::M44d& m) {
+    for (const char* name : names) {
+      const OIIO::ParamValue* p = spec.find_attribute(name, OIIO::TypeMatrix44, false);
+      if (!p) continue;
+      const float* f = static_cast<const float*>(p->data());
+      for (int i = 0; i < 16; ++i) m[i / 4][i % 4] = f[i];
+      *found = name;
+      return true;
+    }
+    return false;
+  };
+  Imath::M44d toCam, toNdc;
+  const char *camName = nullptr, *ndcName = nullptr;
+  if (!matrix({"worldToCamera", "worldtocamera"}, &camName, toCam) ||
+      !matrix({"worldToNDC", "worldtoNDC", "worldtondc", "worldtoscreen"}, &ndcName, toNdc))
+    return 0.0f;
+  // The projection P with p_ndc ~ p_cam * P (row vectors, OpenEXR's convention), or its
+  // transpose when the matrices were written for column vectors. A perspective divides by
+  // camera z: column 3 of P is (0, 0, w, 0) with w != 0, which tells the conventions apart.
+  auto perspective = [](const Imath::M44d& P) {
+    double big = 0;
+    for (int i = 0; i < 16; ++i) big = std::max(big, std::fabs(P[i / 4][i % 4]));
+    const double eps = 1e-6 * big;
+    return big > 0 && std::fabs(P[2][3]) > eps && std::fabs(P[0][3]) <= eps &&
+           std::fabs(P[1][3]) <= eps && std::fabs(P[3][3]) <= eps;
+  };
+  Imath::M44d P = toCam.inverse() * toNdc;
+  if (!perspective(P)) {
+    P = (toNdc * toCam.inverse()).transposed();
+    if (!perspective(P)) return 0.0f;
+  }
+  const double sx = std::fabs(P[0][0] / P[2][3]);
+  // NDC in [0, 1] adds half of w to x: x_ndc = 0.5 + 0.5 x / (z tan(fov / 2)).
+  const bool unit = std::fabs(std::fabs(P[2][0] / P[2][3]) - 0.5) < 1e-3;
+  const double tanHalf = (unit ? 0.5 : 1.0) / sx;
+  const double fov = 2.0 * std::atan(tanHalf) * kDeg;
+  if (!(fov > 0 && fov < 180)) return 0.0f;
+  if (source) *source = std::string(camName) + " and " + ndcName;
+  return float(fov);
+}
+
 AovStack buildStack(const ExrFile& file, const Binding& b) {
   const OIIO::ImageSpec& bs = file.parts[b.beautyPart].spec;
   AovStack s;
   s.width = bs.width;
   s.height = bs.height;
+  s.fovDegrees = headerFovDegrees(bs);
+  s.fovWidth = bs.full_width;
   for (const auto& [role, src] : b.roles) {
     for (int li : src.layers) {
       const Layer* l = &file.layers[li];

@@ -44,4 +44,11 @@ Binding bindRoles(const ExrFile& file, const std::string& layout,
 // The AOV stack of those roles, as floats. Throws Error(BadInput) when a part's size differs.
 AovStack buildStack(const ExrFile& file, const Binding& binding);
 
+// The horizontal field of view, in degrees, that a header records, or 0 when it records none.
+// Read, in this order: a float attribute fov, fieldOfView or cameraFov (degrees, horizontal);
+// or the standard worldToCamera and worldToNDC matrices (also as OIIO's worldtoscreen),
+// whose product gives the projection, with NDC spanning [-1, 1] or [0, 1] (pbrt-v4), in row-
+// or column-vector convention. `source` receives the attribute's name.
+float headerFovDegrees(const OIIO::ImageSpec& spec, std::string* source = nullptr);
+
 }  // namespace fhd::io

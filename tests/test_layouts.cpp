@@ -1,12 +1,17 @@
 // SPDX-License-Identifier: Apache-2.0
 // Role detection for every preset on small EXRs written with each renderer's names.
+#include <Imath/ImathMatrix.h>
 #include <OpenImageIO/filesystem.h>
 
+#include <cmath>
+
 #include <catch2/catch.hpp>
+#include <fhd/denoiser.hpp>
 #include <fhd/error.hpp>
 
 #include "helpers.hpp"
 #include "layouts.hpp"
+#include "synthetic.hpp"
 
 using namespace fhd;
 using namespace fhd::test;
@@ -189,4 +194,59 @@ TEST_CASE("Multi-part EXR: one layer per part", "[layouts]") {
   CHECK(src(b, Role::Albedo) == "albedo");
   CHECK(src(b, Role::Normal) == "normal");
   CHECK(b.beautyPart == 0);
+}
+
+TEST_CASE("The field of view comes from the header when it records one", "[layouts][fov]") {
+  OIIO::ImageSpec spec(8, 6, 3, OIIO::TypeDesc::HALF);
+  CHECK(io::headerFovDegrees(spec) == 0.0f);
+  spec.attribute("fov", 40.0f);
+  std::string src;
+  CHECK(io::headerFovDegrees(spec, &src) == Approx(40.0f));
+  CHECK(src == "fov");
+
+  // worldToCamera: a rotation about y and a translation; the projection for a 50 degree
+  // horizontal field of view, in each convention a renderer may use.
+  const double t = std::tan(0.5 * 50.0 * 3.14159265358979 / 180.0);
+  Imath::M44f cam;
+  cam.setEulerAngles(Imath::V3f(0.0f, 0.7f, 0.0f));
+  cam[3][0] = 1.5f, cam[3][1] = -2.0f, cam[3][2] = 4.0f;
+  Imath::M44f centred(float(1 / t), 0, 0, 0, 0, float(1.6 / t), 0, 0, 0, 0, 1.001f, 1, 0, 0,
+                      -0.1f, 0);  // NDC in [-1, 1], row vectors
+  Imath::M44f unit(float(0.5 / t), 0, 0, 0, 0, float(0.8 / t), 0, 0, 0.5f, 0.5f, 1.001f, 1, 0, 0,
+                   -0.1f, 0);  // NDC in [0, 1] (pbrt-v4)
+  for (bool columnVectors : {false, true})
+    for (const Imath::M44f* proj : {&centred, &unit}) {
+      Imath::M44f ndc = cam * *proj;
+      Imath::M44f c = cam;
+      if (columnVectors) ndc.transpose(), c.transpose();
+      OIIO::ImageSpec m(8, 6, 3, OIIO::TypeDesc::HALF);
+      m.attribute("worldToCamera", OIIO::TypeMatrix44, &c);
+      m.attribute("worldToNDC", OIIO::TypeMatrix44, &ndc);
+      INFO((proj == &unit ? "NDC [0,1]" : "NDC [-1,1]") << (columnVectors ? ", transposed" : ""));
+      CHECK(io::headerFovDegrees(m, &src) == Approx(50.0f).epsilon(1e-4));
+      CHECK(src == "worldToCamera and worldToNDC");
+    }
+  // An orthographic projection has no field of view.
+  Imath::M44f ortho(0.1f, 0, 0, 0, 0, 0.1f, 0, 0, 0, 0, 0.01f, 0, 0, 0, 0, 1);
+  Imath::M44f ndc = cam * ortho;
+  OIIO::ImageSpec o(8, 6, 3, OIIO::TypeDesc::HALF);
+  o.attribute("worldToCamera", OIIO::TypeMatrix44, &cam);
+  o.attribute("worldToNDC", OIIO::TypeMatrix44, &ndc);
+  CHECK(io::headerFovDegrees(o) == 0.0f);
+}
+
+TEST_CASE("A header's field of view sets the pixel footprint over its display window",
+          "[layouts][fov]") {
+  AovStack s = noisyFlat(30, 20, 1.0f, 0.1f);
+  Params p;
+  p.radius = 1;
+  const float estimated = referenceDenoise(s, p).pixelAngle;
+  s.fovDegrees = 40.0f;
+  s.fovWidth = 200;  // a 30-pixel crop of a 200-pixel-wide frame
+  const float expect = float(2.0 * std::tan(20.0 * 3.14159265358979 / 180.0) / 200.0);
+  CHECK(referenceDenoise(s, p).pixelAngle == Approx(expect).epsilon(1e-5));
+  CHECK(referenceDenoise(s, p).pixelAngle != Approx(estimated));
+  p.fovDegrees = 60.0f;  // --fov wins, and spans the image as given
+  const float given = float(2.0 * std::tan(30.0 * 3.14159265358979 / 180.0) / 30.0);
+  CHECK(referenceDenoise(s, p).pixelAngle == Approx(given).epsilon(1e-5));
 }

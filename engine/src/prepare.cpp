@@ -95,9 +95,13 @@ bool isHitDepth(float z) { return std::isfinite(z) && z > 0.0f && z < 1e9f; }
 
 float estimatePixelAngle(const AovStack& stack, float fovDegrees) {
   const float kPi = 3.14159265358979f;
-  if (fovDegrees <= 0) fovDegrees = stack.fovDegrees;
+  int span = stack.width;  // --fov spans the image as given
+  if (fovDegrees <= 0) {
+    fovDegrees = stack.fovDegrees;
+    if (stack.fovWidth > 0) span = stack.fovWidth;  // a header's spans its display window
+  }
   if (fovDegrees > 0 && fovDegrees < 180)
-    return 2.0f * std::tan(0.5f * fovDegrees * kPi / 180.0f) / float(stack.width);
+    return 2.0f * std::tan(0.5f * fovDegrees * kPi / 180.0f) / float(span);
   if (stack.has(Role::Position) && stack.has(Role::Depth)) {
     // Neighbours on a surface facing the camera are z * angle apart; tilted surfaces are
     // farther apart, so a low percentile of |x(p+1) - x(p)| / z is the pixel angle.

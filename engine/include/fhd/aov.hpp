@@ -57,6 +57,7 @@ struct AovStack {
   std::map<Role, Plane> planes;
   // Horizontal field of view in degrees when the file states it; 0 when unknown.
   float fovDegrees = 0.0f;
+  int fovWidth = 0;  // pixels the field of view spans (the display window); 0: width
 
   bool has(Role r) const { return planes.count(r) != 0; }
   const Plane& at(Role r) const;
