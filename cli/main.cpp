@@ -140,6 +140,11 @@ int main(int argc, char** argv) {
                "accumulate the INPUT frames with tolerances tau(n) = tau(1) n^-alpha")
       ->group(pg);
   app.add_option("--alpha", o.progressive.alpha, "schedule exponent alpha")->group(pg);
+  app.add_option("--blend-tile", o.progressive.blendTile,
+                 "blend towards the running mean per NxN tile by the estimated error "
+                 "(0 = off)")
+      ->check(CLI::Range(0, 4096))
+      ->group(pg);
   app.add_option("--stop-tau-d", o.progressive.stopTauD,
                  "filtering switches off once tau_d(n) falls below this")
       ->group(pg);

@@ -87,3 +87,58 @@ TEST_CASE("Progressive: frames of another size or with fewer planes are refused"
   CHECK_THROWS_AS(prog.add(f), fhd::Error);
   CHECK(prog.frames() == 1);
 }
+
+TEST_CASE("Progressive: the blend is w F + (1 - w) A per tile, w from the measured error",
+          "[progressive]") {
+  std::vector<AovStack> frames;
+  for (int k = 0; k < 3; ++k) frames.push_back(load(dataDir() + "/frames/room_frame_s" +
+                                                    std::to_string(k) + ".exr"));
+  Denoiser dn(testDevice());
+  dn.setParams(Params{});
+  dn.commit();
+  ProgressiveParams plain;
+  plain.blendTile = 0;
+  ProgressiveParams blended;
+  blended.blendTile = 16;
+  Progressive pf(dn, plain), pb(dn, blended);
+  for (std::size_t k = 0; k < frames.size(); ++k) {
+    pf.add(frames[k]);
+    pb.add(frames[k]);
+    const Result f = pf.result(), b = pb.result();
+    const Plane a = pb.accumulatedBeauty();
+    const auto& w = pb.blendWeights();
+    if (k == 0) {  // one frame: no variance to measure, the filtered frame as it is
+      CHECK(w.empty());
+      CHECK(b.beauty.data == f.beauty.data);
+      continue;
+    }
+    const int W = frames[0].width, tx = (W + 15) / 16;
+    REQUIRE(w.size() == std::size_t(tx) * ((frames[0].height + 15) / 16));
+    for (float v : w) REQUIRE((v >= 0.0f && v <= 1.0f));
+    // Noise is all over the crop, so every tile keeps most of the filtered estimate early on.
+    double mean = 0;
+    for (float v : w) mean += v / double(w.size());
+    CHECK(mean > 0.5);
+    for (std::size_t i = 0; i < b.beauty.data.size(); ++i) {
+      const std::size_t p = i / 3, t = (p / W) / 16 * tx + (p % W) / 16;
+      REQUIRE(b.beauty.data[i] ==
+              Approx(w[t] * f.beauty.data[i] + (1 - w[t]) * a.data[i]).margin(1e-6));
+    }
+  }
+}
+
+TEST_CASE("Progressive: frames without noise converge to their mean, not to the filter",
+          "[progressive]") {
+  // The same frame twice: zero variance, so the filter's bias is all the error there is.
+  const AovStack s = load(dataDir() + "/frames/room_frame_s0.exr");
+  Denoiser dn(testDevice());
+  dn.setParams(Params{});
+  dn.commit();
+  Progressive p(dn, ProgressiveParams{});
+  p.add(s);
+  p.add(s);
+  const Result r = p.result();
+  const Plane a = p.accumulatedBeauty();
+  for (float v : p.blendWeights()) REQUIRE(v == 0.0f);
+  for (std::size_t i = 0; i < a.data.size(); ++i) REQUIRE(r.beauty.data[i] == Approx(a.data[i]));
+}

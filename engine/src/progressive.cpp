@@ -54,11 +54,13 @@ void Progressive::add(const AovStack& frame) {
     first_.width = frame.width;
     first_.height = frame.height;
     first_.fovDegrees = frame.fovDegrees;
+    first_.fovWidth = frame.fovWidth;
     for (const auto& [role, plane] : frame.planes) {
       first_.planes[role].channels = plane.channels;
       sum_[role].assign(plane.data.size(), 0.0);
       count_[role].assign(plane.data.size(), 0);
     }
+    sumSq_.assign(frame.at(Role::Beauty).data.size(), 0.0);
   } else {
     if (frame.width != first_.width || frame.height != first_.height)
       throw Error(ErrorCode::BadInput,
@@ -78,6 +80,9 @@ void Progressive::add(const AovStack& frame) {
     for (std::size_t i = 0; i < sums.size(); ++i)
       if (std::isfinite(v[i])) sums[i] += v[i], ++cnt[i];
   }
+  const std::vector<float>& b = frame.at(Role::Beauty).data;
+  for (std::size_t i = 0; i < sumSq_.size(); ++i)
+    if (std::isfinite(b[i])) sumSq_[i] += double(b[i]) * b[i];
   if (pp_.mode == ProgressiveMode::Frames) {
     Result r = filterWith(frame, n_);
     if (n_ == 1) {
@@ -100,6 +105,7 @@ void Progressive::add(const AovStack& frame) {
 
 Result Progressive::result() {
   if (n_ == 0) throw Error(ErrorCode::Usage, "no frames were added");
+  Result r;
   if (pp_.mode == ProgressiveMode::Mean) {
     AovStack mean = first_;
     for (auto& [role, plane] : mean.planes) {
@@ -109,15 +115,83 @@ Result Progressive::result() {
       for (std::size_t i = 0; i < s.size(); ++i)
         plane.data[i] = c[i] > 0 ? float(s[i] / c[i]) : std::nanf("");
     }
-    return filterWith(mean, n_);
+    r = filterWith(mean, n_);
+  } else {
+    r = filteredSum_;
+    const float inv = 1.0f / float(n_);
+    for (float& v : r.beauty.data) v *= inv;
+    for (float& v : r.residual.data) v *= inv;
+    for (auto& kv : r.components)
+      for (float& v : kv.second.data) v *= inv;
   }
-  Result r = filteredSum_;
-  const float inv = 1.0f / float(n_);
-  for (float& v : r.beauty.data) v *= inv;
-  for (float& v : r.residual.data) v *= inv;
-  for (auto& kv : r.components)
-    for (float& v : kv.second.data) v *= inv;
+  blend(r);
   return r;
+}
+
+std::vector<float> Progressive::meanOf(Role role) const {
+  const auto& s = sum_.at(role);
+  const auto& c = count_.at(role);
+  std::vector<float> m(s.size());
+  for (std::size_t i = 0; i < s.size(); ++i) m[i] = c[i] > 0 ? float(s[i] / c[i]) : 0.0f;
+  return m;
+}
+
+// Per tile T, with A the running mean and F the filtered estimate of the beauty:
+//   V = mean over T of Var(A) = s^2 / n (s^2 the frames' sample variance),
+//   B = max(0, mean over T of |F - A|^2 - V), the filter's squared bias,
+// and out = w F + (1 - w) A with w = V / (V + B): the weight that minimises w^2 B +
+// (1 - w)^2 V, the error of the blend when F's own variance is small against A's. At n = 1
+// there is no variance to measure and w = 1. The components blend with the same weight.
+void Progressive::blend(Result& r) {
+  weights_.clear();
+  if (pp_.blendTile <= 0 || n_ < 2) return;
+  const int W = first_.width, H = first_.height, T = pp_.blendTile;
+  const int tx = (W + T - 1) / T, ty = (H + T - 1) / T;
+  const Plane acc = accumulatedBeauty();
+  const auto& cnt = count_.at(Role::Beauty);
+  const auto& sum = sum_.at(Role::Beauty);
+  const int ch = first_.planes.at(Role::Beauty).channels;
+  weights_.assign(std::size_t(tx) * ty, 1.0f);
+  for (int by = 0; by < ty; ++by)
+    for (int bx = 0; bx < tx; ++bx) {
+      double v = 0, d = 0;
+      std::size_t m = 0;
+      for (int y = by * T; y < std::min(H, (by + 1) * T); ++y)
+        for (int x = bx * T; x < std::min(W, (bx + 1) * T); ++x) {
+          const std::size_t i = std::size_t(y) * W + x;
+          for (int k = 0; k < 3; ++k) {
+            const std::size_t j = i * ch + std::min(k, ch - 1);
+            const double c = cnt[j];
+            if (c < 2) continue;
+            const double mean = sum[j] / c;
+            const double var = std::max(0.0, (sumSq_[j] - c * mean * mean) / (c - 1));
+            v += var / c;
+            const double e = double(r.beauty.data[3 * i + k]) - acc.data[3 * i + k];
+            d += e * e;
+            ++m;
+          }
+        }
+      if (m == 0) continue;
+      v /= double(m), d /= double(m);
+      const double bias = std::max(0.0, d - v);
+      weights_[std::size_t(by) * tx + bx] = v + bias > 0 ? float(v / (v + bias)) : 1.0f;
+    }
+  auto mix = [&](std::vector<float>& f, const std::vector<float>& a, int channels) {
+    for (int y = 0; y < H; ++y)
+      for (int x = 0; x < W; ++x) {
+        const float w = weights_[std::size_t(y / T) * tx + x / T];
+        const std::size_t i = (std::size_t(y) * W + x) * channels;
+        for (int k = 0; k < channels; ++k) f[i + k] = w * f[i + k] + (1.0f - w) * a[i + k];
+      }
+  };
+  mix(r.beauty.data, acc.data, 3);
+  for (auto& [role, plane] : r.components) {
+    // The albedo plane is the demodulation colour (near-black channels set to 1), not a mean.
+    if (role == Role::Albedo || !sum_.count(role) ||
+        first_.planes.at(role).channels != plane.channels)
+      continue;
+    mix(plane.data, meanOf(role), plane.channels);
+  }
 }
 
 Plane Progressive::accumulatedBeauty() const {

@@ -18,6 +18,10 @@ struct ProgressiveParams {
   float stopTauD = 0.02f;  // filtering switches off once tau_d(n) falls below this
   ProgressiveMode mode = ProgressiveMode::Frames;
   bool scheduleGeometry = false;  // also tighten tau_n and tau_x (off: tau_d alone)
+  // Blend the estimate towards the unfiltered running mean, per tile of blendTile^2 pixels,
+  // with the weight that minimises the estimated error (ALGORITHM.md 6, docs/quality.md):
+  // the filter's bias stops falling, the running mean's variance does not. 0: no blending.
+  int blendTile = 16;
 };
 
 class Progressive {
@@ -41,9 +45,14 @@ class Progressive {
   Result result();
   // The unfiltered running mean of the beauty (RGB), for comparison.
   Plane accumulatedBeauty() const;
+  // The filtered estimate's share per blend tile in the last result() (row-major tiles);
+  // empty before the second frame or without blending.
+  const std::vector<float>& blendWeights() const { return weights_; }
 
  private:
   Result filterWith(const AovStack& stack, int n);
+  void blend(Result& r);
+  std::vector<float> meanOf(Role role) const;
 
   Denoiser& dn_;
   Params base_;
@@ -52,7 +61,9 @@ class Progressive {
   AovStack first_;                           // frame 1's shape and roles
   std::map<Role, std::vector<double>> sum_;  // per role, sums of usable samples
   std::map<Role, std::vector<int>> count_;   // per role and pixel, usable samples
+  std::vector<double> sumSq_;                // beauty: sums of squares, for its variance
   Result filteredSum_;                       // Frames mode: sums of the filtered frames
+  std::vector<float> weights_;
 };
 
 }  // namespace fhd
