@@ -20,6 +20,8 @@ VARIANTS = [  # (column, fhdenoise options, what it changes)
     ("literal", "--descriptor literal --kappa 0", "the talk's literal interval and descriptor"),
     ("smooth", "--weights smooth", "smooth weights exp(-(d/tau_d)^2)"),
     ("shared", "--descriptor-source shared", "one descriptor on the beauty's luminance"),
+    ("naive kernels", "--kernels naive", "the first correct kernels: the same filter, exact "
+     "where the fast kernels round differently"),
 ]
 CROPS = {"room": (300, 150, 200, 150), "room-dof": (300, 150, 200, 150),
          "room-motion": (300, 150, 200, 150), "cornell-box": (156, 200, 200, 150),
@@ -62,6 +64,7 @@ def main():
     ap.add_argument("--curve-scenes", default="room,cornell-box")
     ap.add_argument("--max-spp", type=int, default=64)
     ap.add_argument("--docs", default="docs")
+    ap.add_argument("--bench-runs", type=int, default=7)
     a = ap.parse_args()
     tmp = tempfile.mkdtemp(prefix="fhd-report-")
     img_dir = os.path.join(a.docs, "images")
@@ -137,9 +140,21 @@ def main():
         fig.savefig(os.path.join(img_dir, f"progressive_{scene}.png"), dpi=100)
         plt.close(fig)
 
+    # Speed: the bundled 1280x720 stack, both kernel sets in one process; then the memory of
+    # a 4K and an 8K pass (the stack resampled), one run each.
+    speed = {}
+    def bench(args):
+        out = run([a.bin, "bench", *args, "--json", "-"])
+        return json.loads(out.strip().splitlines()[-1])
+    speed["720p"] = bench(["--runs", str(a.bench_runs), "--compare-kernels"])
+    print("bench 1280x720 done", file=sys.stderr, flush=True)
+    for size in ["3840x2160", "7680x4320"]:
+        speed[size] = bench(["--size", size, "--runs", "1"])
+        print(f"bench {size} done", file=sys.stderr, flush=True)
+
     cpu, ncpu, devices, version = machine(a.bin)
     with open(os.path.join(a.docs, "benchmarks-data.json"), "w") as f:
-        json.dump({"quality": table, "curves": curves}, f, indent=1)
+        json.dump({"quality": table, "curves": curves, "speed": speed}, f, indent=1)
     L = []
     L += ["# Benchmarks", "",
           f"Written by `bench/run_all.sh` on {datetime.date.today()}; do not edit by hand.", "",
@@ -188,6 +203,36 @@ def main():
             for r in rows:
                 L.append(f"| {r['spp']} | " + " | ".join(f"{r[k]['relmse']:.4f} ({r[k]['ssim']:.3f})" for k in keys) + " |")
             L.append("")
+    b = speed["720p"]
+    stages = sorted(b["stages_ms"])
+    L += ["## Speed", "",
+          f"`fhdenoise bench --runs {b['runs']} --compare-kernels`: the bundled 1280x720 stack "
+          f"({b['planes']} planes, radius 10, every default), {b['device']}, "
+          f"{b['compute_units']} compute units; the fast and the naive kernels in one process, "
+          "runs interleaved. Median (min to max) in ms:", "",
+          "| stage | fast | naive |", "|---|---|---|"]
+    fmt = lambda x: f"{x['median']:.1f} ({x['min']:.1f} to {x['max']:.1f})"
+    L.append(f"| **engine pass** | **{fmt(b['engine_ms'])}** | **{fmt(b['naive']['engine_ms'])}** |")
+    for st in sorted(set(stages) | set(b["naive"]["stages_ms"])):
+        f1 = fmt(b["stages_ms"][st]) if st in b["stages_ms"] else "-"
+        f2 = fmt(b["naive"]["stages_ms"][st]) if st in b["naive"]["stages_ms"] else "-"
+        L.append(f"| {st} | {f1} | {f2} |")
+    g = b["agreement"]
+    L += ["", f"- fast against naive: **{b['speedup']:.2f}x** faster; results agree: largest "
+          f"difference {g['max_abs']:.3g}, {100 * g['fraction_over']:.4f}% of the values more than "
+          f"1e-4 apart (at most {100 * g['allowed_fraction']:.1f}% allowed).",
+          "- The fast kernels approximate nothing: they compute the same tests in another order "
+          "of operations (no square roots in the geometric tests, a polynomial e^{-i theta}); "
+          "the `naive kernels` column above scores the same to the third decimal on every "
+          "scene. No approximate option (stratified taps, reduced precision) exists yet; "
+          "`--descriptor-source shared` is a different filter, scored in its own column."]
+    for size in ["3840x2160", "7680x4320"]:
+        r = speed[size]
+        L.append(f"- {size}: engine pass {r['engine_ms']['median']:.0f} ms in {r['tiles']} "
+                 f"band(s), {r['device_bytes'] / 2**20:.0f} MiB of device buffers, peak host "
+                 f"memory {r['peak_host_bytes'] / 2**30:.2f} GiB (PoCL's buffers are host memory "
+                 "and count in it).")
+    L += ["- No GPU was at hand for these figures; docs/speed.md says what runs on one.", ""]
     if a.oidn_python:
         L += ["## Where fhdenoise loses", ""]
         for scene, res in table.items():

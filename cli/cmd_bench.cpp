@@ -138,10 +138,16 @@ int runBench(const BenchOptions& b, Options& o) {
     naive->setParams(np);
     naive->commit();
   }
-  // Warm-up: builds the kernels and allocates the buffers; its results are compared.
-  const Result first = dn.execute(stack);
-  Result firstNaive;
-  if (naive) firstNaive = naive->execute(stack);
+  // Warm-up: builds the kernels and allocates the buffers; with --compare-kernels its
+  // results are compared (and kept, else dropped: at 8K a result is gigabytes).
+  Result first = dn.execute(stack), firstNaive;
+  const int tiles = first.tiles;
+  const std::string set = nameOf(first.kernels);
+  const std::uint64_t deviceBytes = first.deviceBytes;
+  if (naive)
+    firstNaive = naive->execute(stack);
+  else
+    first = Result{};
   Timings tf, tn;
   for (int i = 0; i < b.runs; ++i) {  // interleaved, so that both see the same machine
     tf.add(dn.execute(stack));
@@ -154,8 +160,8 @@ int runBench(const BenchOptions& b, Options& o) {
               dev.computeUnits);
   std::printf("params: %s\n", params.describe().c_str());
   std::printf("kernels: %s, %d tile(s), %llu MiB of device buffers; peak host memory %llu MiB\n",
-              nameOf(params.kernels).c_str(), first.tiles,
-              (unsigned long long)((first.deviceBytes + mib - 1) / mib),
+              set.c_str(), tiles,
+              (unsigned long long)((deviceBytes + mib - 1) / mib),
               (unsigned long long)(peakHostBytes() / mib));
   std::printf("runs: %d after one warm-up%s\n", b.runs,
               naive ? ", interleaved with the naive kernels" : "");
@@ -165,10 +171,10 @@ int runBench(const BenchOptions& b, Options& o) {
     << ", \"compute_units\": " << dev.computeUnits << ", \"input\": " << io::jsonString(b.input)
     << ", \"width\": " << stack.width << ", \"height\": " << stack.height
     << ", \"planes\": " << planes << ", \"params\": " << io::jsonString(params.describe())
-    << ", \"kernels\": " << io::jsonString(nameOf(params.kernels)) << ", \"tiles\": " << first.tiles
-    << ", \"device_bytes\": " << first.deviceBytes << ", \"peak_host_bytes\": " << peakHostBytes()
+    << ", \"kernels\": " << io::jsonString(set) << ", \"tiles\": " << tiles
+    << ", \"device_bytes\": " << deviceBytes << ", \"peak_host_bytes\": " << peakHostBytes()
     << ", \"runs\": " << b.runs << ", ";
-  const std::string main = report(tf, (nameOf(params.kernels) + " (ms)").c_str());
+  const std::string main = report(tf, (set + " (ms)").c_str());
   j << main.substr(1, main.size() - 2);
   int rc = 0;
   if (naive) {
@@ -177,7 +183,7 @@ int runBench(const BenchOptions& b, Options& o) {
     const Agreement g = agreement(first, firstNaive);
     const bool ok = g.fractionOver <= kAgreementFraction;
     std::printf("\n%s vs naive: %.2fx faster (median engine pass %.2f ms against %.2f ms)\n",
-                nameOf(params.kernels).c_str(), ratio, stats(tf.total).median,
+                set.c_str(), ratio, stats(tf.total).median,
                 stats(tn.total).median);
     std::printf(
         "agreement: max |difference| %.3g; %zu of %zu values (%.4f%%) differ by more than 1e-4 "
@@ -190,7 +196,7 @@ int runBench(const BenchOptions& b, Options& o) {
       << ", \"ok\": " << (ok ? "true" : "false") << "}";
     if (!ok) {
       std::fprintf(stderr, "fhdenoise bench: the %s and naive kernels disagree\n",
-                   nameOf(params.kernels).c_str());
+                   set.c_str());
       rc = 1;
     }
   }

@@ -58,8 +58,8 @@ const std::vector<std::pair<std::string, Vertex>>& enumNames() {
 
 template <>
 const std::vector<std::pair<std::string, KernelSet>>& enumNames() {
-  static const std::vector<std::pair<std::string, KernelSet>> t = {{"fast", KernelSet::Fast},
-                                                                   {"naive", KernelSet::Naive}};
+  static const std::vector<std::pair<std::string, KernelSet>> t = {
+      {"auto", KernelSet::Auto}, {"fast", KernelSet::Fast}, {"naive", KernelSet::Naive}};
   return t;
 }
 
@@ -434,11 +434,14 @@ Result Denoiser::execute(const AovStack& stack) {
   try {
     const auto b0 = std::chrono::steady_clock::now();
     rt.program("combine.cl", defs);
-    rt.program(P.kernels == KernelSet::Fast ? "fast.cl" : "filter.cl", defs);
-    if (P.kernels == KernelSet::Naive) rt.program("descriptor.cl", defs);
+    const KernelSet set =
+        P.kernels != KernelSet::Auto ? P.kernels : rt.info().gpu ? KernelSet::Naive : KernelSet::Fast;
+    res.kernels = set;
+    rt.program(set == KernelSet::Fast ? "fast.cl" : "filter.cl", defs);
+    if (set == KernelSet::Naive) rt.program("descriptor.cl", defs);
     res.buildMs =
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - b0).count();
-    if (P.kernels == KernelSet::Naive) {
+    if (set == KernelSet::Naive) {
       impl_->runNaive(prep, defs, filt, resid, out, events);
     } else {
       // Horizontal bands within the memory budget, each with an apron of radius + 2 rows
@@ -482,6 +485,10 @@ Result Denoiser::execute(const AovStack& stack) {
       }
     }
     res.deviceBytes = std::max(res.deviceBytes, impl_->buf.bytes);
+    // The prepared planes are no longer needed: free them before the result is built (at
+    // 8K they are gigabytes).
+    std::vector<F4>().swap(prep.beauty), std::vector<F4>().swap(prep.planes);
+    std::vector<F4>().swap(prep.geo0), std::vector<F4>().swap(prep.geo1);
     detail::fillResult(res, prep, filt, resid, out);
     for (auto& [stage, e] : events) {
       const double ns = double(e.getProfilingInfo<CL_PROFILING_COMMAND_END>() -

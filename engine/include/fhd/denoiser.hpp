@@ -23,7 +23,9 @@ enum class ColorFilter { Descriptor, None };     // colour planes: own tests, or
 enum class DescriptorSource { PerComponent, Shared };
 enum class Vertex { Auto, Position, Depth };  // what the vertex-distance test compares
 // Which kernels run the filter: the optimised set, or the first correct one (the baseline).
-enum class KernelSet { Fast, Naive };
+// Auto: fast on CPU devices; naive on GPUs, whose one-pixel-per-work-item layout suits them
+// better than fast's 8-pixel lanes and per-work-item tap masks (docs/speed.md).
+enum class KernelSet { Auto, Fast, Naive };
 
 // The names of each variant as options and reports spell them ("clamp", "geometry", ...).
 template <class E>
@@ -80,7 +82,7 @@ struct Params {
   float scheduleScale = 1.0f;
   bool scheduleGeometry = true;
   // How the pass runs; none of these changes the result (tiled equals untiled).
-  KernelSet kernels = KernelSet::Fast;
+  KernelSet kernels = KernelSet::Auto;
   int tileRows = 0;             // rows per tile (fast kernels); 0: from the memory budget
   std::uint64_t deviceMemoryMB = 0;  // device memory budget; 0: 3/4 of the device, at most 4096
 
@@ -105,6 +107,7 @@ struct Result {
   float pixelAngle = 0.0f;   // radians per pixel used by the vertex test
   std::string vertexSource;  // "position", "depth" or "none"
   bool filtered = true;      // false once the schedule switched filtering off
+  KernelSet kernels = KernelSet::Fast;  // the set that ran (Auto resolved)
   int tiles = 1;             // horizontal bands the pass was split into
   std::uint64_t deviceBytes = 0;  // device memory the pass allocated (largest band)
   long long nonFiniteTotal() const;
