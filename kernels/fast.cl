@@ -258,15 +258,24 @@ __kernel void descriptor8(__global const float* L, __global float* D, int k, int
     sum += select((float8)(0.0f), a[t], fin);
     n += select((float8)(0.0f), (float8)(1.0f), fin);
   }
-  SORT25(a);
-  const int8 ni = convert_int8(n);
-  const int8 im = ni / 2, iq1 = ni / 4, iq3 = min((3 * ni) / 4, ni - 1);
-  float8 med = a[0], q1 = a[0], q3 = a[0];
+  // A window of zeros in every lane (a light that does not reach here) needs no sort, and
+  // all its taps share one angle: the same arithmetic as below, without the repeats.
+  int8 nonzero = (int8)(0, 1, 2, 3, 4, 5, 6, 7) + x0 >= W;
 #pragma unroll
-  for (int t = 1; t < 25; ++t) {
-    med = select(med, a[t], im == t);
-    q1 = select(q1, a[t], iq1 == t);
-    q3 = select(q3, a[t], iq3 == t);
+  for (int t = 0; t < 25; ++t) nonzero |= a[t] != 0.0f;
+  const int zeros = !any(nonzero);
+  float8 med = 0.0f, q1 = 0.0f, q3 = 0.0f;
+  if (!zeros) {
+    SORT25(a);
+    const int8 ni = convert_int8(n);
+    const int8 im = ni / 2, iq1 = ni / 4, iq3 = min((3 * ni) / 4, ni - 1);
+    med = a[0], q1 = a[0], q3 = a[0];
+#pragma unroll
+    for (int t = 1; t < 25; ++t) {
+      med = select(med, a[t], im == t);
+      q1 = select(q1, a[t], iq1 == t);
+      q3 = select(q3, a[t], iq3 == t);
+    }
   }
   const float8 mean = sum / n;
   float8 h = fabs(med - mean);
@@ -277,12 +286,17 @@ __kernel void descriptor8(__global const float* L, __global float* D, int k, int
   float8 c1x = 0.0f, c1y = 0.0f, c2x = 0.0f, c2y = 0.0f, c3x = 0.0f, c3y = 0.0f, c4x = 0.0f,
          c4y = 0.0f, m = 0.0f;
   const float8 scale = TWO_PI / (hi - lo);
+  float8 re0 = 0.0f, im0 = 0.0f;
+  if (zeros) expi8((0.0f - lo) * scale, &re0, &im0);
 #pragma unroll
   for (int t = 0; t < 25; ++t) {
-    const float8 v = LD8(lp + o + (t / 5 - 2) * PW + (t % 5 - 2));
-    const int8 in = v >= lo && v <= hi;
-    float8 re, im;
-    expi8((v - lo) * scale, &re, &im);
+    float8 re = re0, im = im0;
+    int8 in = (int8)(-1);
+    if (!zeros) {
+      const float8 v = LD8(lp + o + (t / 5 - 2) * PW + (t % 5 - 2));
+      in = v >= lo && v <= hi;
+      expi8((v - lo) * scale, &re, &im);
+    }
     const float8 zx = select((float8)(0.0f), re, in), zy = select((float8)(0.0f), im, in);
     const float8 z2x = zx * zx - zy * zy, z2y = zx * zy + zy * zx;
     c1x += zx;
@@ -455,6 +469,7 @@ __kernel void filter8(__global const float* G, __global const float* V, __global
             if (!any(m)) continue;
             float8 dd = dp[0] - LD8(dk + 3 * PN + q);
             float8 d2 = dd * dd;
+#pragma unroll
             for (int j = 1; j < 7; ++j) {
               dd = dp[j] - LD8(dk + (ulong)(3 + j) * PN + q);
               d2 = mad(dd, dd, d2);
