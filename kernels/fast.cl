@@ -28,7 +28,14 @@ typedef float float8u __attribute__((ext_vector_type(8), aligned(4)));
 #define LD8(p) vload8(0, (p))
 #endif
 
-#define NDESC (SHARED_DESC ? 1 : NPLANES)
+// Descriptor slots: DESC_SLOT[c] is plane c's slot in L and D (-1: not described, as the
+// colour planes the filter leaves alone), NDESC the number of slots (engine/src/prepare.cpp).
+#ifndef NDESC
+#define NDESC 1
+#define DESC_SLOT \
+  { 0, -1 }
+#endif
+__constant int desc_slot[NPLANES] = DESC_SLOT;
 #define NTAPS ((2 * RADIUS + 1) * (2 * RADIUS + 1))
 #define ARR(base, k) ((base) + (ulong)(k) * PN)
 
@@ -64,11 +71,16 @@ __kernel void pack(__global const float4* planes, __global const float4* beauty,
     ARR(V, 3 * c + 1)[o] = ok ? v.y : -1.0f;
     ARR(V, 3 * c + 2)[o] = ok ? v.z : -1.0f;
   }
-  for (int k = 0; k < NDESC; ++k) {
-    const float4 v =
-        inside ? (SHARED_DESC ? beauty[p] : planes[k * npix + p]) : (float4)(0.0f);
-    ARR(L, k)[o] = v.w != 0.0f ? lum(v) : INFINITY;
+#if SHARED_DESC
+  const float4 v = inside ? beauty[p] : (float4)(0.0f);
+  ARR(L, 0)[o] = v.w != 0.0f ? lum(v) : INFINITY;
+#else
+  for (int c = 0; c < NPLANES; ++c) {
+    if (desc_slot[c] < 0) continue;
+    const float4 v = inside ? planes[c * npix + p] : (float4)(0.0f);
+    ARR(L, desc_slot[c])[o] = v.w != 0.0f ? lum(v) : INFINITY;
   }
+#endif
 }
 
 #define CE(a, b)                  \
@@ -431,8 +443,7 @@ __kernel void filter8(__global const float* G, __global const float* V, __global
     const int active = plane_is_colour[c] ? COLOUR_ACTIVE : 1;
     if (active) {
 #if !SIM_GEOMETRY
-      const int k = SHARED_DESC ? 0 : c;
-      __global const float* dk = ARR(D, 10 * k);
+      __global const float* dk = ARR(D, 10 * desc_slot[c]);
       const float8 lop = LD8(dk + o), hip = LD8(dk + PN + o);
       float8 dp[7];
       for (int j = 0; j < 7; ++j) dp[j] = LD8(dk + (ulong)(3 + j) * PN + o);

@@ -210,12 +210,12 @@ TEST_CASE("A pass filtered in bands equals the whole-frame pass", "[kernels][til
     }
     // A memory budget below the whole frame's needs bands on its own.
     p.tileRows = 0;
-    p.deviceMemoryMB = 5;
+    p.deviceMemoryMB = 3;
     dn.setParams(p);
     dn.commit();
     const Result budget = dn.execute(s);
     CHECK(budget.tiles > 1);
-    CHECK(budget.deviceBytes <= 5u * 1024 * 1024);
+    CHECK(budget.deviceBytes <= 3u * 1024 * 1024);
     CHECK(maxDiff(budget, whole) <= 1e-6);
   }
 }

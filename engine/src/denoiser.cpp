@@ -323,7 +323,10 @@ void Denoiser::Impl::runFast(const detail::Prepared& prep, const std::string& de
   const std::size_t np = prep.plan.entries.size();
   const bool shared = P.descriptorSource == DescriptorSource::Shared;
   const bool photometric = P.similarity == Similarity::Full && P.radius > 0;
-  const std::size_t nd = shared ? 1 : np;
+  // Descriptor slots: only the planes whose descriptors the filter reads.
+  const std::vector<int> slot = detail::descriptorSlots(P, prep);
+  std::size_t nd = 0;
+  for (int s : slot) nd = std::max<std::size_t>(nd, std::size_t(s + 1));
   const Layout L(W, H, P.radius);
   auto& q = rt.queue();
   cl::Program pc = rt.program("combine.cl", defs);
@@ -372,14 +375,14 @@ void Denoiser::Impl::runFast(const detail::Prepared& prep, const std::string& de
   }
   if (photometric) {
     cl::Kernel kd(pk, "descriptor8");
-    for (std::size_t c = 0; c < nd; ++c) {
-      // Colour planes the filter does not read get no descriptor.
-      if (!shared && prep.plan.entries[c].isColour && P.colorFilter != ColorFilter::Descriptor)
-        continue;
+    for (std::size_t k = 0; k < nd; ++k) {
+      // means[] is per plane (or the beauty's alone when shared); slot k's first plane.
+      std::size_t c = 0;
+      while (!shared && slot[c] != int(k)) ++c;
       int a = 0;
       kd.setArg(a++, B.L);
       kd.setArg(a++, B.D);
-      kd.setArg(a++, cl_int(c));
+      kd.setArg(a++, cl_int(k));
       for (int v : {L.W, L.H, L.M, L.PW}) kd.setArg(a++, cl_int(v));
       kd.setArg(a++, cl_ulong(L.PN));
       kd.setArg(a++, cl_float(std::max(P.epsAbs * means[c], 1e-8f)));
@@ -424,7 +427,8 @@ Result Denoiser::execute(const AovStack& stack) {
   const int W = prep.width, H = prep.height;
   const std::size_t n = std::size_t(W) * H;
   const std::size_t np = prep.plan.entries.size();
-  const std::size_t nd = P.descriptorSource == DescriptorSource::Shared ? 1 : np;
+  std::size_t nd = 0;  // descriptor slots of the fast kernels
+  for (int s : detail::descriptorSlots(P, prep)) nd = std::max<std::size_t>(nd, std::size_t(s + 1));
   const std::string defs = detail::kernelDefines(P, prep);
   auto& rt = impl_->rt;
   Result res;

@@ -296,6 +296,18 @@ std::vector<float> toleranceBlock(const Params& p) {
   return {p.tauD * s, p.tauN * g, p.tauX * g, p.kOut, p.kappa, p.epsRel, p.epsAbs};
 }
 
+std::vector<int> descriptorSlots(const Params& p, const Prepared& prep) {
+  const auto& e = prep.plan.entries;
+  std::vector<int> slot(e.size(), -1);
+  if (p.similarity != Similarity::Full || p.radius == 0) return slot;
+  int k = 0;
+  for (std::size_t c = 0; c < e.size(); ++c) {
+    if (e[c].isColour && p.colorFilter != ColorFilter::Descriptor) continue;
+    slot[c] = p.descriptorSource == DescriptorSource::Shared ? 0 : k++;
+  }
+  return slot;
+}
+
 std::string kernelDefines(const Params& p, const Prepared& prep) {
   std::ostringstream d;
   const auto& e = prep.plan.entries;
@@ -312,6 +324,12 @@ std::string kernelDefines(const Params& p, const Prepared& prep) {
   for (std::size_t i = 0; i < e.size(); ++i) d << (i ? "," : "") << (e[i].isColour ? 1 : 0);
   d << "} -DPLANE_COLOUR_OF={";
   for (std::size_t i = 0; i < e.size(); ++i) d << (i ? "," : "") << e[i].colour;
+  d << "}";
+  const std::vector<int> slot = descriptorSlots(p, prep);
+  int nd = 0;
+  for (int s : slot) nd = std::max(nd, s + 1);
+  d << " -DNDESC=" << std::max(nd, 1) << " -DDESC_SLOT={";
+  for (std::size_t i = 0; i < slot.size(); ++i) d << (i ? "," : "") << slot[i];
   d << "}";
   return d.str();
 }

@@ -46,6 +46,11 @@ std::vector<float> frameMeans(const Prepared& prep, const Params& params);
 // Rows [y0, y1) of a prepared stack: the tile a band of the fast pass filters.
 Prepared rowsOf(const Prepared& prep, int y0, int y1);
 
+// The descriptor slots of the fast kernels: slot[c] for plane c, -1 when the filter reads no
+// descriptor of it (colour planes without --color-filter descriptor, every plane of the
+// geometry-only filter); with a shared descriptor every plane reads slot 0.
+std::vector<int> descriptorSlots(const Params& params, const Prepared& prep);
+
 // Build-time switches for the kernels (-D...), from the parameters and the plan.
 std::string kernelDefines(const Params& params, const Prepared& prep);
 
