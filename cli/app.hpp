@@ -62,7 +62,7 @@ struct BenchOptions {
   std::string input;  // an AOV stack; default: the bundled room frame
   std::string size;   // WxH: resample the stack to this size
   int runs = 7;
-  std::string json;  // FILE or -
+  std::string json;             // FILE or -
   bool compareKernels = false;  // also run the naive kernels; compare speed and results
 };
 

@@ -6,12 +6,12 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
-#include <map>
-#include <memory>
 #include <cstdio>
 #include <fhd/error.hpp>
 #include <fstream>
 #include <iostream>
+#include <map>
+#include <memory>
 #include <sstream>
 
 #include "app.hpp"
@@ -160,8 +160,7 @@ int runBench(const BenchOptions& b, Options& o) {
               dev.computeUnits);
   std::printf("params: %s\n", params.describe().c_str());
   std::printf("kernels: %s, %d tile(s), %llu MiB of device buffers; peak host memory %llu MiB\n",
-              set.c_str(), tiles,
-              (unsigned long long)((deviceBytes + mib - 1) / mib),
+              set.c_str(), tiles, (unsigned long long)((deviceBytes + mib - 1) / mib),
               (unsigned long long)(peakHostBytes() / mib));
   std::printf("runs: %d after one warm-up%s\n", b.runs,
               naive ? ", interleaved with the naive kernels" : "");
@@ -183,20 +182,19 @@ int runBench(const BenchOptions& b, Options& o) {
     const Agreement g = agreement(first, firstNaive);
     const bool ok = g.fractionOver <= kAgreementFraction;
     std::printf("\n%s vs naive: %.2fx faster (median engine pass %.2f ms against %.2f ms)\n",
-                set.c_str(), ratio, stats(tf.total).median,
-                stats(tn.total).median);
+                set.c_str(), ratio, stats(tf.total).median, stats(tn.total).median);
     std::printf(
         "agreement: max |difference| %.3g; %zu of %zu values (%.4f%%) differ by more than 1e-4 "
         "relative, at most %.1f%% allowed: %s\n",
         g.maxAbs, g.over, g.values, 100.0 * g.fractionOver, 100.0 * kAgreementFraction,
         ok ? "ok" : "DISAGREE");
-    j << ", \"speedup\": " << io::jsonNumber(ratio) << ", \"agreement\": {\"max_abs\": "
-      << io::jsonNumber(g.maxAbs) << ", \"fraction_over\": " << io::jsonNumber(g.fractionOver)
+    j << ", \"speedup\": " << io::jsonNumber(ratio)
+      << ", \"agreement\": {\"max_abs\": " << io::jsonNumber(g.maxAbs)
+      << ", \"fraction_over\": " << io::jsonNumber(g.fractionOver)
       << ", \"allowed_fraction\": " << io::jsonNumber(kAgreementFraction)
       << ", \"ok\": " << (ok ? "true" : "false") << "}";
     if (!ok) {
-      std::fprintf(stderr, "fhdenoise bench: the %s and naive kernels disagree\n",
-                   set.c_str());
+      std::fprintf(stderr, "fhdenoise bench: the %s and naive kernels disagree\n", set.c_str());
       rc = 1;
     }
   }

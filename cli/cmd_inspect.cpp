@@ -84,8 +84,8 @@ int runInfo(const std::string& path, Options& o) {
     for (std::size_t i = 0; i < l.binding.notes.size(); ++i)
       j << (i ? ", " : "") << io::jsonString(l.binding.notes[i]);
     j << "], \"fov_degrees\": " << io::jsonNumber(l.stack.fovDegrees)
-      << ", \"fov_source\": " << io::jsonString(fovSource) << ", \"filter\": "
-      << io::jsonString(plan.summary())
+      << ", \"fov_source\": " << io::jsonString(fovSource)
+      << ", \"filter\": " << io::jsonString(plan.summary())
       << ", \"params\": " << io::jsonString(p.describe()) << "}\n";
     std::cout << j.str();
     return 0;

@@ -3,10 +3,10 @@
 #include "layouts.hpp"
 
 #include <Imath/ImathMatrix.h>
-#include <cmath>
 
 #include <algorithm>
 #include <cctype>
+#include <cmath>
 #include <fhd/error.hpp>
 #include <sstream>
 
@@ -286,8 +286,7 @@ float headerFovDegrees(const OIIO::ImageSpec& spec, std::string* source) {
       return v;
     }
   }
-  auto matrix = [&](std::initializer_list<const char*> names, const char** found,
-                    Imath::M44d& m) {
+  auto matrix = [&](std::initializer_list<const char*> names, const char** found, Imath::M44d& m) {
     for (const char* name : names) {
       const OIIO::ParamValue* p = spec.find_attribute(name, OIIO::TypeMatrix44, false);
       if (!p) continue;

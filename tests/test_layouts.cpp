@@ -3,9 +3,8 @@
 #include <Imath/ImathMatrix.h>
 #include <OpenImageIO/filesystem.h>
 
-#include <cmath>
-
 #include <catch2/catch.hpp>
+#include <cmath>
 #include <fhd/denoiser.hpp>
 #include <fhd/error.hpp>
 
@@ -210,8 +209,8 @@ TEST_CASE("The field of view comes from the header when it records one", "[layou
   Imath::M44f cam;
   cam.setEulerAngles(Imath::V3f(0.0f, 0.7f, 0.0f));
   cam[3][0] = 1.5f, cam[3][1] = -2.0f, cam[3][2] = 4.0f;
-  Imath::M44f centred(float(1 / t), 0, 0, 0, 0, float(1.6 / t), 0, 0, 0, 0, 1.001f, 1, 0, 0,
-                      -0.1f, 0);  // NDC in [-1, 1], row vectors
+  Imath::M44f centred(float(1 / t), 0, 0, 0, 0, float(1.6 / t), 0, 0, 0, 0, 1.001f, 1, 0, 0, -0.1f,
+                      0);  // NDC in [-1, 1], row vectors
   Imath::M44f unit(float(0.5 / t), 0, 0, 0, 0, float(0.8 / t), 0, 0, 0.5f, 0.5f, 1.001f, 1, 0, 0,
                    -0.1f, 0);  // NDC in [0, 1] (pbrt-v4)
   for (bool columnVectors : {false, true})

@@ -91,8 +91,8 @@ TEST_CASE("Progressive: frames of another size or with fewer planes are refused"
 TEST_CASE("Progressive: the blend is w F + (1 - w) A per tile, w from the measured error",
           "[progressive]") {
   std::vector<AovStack> frames;
-  for (int k = 0; k < 3; ++k) frames.push_back(load(dataDir() + "/frames/room_frame_s" +
-                                                    std::to_string(k) + ".exr"));
+  for (int k = 0; k < 3; ++k)
+    frames.push_back(load(dataDir() + "/frames/room_frame_s" + std::to_string(k) + ".exr"));
   Denoiser dn(testDevice());
   dn.setParams(Params{});
   dn.commit();

@@ -102,7 +102,7 @@ using detail::F4;
 
 // Rounds n up to a multiple of m: PoCL has no non-uniform work-groups.
 std::size_t roundUp(std::size_t n, std::size_t m) { return (n + m - 1) / m * m; }
-constexpr std::size_t kGroup = 64;  // row-shaped work-groups, one fixed size
+constexpr std::size_t kGroup = 64;   // row-shaped work-groups, one fixed size
 constexpr std::size_t kGroup8 = 16;  // fast kernels: 16 work-items of 8 pixels each
 
 // The padded structure-of-arrays layout of the fast kernels (kernels/fast.cl).
@@ -121,7 +121,8 @@ struct Layout {
 // arrays (8 geometry, 3 per plane, 11 per descriptor plane).
 std::uint64_t fastBytes(int W, int h, int radius, std::size_t np, std::size_t nd) {
   const Layout L(W, h, radius);
-  return std::uint64_t(16) * (5 + 2 * np) * W * h + std::uint64_t(4) * (8 + 3 * np + 11 * nd) * L.PN;
+  return std::uint64_t(16) * (5 + 2 * np) * W * h +
+         std::uint64_t(4) * (8 + 3 * np + 11 * nd) * L.PN;
 }
 
 }  // namespace
@@ -438,8 +439,9 @@ Result Denoiser::execute(const AovStack& stack) {
   try {
     const auto b0 = std::chrono::steady_clock::now();
     rt.program("combine.cl", defs);
-    const KernelSet set =
-        P.kernels != KernelSet::Auto ? P.kernels : rt.info().gpu ? KernelSet::Naive : KernelSet::Fast;
+    const KernelSet set = P.kernels != KernelSet::Auto ? P.kernels
+                          : rt.info().gpu              ? KernelSet::Naive
+                                                       : KernelSet::Fast;
     res.kernels = set;
     rt.program(set == KernelSet::Fast ? "fast.cl" : "filter.cl", defs);
     if (set == KernelSet::Naive) rt.program("descriptor.cl", defs);
@@ -458,8 +460,8 @@ Result Denoiser::execute(const AovStack& stack) {
       if (P.tileRows > 0) {
         bandRows = std::min(H, P.tileRows);
       } else {
-        while (bandRows > 1 && fastBytes(W, std::min(H, bandRows + 2 * apron), P.radius, np, nd) >
-                                   budget)
+        while (bandRows > 1 &&
+               fastBytes(W, std::min(H, bandRows + 2 * apron), P.radius, np, nd) > budget)
           bandRows = (bandRows + 1) / 2;
       }
       if (fastBytes(W, std::min(H, bandRows + 2 * apron), P.radius, np, nd) > budget &&

@@ -1,9 +1,9 @@
 // SPDX-License-Identifier: Apache-2.0
 // fhd::Denoiser: set parameters, commit (validate, build kernels), execute on AOV stacks.
 #pragma once
+#include <cstdint>
 #include <fhd/aov.hpp>
 #include <fhd/device.hpp>
-#include <cstdint>
 #include <map>
 #include <memory>
 #include <optional>
@@ -83,7 +83,7 @@ struct Params {
   bool scheduleGeometry = true;
   // How the pass runs; none of these changes the result (tiled equals untiled).
   KernelSet kernels = KernelSet::Auto;
-  int tileRows = 0;             // rows per tile (fast kernels); 0: from the memory budget
+  int tileRows = 0;                  // rows per tile (fast kernels); 0: from the memory budget
   std::uint64_t deviceMemoryMB = 0;  // device memory budget; 0: 3/4 of the device, at most 4096
 
   std::string describe() const;  // "radius=10 kappa=1 ..." for headers and reports
@@ -108,8 +108,8 @@ struct Result {
   std::string vertexSource;  // "position", "depth" or "none"
   bool filtered = true;      // false once the schedule switched filtering off
   KernelSet kernels = KernelSet::Fast;  // the set that ran (Auto resolved)
-  int tiles = 1;             // horizontal bands the pass was split into
-  std::uint64_t deviceBytes = 0;  // device memory the pass allocated (largest band)
+  int tiles = 1;                        // horizontal bands the pass was split into
+  std::uint64_t deviceBytes = 0;        // device memory the pass allocated (largest band)
   long long nonFiniteTotal() const;
 };
 
