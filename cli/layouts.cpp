@@ -317,10 +317,16 @@ float headerFovDegrees(const OIIO::ImageSpec& spec, std::string* source) {
     P = (toNdc * toCam.inverse()).transposed();
     if (!perspective(P)) return 0.0f;
   }
-  const double sx = std::fabs(P[0][0] / P[2][3]);
+  const double sx = std::fabs(P[0][0] / P[2][3]), sy = std::fabs(P[1][1] / P[2][3]);
   // NDC in [0, 1] adds half of w to x: x_ndc = 0.5 + 0.5 x / (z tan(fov / 2)).
   const bool unit = std::fabs(std::fabs(P[2][0] / P[2][3]) - 0.5) < 1e-3;
-  const double tanHalf = (unit ? 0.5 : 1.0) / sx;
+  double tanHalf = (unit ? 0.5 : 1.0) / sx;
+  // NDC spans the display window on each axis (OpenEXR's definition), so that sy / sx is the
+  // aspect ratio; equal scales on a non-square image mean the unit range spans the shorter
+  // axis instead (pbrt-v4's fov is that of the shorter axis): widen to the full width.
+  const int w = spec.full_width > 0 ? spec.full_width : spec.width;
+  const int h = spec.full_height > 0 ? spec.full_height : spec.height;
+  if (w != h && std::fabs(sx - sy) <= 1e-4 * sx) tanHalf *= double(w) / double(std::min(w, h));
   const double fov = 2.0 * std::atan(tanHalf) * kDeg;
   if (!(fov > 0 && fov < 180)) return 0.0f;
   if (source) *source = std::string(camName) + " and " + ndcName;

@@ -48,7 +48,8 @@ AovStack buildStack(const ExrFile& file, const Binding& binding);
 // Read, in this order: a float attribute fov, fieldOfView or cameraFov (degrees, horizontal);
 // or the standard worldToCamera and worldToNDC matrices (also as OIIO's worldtoscreen),
 // whose product gives the projection, with NDC spanning [-1, 1] or [0, 1] (pbrt-v4), in row-
-// or column-vector convention. `source` receives the attribute's name.
+// or column-vector convention, over each axis of the display window or (equal scales, as
+// pbrt-v4 writes them) over its shorter axis. `source` receives the attribute's name.
 float headerFovDegrees(const OIIO::ImageSpec& spec, std::string* source = nullptr);
 
 }  // namespace fhd::io

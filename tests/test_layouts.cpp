@@ -225,6 +225,20 @@ TEST_CASE("The field of view comes from the header when it records one", "[layou
       CHECK(io::headerFovDegrees(m, &src) == Approx(50.0f).epsilon(1e-4));
       CHECK(src == "worldToCamera and worldToNDC");
     }
+  // pbrt-v4: column vectors, NDC in [0, 1], one scale for both axes over the shorter one
+  // (the height of this 8x6 image): its 40 degrees vertical are 2 atan(tan(20) 8/6) across.
+  {
+    const double ts = std::tan(0.5 * 40.0 * 3.14159265358979 / 180.0);
+    Imath::M44f pbrt(float(0.5 / ts), 0, 0, 0, 0, float(0.5 / ts), 0, 0, 0.5f, 0.5f, 1.001f, 1, 0,
+                     0, -0.1f, 0);
+    Imath::M44f ndc = cam * pbrt, c = cam;
+    ndc.transpose(), c.transpose();
+    OIIO::ImageSpec m(8, 6, 3, OIIO::TypeDesc::HALF);
+    m.attribute("worldToCamera", OIIO::TypeMatrix44, &c);
+    m.attribute("worldToNDC", OIIO::TypeMatrix44, &ndc);
+    const double across = 2.0 * std::atan(ts * 8.0 / 6.0) * 180.0 / 3.14159265358979;
+    CHECK(io::headerFovDegrees(m) == Approx(across).epsilon(1e-4));
+  }
   // An orthographic projection has no field of view.
   Imath::M44f ortho(0.1f, 0, 0, 0, 0, 0.1f, 0, 0, 0, 0, 0.01f, 0, 0, 0, 0, 1);
   Imath::M44f ndc = cam * ortho;
