@@ -223,8 +223,9 @@ def main():
           f"1e-4 apart (at most {100 * g['allowed_fraction']:.1f}% allowed).",
           "- The fast kernels approximate nothing: they compute the same tests in another order "
           "of operations (no square roots in the geometric tests, a polynomial e^{-i theta}); "
-          "the `naive kernels` column above scores the same to the third decimal on every "
-          "scene. No approximate option (stratified taps, reduced precision) exists yet; "
+          "the `naive kernels` column above differs from `fhdenoise` by at most "
+          f"{max(abs(t['fhdenoise']['ssim'] - t['naive kernels']['ssim']) for t in table.values()):.2g}"
+          " SSIM on any scene. No approximate option (stratified taps, reduced precision) exists yet; "
           "`--descriptor-source shared` is a different filter, scored in its own column."]
     for size in ["3840x2160", "7680x4320"]:
         r = speed[size]
