@@ -66,6 +66,8 @@ target_compile_definitions(fhd_io PUBLIC FHD_VERSION="${PROJECT_VERSION}")
 add_executable(fhdenoise cli/main.cpp cli/app_common.cpp cli/cmd_bench.cpp cli/cmd_denoise.cpp
                          cli/cmd_inspect.cpp)
 target_link_libraries(fhdenoise PRIVATE fhd_io CLI11::CLI11)
+# Where `fhdenoise bench` finds its bundled stack when run outside the source tree.
+target_compile_definitions(fhdenoise PRIVATE FHD_SOURCE_DATA="${CMAKE_SOURCE_DIR}/data")
 
 include(GNUInstallDirs)
 install(TARGETS fhdenoise RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <csignal>
 #include <cstdio>
+#include <filesystem>
 #include <fhd/denoiser.hpp>
 #include <fhd/device.hpp>
 #include <fhd/error.hpp>
@@ -176,7 +177,11 @@ int main(int argc, char** argv) {
   compare->add_option("--ref-layer", cmpRefLayer, "layer of REF, when it differs from --layer");
   compare->add_flag("--json", o.json, "machine-readable output");
   BenchOptions bench;
-  bench.input = "data/bench/room_1280x720.exr";  // the bundled 1280x720 stack (source tree)
+  // The bundled 1280x720 stack: in the working directory's data/, else in the source tree's.
+  bench.input = "data/bench/room_1280x720.exr";
+  if (!std::filesystem::exists(bench.input) &&
+      std::filesystem::exists(FHD_SOURCE_DATA "/bench/room_1280x720.exr"))
+    bench.input = FHD_SOURCE_DATA "/bench/room_1280x720.exr";
   auto* benchCmd = app.add_subcommand("bench", "time the engine pass and each kernel");
   benchCmd->add_option("input", bench.input, "AOV stack to time");
   benchCmd->add_option("--size", bench.size, "resample the stack to WxH first (e.g. 1280x720)");
