@@ -92,4 +92,7 @@ add_test(NAME cli.bench_json COMMAND bash -c
   "cd ${CMAKE_SOURCE_DIR} && $<TARGET_FILE:fhdenoise> bench --size 64x48 --runs 3 --radius 3 --json - | tail -n 1 | /usr/bin/python3 -c \"import json,sys; d=json.load(sys.stdin); assert d['width']==64 and d['height']==48 and d['runs']==3, d; e=d['engine_ms']; assert 0 < e['min'] <= e['median'] <= e['max'], e; assert 'filter' in d['stages_ms'] and 'descriptor' in d['stages_ms'], d; print('ok')\"")
 add_test(NAME cli.bench_compare_kernels COMMAND bash -c
   "cd ${CMAKE_SOURCE_DIR} && $<TARGET_FILE:fhdenoise> bench data/crops/room_1spp_s0.exr --runs 1 --compare-kernels --json - | tail -n 1 | /usr/bin/python3 -c \"import json,sys; d=json.load(sys.stdin); g=d['agreement']; assert g['ok'] and g['fraction_over'] <= g['allowed_fraction'], g; assert d['kernels']=='fast' and d['naive']['engine_ms']['median'] > 0 and d['speedup'] > 0, d; assert d['tiles']==1 and d['device_bytes'] > 0 and d['peak_host_bytes'] > d['device_bytes'], d; print('ok', d['speedup'])\"")
+cli_test(bad_kernels 64 "--kernels" ${CMAKE_SOURCE_DIR}/data/crops/room_1spp_s0.exr -o OUT --kernels quick)
+cli_test(bad_blend_tile 64 "--blend-tile" ${CMAKE_SOURCE_DIR}/data/crops/room_1spp_s0.exr -o OUT --progressive --blend-tile -3)
+cli_test(device_memory_too_small 64 "--device-memory 1 is too small" ${CMAKE_SOURCE_DIR}/data/crops/room_1spp_s0.exr -o OUT --device-memory 1)
 cli_test(bench_bad_size 64 "--size 12by5" bench ${CMAKE_SOURCE_DIR}/data/crops/room_1spp_s0.exr --size 12by5)

@@ -230,6 +230,7 @@ TEST_CASE("A memory budget too small for one band of rows is a clear error", "[k
     dn.execute(crop("room_1spp_s0.exr"));
     FAIL("a 1 MiB budget cannot hold a band of a 96-pixel-wide stack");
   } catch (const fhd::Error& e) {
-    CHECK(std::string(e.what()).find("--device-memory") != std::string::npos);
+    CHECK(e.code() == ErrorCode::Usage);
+    CHECK(std::string(e.what()).find("--device-memory 1 is too small") != std::string::npos);
   }
 }

@@ -465,9 +465,15 @@ Result Denoiser::execute(const AovStack& stack) {
           bandRows = (bandRows + 1) / 2;
       }
       if (fastBytes(W, std::min(H, bandRows + 2 * apron), P.radius, np, nd) > budget &&
-          P.tileRows == 0)
-        throw Error(ErrorCode::Internal, "a " + std::to_string(W) + "-pixel row needs more than " +
-                                             "the device memory budget (--device-memory)");
+          P.tileRows == 0) {
+        const std::uint64_t need = fastBytes(W, std::min(H, 1 + 2 * apron), P.radius, np, nd);
+        const std::string what = "one band of " + std::to_string(W) + "-pixel rows needs " +
+                                 std::to_string((need + mb - 1) / mb) + " MiB of device memory";
+        if (P.deviceMemoryMB > 0)
+          throw Error(ErrorCode::Usage, "--device-memory " + std::to_string(P.deviceMemoryMB) +
+                                            " is too small: " + what);
+        throw Error(ErrorCode::Internal, "the device " + rt.info().name + " is too small: " + what);
+      }
       const std::vector<float> means = detail::frameMeans(prep, P);
       if (bandRows >= H) {
         impl_->runFast(prep, defs, means, filt, resid, out, events);
