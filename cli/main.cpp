@@ -8,11 +8,11 @@
 #include <cmath>
 #include <csignal>
 #include <cstdio>
-#include <filesystem>
 #include <fhd/denoiser.hpp>
 #include <fhd/device.hpp>
 #include <fhd/error.hpp>
 #include <fhd/progressive.hpp>
+#include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <map>

@@ -51,6 +51,13 @@
 #define MIN_COLOUR 1e-3f
 #define TWO_PI 6.28318530717958647692f
 
+// Colour planes are filtered only with their own photometric tests (ALGORITHM.md 5).
+#if COLOR_FILTER && !SIM_GEOMETRY
+#define COLOUR_ACTIVE 1
+#else
+#define COLOUR_ACTIVE 0
+#endif
+
 __constant int plane_is_colour[NPLANES] = PLANE_IS_COLOUR;
 __constant int plane_colour_of[NPLANES] = PLANE_COLOUR_OF;
 

@@ -37,11 +37,9 @@ typedef float float8u __attribute__((ext_vector_type(8), aligned(4)));
 #endif
 __constant int desc_slot[NPLANES] = DESC_SLOT;
 #define NTAPS ((2 * RADIUS + 1) * (2 * RADIUS + 1))
-#define ARR(base, k) ((base) + (ulong)(k) * PN)
+#define ARR(base, k) ((base) + (ulong)(k)*PN)
 
-inline float8 lum8(float8 r, float8 g, float8 b) {
-  return 0.2126f * r + 0.7152f * g + 0.0722f * b;
-}
+inline float8 lum8(float8 r, float8 g, float8 b) { return 0.2126f * r + 0.7152f * g + 0.0722f * b; }
 
 __kernel void pack(__global const float4* planes, __global const float4* beauty,
                    __global const float4* geo0, __global const float4* geo1, __global float* G,
@@ -90,12 +88,12 @@ __kernel void pack(__global const float4* planes, __global const float4* beauty,
     a = t_;                       \
   }
 // 140 compare-exchanges (tools/gen_sortnet.py)
-#define SORT25(a) \
-  CE(a[0], a[1]); \
-  CE(a[2], a[3]); \
-  CE(a[4], a[5]); \
-  CE(a[6], a[7]); \
-  CE(a[8], a[9]); \
+#define SORT25(a)   \
+  CE(a[0], a[1]);   \
+  CE(a[2], a[3]);   \
+  CE(a[4], a[5]);   \
+  CE(a[6], a[7]);   \
+  CE(a[8], a[9]);   \
   CE(a[10], a[11]); \
   CE(a[12], a[13]); \
   CE(a[14], a[15]); \
@@ -103,115 +101,115 @@ __kernel void pack(__global const float4* planes, __global const float4* beauty,
   CE(a[18], a[19]); \
   CE(a[20], a[21]); \
   CE(a[22], a[23]); \
-  CE(a[0], a[2]); \
-  CE(a[1], a[3]); \
-  CE(a[4], a[6]); \
-  CE(a[5], a[7]); \
-  CE(a[8], a[10]); \
-  CE(a[9], a[11]); \
+  CE(a[0], a[2]);   \
+  CE(a[1], a[3]);   \
+  CE(a[4], a[6]);   \
+  CE(a[5], a[7]);   \
+  CE(a[8], a[10]);  \
+  CE(a[9], a[11]);  \
   CE(a[12], a[14]); \
   CE(a[13], a[15]); \
   CE(a[16], a[18]); \
   CE(a[17], a[19]); \
   CE(a[20], a[22]); \
   CE(a[21], a[23]); \
-  CE(a[1], a[2]); \
-  CE(a[5], a[6]); \
-  CE(a[9], a[10]); \
+  CE(a[1], a[2]);   \
+  CE(a[5], a[6]);   \
+  CE(a[9], a[10]);  \
   CE(a[13], a[14]); \
   CE(a[17], a[18]); \
   CE(a[21], a[22]); \
-  CE(a[0], a[4]); \
-  CE(a[1], a[5]); \
-  CE(a[2], a[6]); \
-  CE(a[3], a[7]); \
-  CE(a[8], a[12]); \
-  CE(a[9], a[13]); \
+  CE(a[0], a[4]);   \
+  CE(a[1], a[5]);   \
+  CE(a[2], a[6]);   \
+  CE(a[3], a[7]);   \
+  CE(a[8], a[12]);  \
+  CE(a[9], a[13]);  \
   CE(a[10], a[14]); \
   CE(a[11], a[15]); \
   CE(a[16], a[20]); \
   CE(a[17], a[21]); \
   CE(a[18], a[22]); \
   CE(a[19], a[23]); \
-  CE(a[2], a[4]); \
-  CE(a[3], a[5]); \
+  CE(a[2], a[4]);   \
+  CE(a[3], a[5]);   \
   CE(a[10], a[12]); \
   CE(a[11], a[13]); \
   CE(a[18], a[20]); \
   CE(a[19], a[21]); \
-  CE(a[1], a[2]); \
-  CE(a[3], a[4]); \
-  CE(a[5], a[6]); \
-  CE(a[9], a[10]); \
+  CE(a[1], a[2]);   \
+  CE(a[3], a[4]);   \
+  CE(a[5], a[6]);   \
+  CE(a[9], a[10]);  \
   CE(a[11], a[12]); \
   CE(a[13], a[14]); \
   CE(a[17], a[18]); \
   CE(a[19], a[20]); \
   CE(a[21], a[22]); \
-  CE(a[0], a[8]); \
-  CE(a[1], a[9]); \
-  CE(a[2], a[10]); \
-  CE(a[3], a[11]); \
-  CE(a[4], a[12]); \
-  CE(a[5], a[13]); \
-  CE(a[6], a[14]); \
-  CE(a[7], a[15]); \
+  CE(a[0], a[8]);   \
+  CE(a[1], a[9]);   \
+  CE(a[2], a[10]);  \
+  CE(a[3], a[11]);  \
+  CE(a[4], a[12]);  \
+  CE(a[5], a[13]);  \
+  CE(a[6], a[14]);  \
+  CE(a[7], a[15]);  \
   CE(a[16], a[24]); \
-  CE(a[4], a[8]); \
-  CE(a[5], a[9]); \
-  CE(a[6], a[10]); \
-  CE(a[7], a[11]); \
+  CE(a[4], a[8]);   \
+  CE(a[5], a[9]);   \
+  CE(a[6], a[10]);  \
+  CE(a[7], a[11]);  \
   CE(a[20], a[24]); \
-  CE(a[2], a[4]); \
-  CE(a[3], a[5]); \
-  CE(a[6], a[8]); \
-  CE(a[7], a[9]); \
+  CE(a[2], a[4]);   \
+  CE(a[3], a[5]);   \
+  CE(a[6], a[8]);   \
+  CE(a[7], a[9]);   \
   CE(a[10], a[12]); \
   CE(a[11], a[13]); \
   CE(a[18], a[20]); \
   CE(a[19], a[21]); \
   CE(a[22], a[24]); \
-  CE(a[1], a[2]); \
-  CE(a[3], a[4]); \
-  CE(a[5], a[6]); \
-  CE(a[7], a[8]); \
-  CE(a[9], a[10]); \
+  CE(a[1], a[2]);   \
+  CE(a[3], a[4]);   \
+  CE(a[5], a[6]);   \
+  CE(a[7], a[8]);   \
+  CE(a[9], a[10]);  \
   CE(a[11], a[12]); \
   CE(a[13], a[14]); \
   CE(a[17], a[18]); \
   CE(a[19], a[20]); \
   CE(a[21], a[22]); \
   CE(a[23], a[24]); \
-  CE(a[0], a[16]); \
-  CE(a[1], a[17]); \
-  CE(a[2], a[18]); \
-  CE(a[3], a[19]); \
-  CE(a[4], a[20]); \
-  CE(a[5], a[21]); \
-  CE(a[6], a[22]); \
-  CE(a[7], a[23]); \
-  CE(a[8], a[24]); \
-  CE(a[8], a[16]); \
-  CE(a[9], a[17]); \
+  CE(a[0], a[16]);  \
+  CE(a[1], a[17]);  \
+  CE(a[2], a[18]);  \
+  CE(a[3], a[19]);  \
+  CE(a[4], a[20]);  \
+  CE(a[5], a[21]);  \
+  CE(a[6], a[22]);  \
+  CE(a[7], a[23]);  \
+  CE(a[8], a[24]);  \
+  CE(a[8], a[16]);  \
+  CE(a[9], a[17]);  \
   CE(a[10], a[18]); \
   CE(a[11], a[19]); \
   CE(a[12], a[20]); \
   CE(a[13], a[21]); \
   CE(a[14], a[22]); \
   CE(a[15], a[23]); \
-  CE(a[4], a[8]); \
-  CE(a[5], a[9]); \
-  CE(a[6], a[10]); \
-  CE(a[7], a[11]); \
+  CE(a[4], a[8]);   \
+  CE(a[5], a[9]);   \
+  CE(a[6], a[10]);  \
+  CE(a[7], a[11]);  \
   CE(a[12], a[16]); \
   CE(a[13], a[17]); \
   CE(a[14], a[18]); \
   CE(a[15], a[19]); \
   CE(a[20], a[24]); \
-  CE(a[2], a[4]); \
-  CE(a[3], a[5]); \
-  CE(a[6], a[8]); \
-  CE(a[7], a[9]); \
+  CE(a[2], a[4]);   \
+  CE(a[3], a[5]);   \
+  CE(a[6], a[8]);   \
+  CE(a[7], a[9]);   \
   CE(a[10], a[12]); \
   CE(a[11], a[13]); \
   CE(a[14], a[16]); \
@@ -219,11 +217,11 @@ __kernel void pack(__global const float4* planes, __global const float4* beauty,
   CE(a[18], a[20]); \
   CE(a[19], a[21]); \
   CE(a[22], a[24]); \
-  CE(a[1], a[2]); \
-  CE(a[3], a[4]); \
-  CE(a[5], a[6]); \
-  CE(a[7], a[8]); \
-  CE(a[9], a[10]); \
+  CE(a[1], a[2]);   \
+  CE(a[3], a[4]);   \
+  CE(a[5], a[6]);   \
+  CE(a[7], a[8]);   \
+  CE(a[9], a[10]);  \
   CE(a[11], a[12]); \
   CE(a[13], a[14]); \
   CE(a[15], a[16]); \
@@ -231,7 +229,6 @@ __kernel void pack(__global const float4* planes, __global const float4* beauty,
   CE(a[19], a[20]); \
   CE(a[21], a[22]); \
   CE(a[23], a[24])
-
 
 // e^{-i theta} for theta in [0, 2 pi], as (cos, -sin): theta - pi halved to psi in
 // [-pi/2, pi/2], Taylor polynomials of degree 11 and 12 there (truncation below 6e-8),
@@ -359,13 +356,6 @@ __kernel void descriptor8(__global const float* L, __global float* D, int k, int
   for (int j = 0; j < 7; ++j) vstore8(select(d[j], zero, empty), 0, dk + (ulong)(3 + j) * PN + u);
 }
 
-// Colour planes are filtered only with their own photometric tests (ALGORITHM.md 5).
-#if COLOR_FILTER && !SIM_GEOMETRY
-#define COLOUR_ACTIVE 1
-#else
-#define COLOUR_ACTIVE 0
-#endif
-
 // Writes the lanes of (r, g, b, w) that lie inside the row to out[p .. p + 7].
 inline void store_lanes(__global float4* out, int p, int count, float8 r, float8 g, float8 b,
                         float8 w) {
@@ -396,10 +386,8 @@ __kernel void filter8(__global const float* G, __global const float* V, __global
   int gany[NTAPS];
   {
     const float8 kp = LD8(ARR(G, 0) + o);
-    const float8 nx = LD8(ARR(G, 1) + o), ny = LD8(ARR(G, 2) + o),
-                 nz = LD8(ARR(G, 3) + o);
-    const float8 vx = LD8(ARR(G, 4) + o), vy = LD8(ARR(G, 5) + o),
-                 vz = LD8(ARR(G, 6) + o);
+    const float8 nx = LD8(ARR(G, 1) + o), ny = LD8(ARR(G, 2) + o), nz = LD8(ARR(G, 3) + o);
+    const float8 vx = LD8(ARR(G, 4) + o), vy = LD8(ARR(G, 5) + o), vz = LD8(ARR(G, 6) + o);
     const float8 bnd = tau_x * LD8(ARR(G, 7) + o);
     const int8 hit = kp != 0.0f;
     int t = 0;
@@ -410,8 +398,8 @@ __kernel void filter8(__global const float* G, __global const float* V, __global
         int8 m = LD8(ARR(G, 0) + q) == kp;
         int8 g = (int8)(-1);
 #if HAS_NORMAL
-        const float8 dn = nx * LD8(ARR(G, 1) + q) + ny * LD8(ARR(G, 2) + q) +
-                          nz * LD8(ARR(G, 3) + q);
+        const float8 dn =
+            nx * LD8(ARR(G, 1) + q) + ny * LD8(ARR(G, 2) + q) + nz * LD8(ARR(G, 3) + q);
         g &= fmax(0.0f, 1.0f - dn) <= tau_n2;  // sqrt(.) <= tau_n, without the sqrt
 #endif
 #if HAS_VERTEX

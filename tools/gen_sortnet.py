@@ -5,7 +5,8 @@
 Batcher's odd-even merge sort on 32 wires, with wires 25..31 known to hold +inf: a
 comparator whose upper wire is +inf is dropped, and one whose lower wire alone is +inf
 becomes a relabelling. Checked here on random inputs and on every 0/1 input of the
-25 live wires (the 0-1 principle) before it is printed.
+25 live wires (the 0-1 principle) before it is printed. kernels/fast.cl holds its output
+as clang-format lays it out.
 """
 import itertools, random, sys
 

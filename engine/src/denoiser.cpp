@@ -181,6 +181,11 @@ struct Denoiser::Impl {
   }
 
   using Events = std::vector<std::pair<std::string, cl::Event>>;
+  void upload(const detail::Prepared& prep, const cl::Program& pc, const std::vector<float>& tol,
+              Buffers& B, Events& events);
+  void download(const detail::Prepared& prep, const cl::Program& pc, Buffers& B,
+                std::vector<F4>& filt, std::vector<F4>& resid, std::vector<F4>& out,
+                Events& events);
   void runNaive(const detail::Prepared& prep, const std::string& defs, std::vector<F4>& filt,
                 std::vector<F4>& resid, std::vector<F4>& out, Events& events);
   void runFast(const detail::Prepared& prep, const std::string& defs,
@@ -212,6 +217,57 @@ cl::Event* stageEvent(std::vector<std::pair<std::string, cl::Event>>& events, co
 }
 }  // namespace
 
+// Both kernel sets: the inputs and tolerances up, then demodulation and the residual.
+void Denoiser::Impl::upload(const detail::Prepared& prep, const cl::Program& pc,
+                            const std::vector<float>& tol, Buffers& B, Events& events) {
+  auto& q = rt.queue();
+  auto ev = [&](const char* stage) { return stageEvent(events, stage); };
+  const std::size_t n = std::size_t(prep.width) * prep.height, f4 = sizeof(F4);
+  const std::size_t np = prep.plan.entries.size();
+  q.enqueueWriteBuffer(B.beauty, CL_FALSE, 0, n * f4, prep.beauty.data(), nullptr, ev("upload"));
+  q.enqueueWriteBuffer(B.planes, CL_FALSE, 0, n * np * f4, prep.planes.data(), nullptr,
+                       ev("upload"));
+  q.enqueueWriteBuffer(B.geo0, CL_FALSE, 0, n * f4, prep.geo0.data(), nullptr, ev("upload"));
+  q.enqueueWriteBuffer(B.geo1, CL_FALSE, 0, n * f4, prep.geo1.data(), nullptr, ev("upload"));
+  q.enqueueWriteBuffer(B.tol, CL_FALSE, 0, tol.size() * sizeof(float), tol.data(), nullptr,
+                       ev("upload"));
+  const cl::NDRange g1(roundUp(n, kGroup)), l1(kGroup);
+  if (prep.plan.demodulateBeauty) {
+    cl::Kernel k(pc, "demodulate");
+    k.setArg(0, B.planes);
+    k.setArg(1, cl_int(n));
+    q.enqueueNDRangeKernel(k, cl::NullRange, g1, l1, nullptr, ev("demodulate"));
+  }
+  cl::Kernel k(pc, "residual");
+  k.setArg(0, B.beauty);
+  k.setArg(1, B.planes);
+  k.setArg(2, B.res);
+  k.setArg(3, cl_int(n));
+  q.enqueueNDRangeKernel(k, cl::NullRange, g1, l1, nullptr, ev("demodulate"));
+}
+
+// Both kernel sets: recombination of the filtered planes, and the results down.
+void Denoiser::Impl::download(const detail::Prepared& prep, const cl::Program& pc, Buffers& B,
+                              std::vector<F4>& filt, std::vector<F4>& resid, std::vector<F4>& out,
+                              Events& events) {
+  auto& q = rt.queue();
+  auto ev = [&](const char* stage) { return stageEvent(events, stage); };
+  const std::size_t n = std::size_t(prep.width) * prep.height, f4 = sizeof(F4);
+  const std::size_t np = prep.plan.entries.size();
+  cl::Kernel k(pc, "combine");
+  k.setArg(0, B.filt);
+  k.setArg(1, B.res);
+  k.setArg(2, B.out);
+  k.setArg(3, cl_int(n));
+  q.enqueueNDRangeKernel(k, cl::NullRange, cl::NDRange(roundUp(n, kGroup)), cl::NDRange(kGroup),
+                         nullptr, ev("combine"));
+  filt.resize(n * np), resid.resize(n), out.resize(n);
+  q.enqueueReadBuffer(B.filt, CL_FALSE, 0, n * np * f4, filt.data(), nullptr, ev("download"));
+  q.enqueueReadBuffer(B.res, CL_FALSE, 0, n * f4, resid.data(), nullptr, ev("download"));
+  q.enqueueReadBuffer(B.out, CL_FALSE, 0, n * f4, out.data(), nullptr, ev("download"));
+  q.finish();
+}
+
 // The first correct kernels: float4 planes, one work-item per pixel.
 void Denoiser::Impl::runNaive(const detail::Prepared& prep, const std::string& defs,
                               std::vector<F4>& filt, std::vector<F4>& resid, std::vector<F4>& out,
@@ -231,29 +287,8 @@ void Denoiser::Impl::runNaive(const detail::Prepared& prep, const std::string& d
   const std::vector<float> tol = detail::toleranceBlock(P);
   auto& B = naiveBuffers(n, np, nd, nd * H, tol.size());
   auto ev = [&](const char* stage) { return stageEvent(events, stage); };
-  q.enqueueWriteBuffer(B.beauty, CL_FALSE, 0, n * f4, prep.beauty.data(), nullptr, ev("upload"));
-  q.enqueueWriteBuffer(B.planes, CL_FALSE, 0, n * np * f4, prep.planes.data(), nullptr,
-                       ev("upload"));
-  q.enqueueWriteBuffer(B.geo0, CL_FALSE, 0, n * f4, prep.geo0.data(), nullptr, ev("upload"));
-  q.enqueueWriteBuffer(B.geo1, CL_FALSE, 0, n * f4, prep.geo1.data(), nullptr, ev("upload"));
-  q.enqueueWriteBuffer(B.tol, CL_FALSE, 0, tol.size() * sizeof(float), tol.data(), nullptr,
-                       ev("upload"));
-  const cl::NDRange g1(roundUp(n, kGroup)), l1(kGroup);
+  upload(prep, pc, tol, B, events);
   const cl::NDRange g2(roundUp(W, kGroup), H), l2(kGroup, 1);
-  if (prep.plan.demodulateBeauty) {
-    cl::Kernel k(pc, "demodulate");
-    k.setArg(0, B.planes);
-    k.setArg(1, cl_int(n));
-    q.enqueueNDRangeKernel(k, cl::NullRange, g1, l1, nullptr, ev("demodulate"));
-  }
-  {
-    cl::Kernel k(pc, "residual");
-    k.setArg(0, B.beauty);
-    k.setArg(1, B.planes);
-    k.setArg(2, B.res);
-    k.setArg(3, cl_int(n));
-    q.enqueueNDRangeKernel(k, cl::NullRange, g1, l1, nullptr, ev("demodulate"));
-  }
   if (photometric) {
     // Frame-mean luminance of every described plane, for eps_abs: one launch, one read.
     const cl::Buffer& src = shared ? B.beauty : B.planes;
@@ -299,19 +334,7 @@ void Denoiser::Impl::runNaive(const detail::Prepared& prep, const std::string& d
   } else {
     q.enqueueCopyBuffer(B.planes, B.filt, 0, 0, n * np * f4, nullptr, ev("filter"));
   }
-  {
-    cl::Kernel k(pc, "combine");
-    k.setArg(0, B.filt);
-    k.setArg(1, B.res);
-    k.setArg(2, B.out);
-    k.setArg(3, cl_int(n));
-    q.enqueueNDRangeKernel(k, cl::NullRange, g1, l1, nullptr, ev("combine"));
-  }
-  filt.resize(n * np), resid.resize(n), out.resize(n);
-  q.enqueueReadBuffer(B.filt, CL_FALSE, 0, n * np * f4, filt.data(), nullptr, ev("download"));
-  q.enqueueReadBuffer(B.res, CL_FALSE, 0, n * f4, resid.data(), nullptr, ev("download"));
-  q.enqueueReadBuffer(B.out, CL_FALSE, 0, n * f4, out.data(), nullptr, ev("download"));
-  q.finish();
+  download(prep, pc, B, filt, resid, out, events);
 }
 
 // The optimised kernels (kernels/fast.cl) on one band; `means` are the whole frame's.
@@ -336,29 +359,8 @@ void Denoiser::Impl::runFast(const detail::Prepared& prep, const std::string& de
   const std::vector<float> tol = detail::toleranceBlock(P);
   auto& B = fastBuffers(n, np, nd, L.PN, tol.size());
   auto ev = [&](const char* stage) { return stageEvent(events, stage); };
-  q.enqueueWriteBuffer(B.beauty, CL_FALSE, 0, n * f4, prep.beauty.data(), nullptr, ev("upload"));
-  q.enqueueWriteBuffer(B.planes, CL_FALSE, 0, n * np * f4, prep.planes.data(), nullptr,
-                       ev("upload"));
-  q.enqueueWriteBuffer(B.geo0, CL_FALSE, 0, n * f4, prep.geo0.data(), nullptr, ev("upload"));
-  q.enqueueWriteBuffer(B.geo1, CL_FALSE, 0, n * f4, prep.geo1.data(), nullptr, ev("upload"));
-  q.enqueueWriteBuffer(B.tol, CL_FALSE, 0, tol.size() * sizeof(float), tol.data(), nullptr,
-                       ev("upload"));
-  const cl::NDRange g1(roundUp(n, kGroup)), l1(kGroup);
+  upload(prep, pc, tol, B, events);
   const cl::NDRange g8(roundUp((std::size_t(W) + 7) / 8, kGroup8), H), l8(kGroup8, 1);
-  if (prep.plan.demodulateBeauty) {
-    cl::Kernel k(pc, "demodulate");
-    k.setArg(0, B.planes);
-    k.setArg(1, cl_int(n));
-    q.enqueueNDRangeKernel(k, cl::NullRange, g1, l1, nullptr, ev("demodulate"));
-  }
-  {
-    cl::Kernel k(pc, "residual");
-    k.setArg(0, B.beauty);
-    k.setArg(1, B.planes);
-    k.setArg(2, B.res);
-    k.setArg(3, cl_int(n));
-    q.enqueueNDRangeKernel(k, cl::NullRange, g1, l1, nullptr, ev("demodulate"));
-  }
   if (P.radius > 0) {
     cl::Kernel k(pk, "pack");
     int a = 0;
@@ -405,19 +407,7 @@ void Denoiser::Impl::runFast(const detail::Prepared& prep, const std::string& de
   } else {
     q.enqueueCopyBuffer(B.planes, B.filt, 0, 0, n * np * f4, nullptr, ev("filter"));
   }
-  {
-    cl::Kernel k(pc, "combine");
-    k.setArg(0, B.filt);
-    k.setArg(1, B.res);
-    k.setArg(2, B.out);
-    k.setArg(3, cl_int(n));
-    q.enqueueNDRangeKernel(k, cl::NullRange, g1, l1, nullptr, ev("combine"));
-  }
-  filt.resize(n * np), resid.resize(n), out.resize(n);
-  q.enqueueReadBuffer(B.filt, CL_FALSE, 0, n * np * f4, filt.data(), nullptr, ev("download"));
-  q.enqueueReadBuffer(B.res, CL_FALSE, 0, n * f4, resid.data(), nullptr, ev("download"));
-  q.enqueueReadBuffer(B.out, CL_FALSE, 0, n * f4, out.data(), nullptr, ev("download"));
-  q.finish();
+  download(prep, pc, B, filt, resid, out, events);
 }
 
 Result Denoiser::execute(const AovStack& stack) {
