@@ -95,4 +95,6 @@ add_test(NAME cli.bench_compare_kernels COMMAND bash -c
 cli_test(bad_kernels 64 "--kernels" ${CMAKE_SOURCE_DIR}/data/crops/room_1spp_s0.exr -o OUT --kernels quick)
 cli_test(bad_blend_tile 64 "--blend-tile" ${CMAKE_SOURCE_DIR}/data/crops/room_1spp_s0.exr -o OUT --progressive --blend-tile -3)
 cli_test(device_memory_too_small 64 "--device-memory 1 is too small" ${CMAKE_SOURCE_DIR}/data/crops/room_1spp_s0.exr -o OUT --device-memory 1)
+cli_test(fast_radius_too_large 64 "--kernels fast takes --radius up to 24" ${CMAKE_SOURCE_DIR}/data/crops/room_1spp_s0.exr -o OUT --kernels fast --radius 25)
+cli_test(large_radius_runs 0 "" ${CMAKE_SOURCE_DIR}/data/crops/room_1spp_s0.exr -o OUT --radius 64 EXPECT_OUTPUT)
 cli_test(bench_bad_size 64 "--size 12by5" bench ${CMAKE_SOURCE_DIR}/data/crops/room_1spp_s0.exr --size 12by5)

@@ -104,6 +104,7 @@ using detail::F4;
 std::size_t roundUp(std::size_t n, std::size_t m) { return (n + m - 1) / m * m; }
 constexpr std::size_t kGroup = 64;   // row-shaped work-groups, one fixed size
 constexpr std::size_t kGroup8 = 16;  // fast kernels: 16 work-items of 8 pixels each
+constexpr int kFastMaxRadius = 24;   // fast kernels: the largest window their tap masks fit
 
 // The padded structure-of-arrays layout of the fast kernels (kernels/fast.cl).
 struct Layout {
@@ -429,9 +430,15 @@ Result Denoiser::execute(const AovStack& stack) {
   try {
     const auto b0 = std::chrono::steady_clock::now();
     rt.program("combine.cl", defs);
-    const KernelSet set = P.kernels != KernelSet::Auto ? P.kernels
-                          : rt.info().gpu              ? KernelSet::Naive
-                                                       : KernelSet::Fast;
+    // The fast kernels keep a mask per tap in private memory: 86 KB at radius 24, beyond
+    // which the stack of a CPU work-item runs out.
+    if (P.kernels == KernelSet::Fast && P.radius > kFastMaxRadius)
+      throw Error(ErrorCode::Usage, "--kernels fast takes --radius up to " +
+                                        std::to_string(kFastMaxRadius) +
+                                        "; --kernels naive (or auto) takes any");
+    KernelSet set = P.kernels;
+    if (set == KernelSet::Auto)
+      set = rt.info().gpu || P.radius > kFastMaxRadius ? KernelSet::Naive : KernelSet::Fast;
     res.kernels = set;
     rt.program(set == KernelSet::Fast ? "fast.cl" : "filter.cl", defs);
     if (set == KernelSet::Naive) rt.program("descriptor.cl", defs);

@@ -24,7 +24,8 @@ enum class DescriptorSource { PerComponent, Shared };
 enum class Vertex { Auto, Position, Depth };  // what the vertex-distance test compares
 // Which kernels run the filter: the optimised set, or the first correct one (the baseline).
 // Auto: fast on CPU devices; naive on GPUs, whose one-pixel-per-work-item layout suits them
-// better than fast's 8-pixel lanes and per-work-item tap masks (docs/speed.md).
+// better than fast's 8-pixel lanes and per-work-item tap masks (docs/speed.md), and for
+// radii above 24, which fast does not take.
 enum class KernelSet { Auto, Fast, Naive };
 
 // The names of each variant as options and reports spell them ("clamp", "geometry", ...).
