@@ -475,19 +475,16 @@ Result Denoiser::execute(const AovStack& stack) {
       if (bandRows >= H) {
         impl_->runFast(prep, defs, means, filt, resid, out, events);
       } else {
-        filt.assign(n * np, F4{}), resid.assign(n, F4{}), out.assign(n, F4{});
+        // Each band's interior rows go straight into the result: no whole-frame host copy.
+        detail::beginResult(res, prep);
         std::vector<F4> bf, br, bo;
         res.tiles = 0;
         for (int y0 = 0; y0 < H; y0 += bandRows) {
           const int y1 = std::min(H, y0 + bandRows);
           const int a0 = std::max(0, y0 - apron), a1 = std::min(H, y1 + apron);
           impl_->runFast(detail::rowsOf(prep, a0, a1), defs, means, bf, br, bo, events);
-          const std::size_t bn = std::size_t(W) * (a1 - a0), skip = std::size_t(W) * (y0 - a0);
-          const std::size_t len = std::size_t(W) * (y1 - y0), dst = std::size_t(W) * y0;
-          for (std::size_t c = 0; c < np; ++c)
-            std::copy_n(bf.begin() + c * bn + skip, len, filt.begin() + c * n + dst);
-          std::copy_n(br.begin() + skip, len, resid.begin() + dst);
-          std::copy_n(bo.begin() + skip, len, out.begin() + dst);
+          detail::putRows(res, prep, y0, y1 - y0, bf.data(), br.data(), bo.data(),
+                          std::size_t(W) * (a1 - a0), std::size_t(W) * (y0 - a0));
           ++res.tiles;
           res.deviceBytes = std::max(res.deviceBytes, impl_->buf.bytes);
         }
@@ -498,7 +495,7 @@ Result Denoiser::execute(const AovStack& stack) {
     // 8K they are gigabytes).
     std::vector<F4>().swap(prep.beauty), std::vector<F4>().swap(prep.planes);
     std::vector<F4>().swap(prep.geo0), std::vector<F4>().swap(prep.geo1);
-    detail::fillResult(res, prep, filt, resid, out);
+    if (res.tiles <= 1) detail::fillResult(res, prep, filt, resid, out);
     for (auto& [stage, e] : events) {
       const double ns = double(e.getProfilingInfo<CL_PROFILING_COMMAND_END>() -
                                e.getProfilingInfo<CL_PROFILING_COMMAND_START>());

@@ -206,32 +206,47 @@ Prepared prepare(const AovStack& stack, const Params& params) {
   return prep;
 }
 
-namespace {
-Plane toPlane(const F4* src, std::size_t n) {
-  Plane p;
-  p.channels = 3;
-  p.data.resize(n * 3);
-  for (std::size_t i = 0; i < n; ++i) {
-    p.data[3 * i] = src[i].x;
-    p.data[3 * i + 1] = src[i].y;
-    p.data[3 * i + 2] = src[i].z;
-  }
-  return p;
-}
-}  // namespace
+namespace {}  // namespace
 
-void fillResult(Result& r, const Prepared& prep, const std::vector<F4>& filtered,
-                const std::vector<F4>& residual, const std::vector<F4>& out) {
+void beginResult(Result& r, const Prepared& prep) {
   const std::size_t n = std::size_t(prep.width) * prep.height;
+  auto plane = [n] {
+    Plane p;
+    p.channels = 3;
+    p.data.assign(n * 3, 0.0f);
+    return p;
+  };
   r.width = prep.width;
   r.height = prep.height;
-  r.beauty = toPlane(out.data(), n);
-  r.residual = toPlane(residual.data(), n);
-  for (std::size_t c = 0; c < prep.plan.entries.size(); ++c)
-    r.components[prep.plan.entries[c].role] = toPlane(filtered.data() + c * n, n);
+  r.beauty = plane();
+  r.residual = plane();
+  for (const auto& e : prep.plan.entries) r.components[e.role] = plane();
   r.inputStats = prep.stats;
   r.pixelAngle = prep.pixelAngle;
   r.vertexSource = prep.vertexSource;
+}
+
+void putRows(Result& r, const Prepared& prep, int y0, int rows, const F4* filtered,
+             const F4* residual, const F4* out, std::size_t planeStride, std::size_t skip) {
+  const std::size_t W = std::size_t(prep.width), dst = W * y0, len = W * rows;
+  auto put = [&](Plane& p, const F4* src) {
+    for (std::size_t i = 0; i < len; ++i) {
+      const F4& v = src[skip + i];
+      float* d = &p.data[3 * (dst + i)];
+      d[0] = v.x, d[1] = v.y, d[2] = v.z;
+    }
+  };
+  put(r.beauty, out);
+  put(r.residual, residual);
+  for (std::size_t c = 0; c < prep.plan.entries.size(); ++c)
+    put(r.components[prep.plan.entries[c].role], filtered + c * planeStride);
+}
+
+void fillResult(Result& r, const Prepared& prep, const std::vector<F4>& filtered,
+                const std::vector<F4>& residual, const std::vector<F4>& out) {
+  beginResult(r, prep);
+  const std::size_t n = std::size_t(prep.width) * prep.height;
+  putRows(r, prep, 0, prep.height, filtered.data(), residual.data(), out.data(), n, 0);
 }
 
 std::vector<float> frameMeans(const Prepared& prep, const Params& params) {

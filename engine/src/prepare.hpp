@@ -33,8 +33,14 @@ Prepared prepare(const AovStack& stack, const Params& params);
 // The tolerance block, in the order the kernels read it (common.cl P_*).
 std::vector<float> toleranceBlock(const Params& params);
 
-// Fills a Result from the prepared stack and host copies of the filtered planes, residual and
-// output: the one place both the device path and the reference build their results.
+// A Result for the prepared stack, every plane zero: the one place both the device path
+// and the reference build their results.
+void beginResult(Result& r, const Prepared& prep);
+// Rows [y0, y0 + rows) of the result from host copies of the filtered planes (planeStride
+// pixels apart), the residual and the output, starting `skip` pixels into each: a band.
+void putRows(Result& r, const Prepared& prep, int y0, int rows, const F4* filtered,
+             const F4* residual, const F4* out, std::size_t planeStride, std::size_t skip);
+// beginResult, then every row.
 void fillResult(Result& r, const Prepared& prep, const std::vector<F4>& filtered,
                 const std::vector<F4>& residual, const std::vector<F4>& out);
 
