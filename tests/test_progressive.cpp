@@ -119,10 +119,16 @@ TEST_CASE("Progressive: the blend is w F + (1 - w) A per tile, w from the measur
     double mean = 0;
     for (float v : w) mean += v / double(w.size());
     CHECK(mean > 0.5);
+    // At a tile's centre the weight is the tile's own; between centres it is interpolated.
+    CHECK(pb.blendWeightAt(7, 7) == Approx(w[0]));
+    CHECK(pb.blendWeightAt(23, 7) == Approx(w[1]));
+    CHECK(pb.blendWeightAt(15, 7) == Approx(0.5 * (w[0] + w[1])).margin(0.5 / 16));
     for (std::size_t i = 0; i < b.beauty.data.size(); ++i) {
-      const std::size_t p = i / 3, t = (p / W) / 16 * tx + (p % W) / 16;
+      const int p = int(i / 3);
+      const float wp = pb.blendWeightAt(p % W, p / W);
+      REQUIRE((wp >= 0.0f && wp <= 1.0f));
       REQUIRE(b.beauty.data[i] ==
-              Approx(w[t] * f.beauty.data[i] + (1 - w[t]) * a.data[i]).margin(1e-6));
+              Approx(wp * f.beauty.data[i] + (1 - wp) * a.data[i]).margin(1e-6));
     }
   }
 }

@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: Apache-2.0
 // Progressive accumulation with the tolerance schedule tau(n) = tau(1) n^-alpha.
+#include <algorithm>
 #include <cmath>
 #include <fhd/error.hpp>
 #include <fhd/progressive.hpp>
@@ -179,7 +180,7 @@ void Progressive::blend(Result& r) {
   auto mix = [&](std::vector<float>& f, const std::vector<float>& a, int channels) {
     for (int y = 0; y < H; ++y)
       for (int x = 0; x < W; ++x) {
-        const float w = weights_[std::size_t(y / T) * tx + x / T];
+        const float w = blendWeightAt(x, y);
         const std::size_t i = (std::size_t(y) * W + x) * channels;
         for (int k = 0; k < channels; ++k) f[i + k] = w * f[i + k] + (1.0f - w) * a[i + k];
       }
@@ -192,6 +193,20 @@ void Progressive::blend(Result& r) {
       continue;
     mix(plane.data, meanOf(role), plane.channels);
   }
+}
+
+float Progressive::blendWeightAt(int x, int y) const {
+  if (weights_.empty()) return 1.0f;
+  const int T = pp_.blendTile, tx = (first_.width + T - 1) / T, ty = (first_.height + T - 1) / T;
+  // Bilinear between the centres of the tiles around (x, y), so that no tile edge shows.
+  const float fx = std::clamp((x + 0.5f) / T - 0.5f, 0.0f, float(tx - 1));
+  const float fy = std::clamp((y + 0.5f) / T - 0.5f, 0.0f, float(ty - 1));
+  const int x0 = int(fx), y0 = int(fy);
+  const int x1 = std::min(x0 + 1, tx - 1), y1 = std::min(y0 + 1, ty - 1);
+  const float ax = fx - x0, ay = fy - y0;
+  auto w = [&](int i, int j) { return weights_[std::size_t(j) * tx + i]; };
+  return (1 - ay) * ((1 - ax) * w(x0, y0) + ax * w(x1, y0)) +
+         ay * ((1 - ax) * w(x0, y1) + ax * w(x1, y1));
 }
 
 Plane Progressive::accumulatedBeauty() const {

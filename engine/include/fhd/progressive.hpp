@@ -18,8 +18,9 @@ struct ProgressiveParams {
   float stopTauD = 0.02f;  // filtering switches off once tau_d(n) falls below this
   ProgressiveMode mode = ProgressiveMode::Frames;
   bool scheduleGeometry = false;  // also tighten tau_n and tau_x (off: tau_d alone)
-  // Blend the estimate towards the unfiltered running mean, per tile of blendTile^2 pixels,
-  // with the weight that minimises the estimated error (ALGORITHM.md 6, docs/quality.md):
+  // Blend the estimate towards the unfiltered running mean, with the weight that minimises
+  // the error estimated per tile of blendTile^2 pixels, interpolated between tile centres
+  // (docs/algorithm.md, docs/quality.md):
   // the filter's bias stops falling, the running mean's variance does not. 0: no blending.
   int blendTile = 16;
 };
@@ -48,6 +49,8 @@ class Progressive {
   // The filtered estimate's share per blend tile in the last result() (row-major tiles);
   // empty before the second frame or without blending.
   const std::vector<float>& blendWeights() const { return weights_; }
+  // The filtered estimate's share at pixel (x, y): bilinear between the tile centres.
+  float blendWeightAt(int x, int y) const;
 
  private:
   Result filterWith(const AovStack& stack, int n);
