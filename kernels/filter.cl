@@ -8,7 +8,6 @@ inline float desc_dist2(float8 a, float8 b) {
   return d.s0 + d.s1 + d.s2 + d.s3 + d.s4 + d.s5 + d.s6;
 }
 
-
 __kernel void filter(__global const float4* planes, __global const float4* intv,
                      __global const float8* desc, __global const float4* geo0,
                      __global const float4* geo1, __global float4* out, int width, int height,
