@@ -255,7 +255,11 @@ std::vector<float> frameMeans(const Prepared& prep, const Params& params) {
   const bool shared = params.descriptorSource == DescriptorSource::Shared;
   const std::size_t nd = shared ? 1 : prep.plan.entries.size();
   std::vector<float> means(nd, 0.0f);
+  // Only planes whose descriptors the filter reads need a mean (none when geometry-only).
+  const std::vector<int> slot = descriptorSlots(params, prep);
+  if (std::none_of(slot.begin(), slot.end(), [](int k) { return k >= 0; })) return means;
   for (std::size_t c = 0; c < nd; ++c) {
+    if (!shared && slot[c] < 0) continue;
     // The plane as the descriptor kernel sees it: demodulate (combine.cl) rewrites planes 0
     // and 1 of a beauty-and-albedo stack.
     auto sample = [&](std::size_t i) -> F4 {

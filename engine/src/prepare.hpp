@@ -46,7 +46,8 @@ void fillResult(Result& r, const Prepared& prep, const std::vector<F4>& filtered
 
 // The frame-mean luminance of each descriptor plane (the beauty when the descriptor is
 // shared), after demodulation, summed per row in float as the row_sums kernel does: the
-// eps_abs floor of a tile must come from the whole frame.
+// eps_abs floor of a tile must come from the whole frame. 0 for a plane without a descriptor
+// slot (descriptorSlots), which needs none.
 std::vector<float> frameMeans(const Prepared& prep, const Params& params);
 
 // Rows [y0, y1) of a prepared stack: the tile a band of the fast pass filters.
