@@ -28,6 +28,15 @@ typedef float float8u __attribute__((ext_vector_type(8), aligned(4)));
 #define LD8(p) vload8(0, (p))
 #endif
 
+// ANY8(m): whether any lane of the int8 mask m is set. any() compiles to a chain of branches
+// on PoCL (one per lane pair, mispredicted as often as the masks vary); on x86 with AVX one
+// movmskps reads the eight sign bits at once.
+#if defined(__clang__) && defined(__AVX__) && !defined(FHD_PORTABLE_LOADS)
+#define ANY8(m) (__builtin_ia32_movmskps256(as_float8(m)) != 0)
+#else
+#define ANY8(m) any(m)
+#endif
+
 // Descriptor slots: DESC_SLOT[c] is plane c's slot in L and D (-1: not described, as the
 // colour planes the filter leaves alone), NDESC the number of slots (engine/src/prepare.cpp).
 #ifndef NDESC
@@ -272,7 +281,7 @@ __kernel void descriptor8(__global const float* L, __global float* D, int k, int
   int8 nonzero = (int8)(0, 1, 2, 3, 4, 5, 6, 7) + x0 >= W;
 #pragma unroll
   for (int t = 0; t < 25; ++t) nonzero |= a[t] != 0.0f;
-  const int zeros = !any(nonzero);
+  const int zeros = !ANY8(nonzero);
   float8 med = 0.0f, q1 = 0.0f, q3 = 0.0f;
   if (!zeros) {
     SORT25(a);
@@ -367,6 +376,27 @@ inline void store_lanes(__global float4* out, int p, int count, float8 r, float8
   for (int l = 0; l < count; ++l) out[p + l] = (float4)(lr[l], lg[l], lb[l], lw[l]);
 }
 
+// Whether the plane (vr, vg, vb) is zero over the whole window of all 8 lanes (a light that
+// does not reach here), so that the window averages to zero. Only when every lane's own
+// sample is usable: its weight sum is then at least 1 and skipping the taps changes nothing.
+inline int zero_window(__global const float* vr, __global const float* vg, __global const float* vb,
+                       long o, int PW, int8 usable, int8 lane, int W) {
+  if (!all(usable | (lane >= W))) return 0;
+  for (int dy = -RADIUS; dy <= RADIUS; ++dy) {
+    const long r0 = o + (long)dy * PW - RADIUS;
+    int8 nz = (int8)(0);
+    for (int j = 0; j < (2 * RADIUS + 15) / 8; ++j)
+      nz |= (LD8(vr + r0 + 8 * j) > 0.0f) | (LD8(vg + r0 + 8 * j) > 0.0f) |
+            (LD8(vb + r0 + 8 * j) > 0.0f);
+    if (ANY8(nz)) return 0;
+  }
+  return 1;
+}
+
+// One descriptor for every plane, binary weights: the photometric tests run with the
+// geometric ones, once per tap (below).
+#define FUSED (SHARED_DESC && !SIM_GEOMETRY && !WEIGHTS_SMOOTH)
+
 // The filter of 8 pixels (ALGORITHM.md 3 and 4), as filter() in filter.cl: per plane, the
 // average of the usable samples of the window that pass the tests, as base + sum(v - base)/n.
 __kernel void filter8(__global const float* G, __global const float* V, __global const float* D,
@@ -384,11 +414,24 @@ __kernel void filter8(__global const float* G, __global const float* V, __global
   // lane passes.
   int8 gm[NTAPS];
   int gany[NTAPS];
+#if FUSED
+  // One descriptor for every plane: its interval, distance and outlier tests join the
+  // geometry's, once per tap; gw[t] is then the weight of tap t's value (the outlier clamp's
+  // factor, 1 without one) where the tap passes, -1 where it does not.
+  float8 gw[NTAPS];
+  const float8 lop = LD8(D + o), hip = LD8(D + PN + o);
+  float8 dp[7];
+  for (int j = 0; j < 7; ++j) dp[j] = LD8(D + (ulong)(3 + j) * PN + o);
+  const int8 act = lop <= hip;
+#if OUTLIERS
+  const float8 bound = hip + k_out * (hip - lop);
+#endif
+#endif
   {
     const float8 kp = LD8(ARR(G, 0) + o);
     const float8 nx = LD8(ARR(G, 1) + o), ny = LD8(ARR(G, 2) + o), nz = LD8(ARR(G, 3) + o);
     const float8 vx = LD8(ARR(G, 4) + o), vy = LD8(ARR(G, 5) + o), vz = LD8(ARR(G, 6) + o);
-    const float8 bnd = tau_x * LD8(ARR(G, 7) + o);
+    const float8 bnd = tau_x * LD8(ARR(G, 7) + o), bnd2 = bnd * bnd;
     const int8 hit = kp != 0.0f;
     int t = 0;
     for (int dy = -RADIUS; dy <= RADIUS; ++dy) {
@@ -399,20 +442,46 @@ __kernel void filter8(__global const float* G, __global const float* V, __global
         int8 g = (int8)(-1);
 #if HAS_NORMAL
         const float8 dn =
-            nx * LD8(ARR(G, 1) + q) + ny * LD8(ARR(G, 2) + q) + nz * LD8(ARR(G, 3) + q);
-        g &= fmax(0.0f, 1.0f - dn) <= tau_n2;  // sqrt(.) <= tau_n, without the sqrt
+            fma(nz, LD8(ARR(G, 3) + q), fma(ny, LD8(ARR(G, 2) + q), nx * LD8(ARR(G, 1) + q)));
+        g &= 1.0f - dn <= tau_n2;  // sqrt(max(0, .)) <= tau_n, without the sqrt
 #endif
 #if HAS_VERTEX
         const float8 ex = LD8(ARR(G, 4) + q) - vx, ey = LD8(ARR(G, 5) + q) - vy,
                      ez = LD8(ARR(G, 6) + q) - vz;
-        const float fx = (float)dx, fy = (float)dy;
-        const float8 b = bnd * (1.0f + sqrt(fx * fx + fy * fy));
-        g &= ex * ex + ey * ey + ez * ez <= b * b;
+        const float fx = (float)dx, fy = (float)dy, s = 1.0f + sqrt(fx * fx + fy * fy);
+        g &= fma(ez, ez, fma(ey, ey, ex * ex)) <= bnd2 * (s * s);
 #endif
         m &= g | ~hit;
         if (dx == 0 && dy == 0) m = (int8)(0);
+#if FUSED
+        float8 w = -1.0f;
+        m &= act;
+        if (ANY8(m)) {
+          m &= ~(lop > LD8(D + PN + q)) & ~(LD8(D + q) > hip);
+          float8 dd = dp[0] - LD8(D + 3 * PN + q);
+          float8 d2 = dd * dd;
+#pragma unroll
+          for (int j = 1; j < 7; ++j) {
+            dd = dp[j] - LD8(D + (ulong)(3 + j) * PN + q);
+            d2 = mad(dd, dd, d2);
+          }
+          m &= ~(d2 > tau_d2);
+          float8 f = 1.0f;
+#if OUTLIERS
+          const float8 lq = LD8(D + 2 * PN + q);
+          const int8 over = m & (lq > bound);
+#if OUTLIERS == 1
+          m &= ~over;
+#else
+          if (ANY8(over)) f = select(f, bound / lq, over);  // rare: fireflies
+#endif
+#endif
+          w = select(w, f, m);
+        }
+        gw[t] = w;
+#endif
         gm[t] = m;
-        gany[t] = any(m);
+        gany[t] = ANY8(m);
       }
     }
   }
@@ -429,6 +498,30 @@ __kernel void filter8(__global const float* G, __global const float* V, __global
     float8 wsum = select(zero, (float8)(1.0f), usable);
     float8 ar = 0.0f, ag = 0.0f, ab = 0.0f;
     const int active = plane_is_colour[c] ? COLOUR_ACTIVE : 1;
+#if FUSED
+    // Per plane only the sample's own usability and the weighted sums remain. ar, ag, ab
+    // hold sum(w v) here, not sum(v - base): the result is (base + ar) / wsum.
+    if (active && !zero_window(vr, vg, vb, o, PW, usable, lane, W)) {
+      for (int t = 0; t < NTAPS; ++t) {
+        if (!gany[t]) continue;
+        const long q =
+            o + (long)(t / (2 * RADIUS + 1) - RADIUS) * PW + t % (2 * RADIUS + 1) - RADIUS;
+        const float8 qr = LD8(vr + q), qg = LD8(vg + q), qb = LD8(vb + q);
+        const int8 m = (gw[t] >= 0.0f) & (qr >= 0.0f);
+        const float8 a = select(zero, gw[t], m);
+        ar = mad(a, qr, ar);
+        ag = mad(a, qg, ag);
+        ab = mad(a, qb, ab);
+        wsum += select(zero, (float8)(1.0f), m);
+      }
+    }
+    const int8 some = wsum > 0.0f;
+    store_lanes(out + c * npix, p, count, select(zero, (br + ar) / wsum, some),
+                select(zero, (bg + ag) / wsum, some), select(zero, (bb + ab) / wsum, some),
+                select(zero, (float8)(1.0f), some));
+  }
+}
+#else
     if (active) {
 #if !SIM_GEOMETRY
       __global const float* dk = ARR(D, 10 * desc_slot[c]);
@@ -445,16 +538,8 @@ __kernel void filter8(__global const float* G, __global const float* V, __global
       // A window whose samples are all zero (a light that does not reach here) averages to
       // zero. Skip it when every lane's own sample is usable: its weight sum is then at
       // least 1 and the result is exactly that of the loop below.
-      int skip = all(usable | (lane >= W));
-      for (int dy = -RADIUS; skip && dy <= RADIUS; ++dy) {
-        const long r0 = o + (long)dy * PW - RADIUS;
-        int8 nz = (int8)(0);
-        for (int j = 0; j < (2 * RADIUS + 15) / 8; ++j)
-          nz |= (LD8(vr + r0 + 8 * j) > 0.0f) | (LD8(vg + r0 + 8 * j) > 0.0f) |
-                (LD8(vb + r0 + 8 * j) > 0.0f);
-        skip = !any(nz);
-      }
-      if (any(act) && !skip) {
+      const int skip = zero_window(vr, vg, vb, o, PW, usable, lane, W);
+      if (ANY8(act) && !skip) {
         int t = 0;
         for (int dy = -RADIUS; dy <= RADIUS; ++dy) {
           for (int dx = -RADIUS; dx <= RADIUS; ++dx, ++t) {
@@ -465,7 +550,7 @@ __kernel void filter8(__global const float* G, __global const float* V, __global
             m &= qr >= 0.0f;
 #if !SIM_GEOMETRY
             m &= ~(lop > LD8(dk + PN + q)) & ~(LD8(dk + q) > hip);
-            if (!any(m)) continue;
+            if (!ANY8(m)) continue;
             float8 dd = dp[0] - LD8(dk + 3 * PN + q);
             float8 d2 = dd * dd;
 #pragma unroll
@@ -477,14 +562,14 @@ __kernel void filter8(__global const float* G, __global const float* V, __global
             const float8 wt = exp(-d2 / tau_d2);
 #else
             m &= ~(d2 > tau_d2);
-            if (!any(m)) continue;
+            if (!ANY8(m)) continue;
 #endif
 #endif
             float8 qg = LD8(vg + q), qb = LD8(vb + q);
 #if !SIM_GEOMETRY && OUTLIERS
             const float8 lq = SHARED_DESC ? LD8(dk + 2 * PN + q) : lum8(qr, qg, qb);
             const int8 over = m & (lq > bound);
-            if (any(over)) {
+            if (ANY8(over)) {
 #if OUTLIERS == 1
               m &= ~over;
 #else
@@ -514,3 +599,4 @@ __kernel void filter8(__global const float* G, __global const float* V, __global
                 select(zero, (float8)(1.0f), some));
   }
 }
+#endif

@@ -137,6 +137,14 @@ TEST_CASE("Kernels match the reference on suite crops, every variant", "[kernels
     v.descriptorSource = DescriptorSource::Shared;
     v.radius = 4;
     variants.push_back({"shared descriptor, no colour filter, radius 4", v});
+    // One descriptor with binary weights: the fast kernels test it with the geometry.
+    v = Params{};
+    v.descriptorSource = DescriptorSource::Shared;
+    variants.push_back({"shared descriptor, clamp", v});
+    v.colorFilter = ColorFilter::Descriptor;
+    v.outliers = Outliers::Reject;
+    v.kOut = 3.0f;
+    variants.push_back({"shared descriptor, colour planes filtered, reject at k_out 3", v});
     v = Params{};
     v.colorFilter = ColorFilter::Descriptor;
     v.outliers = Outliers::Reject;
