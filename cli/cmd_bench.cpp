@@ -181,8 +181,9 @@ int runBench(const BenchOptions& b, Options& o) {
     const double ratio = stats(tn.total).median / stats(tf.total).median;
     const Agreement g = agreement(first, firstNaive);
     const bool ok = g.fractionOver <= kAgreementFraction;
-    std::printf("\n%s vs naive: %.2fx faster (median engine pass %.2f ms against %.2f ms)\n",
-                set.c_str(), ratio, stats(tf.total).median, stats(tn.total).median);
+    std::printf("\n%s vs naive: %.2fx %s (median engine pass %.2f ms against %.2f ms)\n",
+                set.c_str(), ratio >= 1.0 ? ratio : 1.0 / ratio, ratio >= 1.0 ? "faster" : "slower",
+                stats(tf.total).median, stats(tn.total).median);
     std::printf(
         "agreement: max |difference| %.3g; %zu of %zu values (%.4f%%) differ by more than 1e-4 "
         "relative, at most %.1f%% allowed: %s\n",

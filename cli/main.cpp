@@ -75,7 +75,8 @@ void addFilterOptions(CLI::App& app, Options& o) {
       ->group(g);
   const std::string d = "Device";
   addEnum(app, "--kernels", p.kernels,
-          "auto (fast on CPUs, naive on GPUs), fast, or naive (the first correct kernels)", d);
+          "auto (fast on CPUs, tiled on GPUs), fast, tiled, or naive (the first correct kernels)",
+          d);
   app.add_option("--tile-rows", p.tileRows,
                  "filter in bands of N rows (fast kernels; 0 = only when over --device-memory)")
       ->group(d);

@@ -74,7 +74,7 @@ Diff compare(const std::vector<float>& a, const std::vector<float>& b) {
 // a sincos, and then that pixel's average moves.
 void agree(const AovStack& s, const Params& params, const std::string& what) {
   const Result r = referenceDenoise(s, params);
-  for (KernelSet set : {KernelSet::Fast, KernelSet::Naive}) {
+  for (KernelSet set : {KernelSet::Fast, KernelSet::Tiled, KernelSet::Naive}) {
     Params p = params;
     p.kernels = set;
     Denoiser dn(testDevice());

@@ -58,8 +58,10 @@ const std::vector<std::pair<std::string, Vertex>>& enumNames() {
 
 template <>
 const std::vector<std::pair<std::string, KernelSet>>& enumNames() {
-  static const std::vector<std::pair<std::string, KernelSet>> t = {
-      {"auto", KernelSet::Auto}, {"fast", KernelSet::Fast}, {"naive", KernelSet::Naive}};
+  static const std::vector<std::pair<std::string, KernelSet>> t = {{"auto", KernelSet::Auto},
+                                                                   {"fast", KernelSet::Fast},
+                                                                   {"tiled", KernelSet::Tiled},
+                                                                   {"naive", KernelSet::Naive}};
   return t;
 }
 
@@ -105,6 +107,13 @@ std::size_t roundUp(std::size_t n, std::size_t m) { return (n + m - 1) / m * m; 
 constexpr std::size_t kGroup = 64;   // row-shaped work-groups, one fixed size
 constexpr std::size_t kGroup8 = 16;  // fast kernels: 16 work-items of 8 pixels each
 constexpr int kFastMaxRadius = 24;   // fast kernels: the largest window their tap masks fit
+constexpr std::size_t kTile = 16;    // tiled kernels: work-groups of 16 x 16 pixels
+
+// Local memory of the tiled filter: 7 floats of guides per pixel of the tile and its apron.
+std::uint64_t tiledLocalBytes(int radius) {
+  const std::uint64_t span = kTile + 2 * std::uint64_t(radius);
+  return 7 * sizeof(float) * span * span;
+}
 
 // The padded structure-of-arrays layout of the fast kernels (kernels/fast.cl).
 struct Layout {
@@ -187,8 +196,9 @@ struct Denoiser::Impl {
   void download(const detail::Prepared& prep, const cl::Program& pc, Buffers& B,
                 std::vector<F4>& filt, std::vector<F4>& resid, std::vector<F4>& out,
                 Events& events);
-  void runNaive(const detail::Prepared& prep, const std::string& defs, std::vector<F4>& filt,
-                std::vector<F4>& resid, std::vector<F4>& out, Events& events);
+  void runNaive(const detail::Prepared& prep, const std::string& defs, bool tiled,
+                std::vector<F4>& filt, std::vector<F4>& resid, std::vector<F4>& out,
+                Events& events);
   void runFast(const detail::Prepared& prep, const std::string& defs,
                const std::vector<float>& means, std::vector<F4>& filt, std::vector<F4>& resid,
                std::vector<F4>& out, Events& events);
@@ -269,8 +279,9 @@ void Denoiser::Impl::download(const detail::Prepared& prep, const cl::Program& p
   q.finish();
 }
 
-// The first correct kernels: float4 planes, one work-item per pixel.
-void Denoiser::Impl::runNaive(const detail::Prepared& prep, const std::string& defs,
+// The first correct kernels: float4 planes, one work-item per pixel. With `tiled`, the
+// filter is tiled.cl's (the guides of each 16 x 16 tile in local memory), on the same data.
+void Denoiser::Impl::runNaive(const detail::Prepared& prep, const std::string& defs, bool tiled,
                               std::vector<F4>& filt, std::vector<F4>& resid, std::vector<F4>& out,
                               Events& events) {
   const Params& P = params;
@@ -283,7 +294,7 @@ void Denoiser::Impl::runNaive(const detail::Prepared& prep, const std::string& d
   auto& q = rt.queue();
   cl::Program pc = rt.program("combine.cl", defs);
   cl::Program pd = rt.program("descriptor.cl", defs);
-  cl::Program pf = rt.program("filter.cl", defs);
+  cl::Program pf = rt.program(tiled ? "tiled.cl" : "filter.cl", defs);
   const std::size_t f4 = sizeof(F4);
   const std::vector<float> tol = detail::toleranceBlock(P);
   auto& B = naiveBuffers(n, np, nd, nd * H, tol.size());
@@ -321,7 +332,7 @@ void Denoiser::Impl::runNaive(const detail::Prepared& prep, const std::string& d
     }
   }
   if (P.radius > 0) {
-    cl::Kernel k(pf, "filter");
+    cl::Kernel k(pf, tiled ? "filter_tiled" : "filter");
     k.setArg(0, B.planes);
     k.setArg(1, B.intv);
     k.setArg(2, B.desc);
@@ -331,7 +342,11 @@ void Denoiser::Impl::runNaive(const detail::Prepared& prep, const std::string& d
     k.setArg(6, cl_int(W));
     k.setArg(7, cl_int(H));
     k.setArg(8, B.tol);
-    q.enqueueNDRangeKernel(k, cl::NullRange, g2, l2, nullptr, ev("filter"));
+    if (tiled)
+      q.enqueueNDRangeKernel(k, cl::NullRange, cl::NDRange(roundUp(W, kTile), roundUp(H, kTile)),
+                             cl::NDRange(kTile, kTile), nullptr, ev("filter"));
+    else
+      q.enqueueNDRangeKernel(k, cl::NullRange, g2, l2, nullptr, ev("filter"));
   } else {
     q.enqueueCopyBuffer(B.planes, B.filt, 0, 0, n * np * f4, nullptr, ev("filter"));
   }
@@ -417,7 +432,6 @@ Result Denoiser::execute(const AovStack& stack) {
   const Params& P = impl_->params;
   detail::Prepared prep = detail::prepare(stack, P);
   const int W = prep.width, H = prep.height;
-  const std::size_t n = std::size_t(W) * H;
   const std::size_t np = prep.plan.entries.size();
   std::size_t nd = 0;  // descriptor slots of the fast kernels
   for (int s : detail::descriptorSlots(P, prep)) nd = std::max<std::size_t>(nd, std::size_t(s + 1));
@@ -436,16 +450,29 @@ Result Denoiser::execute(const AovStack& stack) {
       throw Error(ErrorCode::Usage, "--kernels fast takes --radius up to " +
                                         std::to_string(kFastMaxRadius) +
                                         "; --kernels naive (or auto) takes any");
+    const bool tiledFits = tiledLocalBytes(P.radius) <= rt.info().localMemory;
+    if (P.kernels == KernelSet::Tiled && !tiledFits)
+      throw Error(ErrorCode::Usage, "--kernels tiled at --radius " + std::to_string(P.radius) +
+                                        " needs " + std::to_string(tiledLocalBytes(P.radius)) +
+                                        " bytes of local memory; " + rt.info().name + " has " +
+                                        std::to_string(rt.info().localMemory));
     KernelSet set = P.kernels;
-    if (set == KernelSet::Auto)
-      set = rt.info().gpu || P.radius > kFastMaxRadius ? KernelSet::Naive : KernelSet::Fast;
+    if (set == KernelSet::Auto) {
+      if (rt.info().gpu)
+        set = tiledFits ? KernelSet::Tiled : KernelSet::Naive;
+      else
+        set = P.radius > kFastMaxRadius ? KernelSet::Naive : KernelSet::Fast;
+    }
     res.kernels = set;
-    rt.program(set == KernelSet::Fast ? "fast.cl" : "filter.cl", defs);
-    if (set == KernelSet::Naive) rt.program("descriptor.cl", defs);
+    const char* filterFile = set == KernelSet::Fast    ? "fast.cl"
+                             : set == KernelSet::Tiled ? "tiled.cl"
+                                                       : "filter.cl";
+    rt.program(filterFile, defs);
+    if (set != KernelSet::Fast) rt.program("descriptor.cl", defs);
     res.buildMs =
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - b0).count();
-    if (set == KernelSet::Naive) {
-      impl_->runNaive(prep, defs, filt, resid, out, events);
+    if (set != KernelSet::Fast) {
+      impl_->runNaive(prep, defs, set == KernelSet::Tiled, filt, resid, out, events);
     } else {
       // Horizontal bands within the memory budget, each with an apron of radius + 2 rows
       // (the filter's window and the descriptor's 5x5 around it), so no band sees a seam.

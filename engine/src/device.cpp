@@ -71,6 +71,7 @@ std::vector<DeviceInfo> listDevices() {
       info.computeUnits = d.getInfo<CL_DEVICE_MAX_COMPUTE_UNITS>();
       info.globalMemory = d.getInfo<CL_DEVICE_GLOBAL_MEM_SIZE>();
       info.maxAlloc = d.getInfo<CL_DEVICE_MAX_MEM_ALLOC_SIZE>();
+      info.localMemory = d.getInfo<CL_DEVICE_LOCAL_MEM_SIZE>();
       out.push_back(info);
     }
   }

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <fhd/error.hpp>
 #include <sstream>
+#include <thread>
 
 namespace fhd {
 
@@ -84,9 +85,13 @@ F4 sanitize(const float* v, int channels, InputStats& st) {
 
 void uploadPlane(const AovStack& s, Role r, F4* dst, std::map<Role, InputStats>& stats) {
   const Plane& p = s.at(r);
+  std::vector<InputStats> part(hostThreads(s.pixels()));
+  parallelRanges(s.pixels(), [&](std::size_t i0, std::size_t i1, unsigned t) {
+    for (std::size_t i = i0; i < i1; ++i)
+      dst[i] = sanitize(&p.data[i * std::size_t(p.channels)], p.channels, part[t]);
+  });
   InputStats& st = stats[r];
-  for (std::size_t i = 0; i < s.pixels(); ++i)
-    dst[i] = sanitize(&p.data[i * std::size_t(p.channels)], p.channels, st);
+  for (const InputStats& q : part) st.nonFinite += q.nonFinite, st.negative += q.negative;
 }
 
 bool isHitDepth(float z) { return std::isfinite(z) && z > 0.0f && z < 1e9f; }
@@ -175,34 +180,36 @@ Prepared prepare(const AovStack& stack, const Params& params) {
   prep.hasVertex = Z != nullptr;
   prep.vertexSource = !Z ? "none" : (vx == Vertex::Position ? "position" : "depth");
   prep.pixelAngle = estimatePixelAngle(stack, params.fovDegrees);
-  for (std::size_t i = 0; i < n; ++i) {
-    F4 g0, g1;
-    bool hit = true;
-    if (Z)
-      hit = isHitDepth(Z->data[i]);
-    else if (P)
-      hit = P->data[3 * i] != 0 || P->data[3 * i + 1] != 0 || P->data[3 * i + 2] != 0;
-    else if (N)
-      hit = N->data[3 * i] != 0 || N->data[3 * i + 1] != 0 || N->data[3 * i + 2] != 0;
-    if (N) {
-      float a = N->data[3 * i], b = N->data[3 * i + 1], c = N->data[3 * i + 2];
-      float len = std::sqrt(a * a + b * b + c * c);
-      if (std::isfinite(len) && len > 1e-6f) g0.x = a / len, g0.y = b / len, g0.z = c / len;
-    }
-    g0.w = hit ? 1.0f : 0.0f;
-    if (Z && hit) {
-      float z = Z->data[i];
-      g1.w = prep.pixelAngle * z;  // world size of one pixel at this vertex
-      if (vx == Vertex::Position) {
-        g1.x = P->data[3 * i], g1.y = P->data[3 * i + 1], g1.z = P->data[3 * i + 2];
-      } else {
-        g1.x = z;
+  parallelRanges(n, [&](std::size_t i0, std::size_t i1, unsigned) {
+    for (std::size_t i = i0; i < i1; ++i) {
+      F4 g0, g1;
+      bool hit = true;
+      if (Z)
+        hit = isHitDepth(Z->data[i]);
+      else if (P)
+        hit = P->data[3 * i] != 0 || P->data[3 * i + 1] != 0 || P->data[3 * i + 2] != 0;
+      else if (N)
+        hit = N->data[3 * i] != 0 || N->data[3 * i + 1] != 0 || N->data[3 * i + 2] != 0;
+      if (N) {
+        float a = N->data[3 * i], b = N->data[3 * i + 1], c = N->data[3 * i + 2];
+        float len = std::sqrt(a * a + b * b + c * c);
+        if (std::isfinite(len) && len > 1e-6f) g0.x = a / len, g0.y = b / len, g0.z = c / len;
       }
-      if (!std::isfinite(g1.x + g1.y + g1.z)) g1 = F4{};
+      g0.w = hit ? 1.0f : 0.0f;
+      if (Z && hit) {
+        float z = Z->data[i];
+        g1.w = prep.pixelAngle * z;  // world size of one pixel at this vertex
+        if (vx == Vertex::Position) {
+          g1.x = P->data[3 * i], g1.y = P->data[3 * i + 1], g1.z = P->data[3 * i + 2];
+        } else {
+          g1.x = z;
+        }
+        if (!std::isfinite(g1.x + g1.y + g1.z)) g1 = F4{};
+      }
+      prep.geo0[i] = g0;
+      prep.geo1[i] = g1;
     }
-    prep.geo0[i] = g0;
-    prep.geo1[i] = g1;
-  }
+  });
   return prep;
 }
 

@@ -2,7 +2,9 @@
 // Host-side preparation shared by the kernels and the reference: planes as float4 with a
 // validity flag, the guide buffers, the tolerance block. Both paths start from this.
 #pragma once
+#include <algorithm>
 #include <fhd/denoiser.hpp>
+#include <thread>
 #include <vector>
 
 namespace fhd::detail {
@@ -29,6 +31,25 @@ struct Prepared {
 };
 
 Prepared prepare(const AovStack& stack, const Params& params);
+
+// Host threads for a loop over n items: one per core (at most 8), one for small loops.
+inline unsigned hostThreads(std::size_t n) {
+  if (n < (std::size_t(1) << 16)) return 1;
+  return std::max(1u, std::min(std::thread::hardware_concurrency(), 8u));
+}
+// f(begin, end, thread) over hostThreads(n) contiguous ranges of [0, n), one thread each; f
+// must not throw.
+template <class F>
+void parallelRanges(std::size_t n, F&& f) {
+  const unsigned t = hostThreads(n);
+  const std::size_t chunk = (n + t - 1) / t;
+  std::vector<std::thread> pool;
+  for (unsigned i = 1; i < t; ++i)
+    pool.emplace_back(
+        [&f, i, chunk, n] { f(std::min(n, i * chunk), std::min(n, (i + 1) * chunk), i); });
+  f(0, std::min(n, chunk), 0u);
+  for (auto& th : pool) th.join();
+}
 
 // The tolerance block, in the order the kernels read it (common.cl P_*).
 std::vector<float> toleranceBlock(const Params& params);

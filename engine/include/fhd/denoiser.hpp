@@ -22,11 +22,11 @@ enum class Outliers { None, Reject, Clamp };     // ALGORITHM.md 4, the k_out ru
 enum class ColorFilter { Descriptor, None };     // colour planes: own tests, or unfiltered
 enum class DescriptorSource { PerComponent, Shared };
 enum class Vertex { Auto, Position, Depth };  // what the vertex-distance test compares
-// Which kernels run the filter: the optimised set, or the first correct one (the baseline).
-// Auto: fast on CPU devices; naive on GPUs, whose one-pixel-per-work-item layout suits them
-// better than fast's 8-pixel lanes and per-work-item tap masks (docs/speed.md), and for
-// radii above 24, which fast does not take.
-enum class KernelSet { Auto, Fast, Naive };
+// Which kernels run the filter: fast (8-pixel SIMD lanes, for CPUs), tiled (one pixel per
+// work-item, the guides of each 16 x 16 tile in local memory, for GPUs), or naive (the first
+// correct kernels, the baseline). Auto: fast on CPU devices (naive for radii above 24, which
+// fast does not take); tiled on GPUs (naive when the tile does not fit their local memory).
+enum class KernelSet { Auto, Fast, Tiled, Naive };
 
 // The names of each variant as options and reports spell them ("clamp", "geometry", ...).
 template <class E>

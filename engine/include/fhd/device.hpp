@@ -18,6 +18,7 @@ struct DeviceInfo {
   unsigned computeUnits = 0;
   std::uint64_t globalMemory = 0;  // bytes
   std::uint64_t maxAlloc = 0;      // bytes, largest single buffer
+  std::uint64_t localMemory = 0;   // bytes of local memory per work-group
 };
 
 // Every device of every platform. Throws Error(NoDevice) when there is no OpenCL platform.

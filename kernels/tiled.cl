@@ -1,0 +1,113 @@
+// SPDX-License-Identifier: Apache-2.0
+// tiled.cl: the filter of filter.cl for GPUs. A work-group of TILE x TILE pixels first copies
+// the guides of its tile and the window's apron (TILE + 2 RADIUS pixels square) into local
+// memory, so that the geometric test of each of the window's taps reads them there instead of
+// from global memory; then each work-item filters its pixel one plane at a time (few live
+// registers per plane), reading the planes, intervals and descriptors through the caches.
+// The same data layout as the naive set (descriptor.cl computes the descriptors), the same
+// tests in the same order and the same arithmetic: results equal filter.cl's.
+
+#ifndef TILE
+#define TILE 16
+#endif
+#define SPAN (TILE + 2 * RADIUS)
+
+inline float desc_dist2_t(float8 a, float8 b) {
+  float8 d = a - b;
+  d *= d;
+  return d.s0 + d.s1 + d.s2 + d.s3 + d.s4 + d.s5 + d.s6;
+}
+
+__kernel __attribute__((reqd_work_group_size(TILE, TILE, 1))) void filter_tiled(
+    __global const float4* planes, __global const float4* intv, __global const float8* desc,
+    __global const float4* geo0, __global const float4* geo1, __global float4* out, int width,
+    int height, __constant float* P) {
+  // Guides of the tile and its apron: kind (1 hit, 0 background, -1 outside the image),
+  // normal, vertex.
+  __local float lk[SPAN * SPAN];
+  __local float lnx[SPAN * SPAN], lny[SPAN * SPAN], lnz[SPAN * SPAN];
+  __local float lvx[SPAN * SPAN], lvy[SPAN * SPAN], lvz[SPAN * SPAN];
+  const int lx = get_local_id(0), ly = get_local_id(1);
+  const int tx0 = get_group_id(0) * TILE - RADIUS, ty0 = get_group_id(1) * TILE - RADIUS;
+  for (int i = ly * TILE + lx; i < SPAN * SPAN; i += TILE * TILE) {
+    const int gx = tx0 + i % SPAN, gy = ty0 + i / SPAN;
+    float4 g0 = (float4)(0.0f, 0.0f, 0.0f, -1.0f), g1 = (float4)(0.0f);
+    if (gx >= 0 && gx < width && gy >= 0 && gy < height) {
+      g0 = geo0[gy * width + gx];
+      g1 = geo1[gy * width + gx];
+    }
+    lk[i] = g0.w;
+    lnx[i] = g0.x, lny[i] = g0.y, lnz[i] = g0.z;
+    lvx[i] = g1.x, lvy[i] = g1.y, lvz[i] = g1.z;
+  }
+  barrier(CLK_LOCAL_MEM_FENCE);
+
+  const int x = get_global_id(0), y = get_global_id(1);
+  if (x >= width || y >= height) return;  // after the only barrier
+  const int npix = width * height;
+  const int p = y * width + x;
+  const float tau_d2 = P[P_TAU_D] * P[P_TAU_D];
+  const float tau_n = P[P_TAU_N], tau_x = P[P_TAU_X], k_out = P[P_K_OUT];
+  const float4 g0p = geo0[p], g1p = geo1[p];
+  const int c0 = (ly + RADIUS) * SPAN + lx + RADIUS;  // p in the local arrays
+
+  for (int c = 0; c < NPLANES; ++c) {
+    const float4 vp = planes[c * npix + p];
+    const float4 base = vp.w != 0.0f ? vp : (float4)(0.0f);
+    float4 acc = (float4)(0.0f);  // sum of (v_q - v_p), as filter.cl
+    float wsum = vp.w != 0.0f ? 1.0f : 0.0f;
+    int active = plane_is_colour[c] ? COLOUR_ACTIVE : 1;
+    const int k = SHARED_DESC ? 0 : c;
+    const float4 ip = intv[k * npix + p];
+    const float8 dp = desc[k * npix + p];
+    if (!SIM_GEOMETRY && ip.w == 0.0f) active = 0;
+    for (int dy = -RADIUS; active && dy <= RADIUS; ++dy) {
+      for (int dx = -RADIUS; dx <= RADIUS; ++dx) {
+        if (dx == 0 && dy == 0) continue;
+        const int l = c0 + dy * SPAN + dx;
+        if (lk[l] != g0p.w) continue;  // outside the image, or another kind of pixel
+        if (g0p.w != 0.0f) {
+#if HAS_NORMAL
+          const float nd = sqrt(fmax(0.0f, 1.0f - dot(g0p.xyz, (float3)(lnx[l], lny[l], lnz[l]))));
+          if (nd > tau_n) continue;
+#endif
+#if HAS_VERTEX
+          const float fx = (float)dx, fy = (float)dy;
+          const float bound = tau_x * g1p.w * (1.0f + sqrt(fx * fx + fy * fy));
+          if (length((float3)(lvx[l], lvy[l], lvz[l]) - g1p.xyz) > bound) continue;
+#endif
+        }
+        const int q = p + dy * width + dx;
+        float4 v = planes[c * npix + q];
+        if (v.w == 0.0f) continue;
+        float wt = 1.0f;
+#if !SIM_GEOMETRY
+        const float4 iq = intv[k * npix + q];
+        if (iq.w == 0.0f || ip.x > iq.y || iq.x > ip.y) continue;
+        const float d2 = desc_dist2_t(dp, desc[k * npix + q]);
+#if WEIGHTS_SMOOTH
+        wt = exp(-d2 / tau_d2);
+#else
+        if (d2 > tau_d2) continue;
+#endif
+#if OUTLIERS
+        const float bound = ip.y + k_out * (ip.y - ip.x);
+        const float lq = SHARED_DESC ? iq.z : lum(v);
+        if (lq > bound) {
+#if OUTLIERS == 1
+          continue;
+#else
+          v *= bound / lq;
+#endif
+        }
+#endif
+#endif
+        acc += wt * (v - base);
+        wsum += wt;
+      }
+    }
+    float4 r = wsum > 0.0f ? base + acc / wsum : (float4)(0.0f);
+    r.w = wsum > 0.0f ? 1.0f : 0.0f;
+    out[c * npix + p] = r;
+  }
+}
