@@ -147,6 +147,8 @@ def main():
         out = run([a.bin, "bench", *args, "--json", "-"])
         return json.loads(out.strip().splitlines()[-1])
     speed["720p"] = bench(["--runs", str(a.bench_runs), "--compare-kernels"])
+    speed["720p_shared"] = bench(["--runs", str(a.bench_runs), "--compare-kernels",
+                                  "--descriptor-source", "shared"])
     print("bench 1280x720 done", file=sys.stderr, flush=True)
     for size in ["3840x2160", "7680x4320"]:
         speed[size] = bench(["--size", size, "--runs", "1"])
@@ -225,8 +227,18 @@ def main():
           "of operations (no square roots in the geometric tests, a polynomial e^{-i theta}); "
           "the `naive kernels` column above differs from `fhdenoise` by at most "
           f"{max(abs(t['fhdenoise']['ssim'] - t['naive kernels']['ssim']) for t in table.values()):.2g}"
-          " SSIM on any scene. No approximate option (stratified taps, reduced precision) exists yet; "
-          "`--descriptor-source shared` is a different filter, scored in its own column."]
+          " SSIM on any scene."]
+    sh = speed["720p_shared"]
+    dss = [t["shared"]["ssim"] - t["fhdenoise"]["ssim"] for t in table.values()]
+    L += [f"- The one approximation with an option, `--descriptor-source shared` (one descriptor "
+          "on the beauty's luminance for every plane, column `shared` above; the fast kernels "
+          "then test it with the geometry, once per tap): engine pass "
+          f"{sh['engine_ms']['median']:.0f} ms against {b['engine_ms']['median']:.0f} ms, "
+          f"{b['engine_ms']['median'] / sh['engine_ms']['median']:.2f}x (descriptor "
+          f"{sh['stages_ms']['descriptor']['median']:.0f} ms, filter "
+          f"{sh['stages_ms']['filter']['median']:.0f} ms), {sh['speedup']:.2f}x the naive kernels "
+          f"with the same option; SSIM against the exact filter {min(dss):+.4f} to "
+          f"{max(dss):+.4f} per scene, mean {np.mean(dss):+.4f} (the allowance is 0.005)."]
     for size in ["3840x2160", "7680x4320"]:
         r = speed[size]
         L.append(f"- {size}: engine pass {r['engine_ms']['median']:.0f} ms in {r['tiles']} "
