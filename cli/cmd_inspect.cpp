@@ -145,18 +145,21 @@ int runDevices(bool json) {
                                   : d.cpu ? "cpu"
                                           : "other")
                 << ", \"compute_units\": " << d.computeUnits
-                << ", \"global_memory\": " << d.globalMemory << "}";
+                << ", \"global_memory\": " << d.globalMemory
+                << ", \"local_memory\": " << d.localMemory << "}";
     }
     std::cout << "]\n";
     return 0;
   }
   for (const auto& d : devs)
-    std::printf("%d: %s [%s] %s, %s, %u compute units, %.1f GiB (%s)\n", d.index, d.name.c_str(),
+    std::printf("%d: %s [%s] %s, %s, %u compute units, %.1f GiB, %llu KiB local (%s)\n", d.index,
+                d.name.c_str(),
                 d.gpu   ? "gpu"
                 : d.cpu ? "cpu"
                         : "other",
                 d.vendor.c_str(), d.version.c_str(), d.computeUnits,
-                double(d.globalMemory) / (1 << 30), d.platform.c_str());
+                double(d.globalMemory) / (1 << 30), (unsigned long long)(d.localMemory / 1024),
+                d.platform.c_str());
   return 0;
 }
 

@@ -242,3 +242,34 @@ TEST_CASE("A memory budget too small for one band of rows is a clear error", "[k
     CHECK(std::string(e.what()).find("--device-memory 1 is too small") != std::string::npos);
   }
 }
+
+TEST_CASE("The kernel set follows the device type, the radius and the local memory", "[kernels]") {
+  DeviceInfo cpu, gpu;
+  cpu.cpu = true, cpu.name = "a CPU", cpu.localMemory = 4u << 20;
+  gpu.gpu = true, gpu.name = "a GPU", gpu.localMemory = 48u << 10;
+  Params p;
+  CHECK(chooseKernels(p, cpu) == KernelSet::Fast);
+  CHECK(chooseKernels(p, gpu) == KernelSet::Tiled);  // 36 x 36 pixels x 28 bytes = 36 KB
+  p.radius = 12;                                     // 40 x 40 x 28 = 44.8 KB: still fits 48 KB
+  CHECK(chooseKernels(p, gpu) == KernelSet::Tiled);
+  p.radius = 13;  // 42 x 42 x 28 = 49.4 KB: does not
+  CHECK(chooseKernels(p, gpu) == KernelSet::Naive);
+  p.kernels = KernelSet::Tiled;
+  try {
+    chooseKernels(p, gpu);
+    FAIL("a tile beyond the local memory must be refused");
+  } catch (const Error& e) {
+    CHECK(e.code() == ErrorCode::Usage);
+    CHECK(std::string(e.what()).find("49392 bytes") != std::string::npos);
+    CHECK(std::string(e.what()).find("a GPU has 49152") != std::string::npos);
+  }
+  p.kernels = KernelSet::Auto;
+  p.radius = 24;
+  CHECK(chooseKernels(p, cpu) == KernelSet::Fast);
+  p.radius = 25;
+  CHECK(chooseKernels(p, cpu) == KernelSet::Naive);
+  p.kernels = KernelSet::Fast;
+  CHECK_THROWS_AS(chooseKernels(p, cpu), Error);
+  p.kernels = KernelSet::Naive;
+  CHECK(chooseKernels(p, gpu) == KernelSet::Naive);
+}

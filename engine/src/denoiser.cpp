@@ -221,6 +221,24 @@ void Denoiser::commit() {
   impl_->committed = true;
 }
 
+KernelSet chooseKernels(const Params& P, const DeviceInfo& device) {
+  // The fast kernels keep a mask per tap in private memory: 86 KB at radius 24, beyond
+  // which the stack of a CPU work-item runs out.
+  if (P.kernels == KernelSet::Fast && P.radius > kFastMaxRadius)
+    throw Error(ErrorCode::Usage, "--kernels fast takes --radius up to " +
+                                      std::to_string(kFastMaxRadius) +
+                                      "; --kernels naive (or auto) takes any");
+  const bool tiledFits = tiledLocalBytes(P.radius) <= device.localMemory;
+  if (P.kernels == KernelSet::Tiled && !tiledFits)
+    throw Error(ErrorCode::Usage, "--kernels tiled at --radius " + std::to_string(P.radius) +
+                                      " needs " + std::to_string(tiledLocalBytes(P.radius)) +
+                                      " bytes of local memory; " + device.name + " has " +
+                                      std::to_string(device.localMemory));
+  if (P.kernels != KernelSet::Auto) return P.kernels;
+  if (device.gpu) return tiledFits ? KernelSet::Tiled : KernelSet::Naive;
+  return P.radius > kFastMaxRadius ? KernelSet::Naive : KernelSet::Fast;
+}
+
 namespace {
 cl::Event* stageEvent(std::vector<std::pair<std::string, cl::Event>>& events, const char* stage) {
   events.emplace_back(stage, cl::Event());
@@ -444,25 +462,7 @@ Result Denoiser::execute(const AovStack& stack) {
   try {
     const auto b0 = std::chrono::steady_clock::now();
     rt.program("combine.cl", defs);
-    // The fast kernels keep a mask per tap in private memory: 86 KB at radius 24, beyond
-    // which the stack of a CPU work-item runs out.
-    if (P.kernels == KernelSet::Fast && P.radius > kFastMaxRadius)
-      throw Error(ErrorCode::Usage, "--kernels fast takes --radius up to " +
-                                        std::to_string(kFastMaxRadius) +
-                                        "; --kernels naive (or auto) takes any");
-    const bool tiledFits = tiledLocalBytes(P.radius) <= rt.info().localMemory;
-    if (P.kernels == KernelSet::Tiled && !tiledFits)
-      throw Error(ErrorCode::Usage, "--kernels tiled at --radius " + std::to_string(P.radius) +
-                                        " needs " + std::to_string(tiledLocalBytes(P.radius)) +
-                                        " bytes of local memory; " + rt.info().name + " has " +
-                                        std::to_string(rt.info().localMemory));
-    KernelSet set = P.kernels;
-    if (set == KernelSet::Auto) {
-      if (rt.info().gpu)
-        set = tiledFits ? KernelSet::Tiled : KernelSet::Naive;
-      else
-        set = P.radius > kFastMaxRadius ? KernelSet::Naive : KernelSet::Fast;
-    }
+    const KernelSet set = chooseKernels(P, rt.info());
     res.kernels = set;
     const char* filterFile = set == KernelSet::Fast    ? "fast.cl"
                              : set == KernelSet::Tiled ? "tiled.cl"

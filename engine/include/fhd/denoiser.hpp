@@ -153,4 +153,8 @@ Result referenceDenoise(const AovStack& stack, const Params& params);
 // Validation shared by the CLI and the engine: throws Error(Usage) naming the parameter.
 void validateParams(const Params& params);
 
+// The kernel set that runs params.kernels on the device (Auto resolved as KernelSet says);
+// throws Error(Usage) for a set the device or the radius rules out.
+KernelSet chooseKernels(const Params& params, const DeviceInfo& device);
+
 }  // namespace fhd
