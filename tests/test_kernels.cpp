@@ -273,3 +273,25 @@ TEST_CASE("The kernel set follows the device type, the radius and the local memo
   p.kernels = KernelSet::Naive;
   CHECK(chooseKernels(p, gpu) == KernelSet::Naive);
 }
+
+TEST_CASE("One denoiser gives every frame of a sequence what a fresh one gives", "[kernels]") {
+  // The engine keeps its host planes from one whole-frame pass to the next: frames of other
+  // sizes, and other contents, must not see what the last frame left there.
+  const AovStack a = crop("room_1spp_s0.exr"), b = noisyFlat(50, 30, 2.0f, 0.5f);
+  const AovStack c = crop("cornell-box_1spp_s0.exr");
+  for (KernelSet set : {KernelSet::Fast, KernelSet::Naive}) {
+    Params p;
+    p.kernels = set;
+    Denoiser seq(testDevice());
+    seq.setParams(p);
+    seq.commit();
+    for (const AovStack* s : {&a, &b, &c, &a}) {
+      Denoiser fresh(testDevice());
+      fresh.setParams(p);
+      fresh.commit();
+      const Result want = fresh.execute(*s), got = seq.execute(*s);
+      INFO(nameOf(set) << " kernels, " << s->width << "x" << s->height);
+      CHECK(maxDiff(got, want) == 0.0);
+    }
+  }
+}

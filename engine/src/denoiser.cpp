@@ -141,6 +141,9 @@ struct Denoiser::Impl {
   cl_detail::Runtime rt;
   Params params;
   bool committed = false;
+  // Host planes of the last whole-frame pass, prepared and downloaded, for the next one.
+  detail::Prepared scratch;
+  std::vector<F4> filt, resid, out;
   explicit Impl(const DeviceInfo& d) : rt(d) {}
 
   // Device buffers, kept from one execute() to the next while the shape is the same (a
@@ -448,7 +451,7 @@ Result Denoiser::execute(const AovStack& stack) {
   if (!impl_->committed) throw Error(ErrorCode::Internal, "Denoiser::execute before commit");
   const auto t0 = std::chrono::steady_clock::now();
   const Params& P = impl_->params;
-  detail::Prepared prep = detail::prepare(stack, P);
+  detail::Prepared prep = detail::prepare(stack, P, &impl_->scratch);
   const int W = prep.width, H = prep.height;
   const std::size_t np = prep.plan.entries.size();
   std::size_t nd = 0;  // descriptor slots of the fast kernels
@@ -457,7 +460,8 @@ Result Denoiser::execute(const AovStack& stack) {
   auto& rt = impl_->rt;
   Result res;
   Impl::Events events;
-  std::vector<F4> filt, resid, out;
+  std::vector<F4> filt, resid, out;  // the downloaded planes of a whole-frame pass
+  filt.swap(impl_->filt), resid.swap(impl_->resid), out.swap(impl_->out);
   int bandRows = H;
   try {
     const auto b0 = std::chrono::steady_clock::now();
@@ -518,11 +522,23 @@ Result Denoiser::execute(const AovStack& stack) {
       }
     }
     res.deviceBytes = std::max(res.deviceBytes, impl_->buf.bytes);
-    // The prepared planes are no longer needed: free them before the result is built (at
-    // 8K they are gigabytes).
-    std::vector<F4>().swap(prep.beauty), std::vector<F4>().swap(prep.planes);
-    std::vector<F4>().swap(prep.geo0), std::vector<F4>().swap(prep.geo1);
+    // The prepared planes are no longer needed. A frame filtered whole keeps their storage
+    // for the next one, up to 1 GiB; a larger or banded frame frees it before its result is
+    // built (at 8K the planes are gigabytes).
+    const std::size_t preparedBytes = sizeof(F4) * (prep.beauty.size() + prep.planes.size() +
+                                                    prep.geo0.size() + prep.geo1.size());
+    if (res.tiles <= 1 && preparedBytes <= (std::size_t(1) << 30)) {
+      impl_->scratch.beauty.swap(prep.beauty), impl_->scratch.planes.swap(prep.planes);
+      impl_->scratch.geo0.swap(prep.geo0), impl_->scratch.geo1.swap(prep.geo1);
+    } else {
+      impl_->scratch = detail::Prepared{};
+      std::vector<F4>().swap(prep.beauty), std::vector<F4>().swap(prep.planes);
+      std::vector<F4>().swap(prep.geo0), std::vector<F4>().swap(prep.geo1);
+    }
     if (res.tiles <= 1) detail::fillResult(res, prep, filt, resid, out);
+    if (res.tiles <= 1 &&
+        sizeof(F4) * (filt.size() + resid.size() + out.size()) <= (std::size_t(1) << 30))
+      impl_->filt.swap(filt), impl_->resid.swap(resid), impl_->out.swap(out);
     for (auto& [stage, e] : events) {
       const double ns = double(e.getProfilingInfo<CL_PROFILING_COMMAND_END>() -
                                e.getProfilingInfo<CL_PROFILING_COMMAND_START>());

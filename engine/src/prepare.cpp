@@ -133,7 +133,7 @@ float estimatePixelAngle(const AovStack& stack, float fovDegrees) {
   return 2.0f * std::tan(0.5f * 39.6f * kPi / 180.0f) / float(std::max(stack.width, 1));
 }
 
-Prepared prepare(const AovStack& stack, const Params& params) {
+Prepared prepare(const AovStack& stack, const Params& params, Prepared* reuse) {
   if (stack.width <= 0 || stack.height <= 0)
     throw Error(ErrorCode::BadInput, "the AOV stack is empty");
   if (!stack.has(Role::Beauty)) throw Error(ErrorCode::BadInput, "the AOV stack has no beauty");
@@ -144,6 +144,10 @@ Prepared prepare(const AovStack& stack, const Params& params) {
                   std::string("the ") + roleName(kv.first) + " plane has the wrong size");
 
   Prepared prep;
+  if (reuse) {  // every element below is written, so the old contents do not matter
+    prep.beauty.swap(reuse->beauty), prep.planes.swap(reuse->planes);
+    prep.geo0.swap(reuse->geo0), prep.geo1.swap(reuse->geo1);
+  }
   prep.width = stack.width;
   prep.height = stack.height;
   prep.plan = planComponents(stack);

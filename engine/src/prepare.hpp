@@ -30,7 +30,9 @@ struct Prepared {
   std::map<Role, InputStats> stats;
 };
 
-Prepared prepare(const AovStack& stack, const Params& params);
+// `reuse`, when given, lends its planes' storage (it is left empty): a sequence of frames
+// of one size then allocates, and faults in, its host planes once.
+Prepared prepare(const AovStack& stack, const Params& params, Prepared* reuse = nullptr);
 
 // Host threads for a loop over n items: one per core (at most 8), one for small loops.
 inline unsigned hostThreads(std::size_t n) {
