@@ -549,8 +549,7 @@ __kernel void filter8(__global const float* G, __global const float* V, __global
             float8 qr = LD8(vr + q);
             m &= qr >= 0.0f;
 #if !SIM_GEOMETRY
-            m &= ~(lop > LD8(dk + PN + q)) & ~(LD8(dk + q) > hip);
-            if (!ANY8(m)) continue;
+            m &= (lop <= LD8(dk + PN + q)) & (LD8(dk + q) <= hip);
             float8 dd = dp[0] - LD8(dk + 3 * PN + q);
             float8 d2 = dd * dd;
 #pragma unroll
@@ -584,19 +583,24 @@ __kernel void filter8(__global const float* G, __global const float* V, __global
             ab += select(zero, wt * (qb - bb), m);
             wsum += select(zero, wt, m);
 #else
-            ar += select(zero, qr - br, m);
-            ag += select(zero, qg - bg, m);
-            ab += select(zero, qb - bb, m);
+            ar += select(zero, qr, m);
+            ag += select(zero, qg, m);
+            ab += select(zero, qb, m);
             wsum += select(zero, (float8)(1.0f), m);
 #endif
           }
         }
       }
     }
+#if WEIGHTS_SMOOTH
+    const float8 rr = br + ar / wsum, rg = bg + ag / wsum, rb = bb + ab / wsum;
+#else
+    // ar, ag, ab are sums of the accepted samples: (base + sum) / (1 + count).
+    const float8 rr = (br + ar) / wsum, rg = (bg + ag) / wsum, rb = (bb + ab) / wsum;
+#endif
     const int8 some = wsum > 0.0f;
-    store_lanes(out + c * npix, p, count, select(zero, br + ar / wsum, some),
-                select(zero, bg + ag / wsum, some), select(zero, bb + ab / wsum, some),
-                select(zero, (float8)(1.0f), some));
+    store_lanes(out + c * npix, p, count, select(zero, rr, some), select(zero, rg, some),
+                select(zero, rb, some), select(zero, (float8)(1.0f), some));
   }
 }
 #endif
