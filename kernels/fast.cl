@@ -398,7 +398,8 @@ inline int zero_window(__global const float* vr, __global const float* vg, __glo
 #define FUSED (SHARED_DESC && !SIM_GEOMETRY && !WEIGHTS_SMOOTH)
 
 // The filter of 8 pixels (ALGORITHM.md 3 and 4), as filter() in filter.cl: per plane, the
-// average of the usable samples of the window that pass the tests, as base + sum(v - base)/n.
+// average of the usable samples of the window that pass the tests: (base + sum(v)) / n with
+// binary weights, base + sum(w (v - base)) / sum(w) with smooth ones.
 __kernel void filter8(__global const float* G, __global const float* V, __global const float* D,
                       __global float4* out, int W, int H, int M, int PW, ulong PN,
                       __constant float* P) {
