@@ -104,6 +104,15 @@ using detail::F4;
 
 // Rounds n up to a multiple of m: PoCL has no non-uniform work-groups.
 std::size_t roundUp(std::size_t n, std::size_t m) { return (n + m - 1) / m * m; }
+
+// A kernel of program p with its arguments, in order.
+template <class... A>
+cl::Kernel kernel(const cl::Program& p, const char* name, const A&... args) {
+  cl::Kernel k(p, name);
+  cl_uint i = 0;
+  (k.setArg(i++, args), ...);
+  return k;
+}
 constexpr std::size_t kGroup = 64;   // row-shaped work-groups, one fixed size
 constexpr std::size_t kGroup8 = 16;  // fast kernels: 16 work-items of 8 pixels each
 constexpr int kFastMaxRadius = 24;   // fast kernels: the largest window their tap masks fit
@@ -265,16 +274,10 @@ void Denoiser::Impl::upload(const detail::Prepared& prep, const cl::Program& pc,
                        ev("upload"));
   const cl::NDRange g1(roundUp(n, kGroup)), l1(kGroup);
   if (prep.plan.demodulateBeauty) {
-    cl::Kernel k(pc, "demodulate");
-    k.setArg(0, B.planes);
-    k.setArg(1, cl_int(n));
+    cl::Kernel k = kernel(pc, "demodulate", B.planes, cl_int(n));
     q.enqueueNDRangeKernel(k, cl::NullRange, g1, l1, nullptr, ev("demodulate"));
   }
-  cl::Kernel k(pc, "residual");
-  k.setArg(0, B.beauty);
-  k.setArg(1, B.planes);
-  k.setArg(2, B.res);
-  k.setArg(3, cl_int(n));
+  cl::Kernel k = kernel(pc, "residual", B.beauty, B.planes, B.res, cl_int(n));
   q.enqueueNDRangeKernel(k, cl::NullRange, g1, l1, nullptr, ev("demodulate"));
 }
 
@@ -286,11 +289,7 @@ void Denoiser::Impl::download(const detail::Prepared& prep, const cl::Program& p
   auto ev = [&](const char* stage) { return stageEvent(events, stage); };
   const std::size_t n = std::size_t(prep.width) * prep.height, f4 = sizeof(F4);
   const std::size_t np = prep.plan.entries.size();
-  cl::Kernel k(pc, "combine");
-  k.setArg(0, B.filt);
-  k.setArg(1, B.res);
-  k.setArg(2, B.out);
-  k.setArg(3, cl_int(n));
+  cl::Kernel k = kernel(pc, "combine", B.filt, B.res, B.out, cl_int(n));
   q.enqueueNDRangeKernel(k, cl::NullRange, cl::NDRange(roundUp(n, kGroup)), cl::NDRange(kGroup),
                          nullptr, ev("combine"));
   filt.resize(n * np), resid.resize(n), out.resize(n);
@@ -325,11 +324,7 @@ void Denoiser::Impl::runNaive(const detail::Prepared& prep, const std::string& d
   if (photometric) {
     // Frame-mean luminance of every described plane, for eps_abs: one launch, one read.
     const cl::Buffer& src = shared ? B.beauty : B.planes;
-    cl::Kernel rows(pd, "row_sums"), kd(pd, "descriptor");
-    rows.setArg(0, src);
-    rows.setArg(1, B.rowSums);
-    rows.setArg(2, cl_int(W));
-    rows.setArg(3, cl_int(H));
+    cl::Kernel rows = kernel(pd, "row_sums", src, B.rowSums, cl_int(W), cl_int(H));
     q.enqueueNDRangeKernel(rows, cl::NullRange, cl::NDRange(roundUp(H, kGroup), nd),
                            cl::NDRange(kGroup, 1), nullptr, ev("descriptor"));
     std::vector<float> sums(nd * H * 2);
@@ -340,29 +335,14 @@ void Denoiser::Impl::runNaive(const detail::Prepared& prep, const std::string& d
       for (int y = 0; y < H; ++y) s += sums[2 * (c * H + y)], cnt += sums[2 * (c * H + y) + 1];
       const float frameMean = cnt > 0 ? float(s / cnt) : 0.0f;
       const float epsAbs = std::max(P.epsAbs * frameMean, 1e-8f);
-      kd.setArg(0, src);
-      kd.setArg(1, cl_int(c * n));
-      kd.setArg(2, B.intv);
-      kd.setArg(3, B.desc);
-      kd.setArg(4, cl_int(c * n));
-      kd.setArg(5, cl_int(W));
-      kd.setArg(6, cl_int(H));
-      kd.setArg(7, cl_float(epsAbs));
-      kd.setArg(8, B.tol);
+      cl::Kernel kd = kernel(pd, "descriptor", src, cl_int(c * n), B.intv, B.desc, cl_int(c * n),
+                             cl_int(W), cl_int(H), cl_float(epsAbs), B.tol);
       q.enqueueNDRangeKernel(kd, cl::NullRange, g2, l2, nullptr, ev("descriptor"));
     }
   }
   if (P.radius > 0) {
-    cl::Kernel k(pf, tiled ? "filter_tiled" : "filter");
-    k.setArg(0, B.planes);
-    k.setArg(1, B.intv);
-    k.setArg(2, B.desc);
-    k.setArg(3, B.geo0);
-    k.setArg(4, B.geo1);
-    k.setArg(5, B.filt);
-    k.setArg(6, cl_int(W));
-    k.setArg(7, cl_int(H));
-    k.setArg(8, B.tol);
+    cl::Kernel k = kernel(pf, tiled ? "filter_tiled" : "filter", B.planes, B.intv, B.desc, B.geo0,
+                          B.geo1, B.filt, cl_int(W), cl_int(H), B.tol);
     if (tiled)
       q.enqueueNDRangeKernel(k, cl::NullRange, cl::NDRange(roundUp(W, kTile), roundUp(H, kTile)),
                              cl::NDRange(kTile, kTile), nullptr, ev("filter"));
@@ -399,47 +379,26 @@ void Denoiser::Impl::runFast(const detail::Prepared& prep, const std::string& de
   upload(prep, pc, tol, B, events);
   const cl::NDRange g8(roundUp((std::size_t(W) + 7) / 8, kGroup8), H), l8(kGroup8, 1);
   if (P.radius > 0) {
-    cl::Kernel k(pk, "pack");
-    int a = 0;
-    k.setArg(a++, B.planes);
-    k.setArg(a++, B.beauty);
-    k.setArg(a++, B.geo0);
-    k.setArg(a++, B.geo1);
-    k.setArg(a++, B.G);
-    k.setArg(a++, B.V);
-    k.setArg(a++, B.L);
-    for (int v : {L.W, L.H, L.M, L.PW, L.PH}) k.setArg(a++, cl_int(v));
-    k.setArg(a++, cl_ulong(L.PN));
+    cl::Kernel k =
+        kernel(pk, "pack", B.planes, B.beauty, B.geo0, B.geo1, B.G, B.V, B.L, cl_int(L.W),
+               cl_int(L.H), cl_int(L.M), cl_int(L.PW), cl_int(L.PH), cl_ulong(L.PN));
     q.enqueueNDRangeKernel(k, cl::NullRange, cl::NDRange(roundUp(L.PW, kGroup), L.PH),
                            cl::NDRange(kGroup, 1), nullptr, ev("pack"));
   }
   if (photometric) {
-    cl::Kernel kd(pk, "descriptor8");
     for (std::size_t k = 0; k < nd; ++k) {
       // means[] is per plane (or the beauty's alone when shared); slot k's first plane.
       std::size_t c = 0;
       while (!shared && slot[c] != int(k)) ++c;
-      int a = 0;
-      kd.setArg(a++, B.L);
-      kd.setArg(a++, B.D);
-      kd.setArg(a++, cl_int(k));
-      for (int v : {L.W, L.H, L.M, L.PW}) kd.setArg(a++, cl_int(v));
-      kd.setArg(a++, cl_ulong(L.PN));
-      kd.setArg(a++, cl_float(std::max(P.epsAbs * means[c], 1e-8f)));
-      kd.setArg(a++, B.tol);
+      cl::Kernel kd = kernel(pk, "descriptor8", B.L, B.D, cl_int(k), cl_int(L.W), cl_int(L.H),
+                             cl_int(L.M), cl_int(L.PW), cl_ulong(L.PN),
+                             cl_float(std::max(P.epsAbs * means[c], 1e-8f)), B.tol);
       q.enqueueNDRangeKernel(kd, cl::NullRange, g8, l8, nullptr, ev("descriptor"));
     }
   }
   if (P.radius > 0) {
-    cl::Kernel k(pk, "filter8");
-    int a = 0;
-    k.setArg(a++, B.G);
-    k.setArg(a++, B.V);
-    k.setArg(a++, B.D);
-    k.setArg(a++, B.filt);
-    for (int v : {L.W, L.H, L.M, L.PW}) k.setArg(a++, cl_int(v));
-    k.setArg(a++, cl_ulong(L.PN));
-    k.setArg(a++, B.tol);
+    cl::Kernel k = kernel(pk, "filter8", B.G, B.V, B.D, B.filt, cl_int(L.W), cl_int(L.H),
+                          cl_int(L.M), cl_int(L.PW), cl_ulong(L.PN), B.tol);
     q.enqueueNDRangeKernel(k, cl::NullRange, g8, l8, nullptr, ev("filter"));
   } else {
     q.enqueueCopyBuffer(B.planes, B.filt, 0, 0, n * np * f4, nullptr, ev("filter"));
