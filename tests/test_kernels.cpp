@@ -146,6 +146,10 @@ TEST_CASE("Kernels match the reference on suite crops, every variant", "[kernels
     v.kOut = 3.0f;
     variants.push_back({"shared descriptor, colour planes filtered, reject at k_out 3", v});
     v = Params{};
+    v.descriptorSource = DescriptorSource::Shared;
+    v.weights = Weights::Smooth;  // per plane in the fast kernels, as with per-plane descriptors
+    variants.push_back({"shared descriptor, smooth weights", v});
+    v = Params{};
     v.colorFilter = ColorFilter::Descriptor;
     v.outliers = Outliers::Reject;
     v.kOut = 3.0f;
