@@ -413,9 +413,10 @@ __kernel void filter8(__global const float* G, __global const float* V, __global
 
   // Geometry, once for every plane: gm[t] is the lane mask of tap t, gany[t] whether any
   // lane passes.
-  int8 gm[NTAPS];
   int gany[NTAPS];
-#if FUSED
+#if !FUSED
+  int8 gm[NTAPS];
+#else
   // One descriptor for every plane: its interval, distance and outlier tests join the
   // geometry's, once per tap; gw[t] is then the weight of tap t's value (the outlier clamp's
   // factor, 1 without one) where the tap passes, -1 where it does not.
@@ -480,8 +481,9 @@ __kernel void filter8(__global const float* G, __global const float* V, __global
           w = select(w, f, m);
         }
         gw[t] = w;
-#endif
+#else
         gm[t] = m;
+#endif
         gany[t] = ANY8(m);
       }
     }
