@@ -67,6 +67,38 @@ __constant int plane_colour_of[NPLANES] = PLANE_COLOUR_OF;
 // Rec.709 luminance.
 inline float lum(float4 v) { return 0.2126f * v.x + 0.7152f * v.y + 0.0722f * v.z; }
 
+// The photometric tests of sample v at q for a pixel with interval ip and descriptor dp
+// (ALGORITHM.md 3), as the naive and tiled filters apply them: the weight of v, 0 when it is
+// rejected; v is scaled down by the outlier clamp.
+inline float desc_dist2(float8 a, float8 b) {
+  float8 d = a - b;
+  d *= d;
+  return d.s0 + d.s1 + d.s2 + d.s3 + d.s4 + d.s5 + d.s6;
+}
+inline float photometric_weight(float4* v, float4 ip, float8 dp, float4 iq, float8 dq, float tau_d2,
+                                float k_out) {
+  if (iq.w == 0.0f || ip.x > iq.y || iq.x > ip.y) return 0.0f;
+  const float d2 = desc_dist2(dp, dq);
+  float wt = 1.0f;
+#if WEIGHTS_SMOOTH
+  wt = exp(-d2 / tau_d2);
+#else
+  if (d2 > tau_d2) return 0.0f;
+#endif
+#if OUTLIERS
+  const float bound = ip.y + k_out * (ip.y - ip.x);
+  const float lq = SHARED_DESC ? iq.z : lum(*v);
+  if (lq > bound) {
+#if OUTLIERS == 1
+    return 0.0f;
+#else
+    *v *= bound / lq;
+#endif
+  }
+#endif
+  return wt;
+}
+
 // Complex multiply on float2 (re, im).
 inline float2 cmul(float2 a, float2 b) {
   return (float2)(a.x * b.x - a.y * b.y, a.x * b.y + a.y * b.x);

@@ -2,12 +2,6 @@
 // filter.cl: the path-space similarity filter (ALGORITHM.md 3 and 4). One work-item per
 // pixel p averages, per plane, the usable samples q of its window that pass the tests.
 
-inline float desc_dist2(float8 a, float8 b) {
-  float8 d = a - b;
-  d *= d;
-  return d.s0 + d.s1 + d.s2 + d.s3 + d.s4 + d.s5 + d.s6;
-}
-
 __kernel void filter(__global const float4* planes, __global const float4* intv,
                      __global const float8* desc, __global const float4* geo0,
                      __global const float4* geo1, __global float4* out, int width, int height,
@@ -67,25 +61,9 @@ __kernel void filter(__global const float4* planes, __global const float4* intv,
         float wt = 1.0f;
 #if !SIM_GEOMETRY
         const int k = SHARED_DESC ? 0 : c;
-        const float4 iq = intv[k * npix + q];
-        if (iq.w == 0.0f || ip[c].x > iq.y || iq.x > ip[c].y) continue;
-        const float d2 = desc_dist2(dp[c], desc[k * npix + q]);
-#if WEIGHTS_SMOOTH
-        wt = exp(-d2 / tau_d2);
-#else
-        if (d2 > tau_d2) continue;
-#endif
-#if OUTLIERS
-        const float bound = ip[c].y + k_out * (ip[c].y - ip[c].x);
-        const float lq = SHARED_DESC ? iq.z : lum(v);
-        if (lq > bound) {
-#if OUTLIERS == 1
-          continue;
-#else
-          v *= bound / lq;
-#endif
-        }
-#endif
+        wt = photometric_weight(&v, ip[c], dp[c], intv[k * npix + q], desc[k * npix + q], tau_d2,
+                                k_out);
+        if (wt == 0.0f) continue;
 #endif
         acc[c] += wt * (v - base[c]);
         wsum[c] += wt;

@@ -12,12 +12,6 @@
 #endif
 #define SPAN (TILE + 2 * RADIUS)
 
-inline float desc_dist2_t(float8 a, float8 b) {
-  float8 d = a - b;
-  d *= d;
-  return d.s0 + d.s1 + d.s2 + d.s3 + d.s4 + d.s5 + d.s6;
-}
-
 __kernel __attribute__((reqd_work_group_size(TILE, TILE, 1))) void filter_tiled(
     __global const float4* planes, __global const float4* intv, __global const float8* desc,
     __global const float4* geo0, __global const float4* geo1, __global float4* out, int width,
@@ -82,25 +76,8 @@ __kernel __attribute__((reqd_work_group_size(TILE, TILE, 1))) void filter_tiled(
         if (v.w == 0.0f) continue;
         float wt = 1.0f;
 #if !SIM_GEOMETRY
-        const float4 iq = intv[k * npix + q];
-        if (iq.w == 0.0f || ip.x > iq.y || iq.x > ip.y) continue;
-        const float d2 = desc_dist2_t(dp, desc[k * npix + q]);
-#if WEIGHTS_SMOOTH
-        wt = exp(-d2 / tau_d2);
-#else
-        if (d2 > tau_d2) continue;
-#endif
-#if OUTLIERS
-        const float bound = ip.y + k_out * (ip.y - ip.x);
-        const float lq = SHARED_DESC ? iq.z : lum(v);
-        if (lq > bound) {
-#if OUTLIERS == 1
-          continue;
-#else
-          v *= bound / lq;
-#endif
-        }
-#endif
+        wt = photometric_weight(&v, ip, dp, intv[k * npix + q], desc[k * npix + q], tau_d2, k_out);
+        if (wt == 0.0f) continue;
 #endif
         acc += wt * (v - base);
         wsum += wt;
