@@ -11,7 +11,8 @@ import numpy as np
 import OpenImageIO as oiio
 from skimage.metrics import structural_similarity
 
-SCENES = ["room", "room-dof", "room-motion", "cornell-box", "veach-mis"]
+SCENES = ["room", "room-dof", "room-motion", "cornell-box", "veach-mis", "dining-room", "bathroom",
+          "living-room-2"]
 
 def read_rgb(path, layer):
     inp = oiio.ImageInput.open(path)
@@ -59,6 +60,9 @@ def main():
         ref_path, spp = find_ref(d)
         ref = read_rgb(ref_path, "ViewLayer.Combined")
         noisy_path = os.path.join(d, a.frame + ".exr")
+        if not os.path.exists(noisy_path):
+            print(f"{scene:12s} no {a.frame}.exr, skipped", file=sys.stderr)
+            continue
         res = {"noisy": metrics(read_rgb(noisy_path, "ViewLayer.Combined"), ref), "ref_spp": spp}
         for name, args in variants:
             out = os.path.join(tmp, f"{scene}-{name}.exr")

@@ -39,7 +39,8 @@ std::vector<Preset> presets(Guides g) {
         {Role::Normal, bNormal},
         {Role::Depth, bDepth},
         {Role::Position, {"VL:Position"}},
-        {Role::DiffuseLight, {"VL:DiffDir+VL:DiffInd", "VL:Diffuse Direct+VL:Diffuse Indirect"}},
+        {Role::DiffuseLight, {"VL:DiffDir", "VL:Diffuse Direct"}},
+        {Role::DiffuseIndirect, {"VL:DiffInd", "VL:Diffuse Indirect"}},
         {Role::DiffuseColor, {"VL:DiffCol", "VL:Diffuse Color"}},
         {Role::GlossyLight, {"VL:GlossDir+VL:GlossInd", "VL:Glossy Direct+VL:Glossy Indirect"}},
         {Role::GlossyColor, {"VL:GlossCol", "VL:Glossy Color"}},
@@ -223,7 +224,7 @@ Binding bindRoles(const ExrFile& file, const std::string& layoutIn,
       throw Error(ErrorCode::Usage,
                   "--map " + kv.first + "=" + kv.second +
                       ": unknown role (beauty, albedo, normal, depth, position, diffuse_light, "
-                      "diffuse_color, glossy_light, glossy_color, transmission_light, "
+                      "diffuse_indirect, diffuse_color, glossy_light, glossy_color, transmission_light, "
                       "transmission_color, emission)");
   for (Role r : kAllRoles) {
     RoleSource rs;
@@ -259,8 +260,8 @@ Binding bindRoles(const ExrFile& file, const std::string& layoutIn,
   if (beauty.suffix.count("a")) b.alphaChannel = beauty.suffix.at("a");
 
   auto has = [&](Role r) { return b.roles.count(r) != 0; };
-  const bool lights =
-      has(Role::DiffuseLight) || has(Role::GlossyLight) || has(Role::TransmissionLight);
+  const bool lights = has(Role::DiffuseLight) || has(Role::DiffuseIndirect) ||
+                      has(Role::GlossyLight) || has(Role::TransmissionLight);
   if (!lights && has(Role::Albedo))
     b.notes.push_back("no light passes: the diffuse light is beauty / albedo");
   if (!lights && !has(Role::Albedo))

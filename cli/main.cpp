@@ -67,7 +67,16 @@ void addFilterOptions(CLI::App& app, Options& o) {
   addEnum(app, "--weights", p.weights, "binary or smooth exp(-(d/tau_d)^2)", g);
   addEnum(app, "--outliers", p.outliers, "none, reject or clamp samples above the bound", g);
   addEnum(app, "--color-filter", p.colorFilter,
-          "colour planes: none (unfiltered) or descriptor (own tests)", g);
+          "colour planes: none (unfiltered), descriptor (own tests) or pixel (3x3 Gaussian "
+          "over the geometry)",
+          g);
+  app.add_option("--pixel-sigma", p.pixelSigma,
+                 "with --color-filter pixel: the Gaussian's standard deviation in pixels")
+      ->group(g);
+  app.add_option("--indirect-scale", p.indirectScale,
+                 "diffuse indirect light: 0 = summed with the direct light, 1 = filtered apart, "
+                 "N = filtered apart on a grid N times coarser (0..16)")
+      ->group(g);
   addEnum(app, "--descriptor-source", p.descriptorSource,
           "component (one descriptor per component) or shared (beauty luminance)", g);
   addEnum(app, "--vertex", p.vertex, "vertex test: auto, position or depth", g);

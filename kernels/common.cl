@@ -12,6 +12,10 @@
   { 0, 1 }
 #define PLANE_COLOUR_OF \
   { 1, -1 }
+#define PLANE_ACTIVE \
+  { 1, 1 }
+#define PLANE_LEVEL \
+  { 0, 0 }
 #endif
 #ifndef SIM_GEOMETRY
 #define SIM_GEOMETRY 0
@@ -24,9 +28,6 @@
 #endif
 #ifndef OUTLIERS
 #define OUTLIERS 1
-#endif
-#ifndef COLOR_FILTER
-#define COLOR_FILTER 1
 #endif
 #ifndef SHARED_DESC
 #define SHARED_DESC 0
@@ -46,20 +47,20 @@
 #define P_KAPPA 4
 #define P_EPS_REL 5
 #define P_EPS_ABS 6
+#define P_PIXEL_SIGMA 7
 
 // Below this a colour channel does not demodulate (engine/src/prepare.hpp kMinColour).
 #define MIN_COLOUR 1e-3f
 #define TWO_PI 6.28318530717958647692f
 
-// Colour planes are filtered only with their own photometric tests (ALGORITHM.md 5).
-#if COLOR_FILTER && !SIM_GEOMETRY
-#define COLOUR_ACTIVE 1
-#else
-#define COLOUR_ACTIVE 0
-#endif
-
 __constant int plane_is_colour[NPLANES] = PLANE_IS_COLOUR;
 __constant int plane_colour_of[NPLANES] = PLANE_COLOUR_OF;
+// Whether this pass filters the plane (engine/src/prepare.cpp planeActive): colour planes
+// only with their own photometric tests, and each plane on its own level (full resolution
+// or the coarse grid). An inactive plane is copied through.
+__constant int plane_active[NPLANES] = PLANE_ACTIVE;
+// 0: the plane is filtered at full resolution; 1: on the coarse grid (stages.cl).
+__constant int plane_level[NPLANES] = PLANE_LEVEL;
 
 // The reference computes in plain float; contraction into fma would round differently.
 #pragma OPENCL FP_CONTRACT OFF

@@ -500,7 +500,7 @@ __kernel void filter8(__global const float* G, __global const float* V, __global
                  bb = select(zero, LD8(vb + o), usable);
     float8 wsum = select(zero, (float8)(1.0f), usable);
     float8 ar = 0.0f, ag = 0.0f, ab = 0.0f;
-    const int active = plane_is_colour[c] ? COLOUR_ACTIVE : 1;
+    const int active = plane_active[c];
 #if FUSED
     // Per plane only the sample's own usability and the weighted sums remain. ar, ag, ab
     // hold sum(w v) here, not sum(v - base): the result is (base + ar) / wsum.

@@ -26,7 +26,7 @@ __kernel void filter(__global const float4* planes, __global const float4* intv,
     base[c] = v.w != 0.0f ? v : (float4)(0.0f);
     acc[c] = (float4)(0.0f);
     wsum[c] = v.w != 0.0f ? 1.0f : 0.0f;
-    active[c] = plane_is_colour[c] ? COLOUR_ACTIVE : 1;
+    active[c] = plane_active[c];
     int k = SHARED_DESC ? 0 : c;
     ip[c] = intv[k * npix + p];
     dp[c] = desc[k * npix + p];

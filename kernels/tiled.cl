@@ -50,7 +50,7 @@ __kernel __attribute__((reqd_work_group_size(TILE, TILE, 1))) void filter_tiled(
     const float4 base = vp.w != 0.0f ? vp : (float4)(0.0f);
     float4 acc = (float4)(0.0f);  // sum of (v_q - v_p), as filter.cl
     float wsum = vp.w != 0.0f ? 1.0f : 0.0f;
-    int active = plane_is_colour[c] ? COLOUR_ACTIVE : 1;
+    int active = plane_active[c];
     const int k = SHARED_DESC ? 0 : c;
     const float4 ip = intv[k * npix + p];
     const float8 dp = desc[k * npix + p];

@@ -19,6 +19,8 @@ const char* roleName(Role role) {
       return "position";
     case Role::DiffuseLight:
       return "diffuse_light";
+    case Role::DiffuseIndirect:
+      return "diffuse_indirect";
     case Role::DiffuseColor:
       return "diffuse_color";
     case Role::GlossyLight:

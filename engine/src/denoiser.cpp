@@ -40,7 +40,9 @@ const std::vector<std::pair<std::string, Outliers>>& enumNames() {
 template <>
 const std::vector<std::pair<std::string, ColorFilter>>& enumNames() {
   static const std::vector<std::pair<std::string, ColorFilter>> t = {
-      {"descriptor", ColorFilter::Descriptor}, {"none", ColorFilter::None}};
+      {"descriptor", ColorFilter::Descriptor},
+      {"none", ColorFilter::None},
+      {"pixel", ColorFilter::Pixel}};
   return t;
 }
 template <>
@@ -72,7 +74,8 @@ std::string Params::describe() const {
     << " similarity=" << nameOf(similarity) << " descriptor=" << nameOf(descriptor)
     << " weights=" << nameOf(weights) << " outliers=" << nameOf(outliers)
     << " color_filter=" << nameOf(colorFilter) << " descriptor_source=" << nameOf(descriptorSource)
-    << " vertex=" << nameOf(vertex);
+    << " vertex=" << nameOf(vertex) << " indirect_scale=" << indirectScale;
+  if (colorFilter == ColorFilter::Pixel) s << " pixel_sigma=" << pixelSigma;
   if (fovDegrees > 0) s << " fov=" << fovDegrees;
   if (scheduleScale != 1.0f)
     s << " schedule_scale=" << scheduleScale << (scheduleGeometry ? "" : " (tau_d only)");
@@ -95,6 +98,9 @@ void validateParams(const Params& p) {
   nonneg(p.fovDegrees, "--fov");
   if (p.fovDegrees >= 180.0f) bad("--fov must be below 180 degrees");
   if (p.tileRows < 0) bad("--tile-rows must be >= 0");
+  if (p.indirectScale < 0 || p.indirectScale > 16) bad("--indirect-scale must be in 0..16");
+  if (!(p.pixelSigma > 0.0f) || !std::isfinite(p.pixelSigma))
+    bad("--pixel-sigma must be finite and > 0");
   if (!(p.scheduleScale > 0.0f) || !std::isfinite(p.scheduleScale))
     bad("the schedule scale must be > 0");
 }
@@ -162,15 +168,19 @@ struct Denoiser::Impl {
     cl::Buffer beauty, planes, geo0, geo1, res, out, filt, intv, desc, rowSums, tol;
     cl::Buffer G, V, L, D;
     std::uint64_t bytes = 0;
-  } buf;
+  };
+  // One set for the full-resolution pass, one for the coarse level's.
+  Buffers bufs[2];
+  Buffers* cur = &bufs[0];
 
   cl::Buffer make(std::size_t bytes) {
-    buf.bytes += bytes;
+    cur->bytes += bytes;
     return cl::Buffer(rt.context(), CL_MEM_READ_WRITE, std::max<std::size_t>(bytes, 16));
   }
 
   Buffers& naiveBuffers(std::size_t n, std::size_t np, std::size_t nd, std::size_t rows,
                         std::size_t tolFloats) {
+    Buffers& buf = *cur;
     if (buf.n == n && buf.np == np && buf.nd == nd && buf.rows == rows && buf.pn == 0) return buf;
     const std::size_t f4 = sizeof(detail::F4);
     buf = Buffers{};
@@ -186,6 +196,7 @@ struct Denoiser::Impl {
 
   Buffers& fastBuffers(std::size_t n, std::size_t np, std::size_t nd, std::size_t pn,
                        std::size_t tolFloats) {
+    Buffers& buf = *cur;
     if (buf.n == n && buf.np == np && buf.nd == nd && buf.pn == pn) return buf;
     const std::size_t f4 = sizeof(detail::F4), f = sizeof(float);
     buf = Buffers{};
@@ -203,17 +214,18 @@ struct Denoiser::Impl {
   }
 
   using Events = std::vector<std::pair<std::string, cl::Event>>;
-  void upload(const detail::Prepared& prep, const cl::Program& pc, const std::vector<float>& tol,
-              Buffers& B, Events& events);
+  void upload(const detail::Prepared& prep, const Params& P, const std::string& defs,
+              const std::vector<float>& tol, Buffers& B, Events& events);
   void download(const detail::Prepared& prep, const cl::Program& pc, Buffers& B,
                 std::vector<F4>& filt, std::vector<F4>& resid, std::vector<F4>& out,
                 Events& events);
-  void runNaive(const detail::Prepared& prep, const std::string& defs, bool tiled,
-                std::vector<F4>& filt, std::vector<F4>& resid, std::vector<F4>& out,
+  void runNaive(const detail::Prepared& prep, const Params& P, const std::string& defs,
+                bool tiled, std::vector<F4>& filt, std::vector<F4>& resid, std::vector<F4>& out,
                 Events& events);
-  void runFast(const detail::Prepared& prep, const std::string& defs,
+  void runFast(const detail::Prepared& prep, const Params& P, const std::string& defs,
                const std::vector<float>& means, std::vector<F4>& filt, std::vector<F4>& resid,
                std::vector<F4>& out, Events& events);
+  void coarseLevel(detail::Prepared& prep, KernelSet set, Events& events);
 };
 
 Denoiser::Denoiser(const DeviceInfo& device) : impl_(std::make_unique<Impl>(device)) {}
@@ -259,9 +271,11 @@ cl::Event* stageEvent(std::vector<std::pair<std::string, cl::Event>>& events, co
 }  // namespace
 
 // Both kernel sets: the inputs and tolerances up, then demodulation and the residual.
-void Denoiser::Impl::upload(const detail::Prepared& prep, const cl::Program& pc,
-                            const std::vector<float>& tol, Buffers& B, Events& events) {
+void Denoiser::Impl::upload(const detail::Prepared& prep, const Params& P,
+                            const std::string& defs, const std::vector<float>& tol, Buffers& B,
+                            Events& events) {
   auto& q = rt.queue();
+  const cl::Program pc = rt.program("combine.cl", defs);
   auto ev = [&](const char* stage) { return stageEvent(events, stage); };
   const std::size_t n = std::size_t(prep.width) * prep.height, f4 = sizeof(F4);
   const std::size_t np = prep.plan.entries.size();
@@ -279,6 +293,25 @@ void Denoiser::Impl::upload(const detail::Prepared& prep, const cl::Program& pc,
   }
   cl::Kernel k = kernel(pc, "residual", B.beauty, B.planes, B.res, cl_int(n));
   q.enqueueNDRangeKernel(k, cl::NullRange, g1, l1, nullptr, ev("demodulate"));
+  // The residual is taken; the coarse level's result replaces its planes.
+  std::size_t kc = 0;
+  for (std::size_t c = 0; c < np; ++c)
+    if (prep.plan.entries[c].level == 1 && !prep.upsampled.empty())
+      q.enqueueWriteBuffer(B.planes, CL_FALSE, c * n * f4, n * f4,
+                           prep.upsampled.data() + (kc++) * n, nullptr, ev("upload"));
+  if (P.colorFilter == ColorFilter::Pixel) {
+    // B.filt is free until the filter writes it.
+    const cl::Program ps = rt.program("stages.cl", defs);
+    cl::Kernel kp = kernel(ps, "pixel_filter", B.planes, B.geo0, B.geo1, B.filt,
+                           cl_int(prep.width), cl_int(prep.height), B.tol);
+    q.enqueueNDRangeKernel(kp, cl::NullRange,
+                           cl::NDRange(roundUp(std::size_t(prep.width), kGroup), prep.height),
+                           cl::NDRange(kGroup, 1), nullptr, ev("pixel filter"));
+    for (std::size_t c = 0; c < np; ++c)
+      if (prep.plan.entries[c].isColour)
+        q.enqueueCopyBuffer(B.filt, B.planes, c * n * f4, c * n * f4, n * f4, nullptr,
+                            ev("pixel filter"));
+  }
 }
 
 // Both kernel sets: recombination of the filtered planes, and the results down.
@@ -301,10 +334,9 @@ void Denoiser::Impl::download(const detail::Prepared& prep, const cl::Program& p
 
 // The first correct kernels: float4 planes, one work-item per pixel. With `tiled`, the
 // filter is tiled.cl's (the guides of each 16 x 16 tile in local memory), on the same data.
-void Denoiser::Impl::runNaive(const detail::Prepared& prep, const std::string& defs, bool tiled,
-                              std::vector<F4>& filt, std::vector<F4>& resid, std::vector<F4>& out,
-                              Events& events) {
-  const Params& P = params;
+void Denoiser::Impl::runNaive(const detail::Prepared& prep, const Params& P,
+                              const std::string& defs, bool tiled, std::vector<F4>& filt,
+                              std::vector<F4>& resid, std::vector<F4>& out, Events& events) {
   const int W = prep.width, H = prep.height;
   const std::size_t n = std::size_t(W) * H;
   const std::size_t np = prep.plan.entries.size();
@@ -319,7 +351,7 @@ void Denoiser::Impl::runNaive(const detail::Prepared& prep, const std::string& d
   const std::vector<float> tol = detail::toleranceBlock(P);
   auto& B = naiveBuffers(n, np, nd, nd * H, tol.size());
   auto ev = [&](const char* stage) { return stageEvent(events, stage); };
-  upload(prep, pc, tol, B, events);
+  upload(prep, P, defs, tol, B, events);
   const cl::NDRange g2(roundUp(W, kGroup), H), l2(kGroup, 1);
   if (photometric) {
     // Frame-mean luminance of every described plane, for eps_abs: one launch, one read.
@@ -355,10 +387,10 @@ void Denoiser::Impl::runNaive(const detail::Prepared& prep, const std::string& d
 }
 
 // The optimised kernels (kernels/fast.cl) on one band; `means` are the whole frame's.
-void Denoiser::Impl::runFast(const detail::Prepared& prep, const std::string& defs,
-                             const std::vector<float>& means, std::vector<F4>& filt,
-                             std::vector<F4>& resid, std::vector<F4>& out, Events& events) {
-  const Params& P = params;
+void Denoiser::Impl::runFast(const detail::Prepared& prep, const Params& P,
+                             const std::string& defs, const std::vector<float>& means,
+                             std::vector<F4>& filt, std::vector<F4>& resid, std::vector<F4>& out,
+                             Events& events) {
   const int W = prep.width, H = prep.height;
   const std::size_t n = std::size_t(W) * H;
   const std::size_t np = prep.plan.entries.size();
@@ -376,7 +408,7 @@ void Denoiser::Impl::runFast(const detail::Prepared& prep, const std::string& de
   const std::vector<float> tol = detail::toleranceBlock(P);
   auto& B = fastBuffers(n, np, nd, L.PN, tol.size());
   auto ev = [&](const char* stage) { return stageEvent(events, stage); };
-  upload(prep, pc, tol, B, events);
+  upload(prep, P, defs, tol, B, events);
   const cl::NDRange g8(roundUp((std::size_t(W) + 7) / 8, kGroup8), H), l8(kGroup8, 1);
   if (P.radius > 0) {
     cl::Kernel k =
@@ -406,6 +438,77 @@ void Denoiser::Impl::runFast(const detail::Prepared& prep, const std::string& de
   download(prep, pc, B, filt, resid, out, events);
 }
 
+// The coarse level (docs/algorithm.md): the stack downsampled by indirectScale, the pass of
+// `set` on that grid for its level-1 planes, and their result brought back along the geometry
+// into prep.upsampled. Its events go into `events` under one stage.
+void Denoiser::Impl::coarseLevel(detail::Prepared& prep, KernelSet set, Events& events) {
+  const Params& P = params;
+  const int F = P.indirectScale, W = prep.width, H = prep.height;
+  const int w = (W + F - 1) / F, h = (H + F - 1) / F;
+  const std::size_t n = std::size_t(W) * H, m = std::size_t(w) * h, f4 = sizeof(F4);
+  const std::size_t np = prep.plan.entries.size(), nc = std::size_t(detail::coarsePlanes(prep));
+  auto& q = rt.queue();
+  const std::string defs = detail::kernelDefines(P, prep);
+  const cl::Program ps = rt.program("stages.cl", defs);
+  auto buffer = [&](std::size_t bytes) {
+    return cl::Buffer(rt.context(), CL_MEM_READ_WRITE, std::max<std::size_t>(bytes, 16));
+  };
+  cl::Buffer planes = buffer(n * np * f4), beauty = buffer(n * f4), geo0 = buffer(n * f4),
+             geo1 = buffer(n * f4), cplanes = buffer(m * np * f4), cbeauty = buffer(m * f4),
+             cgeo0 = buffer(m * f4), cgeo1 = buffer(m * f4);
+  const std::vector<float> tol = detail::toleranceBlock(P);
+  cl::Buffer tolB = buffer(tol.size() * sizeof(float));
+  Events ev;
+  auto e = [&] { return stageEvent(ev, "coarse level"); };
+  q.enqueueWriteBuffer(planes, CL_FALSE, 0, n * np * f4, prep.planes.data(), nullptr, e());
+  q.enqueueWriteBuffer(beauty, CL_FALSE, 0, n * f4, prep.beauty.data(), nullptr, e());
+  q.enqueueWriteBuffer(geo0, CL_FALSE, 0, n * f4, prep.geo0.data(), nullptr, e());
+  q.enqueueWriteBuffer(geo1, CL_FALSE, 0, n * f4, prep.geo1.data(), nullptr, e());
+  q.enqueueWriteBuffer(tolB, CL_FALSE, 0, tol.size() * sizeof(float), tol.data(), nullptr, e());
+  cl::Kernel kd = kernel(ps, "coarse_down", planes, beauty, geo0, geo1, cplanes, cbeauty, cgeo0,
+                         cgeo1, cl_int(W), cl_int(H), cl_int(w), cl_int(h), cl_int(F));
+  q.enqueueNDRangeKernel(kd, cl::NullRange, cl::NDRange(roundUp(w, kGroup), h),
+                         cl::NDRange(kGroup, 1), nullptr, e());
+  detail::Prepared low;
+  low.width = w, low.height = h, low.plan = prep.plan, low.level = 1;
+  low.hasNormal = prep.hasNormal, low.hasVertex = prep.hasVertex;
+  low.pixelAngle = prep.pixelAngle * float(F), low.vertexSource = prep.vertexSource;
+  low.planes.resize(m * np), low.beauty.resize(m), low.geo0.resize(m), low.geo1.resize(m);
+  q.enqueueReadBuffer(cplanes, CL_FALSE, 0, m * np * f4, low.planes.data(), nullptr, e());
+  q.enqueueReadBuffer(cbeauty, CL_FALSE, 0, m * f4, low.beauty.data(), nullptr, e());
+  q.enqueueReadBuffer(cgeo0, CL_FALSE, 0, m * f4, low.geo0.data(), nullptr, e());
+  q.enqueueReadBuffer(cgeo1, CL_FALSE, 0, m * f4, low.geo1.data(), nullptr, e());
+  q.finish();
+
+  // The pass on the coarse grid, with its own buffers (a sequence keeps both levels').
+  const Params lowP = detail::coarseParams(P);
+  const std::string lowDefs = detail::kernelDefines(lowP, low);
+  std::vector<F4> lf, lr, lo;
+  Events inner;
+  cur = &bufs[1];
+  try {
+    if (set == KernelSet::Fast)
+      runFast(low, lowP, lowDefs, detail::frameMeans(low, lowP), lf, lr, lo, inner);
+    else
+      runNaive(low, lowP, lowDefs, set == KernelSet::Tiled, lf, lr, lo, inner);
+  } catch (...) {
+    cur = &bufs[0];
+    throw;
+  }
+  cur = &bufs[0];
+  for (auto& [stage, event] : inner) ev.emplace_back("coarse level", event);
+
+  q.enqueueWriteBuffer(cplanes, CL_FALSE, 0, m * np * f4, lf.data(), nullptr, e());
+  cl::Buffer up = buffer(n * nc * f4);
+  cl::Kernel ku = kernel(ps, "coarse_up", cplanes, cgeo0, cgeo1, geo0, geo1, up, cl_int(W),
+                         cl_int(H), cl_int(w), cl_int(h), cl_int(F), tolB);
+  q.enqueueNDRangeKernel(ku, cl::NullRange, cl::NDRange(roundUp(W, kGroup), H),
+                         cl::NDRange(kGroup, 1), nullptr, e());
+  prep.upsampled.resize(n * nc);
+  q.enqueueReadBuffer(up, CL_TRUE, 0, n * nc * f4, prep.upsampled.data(), nullptr, e());
+  events.insert(events.end(), ev.begin(), ev.end());
+}
+
 Result Denoiser::execute(const AovStack& stack) {
   if (!impl_->committed) throw Error(ErrorCode::Internal, "Denoiser::execute before commit");
   const auto t0 = std::chrono::steady_clock::now();
@@ -432,10 +535,22 @@ Result Denoiser::execute(const AovStack& stack) {
                                                        : "filter.cl";
     rt.program(filterFile, defs);
     if (set != KernelSet::Fast) rt.program("descriptor.cl", defs);
+    if (P.colorFilter == ColorFilter::Pixel) rt.program("stages.cl", defs);
+    if (detail::coarsePlanes(prep) > 0) {  // the coarse level's programs too
+      detail::Prepared shape;
+      shape.plan = prep.plan, shape.level = 1;
+      shape.hasNormal = prep.hasNormal, shape.hasVertex = prep.hasVertex;
+      const std::string low = detail::kernelDefines(detail::coarseParams(P), shape);
+      rt.program("stages.cl", defs);
+      rt.program("combine.cl", low);
+      rt.program(filterFile, low);
+      if (set != KernelSet::Fast) rt.program("descriptor.cl", low);
+    }
     res.buildMs =
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - b0).count();
+    if (detail::coarsePlanes(prep) > 0) impl_->coarseLevel(prep, set, events);
     if (set != KernelSet::Fast) {
-      impl_->runNaive(prep, defs, set == KernelSet::Tiled, filt, resid, out, events);
+      impl_->runNaive(prep, P, defs, set == KernelSet::Tiled, filt, resid, out, events);
     } else {
       // Horizontal bands within the memory budget, each with an apron of radius + 2 rows
       // (the filter's window and the descriptor's 5x5 around it), so no band sees a seam.
@@ -463,7 +578,7 @@ Result Denoiser::execute(const AovStack& stack) {
       }
       const std::vector<float> means = detail::frameMeans(prep, P);
       if (bandRows >= H) {
-        impl_->runFast(prep, defs, means, filt, resid, out, events);
+        impl_->runFast(prep, P, defs, means, filt, resid, out, events);
       } else {
         // Each band's interior rows go straight into the result: no whole-frame host copy.
         detail::beginResult(res, prep);
@@ -472,15 +587,15 @@ Result Denoiser::execute(const AovStack& stack) {
         for (int y0 = 0; y0 < H; y0 += bandRows) {
           const int y1 = std::min(H, y0 + bandRows);
           const int a0 = std::max(0, y0 - apron), a1 = std::min(H, y1 + apron);
-          impl_->runFast(detail::rowsOf(prep, a0, a1), defs, means, bf, br, bo, events);
+          impl_->runFast(detail::rowsOf(prep, a0, a1), P, defs, means, bf, br, bo, events);
           detail::putRows(res, prep, y0, y1 - y0, bf.data(), br.data(), bo.data(),
                           std::size_t(W) * (a1 - a0), std::size_t(W) * (y0 - a0));
           ++res.tiles;
-          res.deviceBytes = std::max(res.deviceBytes, impl_->buf.bytes);
+          res.deviceBytes = std::max(res.deviceBytes, impl_->bufs[0].bytes);
         }
       }
     }
-    res.deviceBytes = std::max(res.deviceBytes, impl_->buf.bytes);
+    res.deviceBytes = std::max(res.deviceBytes, impl_->bufs[0].bytes + impl_->bufs[1].bytes);
     // The prepared planes are no longer needed. A frame filtered whole keeps their storage
     // for the next one, up to 1 GiB; a larger or banded frame frees it before its result is
     // built (at 8K the planes are gigabytes).

@@ -10,24 +10,26 @@
 
 namespace fhd {
 
-ComponentPlan planComponents(const AovStack& stack) {
+ComponentPlan planComponents(const AovStack& stack, bool splitIndirect) {
   ComponentPlan plan;
-  auto addPair = [&](Role light, Role colour) {
-    if (!stack.has(light)) return;
-    ComponentPlan::Entry e{light, -1, false};
-    if (stack.has(colour)) {
-      e.colour = int(plan.entries.size()) + 1;
-      plan.entries.push_back(e);
-      plan.entries.push_back({colour, -1, true});
-    } else {
-      plan.entries.push_back(e);
-    }
+  // Lights that share one colour (direct and indirect diffuse), then the colour.
+  auto addLights = [&](std::initializer_list<Role> lights, Role colour) {
+    std::vector<Role> present;
+    for (Role r : lights)
+      if (stack.has(r)) present.push_back(r);
+    if (present.empty()) return;
+    const int col = stack.has(colour) ? int(plan.entries.size() + present.size()) : -1;
+    for (Role r : present) plan.entries.push_back({r, col, false});
+    if (col >= 0) plan.entries.push_back({colour, -1, true});
   };
-  if (stack.has(Role::DiffuseLight) || stack.has(Role::GlossyLight) ||
-      stack.has(Role::TransmissionLight)) {
-    addPair(Role::DiffuseLight, Role::DiffuseColor);
-    addPair(Role::GlossyLight, Role::GlossyColor);
-    addPair(Role::TransmissionLight, Role::TransmissionColor);
+  if (stack.has(Role::DiffuseLight) || stack.has(Role::DiffuseIndirect) ||
+      stack.has(Role::GlossyLight) || stack.has(Role::TransmissionLight)) {
+    if (splitIndirect || !stack.has(Role::DiffuseLight))
+      addLights({Role::DiffuseLight, Role::DiffuseIndirect}, Role::DiffuseColor);
+    else
+      addLights({Role::DiffuseLight}, Role::DiffuseColor);  // prepare() adds the indirect
+    addLights({Role::GlossyLight}, Role::GlossyColor);
+    addLights({Role::TransmissionLight}, Role::TransmissionColor);
     if (stack.has(Role::Emission)) plan.entries.push_back({Role::Emission, -1, false});
   } else if (stack.has(Role::Albedo)) {
     // beauty = E * albedo: the diffuse light is the beauty demodulated by the albedo.
@@ -94,6 +96,18 @@ void uploadPlane(const AovStack& s, Role r, F4* dst, std::map<Role, InputStats>&
   for (const InputStats& q : part) st.nonFinite += q.nonFinite, st.negative += q.negative;
 }
 
+// Adds plane r to dst: a sum is usable where both terms are.
+void addPlane(const AovStack& s, Role r, F4* dst, std::map<Role, InputStats>& stats) {
+  std::vector<F4> term(s.pixels());
+  uploadPlane(s, r, term.data(), stats);
+  parallelRanges(s.pixels(), [&](std::size_t i0, std::size_t i1, unsigned) {
+    for (std::size_t i = i0; i < i1; ++i) {
+      const F4 a = dst[i], b = term[i];
+      dst[i] = a.w != 0.0f && b.w != 0.0f ? F4{a.x + b.x, a.y + b.y, a.z + b.z, 1.0f} : F4{};
+    }
+  });
+}
+
 bool isHitDepth(float z) { return std::isfinite(z) && z > 0.0f && z < 1e9f; }
 
 }  // namespace
@@ -150,7 +164,10 @@ Prepared prepare(const AovStack& stack, const Params& params, Prepared* reuse) {
   }
   prep.width = stack.width;
   prep.height = stack.height;
-  prep.plan = planComponents(stack);
+  prep.plan = planComponents(stack, params.indirectScale > 0);
+  if (params.indirectScale >= 2)
+    for (auto& e : prep.plan.entries)
+      if (e.role == Role::DiffuseIndirect) e.level = 1;
   const std::size_t n = stack.pixels();
   prep.beauty.resize(n);
   uploadPlane(stack, Role::Beauty, prep.beauty.data(), prep.stats);
@@ -165,6 +182,8 @@ Prepared prepare(const AovStack& stack, const Params& params, Prepared* reuse) {
         std::copy(prep.beauty.begin(), prep.beauty.end(), prep.planes.begin() + c * n);
       else
         uploadPlane(stack, r, prep.planes.data() + c * n, prep.stats);
+      if (r == Role::DiffuseLight && params.indirectScale == 0 && stack.has(Role::DiffuseIndirect))
+        addPlane(stack, Role::DiffuseIndirect, prep.planes.data() + c * n, prep.stats);
     }
   }
 
@@ -312,6 +331,8 @@ Prepared rowsOf(const Prepared& prep, int y0, int y1) {
       std::copy(src.begin() + c * n + off, src.begin() + c * n + off + m, out.begin() + c * m);
     return out;
   };
+  t.level = prep.level;
+  if (!prep.upsampled.empty()) t.upsampled = rows(prep.upsampled, std::size_t(coarsePlanes(prep)));
   t.beauty = rows(prep.beauty, 1);
   t.planes = rows(prep.planes, prep.plan.entries.size());
   t.geo0 = rows(prep.geo0, 1);
@@ -323,7 +344,27 @@ std::vector<float> toleranceBlock(const Params& p) {
   // k_out stays fixed: loosening it with n let fireflies back in and raised relMSE on room
   // at every n from 4 to 64 (docs/quality.md).
   const float s = p.scheduleScale, g = p.scheduleGeometry ? s : 1.0f;
-  return {p.tauD * s, p.tauN * g, p.tauX * g, p.kOut, p.kappa, p.epsRel, p.epsAbs};
+  return {p.tauD * s, p.tauN * g, p.tauX * g, p.kOut, p.kappa, p.epsRel, p.epsAbs, p.pixelSigma};
+}
+
+bool planeActive(const Params& p, const Prepared& prep, std::size_t c) {
+  const auto& e = prep.plan.entries[c];
+  if (e.level != prep.level) return false;
+  if (e.isColour) return p.colorFilter == ColorFilter::Descriptor && p.similarity == Similarity::Full;
+  return true;
+}
+
+int coarsePlanes(const Prepared& prep) {
+  int k = 0;
+  for (const auto& e : prep.plan.entries) k += e.level == 1;
+  return k;
+}
+
+Params coarseParams(const Params& p) {
+  Params c = p;
+  c.outliers = Outliers::None;
+  c.colorFilter = ColorFilter::None;
+  return c;
 }
 
 std::vector<int> descriptorSlots(const Params& p, const Prepared& prep) {
@@ -332,7 +373,7 @@ std::vector<int> descriptorSlots(const Params& p, const Prepared& prep) {
   if (p.similarity != Similarity::Full || p.radius == 0) return slot;
   int k = 0;
   for (std::size_t c = 0; c < e.size(); ++c) {
-    if (e[c].isColour && p.colorFilter != ColorFilter::Descriptor) continue;
+    if (!planeActive(p, prep, c)) continue;
     slot[c] = p.descriptorSource == DescriptorSource::Shared ? 0 : k++;
   }
   return slot;
@@ -346,7 +387,6 @@ std::string kernelDefines(const Params& p, const Prepared& prep) {
     << " -DDESC_LITERAL=" << (p.descriptor == DescriptorVariant::Literal ? 1 : 0)
     << " -DWEIGHTS_SMOOTH=" << (p.weights == Weights::Smooth ? 1 : 0)
     << " -DOUTLIERS=" << int(p.outliers)
-    << " -DCOLOR_FILTER=" << (p.colorFilter == ColorFilter::Descriptor ? 1 : 0)
     << " -DSHARED_DESC=" << (p.descriptorSource == DescriptorSource::Shared ? 1 : 0)
     << " -DHAS_NORMAL=" << (prep.hasNormal ? 1 : 0) << " -DHAS_VERTEX=" << (prep.hasVertex ? 1 : 0);
   // Per-plane tables as initialiser lists, e.g. -DPLANE_IS_COLOUR={0,1}.
@@ -354,7 +394,11 @@ std::string kernelDefines(const Params& p, const Prepared& prep) {
   for (std::size_t i = 0; i < e.size(); ++i) d << (i ? "," : "") << (e[i].isColour ? 1 : 0);
   d << "} -DPLANE_COLOUR_OF={";
   for (std::size_t i = 0; i < e.size(); ++i) d << (i ? "," : "") << e[i].colour;
-  d << "}";
+  d << "} -DPLANE_ACTIVE={";
+  for (std::size_t i = 0; i < e.size(); ++i) d << (i ? "," : "") << (planeActive(p, prep, i) ? 1 : 0);
+  d << "} -DPLANE_LEVEL={";
+  for (std::size_t i = 0; i < e.size(); ++i) d << (i ? "," : "") << e[i].level;
+  d << "} -DPIXEL_FILTER=" << (p.colorFilter == ColorFilter::Pixel ? 1 : 0);
   const std::vector<int> slot = descriptorSlots(p, prep);
   int nd = 0;
   for (int s : slot) nd = std::max(nd, s + 1);

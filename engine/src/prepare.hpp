@@ -28,7 +28,21 @@ struct Prepared {
   float pixelAngle = 0.0f;
   std::string vertexSource = "none";
   std::map<Role, InputStats> stats;
+  // The level this pass filters (ComponentPlan::Entry::level): planes of the other level
+  // are copied through. On the full-resolution pass, `upsampled` holds the coarse level's
+  // result for each level-1 entry (in entry order), written over those planes after the
+  // residual is taken.
+  int level = 0;
+  std::vector<F4> upsampled;
 };
+
+// Whether this pass filters plane c (colour planes only with their own descriptor tests).
+bool planeActive(const Params& params, const Prepared& prep, std::size_t c);
+// The number of entries on the coarse level.
+int coarsePlanes(const Prepared& prep);
+// The parameters of the coarse level's pass: no outlier rule (the box average has already
+// spread the rare bright samples, and a clamp would drop their energy), no pixel filter.
+Params coarseParams(const Params& params);
 
 // `reuse`, when given, lends its planes' storage (it is left empty): a sequence of frames
 // of one size then allocates, and faults in, its host planes once.

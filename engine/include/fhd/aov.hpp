@@ -19,6 +19,7 @@ enum class Role {
   Depth,
   Position,
   DiffuseLight,
+  DiffuseIndirect,  // when given apart (Blender's DiffInd), DiffuseLight is the direct light
   DiffuseColor,
   GlossyLight,
   GlossyColor,
@@ -26,12 +27,13 @@ enum class Role {
   TransmissionColor,
   Emission,
 };
-inline constexpr std::array<Role, 12> kAllRoles = {Role::Beauty,
+inline constexpr std::array<Role, 13> kAllRoles = {Role::Beauty,
                                                    Role::Albedo,
                                                    Role::Normal,
                                                    Role::Depth,
                                                    Role::Position,
                                                    Role::DiffuseLight,
+                                                   Role::DiffuseIndirect,
                                                    Role::DiffuseColor,
                                                    Role::GlossyLight,
                                                    Role::GlossyColor,

@@ -19,7 +19,9 @@ enum class Similarity { Full, Geometry };        // Geometry: the classical base
 enum class DescriptorVariant { Mass, Literal };  // ALGORITHM.md 2.8
 enum class Weights { Binary, Smooth };           // ALGORITHM.md 4
 enum class Outliers { None, Reject, Clamp };     // ALGORITHM.md 4, the k_out rule
-enum class ColorFilter { Descriptor, None };     // colour planes: own tests, or unfiltered
+// Colour planes: their own photometric tests, unfiltered, or a small Gaussian over the
+// neighbours that pass the geometric test (the renderer's pixel filter, which 1 spp lacks).
+enum class ColorFilter { Descriptor, None, Pixel };
 enum class DescriptorSource { PerComponent, Shared };
 enum class Vertex { Auto, Position, Depth };  // what the vertex-distance test compares
 // Which kernels run the filter: fast (8-pixel SIMD lanes, for CPUs), tiled (one pixel per
@@ -74,9 +76,15 @@ struct Params {
   DescriptorVariant descriptor = DescriptorVariant::Mass;
   Weights weights = Weights::Binary;
   Outliers outliers = Outliers::Clamp;
-  ColorFilter colorFilter = ColorFilter::None;
+  ColorFilter colorFilter = ColorFilter::Pixel;
   DescriptorSource descriptorSource = DescriptorSource::PerComponent;
   Vertex vertex = Vertex::Auto;
+  float pixelSigma = 0.6f;  // ColorFilter::Pixel: standard deviation in pixels, 3x3 support
+  // The diffuse indirect light, when the stack gives it apart from the direct light: 0 sums
+  // the two into one plane; 1 filters it as a plane of its own; N >= 2 filters it on a grid
+  // N times coarser (box-averaged, so no energy is lost) and brings it back along the
+  // geometry (docs/algorithm.md, "Coarse level").
+  int indirectScale = 4;
   float fovDegrees = 0.0f;  // horizontal field of view; 0: from the stack, else estimated
   // Progressive schedule: tau_d (and tau_n, tau_x when scheduleGeometry) are scaled by
   // scheduleScale, n^-alpha for frame n.
@@ -120,12 +128,14 @@ struct ComponentPlan {
     Role role;        // role of the filtered plane
     int colour = -1;  // for a light: index of its colour entry, -1 when it has none
     bool isColour = false;
+    int level = 0;  // 0: filtered at full resolution; 1: on the coarse grid
   };
   std::vector<Entry> entries;
   bool demodulateBeauty = false;  // beauty/albedo: the diffuse light is beauty / albedo
   std::string summary() const;    // one line for `info` and reports
 };
-ComponentPlan planComponents(const AovStack& stack);
+// With splitIndirect false, a DiffuseIndirect plane is summed into the DiffuseLight entry.
+ComponentPlan planComponents(const AovStack& stack, bool splitIndirect = true);
 
 class Denoiser {
  public:

@@ -179,9 +179,7 @@ std::vector<F4> filter(const detail::Prepared& prep, const Params& P,
         base[c] = v.w != 0.0f ? v : F4{};
         acc[c] = F4{};
         wsum[c] = v.w != 0.0f ? 1.0f : 0.0f;
-        active[c] = prep.plan.entries[c].isColour
-                        ? (P.colorFilter == ColorFilter::Descriptor && !geomOnly)
-                        : 1;
+        active[c] = detail::planeActive(P, prep, c);
         const std::size_t k = shared ? 0 : c;
         if (!geomOnly && intv[k * n + p].valid == 0.0f) active[c] = 0;
       }
@@ -249,14 +247,192 @@ std::vector<F4> filter(const detail::Prepared& prep, const Params& P,
   return out;
 }
 
+namespace {
+// stages.cl geometry_agrees.
+bool geometryAgrees(const detail::Prepared& prep, const F4& g0p, const F4& g1p, const F4& g0q,
+                    const F4& g1q, float dist, float tauN, float tauX) {
+  if (g0q.w != g0p.w) return false;
+  if (g0p.w == 0.0f) return true;
+  if (prep.hasNormal) {
+    const float dot = g0p.x * g0q.x + g0p.y * g0q.y + g0p.z * g0q.z;
+    if (std::sqrt(std::max(0.0f, 1.0f - dot)) > tauN) return false;
+  }
+  if (prep.hasVertex) {
+    const float ex = g1q.x - g1p.x, ey = g1q.y - g1p.y, ez = g1q.z - g1p.z;
+    if (std::sqrt(ex * ex + ey * ey + ez * ez) > tauX * g1p.w * (1.0f + dist)) return false;
+  }
+  return true;
+}
+}  // namespace
+
+std::vector<F4> pixelFilter(const detail::Prepared& prep, const Params& P) {
+  const int W = prep.width, H = prep.height;
+  const std::size_t n = std::size_t(W) * H;
+  const std::vector<float> tb = detail::toleranceBlock(P);
+  const float tauN = tb[1], tauX = tb[2], inv = 1.0f / (2.0f * tb[7] * tb[7]);
+  std::vector<F4> out = prep.planes;
+  for (int y = 0; y < H; ++y)
+    for (int x = 0; x < W; ++x) {
+      const std::size_t p = std::size_t(y) * W + x;
+      float wt[9];
+      for (int t = 0; t < 9; ++t) {
+        const int dx = t % 3 - 1, dy = t / 3 - 1, xx = x + dx, yy = y + dy;
+        wt[t] = 0.0f;
+        if (xx < 0 || xx >= W || yy < 0 || yy >= H) continue;
+        const std::size_t q = std::size_t(yy) * W + xx;
+        const float d2 = float(dx * dx + dy * dy);
+        if (q == p || geometryAgrees(prep, prep.geo0[p], prep.geo1[p], prep.geo0[q], prep.geo1[q],
+                                     std::sqrt(d2), tauN, tauX))
+          wt[t] = std::exp(-d2 * inv);
+      }
+      for (std::size_t c = 0; c < prep.plan.entries.size(); ++c) {
+        if (!prep.plan.entries[c].isColour) continue;
+        F4 acc;
+        float wsum = 0.0f;
+        for (int t = 0; t < 9; ++t) {
+          if (wt[t] == 0.0f) continue;
+          const F4& v = prep.planes[c * n + std::size_t(y + t / 3 - 1) * W + x + t % 3 - 1];
+          if (v.w == 0.0f) continue;
+          acc.x += wt[t] * v.x, acc.y += wt[t] * v.y, acc.z += wt[t] * v.z;
+          wsum += wt[t];
+        }
+        out[c * n + p] = wsum > 0.0f ? F4{acc.x / wsum, acc.y / wsum, acc.z / wsum, 1.0f} : F4{};
+      }
+    }
+  return out;
+}
+
+detail::Prepared downsample(const detail::Prepared& prep, int F) {
+  const int W = prep.width, H = prep.height;
+  detail::Prepared low;
+  low.width = (W + F - 1) / F, low.height = (H + F - 1) / F;
+  low.plan = prep.plan;
+  low.hasNormal = prep.hasNormal, low.hasVertex = prep.hasVertex;
+  low.pixelAngle = prep.pixelAngle * float(F), low.vertexSource = prep.vertexSource;
+  low.stats = prep.stats;
+  low.level = 1;
+  const std::size_t n = std::size_t(W) * H, m = std::size_t(low.width) * low.height;
+  const std::size_t np = prep.plan.entries.size();
+  low.planes.resize(m * np), low.beauty.resize(m), low.geo0.resize(m), low.geo1.resize(m);
+  for (int y = 0; y < low.height; ++y)
+    for (int x = 0; x < low.width; ++x) {
+      const std::size_t p = std::size_t(y) * low.width + x;
+      const int x0 = x * F, y0 = y * F, x1 = std::min(x0 + F, W), y1 = std::min(y0 + F, H);
+      int hits = 0, total = 0;
+      F4 ns, xs;
+      for (int yy = y0; yy < y1; ++yy)
+        for (int xx = x0; xx < x1; ++xx) {
+          const std::size_t q = std::size_t(yy) * W + xx;
+          ++total;
+          if (prep.geo0[q].w == 0.0f) continue;
+          ++hits;
+          const F4 &a = prep.geo0[q], &b = prep.geo1[q];
+          ns.x += a.x, ns.y += a.y, ns.z += a.z;
+          xs.x += b.x, xs.y += b.y, xs.z += b.z, xs.w += b.w;
+        }
+      F4 c0, c1;
+      if (hits > 0 && 2 * hits >= total) {
+        const float len = std::sqrt(ns.x * ns.x + ns.y * ns.y + ns.z * ns.z);
+        if (len > 1e-6f) c0 = F4{ns.x / len, ns.y / len, ns.z / len, 0.0f};
+        c0.w = 1.0f;
+        const float inv = 1.0f / float(hits);
+        c1 = F4{xs.x * inv, xs.y * inv, xs.z * inv, xs.w * inv * float(F)};
+      }
+      low.geo0[p] = c0, low.geo1[p] = c1;
+      for (std::size_t c = 0; c <= np; ++c) {
+        const F4* src = c < np ? prep.planes.data() + c * n : prep.beauty.data();
+        F4 acc;
+        float cnt = 0.0f;
+        for (int yy = y0; yy < y1; ++yy)
+          for (int xx = x0; xx < x1; ++xx) {
+            const F4& v = src[std::size_t(yy) * W + xx];
+            if (v.w == 0.0f) continue;
+            acc.x += v.x, acc.y += v.y, acc.z += v.z;
+            cnt += 1.0f;
+          }
+        const F4 r = cnt > 0.0f ? F4{acc.x / cnt, acc.y / cnt, acc.z / cnt, 1.0f} : F4{};
+        (c < np ? low.planes[c * m + p] : low.beauty[p]) = r;
+      }
+    }
+  return low;
+}
+
+std::vector<F4> upsample(const detail::Prepared& fine, const detail::Prepared& coarse,
+                         const std::vector<F4>& cfilt, const Params& P) {
+  const int W = fine.width, H = fine.height, w = coarse.width, h = coarse.height;
+  const int F = P.indirectScale;
+  const std::size_t n = std::size_t(W) * H, m = std::size_t(w) * h;
+  const std::vector<float> tb = detail::toleranceBlock(P);
+  const float tauN = tb[1], tauX = tb[2];
+  std::vector<F4> out(n * std::size_t(detail::coarsePlanes(fine)));
+  for (int y = 0; y < H; ++y)
+    for (int x = 0; x < W; ++x) {
+      const std::size_t p = std::size_t(y) * W + x;
+      const float fx = (float(x) + 0.5f) / float(F) - 0.5f, fy = (float(y) + 0.5f) / float(F) - 0.5f;
+      const int ix = int(std::floor(fx)), iy = int(std::floor(fy));
+      float wt[16];
+      bool ok[16];
+      std::size_t idx[16];
+      for (int t = 0; t < 16; ++t) {
+        const int qx = ix + t % 4 - 1, qy = iy + t / 4 - 1;
+        wt[t] = 0.0f, ok[t] = false, idx[t] = 0;
+        if (qx < 0 || qx >= w || qy < 0 || qy >= h) continue;
+        const float ex = std::fabs(fx - float(qx)), ey = std::fabs(fy - float(qy));
+        if (ex >= 2.0f || ey >= 2.0f) continue;
+        const std::size_t q = std::size_t(qy) * w + qx;
+        idx[t] = q;
+        wt[t] = (1.0f - 0.5f * ex) * (1.0f - 0.5f * ey);
+        ok[t] = geometryAgrees(fine, fine.geo0[p], fine.geo1[p], coarse.geo0[q], coarse.geo1[q],
+                               float(F) * std::sqrt(ex * ex + ey * ey), tauN, tauX);
+      }
+      std::size_t k = 0;
+      for (std::size_t c = 0; c < fine.plan.entries.size(); ++c) {
+        if (fine.plan.entries[c].level != 1) continue;
+        F4 ag, aa;
+        float wg = 0.0f, wa = 0.0f;
+        for (int t = 0; t < 16; ++t) {
+          if (wt[t] == 0.0f) continue;
+          const F4& v = cfilt[c * m + idx[t]];
+          if (v.w == 0.0f) continue;
+          aa.x += wt[t] * v.x, aa.y += wt[t] * v.y, aa.z += wt[t] * v.z, wa += wt[t];
+          if (!ok[t]) continue;
+          ag.x += wt[t] * v.x, ag.y += wt[t] * v.y, ag.z += wt[t] * v.z, wg += wt[t];
+        }
+        F4 r;
+        if (wg > 0.0f)
+          r = F4{ag.x / wg, ag.y / wg, ag.z / wg, 0.0f};
+        else if (wa > 0.0f)
+          r = F4{aa.x / wa, aa.y / wa, aa.z / wa, 0.0f};
+        r.w = wa > 0.0f ? 1.0f : 0.0f;
+        out[k * n + p] = r;
+        ++k;
+      }
+    }
+  return out;
+}
+
 }  // namespace reference
 
-Result referenceDenoise(const AovStack& stack, const Params& P) {
-  validateParams(P);
-  detail::Prepared prep = detail::prepare(stack, P);
+namespace {
+struct PassOut {
+  std::vector<detail::F4> filt, res, out;
+};
+
+// One pass of the reference on one level, as the engine runs it: demodulation, the
+// residual, the coarse level's result over its planes, the pixel filter, descriptors,
+// filter, recombination.
+PassOut referencePass(detail::Prepared& prep, const Params& P) {
   if (prep.plan.demodulateBeauty) reference::demodulate(prep);
-  const std::vector<detail::F4> res = reference::residual(prep);
-  const std::size_t n = stack.pixels();
+  PassOut o;
+  o.res = reference::residual(prep);
+  const std::size_t n = std::size_t(prep.width) * prep.height;
+  if (!prep.upsampled.empty()) {
+    std::size_t k = 0;
+    for (std::size_t c = 0; c < prep.plan.entries.size(); ++c)
+      if (prep.plan.entries[c].level == 1)
+        std::copy_n(prep.upsampled.begin() + (k++) * n, n, prep.planes.begin() + c * n);
+  }
+  if (P.colorFilter == ColorFilter::Pixel) prep.planes = reference::pixelFilter(prep, P);
   std::vector<reference::Interval> intv;
   std::vector<reference::Descriptor> desc;
   if (P.similarity == Similarity::Full && P.radius > 0) {
@@ -265,22 +441,36 @@ Result referenceDenoise(const AovStack& stack, const Params& P) {
     intv.resize(n * nd);
     desc.resize(n * nd);
     for (std::size_t c = 0; c < nd; ++c) {
+      if (!shared && !detail::planeActive(P, prep, c)) continue;  // never read
       std::vector<reference::Interval> i1;
       std::vector<reference::Descriptor> d1;
       const detail::F4* src = shared ? prep.beauty.data() : prep.planes.data() + c * n;
-      reference::descriptors(src, stack.width, stack.height, P, i1, d1);
+      reference::descriptors(src, prep.width, prep.height, P, i1, d1);
       std::copy(i1.begin(), i1.end(), intv.begin() + c * n);
       std::copy(d1.begin(), d1.end(), desc.begin() + c * n);
     }
   }
-  std::vector<detail::F4> filt =
-      P.radius > 0 ? reference::filter(prep, P, intv, desc) : prep.planes;
+  o.filt = P.radius > 0 ? reference::filter(prep, P, intv, desc) : prep.planes;
   if (P.radius == 0)  // the device copies the planes; keep the same validity semantics
-    for (auto& v : filt)
+    for (auto& v : o.filt)
       if (v.w == 0.0f) v = detail::F4{};
-  const std::vector<detail::F4> out = reference::combine(prep, filt, res);
+  o.out = reference::combine(prep, o.filt, o.res);
+  return o;
+}
+}  // namespace
+
+Result referenceDenoise(const AovStack& stack, const Params& P) {
+  validateParams(P);
+  detail::Prepared prep = detail::prepare(stack, P);
+  if (detail::coarsePlanes(prep) > 0) {
+    detail::Prepared low = reference::downsample(prep, P.indirectScale);
+    const Params lowP = detail::coarseParams(P);
+    const PassOut lo = referencePass(low, lowP);
+    prep.upsampled = reference::upsample(prep, low, lo.filt, P);
+  }
+  const PassOut o = referencePass(prep, P);
   Result r;
-  detail::fillResult(r, prep, filt, res, out);
+  detail::fillResult(r, prep, o.filt, o.res, o.out);
   return r;
 }
 

@@ -1,0 +1,167 @@
+// SPDX-License-Identifier: Apache-2.0
+// stages.cl: the stages around the similarity filter that every kernel set shares
+// (docs/algorithm.md): the colour planes' pixel filter, and the coarse level (coarse_down
+// before its pass, coarse_up after it; `upsample` is an OpenCL built-in). Planes are float4 with w = 1 for a usable sample.
+
+// The geometric test of the filter (ALGORITHM.md 3, steps 2 to 4) between pixel p and a
+// sample q `dist` pixels away.
+inline int geometry_agrees(float4 g0p, float4 g1p, float4 g0q, float4 g1q, float dist, float tau_n,
+                           float tau_x) {
+  if (g0q.w != g0p.w) return 0;
+  if (g0p.w == 0.0f) return 1;
+#if HAS_NORMAL
+  if (sqrt(fmax(0.0f, 1.0f - dot(g0p.xyz, g0q.xyz))) > tau_n) return 0;
+#endif
+#if HAS_VERTEX
+  if (length(g1q.xyz - g1p.xyz) > tau_x * g1p.w * (1.0f + dist)) return 0;
+#endif
+  return 1;
+}
+
+// The colour planes through a 3x3 Gaussian of standard deviation P_PIXEL_SIGMA over the
+// neighbours that pass the geometric test: at 1 spp a colour plane is a point sample per
+// pixel, where the reference averages the pixel's footprint. Writes the colour planes of
+// `out`; the filter then copies them through.
+__kernel void pixel_filter(__global const float4* planes, __global const float4* geo0,
+                           __global const float4* geo1, __global float4* out, int width,
+                           int height, __constant float* P) {
+  const int x = get_global_id(0), y = get_global_id(1);
+  if (x >= width || y >= height) return;
+  const int npix = width * height, p = y * width + x;
+  const float tau_n = P[P_TAU_N], tau_x = P[P_TAU_X];
+  const float inv = 1.0f / (2.0f * P[P_PIXEL_SIGMA] * P[P_PIXEL_SIGMA]);
+  const float4 g0p = geo0[p], g1p = geo1[p];
+  float wt[9];
+  for (int t = 0; t < 9; ++t) {
+    const int dx = t % 3 - 1, dy = t / 3 - 1, xx = x + dx, yy = y + dy;
+    wt[t] = 0.0f;
+    if (xx < 0 || xx >= width || yy < 0 || yy >= height) continue;
+    const int q = yy * width + xx;
+    const float d2 = (float)(dx * dx + dy * dy);
+    if (q == p || geometry_agrees(g0p, g1p, geo0[q], geo1[q], sqrt(d2), tau_n, tau_x))
+      wt[t] = exp(-d2 * inv);
+  }
+  for (int c = 0; c < NPLANES; ++c) {
+    if (!plane_is_colour[c]) continue;
+    float4 acc = (float4)(0.0f);
+    float wsum = 0.0f;
+    for (int t = 0; t < 9; ++t) {
+      if (wt[t] == 0.0f) continue;
+      const float4 v = planes[c * npix + (y + t / 3 - 1) * width + x + t % 3 - 1];
+      if (v.w == 0.0f) continue;
+      acc += wt[t] * v;
+      wsum += wt[t];
+    }
+    float4 r = wsum > 0.0f ? acc / wsum : (float4)(0.0f);
+    r.w = wsum > 0.0f ? 1.0f : 0.0f;
+    out[c * npix + p] = r;
+  }
+}
+
+// The coarse grid: one work-item per coarse pixel, the mean of the F x F block of full-
+// resolution pixels below it (clipped at the border). Planes and beauty: the mean of the
+// usable samples, so no energy is lost. Guides: a hit when at least half the block is, with
+// the normalised sum of the hits' normals, the mean of their vertices, and F times their mean
+// footprint (a coarse pixel is F pixels wide).
+__kernel void coarse_down(__global const float4* planes, __global const float4* beauty,
+                         __global const float4* geo0, __global const float4* geo1,
+                         __global float4* cplanes, __global float4* cbeauty,
+                         __global float4* cgeo0, __global float4* cgeo1, int width, int height,
+                         int cwidth, int cheight, int F) {
+  const int x = get_global_id(0), y = get_global_id(1);
+  if (x >= cwidth || y >= cheight) return;
+  const int npix = width * height, cpix = cwidth * cheight, p = y * cwidth + x;
+  const int x0 = x * F, y0 = y * F, x1 = min(x0 + F, width), y1 = min(y0 + F, height);
+  int hits = 0, total = 0;
+  float4 ns = (float4)(0.0f), xs = (float4)(0.0f);
+  for (int yy = y0; yy < y1; ++yy)
+    for (int xx = x0; xx < x1; ++xx) {
+      const int q = yy * width + xx;
+      const float4 g0 = geo0[q];
+      ++total;
+      if (g0.w == 0.0f) continue;
+      ++hits;
+      ns += g0;
+      xs += geo1[q];
+    }
+  float4 c0 = (float4)(0.0f), c1 = (float4)(0.0f);
+  if (hits > 0 && 2 * hits >= total) {
+    const float len = sqrt(ns.x * ns.x + ns.y * ns.y + ns.z * ns.z);
+    if (len > 1e-6f) c0 = (float4)(ns.x / len, ns.y / len, ns.z / len, 0.0f);
+    c0.w = 1.0f;
+    const float inv = 1.0f / (float)hits;
+    c1 = (float4)(xs.x * inv, xs.y * inv, xs.z * inv, xs.w * inv * (float)F);
+  }
+  cgeo0[p] = c0;
+  cgeo1[p] = c1;
+  for (int c = 0; c <= NPLANES; ++c) {
+    __global const float4* src = c < NPLANES ? planes + c * npix : beauty;
+    float4 acc = (float4)(0.0f);
+    float cnt = 0.0f;
+    for (int yy = y0; yy < y1; ++yy)
+      for (int xx = x0; xx < x1; ++xx) {
+        const float4 v = src[yy * width + xx];
+        if (v.w == 0.0f) continue;
+        acc += v;
+        cnt += 1.0f;
+      }
+    float4 r = cnt > 0.0f ? acc / cnt : (float4)(0.0f);
+    r.w = cnt > 0.0f ? 1.0f : 0.0f;
+    if (c < NPLANES)
+      cplanes[c * cpix + p] = r;
+    else
+      cbeauty[p] = r;
+  }
+}
+
+// Back to full resolution: one work-item per pixel, for each plane of level 1, the coarse
+// result at the 4 x 4 coarse pixels around it, weighted by a tent two coarse pixels wide
+// each side, over those whose geometry passes the test against this pixel's (at the
+// distance of the coarse pixel's centre); where none does, over all of them. Writes the
+// level-1 planes, in plane order, into `out`.
+__kernel void coarse_up(__global const float4* cfilt, __global const float4* cgeo0,
+                       __global const float4* cgeo1, __global const float4* geo0,
+                       __global const float4* geo1, __global float4* out, int width, int height,
+                       int cwidth, int cheight, int F, __constant float* P) {
+  const int x = get_global_id(0), y = get_global_id(1);
+  if (x >= width || y >= height) return;
+  const int npix = width * height, cpix = cwidth * cheight, p = y * width + x;
+  const float tau_n = P[P_TAU_N], tau_x = P[P_TAU_X];
+  const float fx = ((float)x + 0.5f) / (float)F - 0.5f, fy = ((float)y + 0.5f) / (float)F - 0.5f;
+  const int ix = (int)floor(fx), iy = (int)floor(fy);
+  const float4 g0p = geo0[p], g1p = geo1[p];
+  float wt[16];
+  int ok[16], idx[16];
+  for (int t = 0; t < 16; ++t) {
+    const int qx = ix + t % 4 - 1, qy = iy + t / 4 - 1;
+    wt[t] = 0.0f, ok[t] = 0, idx[t] = 0;
+    if (qx < 0 || qx >= cwidth || qy < 0 || qy >= cheight) continue;
+    const float ex = fabs(fx - (float)qx), ey = fabs(fy - (float)qy);
+    if (ex >= 2.0f || ey >= 2.0f) continue;
+    const int q = qy * cwidth + qx;
+    idx[t] = q;
+    wt[t] = (1.0f - 0.5f * ex) * (1.0f - 0.5f * ey);
+    ok[t] = geometry_agrees(g0p, g1p, cgeo0[q], cgeo1[q], (float)F * sqrt(ex * ex + ey * ey),
+                            tau_n, tau_x);
+  }
+  int k = 0;
+  for (int c = 0; c < NPLANES; ++c) {
+    if (plane_level[c] != 1) continue;
+    float4 ag = (float4)(0.0f), aa = (float4)(0.0f);
+    float wg = 0.0f, wa = 0.0f;
+    for (int t = 0; t < 16; ++t) {
+      if (wt[t] == 0.0f) continue;
+      const float4 v = cfilt[c * cpix + idx[t]];
+      if (v.w == 0.0f) continue;
+      aa += wt[t] * v;
+      wa += wt[t];
+      if (!ok[t]) continue;
+      ag += wt[t] * v;
+      wg += wt[t];
+    }
+    float4 r = wg > 0.0f ? ag / wg : (wa > 0.0f ? aa / wa : (float4)(0.0f));
+    r.w = wa > 0.0f ? 1.0f : 0.0f;
+    out[k * npix + p] = r;
+    ++k;
+  }
+}
