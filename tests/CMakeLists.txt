@@ -4,7 +4,7 @@ find_package(Catch2 REQUIRED)
 include(Catch)
 
 add_executable(fhd_tests test_main.cpp test_layouts.cpp test_roundtrip.cpp test_reference.cpp
-                         test_kernels.cpp test_progressive.cpp)
+                         test_kernels.cpp test_progressive.cpp test_stages.cpp)
 target_include_directories(fhd_tests PRIVATE ${CMAKE_SOURCE_DIR}/engine/src)
 target_compile_definitions(fhd_tests PRIVATE
   FHD_SOURCE_DIR="${CMAKE_SOURCE_DIR}" FHD_BINARY_DIR="${CMAKE_BINARY_DIR}"
@@ -63,7 +63,7 @@ add_test(NAME cli.compare_matches_skimage COMMAND /usr/bin/python3 ${CMAKE_CURRE
 cli_test(denoise_word 0 "" denoise ${CLI_DIR}/good.exr -o OUT --radius 3 EXPECT_OUTPUT)
 
 add_test(NAME cli.info_json COMMAND bash -c
-  "$<TARGET_FILE:fhdenoise> info --json ${CMAKE_SOURCE_DIR}/data/crops/room_1spp_s0.exr | /usr/bin/python3 -c 'import json,sys; d=json.load(sys.stdin); assert d[\"layout\"]==\"blender\", d; assert d[\"roles\"][\"diffuse_light\"]==\"ViewLayer.DiffDir + ViewLayer.DiffInd\", d; print(\"ok\")'")
+  "$<TARGET_FILE:fhdenoise> info --json ${CMAKE_SOURCE_DIR}/data/crops/room_1spp_s0.exr | /usr/bin/python3 -c 'import json,sys; d=json.load(sys.stdin); assert d[\"layout\"]==\"blender\", d; assert d[\"roles\"][\"diffuse_light\"]==\"ViewLayer.DiffDir\", d; assert d[\"roles\"][\"diffuse_indirect\"]==\"ViewLayer.DiffInd\", d; print(\"ok\")'")
 add_test(NAME cli.devices COMMAND bash -c "$<TARGET_FILE:fhdenoise> devices | grep -q '^0: '")
 add_test(NAME cli.help_lists_defaults COMMAND bash -c
   "$<TARGET_FILE:fhdenoise> --help | grep -q -- '--radius INT=10' && $<TARGET_FILE:fhdenoise> --help | grep -q 'Exit codes: 0 ok, 1 --max-error exceeded, 64 usage'")

@@ -112,6 +112,15 @@ TEST_CASE("Kernels match the reference on synthetic stacks", "[kernels]") {
   Params geo;
   geo.similarity = Similarity::Geometry;
   agree(steps, geo, "depth step, geometry only");
+  // Blender-like planes on a size no coarse grid divides: the coarse level's clipped blocks.
+  AovStack lights = noisyFlat(37, 29, 1.0f, 0.3f);
+  for (Role r : {Role::DiffuseLight, Role::DiffuseIndirect, Role::DiffuseColor}) {
+    Plane& pl = lights.set(r, 3);
+    for (std::size_t i = 0; i < pl.data.size(); ++i)
+      pl.data[i] = r == Role::DiffuseColor ? 0.5f + 0.4f * float((i / 3) % 5 == 0)
+                                           : lights.at(Role::Beauty).data[i] * (r == Role::DiffuseLight ? 0.3f : 0.7f);
+  }
+  agree(lights, Params{}, "direct and indirect diffuse light, 37 x 29");
 }
 
 TEST_CASE("Kernels match the reference on suite crops, every variant", "[kernels]") {
@@ -157,6 +166,18 @@ TEST_CASE("Kernels match the reference on suite crops, every variant", "[kernels
     v = Params{};
     v.vertex = Vertex::Depth;
     variants.push_back({"depth vertex", v});
+    v = Params{};
+    v.indirectScale = 0;
+    v.colorFilter = ColorFilter::None;
+    variants.push_back({"indirect light summed with the direct, colour planes unfiltered", v});
+    v = Params{};
+    v.indirectScale = 1;
+    v.pixelSigma = 1.2f;
+    variants.push_back({"indirect light apart at full resolution, pixel sigma 1.2", v});
+    v = Params{};
+    v.indirectScale = 3;  // a grid that does not divide 96
+    v.similarity = Similarity::Geometry;
+    variants.push_back({"coarse level at 3, geometry only", v});
     for (const auto& [what, p] : variants) agree(s, p, std::string(name) + ", " + what);
   }
 }

@@ -50,7 +50,9 @@ TEST_CASE("Blender 4.x names: every light pass and the denoising guides", "[layo
   CHECK(src(b, Role::Normal) == "ViewLayer.Denoising Normal");
   CHECK(src(b, Role::Depth) == "ViewLayer.Denoising Depth (z)");
   CHECK(src(b, Role::Position) == "ViewLayer.Position");
-  CHECK(src(b, Role::DiffuseLight) == "ViewLayer.DiffDir + ViewLayer.DiffInd");
+  // Direct and indirect diffuse light are bound apart: the indirect is filtered coarse.
+  CHECK(src(b, Role::DiffuseLight) == "ViewLayer.DiffDir");
+  CHECK(src(b, Role::DiffuseIndirect) == "ViewLayer.DiffInd");
   CHECK(src(b, Role::DiffuseColor) == "ViewLayer.DiffCol");
   CHECK(src(b, Role::GlossyLight) == "ViewLayer.GlossDir + ViewLayer.GlossInd");
   CHECK(src(b, Role::TransmissionColor) == "ViewLayer.TransCol");
@@ -81,7 +83,8 @@ TEST_CASE("Blender 5.x names and the raw beauty of Blender's denoiser", "[layout
                        layer(V + "Environment", "R,G,B"), layer(V + "Denoising Normal", "X,Y,Z")}));
   CHECK(b.layout == "blender");
   CHECK(src(b, Role::Beauty) == "Scene Layer.Noisy Image");
-  CHECK(src(b, Role::DiffuseLight) == "Scene Layer.Diffuse Direct + Scene Layer.Diffuse Indirect");
+  CHECK(src(b, Role::DiffuseLight) == "Scene Layer.Diffuse Direct");
+  CHECK(src(b, Role::DiffuseIndirect) == "Scene Layer.Diffuse Indirect");
   CHECK(src(b, Role::DiffuseColor) == "Scene Layer.Diffuse Color");
   CHECK(src(b, Role::GlossyLight) == "Scene Layer.Glossy Direct");
   CHECK(src(b, Role::Emission) == "Scene Layer.Emission + Scene Layer.Environment");

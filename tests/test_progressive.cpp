@@ -121,7 +121,8 @@ TEST_CASE("Progressive: the blend is w F + (1 - w) A per tile, w from the measur
     CHECK(mean > 0.5);
     // At a tile's centre the weight is the tile's own; between centres it is interpolated.
     CHECK(pb.blendWeightAt(7, 7) == Approx(w[0]));
-    CHECK(pb.blendWeightAt(23, 7) == Approx(w[1]));
+    // Pixel 23's centre is 1/32 of a tile short of tile 1's centre (23.5 + 0.5).
+    CHECK(pb.blendWeightAt(23, 7) == Approx(w[1] + (w[0] - w[1]) / 32.0));
     CHECK(pb.blendWeightAt(15, 7) == Approx(0.5 * (w[0] + w[1])).margin(0.5 / 16));
     for (std::size_t i = 0; i < b.beauty.data.size(); ++i) {
       const int p = int(i / 3);

@@ -299,7 +299,7 @@ void Denoiser::Impl::upload(const detail::Prepared& prep, const Params& P,
     if (prep.plan.entries[c].level == 1 && !prep.upsampled.empty())
       q.enqueueWriteBuffer(B.planes, CL_FALSE, c * n * f4, n * f4,
                            prep.upsampled.data() + (kc++) * n, nullptr, ev("upload"));
-  if (P.colorFilter == ColorFilter::Pixel) {
+  if (P.colorFilter == ColorFilter::Pixel && P.radius > 0) {
     // B.filt is free until the filter writes it.
     const cl::Program ps = rt.program("stages.cl", defs);
     cl::Kernel kp = kernel(ps, "pixel_filter", B.planes, B.geo0, B.geo1, B.filt,
@@ -535,7 +535,7 @@ Result Denoiser::execute(const AovStack& stack) {
                                                        : "filter.cl";
     rt.program(filterFile, defs);
     if (set != KernelSet::Fast) rt.program("descriptor.cl", defs);
-    if (P.colorFilter == ColorFilter::Pixel) rt.program("stages.cl", defs);
+    if (P.colorFilter == ColorFilter::Pixel && P.radius > 0) rt.program("stages.cl", defs);
     if (detail::coarsePlanes(prep) > 0) {  // the coarse level's programs too
       detail::Prepared shape;
       shape.plan = prep.plan, shape.level = 1;

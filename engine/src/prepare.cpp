@@ -165,7 +165,7 @@ Prepared prepare(const AovStack& stack, const Params& params, Prepared* reuse) {
   prep.width = stack.width;
   prep.height = stack.height;
   prep.plan = planComponents(stack, params.indirectScale > 0);
-  if (params.indirectScale >= 2)
+  if (params.indirectScale >= 2 && params.radius > 0)  // radius 0: the identity, every stage off
     for (auto& e : prep.plan.entries)
       if (e.role == Role::DiffuseIndirect) e.level = 1;
   const std::size_t n = stack.pixels();

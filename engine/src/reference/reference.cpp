@@ -432,7 +432,8 @@ PassOut referencePass(detail::Prepared& prep, const Params& P) {
       if (prep.plan.entries[c].level == 1)
         std::copy_n(prep.upsampled.begin() + (k++) * n, n, prep.planes.begin() + c * n);
   }
-  if (P.colorFilter == ColorFilter::Pixel) prep.planes = reference::pixelFilter(prep, P);
+  if (P.colorFilter == ColorFilter::Pixel && P.radius > 0)
+    prep.planes = reference::pixelFilter(prep, P);
   std::vector<reference::Interval> intv;
   std::vector<reference::Descriptor> desc;
   if (P.similarity == Similarity::Full && P.radius > 0) {

@@ -1,0 +1,169 @@
+// SPDX-License-Identifier: Apache-2.0
+// Exact answers of the reference's stages around the filter (kernels/stages.cl): the coarse
+// level's grid and its way back, and the colour planes' pixel filter.
+#include <catch2/catch.hpp>
+#include <cmath>
+#include <fhd/denoiser.hpp>
+#include <random>
+
+#include "reference/reference.hpp"
+#include "synthetic.hpp"
+
+using namespace fhd;
+using namespace fhd::test;
+using detail::F4;
+
+namespace {
+// A Blender-like stack on a plane facing the camera: direct and indirect diffuse light and
+// their colour, beauty = (direct + indirect) * colour. depth(x) gives a step where wanted.
+template <class L, class I, class C, class Z>
+AovStack lightStack(int w, int h, L direct, I indirect, C colour, Z depth) {
+  AovStack s = planeStack(w, h, [](int, int, int) { return 0.0f; }, depth);
+  Plane& d = s.set(Role::DiffuseLight, 3);
+  Plane& i = s.set(Role::DiffuseIndirect, 3);
+  Plane& c = s.set(Role::DiffuseColor, 3);
+  Plane& b = s.planes[Role::Beauty];
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x)
+      for (int k = 0; k < 3; ++k) {
+        const std::size_t j = 3 * (std::size_t(y) * w + x) + k;
+        d.data[j] = direct(x, y), i.data[j] = indirect(x, y), c.data[j] = colour(x, y);
+        b.data[j] = (d.data[j] + i.data[j]) * c.data[j];
+      }
+  return s;
+}
+float flat(int, int) { return 1.0f; }
+
+// Index of the first plane of `role` in the plan.
+std::size_t planeOf(const detail::Prepared& p, Role role) {
+  for (std::size_t c = 0; c < p.plan.entries.size(); ++c)
+    if (p.plan.entries[c].role == role) return c;
+  FAIL("no plane for " << roleName(role));
+  return 0;
+}
+}  // namespace
+
+TEST_CASE("The coarse grid is the mean of each block: no energy lost, guides of the block",
+          "[reference][stages]") {
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<float> u(0.0f, 2.0f);
+  std::vector<float> v(23 * 18);
+  for (auto& x : v) x = u(rng);
+  // 23 x 18 at factor 4: the last column and row of blocks are clipped (3 and 2 pixels).
+  const AovStack s =
+      lightStack(23, 18, flat, [&](int x, int y) { return v[std::size_t(y) * 23 + x]; }, flat,
+                 [](int x, int) { return x < 2 ? 1e10f : 2.0f; });  // two columns of background
+  const detail::Prepared prep = detail::prepare(s, Params{});
+  const detail::Prepared low = reference::downsample(prep, 4);
+  REQUIRE(low.width == 6);
+  REQUIRE(low.height == 5);
+  CHECK(low.level == 1);
+  const std::size_t c = planeOf(prep, Role::DiffuseIndirect), m = 30, n = 23 * 18;
+  double fine = 0, coarse = 0;
+  for (int y = 0; y < 5; ++y)
+    for (int x = 0; x < 6; ++x) {
+      const int bw = std::min(4, 23 - 4 * x), bh = std::min(4, 18 - 4 * y);
+      double sum = 0;
+      for (int yy = 4 * y; yy < 4 * y + bh; ++yy)
+        for (int xx = 4 * x; xx < 4 * x + bw; ++xx) sum += v[std::size_t(yy) * 23 + xx];
+      const F4 q = low.planes[c * m + std::size_t(y) * 6 + x];
+      CHECK(q.w == 1.0f);
+      CHECK(q.x == Approx(sum / (bw * bh)).epsilon(1e-6));
+      coarse += double(q.x) * bw * bh;
+      // Half the block background (x = 0..1 of 4) is still a hit; its normal stays unit.
+      const F4 g0 = low.geo0[std::size_t(y) * 6 + x], g1 = low.geo1[std::size_t(y) * 6 + x];
+      CHECK(g0.w == 1.0f);
+      CHECK(g0.z == Approx(1.0f));
+      // The footprint of a coarse pixel is 4 fine pixels at the block's mean depth.
+      CHECK(g1.w == Approx(4.0f * prep.geo1[std::size_t(4 * y) * 23 + 3].w).epsilon(1e-5));
+    }
+  for (std::size_t i = 0; i < n; ++i) fine += prep.planes[c * n + i].x;
+  CHECK(coarse == Approx(fine).epsilon(1e-5));
+
+  // Three of four pixels of background make a background block.
+  const AovStack t =
+      lightStack(8, 4, flat, flat, flat, [](int x, int) { return x < 3 ? 1e10f : 2.0f; });
+  const detail::Prepared low2 = reference::downsample(detail::prepare(t, Params{}), 4);
+  CHECK(low2.geo0[0].w == 0.0f);  // 3 columns of 4 are background
+  CHECK(low2.geo0[1].w == 1.0f);
+}
+
+TEST_CASE("The coarse result comes back along the geometry, never across a step",
+          "[reference][stages]") {
+  // Left of x = 16 depth 1, right depth 1.5: blocks of 4 never straddle the step.
+  const AovStack s =
+      lightStack(32, 16, flat, flat, flat, [](int x, int) { return x < 16 ? 1.0f : 1.5f; });
+  Params p;
+  p.fovDegrees = 2.5f;  // small footprints: the vertex test separates the two depths
+  const detail::Prepared prep = detail::prepare(s, p);
+  const detail::Prepared low = reference::downsample(prep, 4);
+  const std::size_t c = planeOf(prep, Role::DiffuseIndirect), m = std::size_t(low.width) * low.height;
+  std::vector<F4> cfilt(low.planes.size());
+  for (int y = 0; y < low.height; ++y)
+    for (int x = 0; x < low.width; ++x)
+      cfilt[c * m + std::size_t(y) * low.width + x] = F4{x < 4 ? 1.0f : 10.0f, 0.0f, 0.0f, 1.0f};
+  const std::vector<F4> up = reference::upsample(prep, low, cfilt, p);
+  REQUIRE(up.size() == 32u * 16u);  // one coarse plane
+  for (int y = 0; y < 16; ++y)
+    for (int x = 0; x < 32; ++x) {
+      INFO("pixel " << x << ", " << y);
+      CHECK(up[std::size_t(y) * 32 + x].x == Approx(x < 16 ? 1.0f : 10.0f));
+      CHECK(up[std::size_t(y) * 32 + x].w == 1.0f);
+    }
+  // Without geometry the same result is interpolated across the step.
+  p.tauX = 1e9f;
+  const std::vector<F4> across = reference::upsample(prep, low, cfilt, p);
+  CHECK(across[8 * 32 + 15].x > 2.0f);
+}
+
+TEST_CASE("The pixel filter is a 3x3 Gaussian of the colour over the geometry alone",
+          "[reference][stages]") {
+  const AovStack s = lightStack(
+      40, 20, flat, flat, [](int x, int y) { return (x == 10 || x == 19) && y == 10 ? 1.0f : 0.0f; },
+      [](int x, int) { return x < 20 ? 1.0f : 1.5f; });
+  Params p;
+  p.fovDegrees = 2.5f;
+  p.pixelSigma = 0.6f;
+  const detail::Prepared prep = detail::prepare(s, p);
+  const std::vector<F4> out = reference::pixelFilter(prep, p);
+  const std::size_t c = planeOf(prep, Role::DiffuseColor), n = 40 * 20;
+  const double e1 = std::exp(-1.0 / (2 * 0.36)), e2 = std::exp(-2.0 / (2 * 0.36));
+  const double norm = 1 + 4 * e1 + 4 * e2;
+  auto at = [&](int x, int y) { return out[c * n + std::size_t(y) * 40 + x].x; };
+  CHECK(at(10, 10) == Approx(1 / norm).epsilon(1e-5));
+  CHECK(at(11, 10) == Approx(e1 / norm).epsilon(1e-5));
+  CHECK(at(11, 11) == Approx(e2 / norm).epsilon(1e-5));
+  CHECK(at(12, 10) == 0.0f);
+  // The impulse at x = 19 stays left of the depth step at x = 20.
+  CHECK(at(20, 10) == 0.0f);
+  CHECK(at(18, 10) > 0.0f);
+  // The light planes are not touched.
+  const std::size_t l = planeOf(prep, Role::DiffuseLight);
+  for (std::size_t i = 0; i < n; ++i) REQUIRE(out[l * n + i].x == prep.planes[l * n + i].x);
+}
+
+TEST_CASE("The coarse level keeps the indirect light's energy, where the clamp drops it",
+          "[reference][stages]") {
+  // Indirect light as one bright sample in 64, the rest black: the 1 spp interior case.
+  std::mt19937 rng(5);
+  std::uniform_int_distribution<int> pick(0, 63);
+  std::vector<float> ind(64 * 48);
+  for (auto& x : ind) x = pick(rng) == 0 ? 40.0f : 0.0f;
+  const AovStack s = lightStack(
+      64, 48, [](int, int) { return 0.2f; }, [&](int x, int y) { return ind[std::size_t(y) * 64 + x]; },
+      [](int, int) { return 0.8f; }, [](int, int) { return 2.0f; });
+  double in = 0;
+  for (float v : s.at(Role::Beauty).data) in += v;
+  auto energy = [&](int scale) {
+    Params p;
+    p.indirectScale = scale;
+    const Result r = referenceDenoise(s, p);
+    double out = 0;
+    for (float v : r.beauty.data) out += v;
+    return out / in;
+  };
+  const double coarse = energy(4), clamped = energy(1);
+  INFO("output over input energy: coarse level " << coarse << ", full resolution " << clamped);
+  CHECK(coarse == Approx(1.0).epsilon(0.02));
+  CHECK(clamped < 0.5);
+}
