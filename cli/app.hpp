@@ -64,6 +64,7 @@ struct BenchOptions {
   int runs = 7;
   std::string json;             // FILE or -
   bool compareKernels = false;  // also run the naive kernels; compare speed and results
+  std::string baseline;         // also time these parameters in the same runs: "previous"
 };
 
 int runDenoise(Options& o);  // one file, a frame sequence, or --progressive

@@ -138,6 +138,21 @@ int runBench(const BenchOptions& b, Options& o) {
     naive->setParams(np);
     naive->commit();
   }
+  // A baseline's parameters: the filter's options as given, with the baseline's changes.
+  std::unique_ptr<Denoiser> base;
+  Params baseParams = params;
+  if (!b.baseline.empty()) {
+    if (b.baseline == "previous") {
+      baseParams.indirectScale = 0;
+      baseParams.colorFilter = ColorFilter::None;
+    } else {
+      baseParams.similarity = Similarity::Geometry;
+    }
+    base = std::make_unique<Denoiser>(dev);
+    base->setParams(baseParams);
+    base->commit();
+    base->execute(stack);  // its warm-up
+  }
   // Warm-up: builds the kernels and allocates the buffers; with --compare-kernels its
   // results are compared (and kept, else dropped: at 8K a result is gigabytes).
   Result first = dn.execute(stack), firstNaive;
@@ -148,10 +163,13 @@ int runBench(const BenchOptions& b, Options& o) {
     firstNaive = naive->execute(stack);
   else
     first = Result{};
-  Timings tf, tn;
-  for (int i = 0; i < b.runs; ++i) {  // interleaved, so that both see the same machine
+  Timings tf, tn, tb;
+  for (int i = 0; i < b.runs; ++i) {  // interleaved, so that all see the same machine
     tf.add(dn.execute(stack));
     if (naive) tn.add(naive->execute(stack));
+    if (base) tb.add(base->execute(stack));
+    std::fprintf(stderr, "fhdenoise bench: run %d of %d: %.1f ms\n", i + 1, b.runs,
+                 tf.total.back());
   }
   const std::size_t planes = planComponents(stack).entries.size();
   const std::uint64_t mib = 1024 * 1024;
@@ -162,8 +180,9 @@ int runBench(const BenchOptions& b, Options& o) {
   std::printf("kernels: %s, %d tile(s), %llu MiB of device buffers; peak host memory %llu MiB\n",
               set.c_str(), tiles, (unsigned long long)((deviceBytes + mib - 1) / mib),
               (unsigned long long)(peakHostBytes() / mib));
-  std::printf("runs: %d after one warm-up%s\n", b.runs,
-              naive ? ", interleaved with the naive kernels" : "");
+  std::printf("runs: %d after one warm-up%s%s\n", b.runs,
+              naive ? ", interleaved with the naive kernels" : "",
+              base ? (", interleaved with the baseline " + b.baseline).c_str() : "");
   std::ostringstream j;
   j << "{\"version\": " << io::jsonString(version()) << ", \"device\": " << io::jsonString(dev.name)
     << ", \"platform\": " << io::jsonString(dev.platform)
@@ -176,6 +195,17 @@ int runBench(const BenchOptions& b, Options& o) {
   const std::string main = report(tf, (set + " (ms)").c_str());
   j << main.substr(1, main.size() - 2);
   int rc = 0;
+  if (base) {
+    j << ", \"baseline\": {\"name\": " << io::jsonString(b.baseline)
+      << ", \"params\": " << io::jsonString(baseParams.describe()) << ", "
+      << report(tb, (b.baseline + " (ms)").c_str()).substr(1);
+    const double ratio = stats(tf.total).median / stats(tb.total).median;
+    std::printf("\nbaseline %s: %s\n", b.baseline.c_str(), baseParams.describe().c_str());
+    std::printf("these parameters take %.2fx the time of the baseline %s (median engine pass "
+                "%.2f ms against %.2f ms)\n",
+                ratio, b.baseline.c_str(), stats(tf.total).median, stats(tb.total).median);
+    j << ", \"ratio_to_baseline\": " << io::jsonNumber(ratio);
+  }
   if (naive) {
     j << ", \"naive\": " << report(tn, "naive (ms)");
     const double ratio = stats(tn.total).median / stats(tf.total).median;

@@ -202,6 +202,11 @@ int main(int argc, char** argv) {
   benchCmd->add_flag("--compare-kernels", bench.compareKernels,
                      "also time the naive kernels in the same runs, print the ratio and check "
                      "that both agree (exit 1 if not)");
+  benchCmd
+      ->add_option("--baseline", bench.baseline,
+                   "also time a baseline in the same runs and print the ratio: previous (0.1's "
+                   "defaults: indirect light summed, colour planes unfiltered) or geometry")
+      ->check(CLI::IsMember({"previous", "geometry"}));
   addInputOptions(*benchCmd, o);
   addFilterOptions(*benchCmd, o);
   auto* devices = app.add_subcommand("devices", "list every OpenCL platform and device");

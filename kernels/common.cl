@@ -47,7 +47,9 @@
 #define P_KAPPA 4
 #define P_EPS_REL 5
 #define P_EPS_ABS 6
-#define P_PIXEL_SIGMA 7
+// The pixel filter's Gaussian weights at distance 1 and sqrt(2) (1 at its centre).
+#define P_PIXEL_W1 7
+#define P_PIXEL_W2 8
 
 // Below this a colour channel does not demodulate (engine/src/prepare.hpp kMinColour).
 #define MIN_COLOUR 1e-3f

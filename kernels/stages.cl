@@ -18,7 +18,7 @@ inline int geometry_agrees(float4 g0p, float4 g1p, float4 g0q, float4 g1q, float
   return 1;
 }
 
-// The colour planes through a 3x3 Gaussian of standard deviation P_PIXEL_SIGMA over the
+// The colour planes through a 3x3 Gaussian (Params::pixelSigma; weights P_PIXEL_W1, W2) over the
 // neighbours that pass the geometric test: at 1 spp a colour plane is a point sample per
 // pixel, where the reference averages the pixel's footprint. Writes the colour planes of
 // `out`; the filter then copies them through.
@@ -29,7 +29,7 @@ __kernel void pixel_filter(__global const float4* planes, __global const float4*
   if (x >= width || y >= height) return;
   const int npix = width * height, p = y * width + x;
   const float tau_n = P[P_TAU_N], tau_x = P[P_TAU_X];
-  const float inv = 1.0f / (2.0f * P[P_PIXEL_SIGMA] * P[P_PIXEL_SIGMA]);
+  const float w1 = P[P_PIXEL_W1], w2 = P[P_PIXEL_W2];
   const float4 g0p = geo0[p], g1p = geo1[p];
   float wt[9];
   for (int t = 0; t < 9; ++t) {
@@ -37,9 +37,11 @@ __kernel void pixel_filter(__global const float4* planes, __global const float4*
     wt[t] = 0.0f;
     if (xx < 0 || xx >= width || yy < 0 || yy >= height) continue;
     const int q = yy * width + xx;
-    const float d2 = (float)(dx * dx + dy * dy);
-    if (q == p || geometry_agrees(g0p, g1p, geo0[q], geo1[q], sqrt(d2), tau_n, tau_x))
-      wt[t] = exp(-d2 * inv);
+    const int diagonal = dx != 0 && dy != 0;
+    if (q == p)
+      wt[t] = 1.0f;
+    else if (geometry_agrees(g0p, g1p, geo0[q], geo1[q], diagonal ? M_SQRT2_F : 1.0f, tau_n, tau_x))
+      wt[t] = diagonal ? w2 : w1;
   }
   for (int c = 0; c < NPLANES; ++c) {
     if (!plane_is_colour[c]) continue;

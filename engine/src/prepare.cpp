@@ -344,7 +344,9 @@ std::vector<float> toleranceBlock(const Params& p) {
   // k_out stays fixed: loosening it with n let fireflies back in and raised relMSE on room
   // at every n from 4 to 64 (docs/quality.md).
   const float s = p.scheduleScale, g = p.scheduleGeometry ? s : 1.0f;
-  return {p.tauD * s, p.tauN * g, p.tauX * g, p.kOut, p.kappa, p.epsRel, p.epsAbs, p.pixelSigma};
+  const float inv = 1.0f / (2.0f * p.pixelSigma * p.pixelSigma);
+  return {p.tauD * s, p.tauN * g,         p.tauX * g,          p.kOut, p.kappa,
+          p.epsRel,   p.epsAbs,           std::exp(-inv),      std::exp(-2.0f * inv)};
 }
 
 bool planeActive(const Params& p, const Prepared& prep, std::size_t c) {

@@ -269,7 +269,7 @@ std::vector<F4> pixelFilter(const detail::Prepared& prep, const Params& P) {
   const int W = prep.width, H = prep.height;
   const std::size_t n = std::size_t(W) * H;
   const std::vector<float> tb = detail::toleranceBlock(P);
-  const float tauN = tb[1], tauX = tb[2], inv = 1.0f / (2.0f * tb[7] * tb[7]);
+  const float tauN = tb[1], tauX = tb[2], w1 = tb[7], w2 = tb[8];
   std::vector<F4> out = prep.planes;
   for (int y = 0; y < H; ++y)
     for (int x = 0; x < W; ++x) {
@@ -280,10 +280,12 @@ std::vector<F4> pixelFilter(const detail::Prepared& prep, const Params& P) {
         wt[t] = 0.0f;
         if (xx < 0 || xx >= W || yy < 0 || yy >= H) continue;
         const std::size_t q = std::size_t(yy) * W + xx;
-        const float d2 = float(dx * dx + dy * dy);
-        if (q == p || geometryAgrees(prep, prep.geo0[p], prep.geo1[p], prep.geo0[q], prep.geo1[q],
-                                     std::sqrt(d2), tauN, tauX))
-          wt[t] = std::exp(-d2 * inv);
+        const bool diagonal = dx != 0 && dy != 0;
+        if (q == p)
+          wt[t] = 1.0f;
+        else if (geometryAgrees(prep, prep.geo0[p], prep.geo1[p], prep.geo0[q], prep.geo1[q],
+                                diagonal ? float(M_SQRT2) : 1.0f, tauN, tauX))
+          wt[t] = diagonal ? w2 : w1;
       }
       for (std::size_t c = 0; c < prep.plan.entries.size(); ++c) {
         if (!prep.plan.entries[c].isColour) continue;
