@@ -143,7 +143,8 @@ int runBench(const BenchOptions& b, Options& o) {
   Params baseParams = params;
   if (!b.baseline.empty()) {
     if (b.baseline == "previous") {
-      baseParams.indirectScale = 0;
+      baseParams.indirect = Indirect::Summed;
+      baseParams.coarseScale = 1;
       baseParams.colorFilter = ColorFilter::None;
     } else {
       baseParams.similarity = Similarity::Geometry;

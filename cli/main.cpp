@@ -73,9 +73,16 @@ void addFilterOptions(CLI::App& app, Options& o) {
   app.add_option("--pixel-sigma", p.pixelSigma,
                  "with --color-filter pixel: the Gaussian's standard deviation in pixels")
       ->group(g);
-  app.add_option("--indirect-scale", p.indirectScale,
-                 "diffuse indirect light: 0 = summed with the direct light, 1 = filtered apart, "
-                 "N = filtered apart on a grid N times coarser (0..16)")
+  app.add_option("--coarse-scale", p.coarseScale,
+                 "the coarse level's grid, N times coarser (1..16; 1 = no coarse level)")
+      ->group(g);
+  addEnum(app, "--indirect", p.indirect,
+          "diffuse indirect light: coarse (on the coarse level), fine (apart, full resolution) "
+          "or summed (with the direct light)",
+          g);
+  app.add_option("--starved", p.starved,
+                 "windows accepting fewer samples than this blend towards the coarse level (0 = "
+                 "never)")
       ->group(g);
   addEnum(app, "--descriptor-source", p.descriptorSource,
           "component (one descriptor per component) or shared (beauty luminance)", g);
@@ -205,7 +212,8 @@ int main(int argc, char** argv) {
   benchCmd
       ->add_option("--baseline", bench.baseline,
                    "also time a baseline in the same runs and print the ratio: previous (0.1's "
-                   "defaults: indirect light summed, colour planes unfiltered) or geometry")
+                   "defaults: no coarse level, indirect light summed, colour planes unfiltered) "
+                   "or geometry")
       ->check(CLI::IsMember({"previous", "geometry"}));
   addInputOptions(*benchCmd, o);
   addFilterOptions(*benchCmd, o);

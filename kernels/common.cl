@@ -50,6 +50,8 @@
 // The pixel filter's Gaussian weights at distance 1 and sqrt(2) (1 at its centre).
 #define P_PIXEL_W1 7
 #define P_PIXEL_W2 8
+// Windows accepting fewer samples blend towards the coarse level (Params::starved).
+#define P_STARVED 9
 
 // Below this a colour channel does not demodulate (engine/src/prepare.hpp kMinColour).
 #define MIN_COLOUR 1e-3f

@@ -521,7 +521,7 @@ __kernel void filter8(__global const float* G, __global const float* V, __global
     const int8 some = wsum > 0.0f;
     store_lanes(out + c * npix, p, count, select(zero, (br + ar) / wsum, some),
                 select(zero, (bg + ag) / wsum, some), select(zero, (bb + ab) / wsum, some),
-                select(zero, (float8)(1.0f), some));
+                select(zero, wsum, some));
   }
 }
 #else
@@ -603,7 +603,7 @@ __kernel void filter8(__global const float* G, __global const float* V, __global
 #endif
     const int8 some = wsum > 0.0f;
     store_lanes(out + c * npix, p, count, select(zero, rr, some), select(zero, rg, some),
-                select(zero, rb, some), select(zero, (float8)(1.0f), some));
+                select(zero, rb, some), select(zero, wsum, some));  // w: the weight accepted
   }
 }
 #endif

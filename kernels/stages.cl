@@ -1,9 +1,10 @@
 // SPDX-License-Identifier: Apache-2.0
 // stages.cl: the stages around the similarity filter that every kernel set shares
 // (docs/algorithm.md): the colour planes' pixel filter, and the coarse level (coarse_down
-// before its pass, coarse_up after it; `upsample` is an OpenCL built-in). Planes are float4 with w = 1 for a usable sample.
+// before its pass, coarse_merge after the full-resolution filter). Planes are float4 with
+// w = 1 for a usable sample.
 
-// The geometric test of the filter (ALGORITHM.md 3, steps 2 to 4) between pixel p and a
+// The geometric test of the filter (docs/algorithm.md, similarity steps 2 to 4) between pixel p and a
 // sample q `dist` pixels away.
 inline int geometry_agrees(float4 g0p, float4 g1p, float4 g0q, float4 g1q, float dist, float tau_n,
                            float tau_x) {
@@ -31,28 +32,29 @@ __kernel void pixel_filter(__global const float4* planes, __global const float4*
   const float tau_n = P[P_TAU_N], tau_x = P[P_TAU_X];
   const float w1 = P[P_PIXEL_W1], w2 = P[P_PIXEL_W2];
   const float4 g0p = geo0[p], g1p = geo1[p];
+  // Without branches, so that the work-items of a row run as vector lanes: taps outside the
+  // image read a clamped address with weight 0.
   float wt[9];
+  int tap[9];
   for (int t = 0; t < 9; ++t) {
-    const int dx = t % 3 - 1, dy = t / 3 - 1, xx = x + dx, yy = y + dy;
-    wt[t] = 0.0f;
-    if (xx < 0 || xx >= width || yy < 0 || yy >= height) continue;
-    const int q = yy * width + xx;
+    const int dx = t % 3 - 1, dy = t / 3 - 1;
+    const int xx = clamp(x + dx, 0, width - 1), yy = clamp(y + dy, 0, height - 1);
+    const int inside = xx == x + dx && yy == y + dy;
     const int diagonal = dx != 0 && dy != 0;
-    if (q == p)
-      wt[t] = 1.0f;
-    else if (geometry_agrees(g0p, g1p, geo0[q], geo1[q], diagonal ? M_SQRT2_F : 1.0f, tau_n, tau_x))
-      wt[t] = diagonal ? w2 : w1;
+    tap[t] = yy * width + xx;
+    const int agree = geometry_agrees(g0p, g1p, geo0[tap[t]], geo1[tap[t]],
+                                      diagonal ? M_SQRT2_F : 1.0f, tau_n, tau_x);
+    wt[t] = t == 4 ? 1.0f : (inside && agree ? (diagonal ? w2 : w1) : 0.0f);
   }
   for (int c = 0; c < NPLANES; ++c) {
     if (!plane_is_colour[c]) continue;
     float4 acc = (float4)(0.0f);
     float wsum = 0.0f;
     for (int t = 0; t < 9; ++t) {
-      if (wt[t] == 0.0f) continue;
-      const float4 v = planes[c * npix + (y + t / 3 - 1) * width + x + t % 3 - 1];
-      if (v.w == 0.0f) continue;
-      acc += wt[t] * v;
-      wsum += wt[t];
+      const float4 v = planes[c * npix + tap[t]];
+      const float w = v.w != 0.0f ? wt[t] : 0.0f;
+      acc += w * v;
+      wsum += w;
     }
     float4 r = wsum > 0.0f ? acc / wsum : (float4)(0.0f);
     r.w = wsum > 0.0f ? 1.0f : 0.0f;
@@ -61,15 +63,15 @@ __kernel void pixel_filter(__global const float4* planes, __global const float4*
 }
 
 // The coarse grid: one work-item per coarse pixel, the mean of the F x F block of full-
-// resolution pixels below it (clipped at the border). Planes and beauty: the mean of the
-// usable samples, so no energy is lost. Guides: a hit when at least half the block is, with
-// the normalised sum of the hits' normals, the mean of their vertices, and F times their mean
-// footprint (a coarse pixel is F pixels wide).
-__kernel void coarse_down(__global const float4* planes, __global const float4* beauty,
-                         __global const float4* geo0, __global const float4* geo1,
-                         __global float4* cplanes, __global float4* cbeauty,
-                         __global float4* cgeo0, __global float4* cgeo1, int width, int height,
-                         int cwidth, int cheight, int F) {
+// resolution pixels below it (clipped at the border). `planes` holds the light planes alone,
+// in plane order; each becomes the mean of its usable samples (no energy is lost); the
+// colour planes of `cplanes` are left unusable (that pass does not read them). Guides: a hit
+// when at least half the block is, with the normalised sum of the hits' normals, the mean of
+// their vertices, and F times their mean footprint (a coarse pixel is F pixels wide).
+__kernel void coarse_down(__global const float4* planes, __global const float4* geo0,
+                          __global const float4* geo1, __global float4* cplanes,
+                          __global float4* cgeo0, __global float4* cgeo1, int width, int height,
+                          int cwidth, int cheight, int F) {
   const int x = get_global_id(0), y = get_global_id(1);
   if (x >= cwidth || y >= cheight) return;
   const int npix = width * height, cpix = cwidth * cheight, p = y * cwidth + x;
@@ -96,8 +98,13 @@ __kernel void coarse_down(__global const float4* planes, __global const float4* 
   }
   cgeo0[p] = c0;
   cgeo1[p] = c1;
-  for (int c = 0; c <= NPLANES; ++c) {
-    __global const float4* src = c < NPLANES ? planes + c * npix : beauty;
+  int k = 0;
+  for (int c = 0; c < NPLANES; ++c) {
+    if (plane_is_colour[c]) {
+      cplanes[c * cpix + p] = (float4)(0.0f);
+      continue;
+    }
+    __global const float4* src = planes + (k++) * npix;
     float4 acc = (float4)(0.0f);
     float cnt = 0.0f;
     for (int yy = y0; yy < y1; ++yy)
@@ -109,49 +116,52 @@ __kernel void coarse_down(__global const float4* planes, __global const float4* 
       }
     float4 r = cnt > 0.0f ? acc / cnt : (float4)(0.0f);
     r.w = cnt > 0.0f ? 1.0f : 0.0f;
-    if (c < NPLANES)
-      cplanes[c * cpix + p] = r;
-    else
-      cbeauty[p] = r;
+    cplanes[c * cpix + p] = r;
   }
 }
 
-// Back to full resolution: one work-item per pixel, for each plane of level 1, the coarse
-// result at the 4 x 4 coarse pixels around it, weighted by a tent two coarse pixels wide
-// each side, over those whose geometry passes the test against this pixel's (at the
-// distance of the coarse pixel's centre); where none does, over all of them. Writes the
-// level-1 planes, in plane order, into `out`.
-__kernel void coarse_up(__global const float4* cfilt, __global const float4* cgeo0,
-                       __global const float4* cgeo1, __global const float4* geo0,
-                       __global const float4* geo1, __global float4* out, int width, int height,
-                       int cwidth, int cheight, int F, __constant float* P) {
+// Back to full resolution, after the filter (one work-item per pixel of a band starting at
+// global row row0): each light plane's coarse result, interpolated bilinearly from the 2 x 2
+// coarse pixels around the pixel over those whose geometry passes the test against its own
+// (at the distance of the coarse pixel's centre), or over all four where none does. A
+// level-1 plane takes it as it is. A level-0 plane keeps its filtered value where the window
+// accepted at least P_STARVED samples (the weight the filter left in w) and blends towards
+// the coarse value by accepted / P_STARVED below that: a lone firefly or a starved window
+// takes the coarse level's estimate, where its energy was averaged (on geometry of its own
+// when a coarse pixel has it, else from all four: a firefly on a thin object too). An exact
+// zero (every accepted sample zero: a light that does not reach here) is kept, and an
+// unusable sample is repaired from the coarse value. Colour planes pass.
+__kernel void coarse_merge(__global float4* filt, __global const float4* cfilt,
+                           __global const float4* cgeo0, __global const float4* cgeo1,
+                           __global const float4* geo0, __global const float4* geo1, int width,
+                           int height, int row0, int cwidth, int cheight, int F,
+                           __constant float* P) {
   const int x = get_global_id(0), y = get_global_id(1);
   if (x >= width || y >= height) return;
   const int npix = width * height, cpix = cwidth * cheight, p = y * width + x;
-  const float tau_n = P[P_TAU_N], tau_x = P[P_TAU_X];
-  const float fx = ((float)x + 0.5f) / (float)F - 0.5f, fy = ((float)y + 0.5f) / (float)F - 0.5f;
+  const float tau_n = P[P_TAU_N], tau_x = P[P_TAU_X], starved = P[P_STARVED];
+  const float fx = ((float)x + 0.5f) / (float)F - 0.5f;
+  const float fy = ((float)(y + row0) + 0.5f) / (float)F - 0.5f;
   const int ix = (int)floor(fx), iy = (int)floor(fy);
   const float4 g0p = geo0[p], g1p = geo1[p];
-  float wt[16];
-  int ok[16], idx[16];
-  for (int t = 0; t < 16; ++t) {
-    const int qx = ix + t % 4 - 1, qy = iy + t / 4 - 1;
+  float wt[4];
+  int ok[4], idx[4];
+  for (int t = 0; t < 4; ++t) {
+    const int qx = ix + (t & 1), qy = iy + (t >> 1);
     wt[t] = 0.0f, ok[t] = 0, idx[t] = 0;
     if (qx < 0 || qx >= cwidth || qy < 0 || qy >= cheight) continue;
     const float ex = fabs(fx - (float)qx), ey = fabs(fy - (float)qy);
-    if (ex >= 2.0f || ey >= 2.0f) continue;
     const int q = qy * cwidth + qx;
     idx[t] = q;
-    wt[t] = (1.0f - 0.5f * ex) * (1.0f - 0.5f * ey);
+    wt[t] = (1.0f - ex) * (1.0f - ey);
     ok[t] = geometry_agrees(g0p, g1p, cgeo0[q], cgeo1[q], (float)F * sqrt(ex * ex + ey * ey),
                             tau_n, tau_x);
   }
-  int k = 0;
   for (int c = 0; c < NPLANES; ++c) {
-    if (plane_level[c] != 1) continue;
+    if (plane_is_colour[c]) continue;
     float4 ag = (float4)(0.0f), aa = (float4)(0.0f);
     float wg = 0.0f, wa = 0.0f;
-    for (int t = 0; t < 16; ++t) {
+    for (int t = 0; t < 4; ++t) {
       if (wt[t] == 0.0f) continue;
       const float4 v = cfilt[c * cpix + idx[t]];
       if (v.w == 0.0f) continue;
@@ -161,9 +171,18 @@ __kernel void coarse_up(__global const float4* cfilt, __global const float4* cge
       ag += wt[t] * v;
       wg += wt[t];
     }
-    float4 r = wg > 0.0f ? ag / wg : (wa > 0.0f ? aa / wa : (float4)(0.0f));
-    r.w = wa > 0.0f ? 1.0f : 0.0f;
-    out[k * npix + p] = r;
-    ++k;
+    float4 up = wg > 0.0f ? ag / wg : (wa > 0.0f ? aa / wa : (float4)(0.0f));
+    up.w = wa > 0.0f ? 1.0f : 0.0f;
+    float4 f = filt[c * npix + p];
+    float4 r = f;
+    r.w = f.w > 0.0f ? 1.0f : 0.0f;
+    if (plane_level[c] == 1 || (f.w == 0.0f && up.w != 0.0f)) {
+      r = up;
+    } else if (up.w != 0.0f && f.w < starved && (f.x != 0.0f || f.y != 0.0f || f.z != 0.0f)) {
+      const float a = f.w / starved;
+      r = (float4)(a * f.x + (1.0f - a) * up.x, a * f.y + (1.0f - a) * up.y,
+                   a * f.z + (1.0f - a) * up.z, 1.0f);
+    }
+    filt[c * npix + p] = r;
   }
 }

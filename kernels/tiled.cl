@@ -84,7 +84,7 @@ __kernel __attribute__((reqd_work_group_size(TILE, TILE, 1))) void filter_tiled(
       }
     }
     float4 r = wsum > 0.0f ? base + acc / wsum : (float4)(0.0f);
-    r.w = wsum > 0.0f ? 1.0f : 0.0f;
+    r.w = wsum;  // the weight accepted, as filter.cl
     out[c * npix + p] = r;
   }
 }

@@ -167,17 +167,23 @@ TEST_CASE("Kernels match the reference on suite crops, every variant", "[kernels
     v.vertex = Vertex::Depth;
     variants.push_back({"depth vertex", v});
     v = Params{};
-    v.indirectScale = 0;
+    v.indirect = Indirect::Summed;
+    v.coarseScale = 1;
     v.colorFilter = ColorFilter::None;
-    variants.push_back({"indirect light summed with the direct, colour planes unfiltered", v});
+    variants.push_back({"no coarse level, indirect summed, colour planes unfiltered", v});
     v = Params{};
-    v.indirectScale = 1;
+    v.indirect = Indirect::Fine;
     v.pixelSigma = 1.2f;
-    variants.push_back({"indirect light apart at full resolution, pixel sigma 1.2", v});
+    v.starved = 40.0f;
+    variants.push_back({"indirect at full resolution, starved below 40, pixel sigma 1.2", v});
     v = Params{};
-    v.indirectScale = 3;  // a grid that does not divide 96
+    v.coarseScale = 3;  // a grid that does not divide 96
     v.similarity = Similarity::Geometry;
     variants.push_back({"coarse level at 3, geometry only", v});
+    v = Params{};
+    v.starved = 0.0f;
+    v.descriptorSource = DescriptorSource::Shared;
+    variants.push_back({"coarse level for the indirect light alone, shared descriptor", v});
     for (const auto& [what, p] : variants) agree(s, p, std::string(name) + ", " + what);
   }
 }

@@ -58,6 +58,9 @@ TEST_CASE("All tolerances zero is the identity", "[reference]") {
       [](int x, int y) { return 2.0f + 0.01f * x + 0.02f * y; });
   Params p;
   p.tauD = p.tauN = p.tauX = 0.0f;
+  // A window left with the pixel alone is starved and would take the coarse level's value
+  // (docs/algorithm.md, "Coarse level"): the identity is the filter's without that rule.
+  p.starved = 0.0f;
   const Result r = referenceDenoise(s, p);
   const auto& in = s.at(Role::Beauty).data;
   for (std::size_t i = 0; i < in.size(); ++i)

@@ -88,6 +88,24 @@ TEST_CASE("The coarse grid is the mean of each block: no energy lost, guides of 
   CHECK(low2.geo0[1].w == 1.0f);
 }
 
+namespace {
+// prep with a coarse level whose every light plane holds value(cx, cy) at coarse pixel (cx, cy).
+template <class V>
+void setCoarse(detail::Prepared& prep, int factor, V value) {
+  const detail::Prepared low = reference::downsample(prep, factor);
+  auto co = std::make_shared<detail::Coarse>();
+  co->width = low.width, co->height = low.height, co->factor = factor;
+  co->geo0 = low.geo0, co->geo1 = low.geo1;
+  const std::size_t m = std::size_t(low.width) * low.height;
+  co->filt.assign(m * prep.plan.entries.size(), F4{});
+  for (std::size_t c = 0; c < prep.plan.entries.size(); ++c)
+    for (int y = 0; y < low.height; ++y)
+      for (int x = 0; x < low.width; ++x)
+        co->filt[c * m + std::size_t(y) * low.width + x] = F4{value(x, y), 0.0f, 0.0f, 1.0f};
+  prep.coarse = co;
+}
+}  // namespace
+
 TEST_CASE("The coarse result comes back along the geometry, never across a step",
           "[reference][stages]") {
   // Left of x = 16 depth 1, right depth 1.5: blocks of 4 never straddle the step.
@@ -95,25 +113,55 @@ TEST_CASE("The coarse result comes back along the geometry, never across a step"
       lightStack(32, 16, flat, flat, flat, [](int x, int) { return x < 16 ? 1.0f : 1.5f; });
   Params p;
   p.fovDegrees = 2.5f;  // small footprints: the vertex test separates the two depths
-  const detail::Prepared prep = detail::prepare(s, p);
-  const detail::Prepared low = reference::downsample(prep, 4);
-  const std::size_t c = planeOf(prep, Role::DiffuseIndirect), m = std::size_t(low.width) * low.height;
-  std::vector<F4> cfilt(low.planes.size());
-  for (int y = 0; y < low.height; ++y)
-    for (int x = 0; x < low.width; ++x)
-      cfilt[c * m + std::size_t(y) * low.width + x] = F4{x < 4 ? 1.0f : 10.0f, 0.0f, 0.0f, 1.0f};
-  const std::vector<F4> up = reference::upsample(prep, low, cfilt, p);
-  REQUIRE(up.size() == 32u * 16u);  // one coarse plane
+  detail::Prepared prep = detail::prepare(s, p);
+  setCoarse(prep, 4, [](int x, int) { return x < 4 ? 1.0f : 10.0f; });
+  const std::size_t n = 32 * 16, ci = planeOf(prep, Role::DiffuseIndirect);
+  std::vector<F4> filt(prep.planes.size(), F4{0.5f, 0.0f, 0.0f, 100.0f});  // well supported
+  reference::merge(prep, p, filt);
   for (int y = 0; y < 16; ++y)
     for (int x = 0; x < 32; ++x) {
       INFO("pixel " << x << ", " << y);
-      CHECK(up[std::size_t(y) * 32 + x].x == Approx(x < 16 ? 1.0f : 10.0f));
-      CHECK(up[std::size_t(y) * 32 + x].w == 1.0f);
+      // The indirect plane (level 1) takes the coarse value, on its own side of the step.
+      CHECK(filt[ci * n + std::size_t(y) * 32 + x].x == Approx(x < 16 ? 1.0f : 10.0f));
+      CHECK(filt[ci * n + std::size_t(y) * 32 + x].w == 1.0f);
     }
-  // Without geometry the same result is interpolated across the step.
+  // Without the geometric test the same result is interpolated across the step.
   p.tauX = 1e9f;
-  const std::vector<F4> across = reference::upsample(prep, low, cfilt, p);
-  CHECK(across[8 * 32 + 15].x > 2.0f);
+  std::vector<F4> across(prep.planes.size(), F4{0.5f, 0.0f, 0.0f, 100.0f});
+  reference::merge(prep, p, across);
+  CHECK(across[ci * n + 8 * 32 + 15].x > 2.0f);
+}
+
+TEST_CASE("A starved window blends towards the coarse level by its accepted weight",
+          "[reference][stages]") {
+  const AovStack s = lightStack(16, 8, flat, flat, flat, [](int, int) { return 2.0f; });
+  Params p;
+  p.starved = 8.0f;
+  detail::Prepared prep = detail::prepare(s, p);
+  setCoarse(prep, 4, [](int, int) { return 3.0f; });
+  const std::size_t n = 16 * 8, cd = planeOf(prep, Role::DiffuseLight);
+  const std::size_t cc = planeOf(prep, Role::DiffuseColor);
+  std::vector<F4> filt(prep.planes.size(), F4{1.0f, 1.0f, 1.0f, 8.0f});
+  filt[cd * n + 0] = F4{1.0f, 1.0f, 1.0f, 2.0f};    // 2 of 8: a quarter of the fine value
+  filt[cd * n + 1] = F4{1.0f, 1.0f, 1.0f, 1.0f};    // a lone sample: 1/8 of it
+  filt[cd * n + 2] = F4{0.0f, 0.0f, 0.0f, 1.0f};    // an exact zero is kept
+  filt[cd * n + 3] = F4{};                          // nothing usable: the coarse value
+  filt[cd * n + 4] = F4{1.0f, 1.0f, 1.0f, 30.0f};   // well supported: kept
+  filt[cc * n + 0] = F4{0.25f, 0.25f, 0.25f, 1.0f};  // a colour plane passes
+  reference::merge(prep, p, filt);
+  CHECK(filt[cd * n + 0].x == Approx(0.25 * 1.0 + 0.75 * 3.0));
+  CHECK(filt[cd * n + 0].y == Approx(0.25 * 1.0));  // the coarse value is (3, 0, 0)
+  CHECK(filt[cd * n + 1].x == Approx(1.0 / 8 + 7.0 / 8 * 3.0));
+  CHECK(filt[cd * n + 2].x == 0.0f);
+  CHECK(filt[cd * n + 3].x == Approx(3.0f));
+  CHECK(filt[cd * n + 3].w == 1.0f);
+  CHECK(filt[cd * n + 4].x == 1.0f);
+  CHECK(filt[cc * n + 0].x == 0.25f);
+  // starved 0: no blend at all.
+  p.starved = 0.0f;
+  std::vector<F4> kept(prep.planes.size(), F4{1.0f, 1.0f, 1.0f, 1.0f});
+  reference::merge(prep, p, kept);
+  CHECK(kept[cd * n + 0].x == 1.0f);
 }
 
 TEST_CASE("The pixel filter is a 3x3 Gaussian of the colour over the geometry alone",
@@ -154,15 +202,16 @@ TEST_CASE("The coarse level keeps the indirect light's energy, where the clamp d
       [](int, int) { return 0.8f; }, [](int, int) { return 2.0f; });
   double in = 0;
   for (float v : s.at(Role::Beauty).data) in += v;
-  auto energy = [&](int scale) {
+  auto energy = [&](Indirect mode) {
     Params p;
-    p.indirectScale = scale;
+    p.indirect = mode;
+    p.starved = 0.0f;  // the indirect light's own rule alone
     const Result r = referenceDenoise(s, p);
     double out = 0;
     for (float v : r.beauty.data) out += v;
     return out / in;
   };
-  const double coarse = energy(4), clamped = energy(1);
+  const double coarse = energy(Indirect::Coarse), clamped = energy(Indirect::Fine);
   INFO("output over input energy: coarse level " << coarse << ", full resolution " << clamped);
   CHECK(coarse == Approx(1.0).epsilon(0.02));
   CHECK(clamped < 0.5);

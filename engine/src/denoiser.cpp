@@ -59,6 +59,13 @@ const std::vector<std::pair<std::string, Vertex>>& enumNames() {
 }
 
 template <>
+const std::vector<std::pair<std::string, Indirect>>& enumNames() {
+  static const std::vector<std::pair<std::string, Indirect>> t = {
+      {"coarse", Indirect::Coarse}, {"fine", Indirect::Fine}, {"summed", Indirect::Summed}};
+  return t;
+}
+
+template <>
 const std::vector<std::pair<std::string, KernelSet>>& enumNames() {
   static const std::vector<std::pair<std::string, KernelSet>> t = {{"auto", KernelSet::Auto},
                                                                    {"fast", KernelSet::Fast},
@@ -74,7 +81,8 @@ std::string Params::describe() const {
     << " similarity=" << nameOf(similarity) << " descriptor=" << nameOf(descriptor)
     << " weights=" << nameOf(weights) << " outliers=" << nameOf(outliers)
     << " color_filter=" << nameOf(colorFilter) << " descriptor_source=" << nameOf(descriptorSource)
-    << " vertex=" << nameOf(vertex) << " indirect_scale=" << indirectScale;
+    << " vertex=" << nameOf(vertex) << " coarse_scale=" << coarseScale
+    << " indirect=" << nameOf(indirect) << " starved=" << starved;
   if (colorFilter == ColorFilter::Pixel) s << " pixel_sigma=" << pixelSigma;
   if (fovDegrees > 0) s << " fov=" << fovDegrees;
   if (scheduleScale != 1.0f)
@@ -98,7 +106,8 @@ void validateParams(const Params& p) {
   nonneg(p.fovDegrees, "--fov");
   if (p.fovDegrees >= 180.0f) bad("--fov must be below 180 degrees");
   if (p.tileRows < 0) bad("--tile-rows must be >= 0");
-  if (p.indirectScale < 0 || p.indirectScale > 16) bad("--indirect-scale must be in 0..16");
+  if (p.coarseScale < 1 || p.coarseScale > 16) bad("--coarse-scale must be in 1..16");
+  if (!(p.starved >= 0.0f) || !std::isfinite(p.starved)) bad("--starved must be finite and >= 0");
   if (!(p.pixelSigma > 0.0f) || !std::isfinite(p.pixelSigma))
     bad("--pixel-sigma must be finite and > 0");
   if (!(p.scheduleScale > 0.0f) || !std::isfinite(p.scheduleScale))
@@ -171,6 +180,12 @@ struct Denoiser::Impl {
   };
   // One set for the full-resolution pass, one for the coarse level's.
   Buffers bufs[2];
+  // The coarse level's own: its planes and guides at both resolutions, the way back.
+  struct CoarseBuffers {
+    std::size_t n = 0, m = 0, np = 0, nl = 0;  // the light planes and guides going down
+    cl::Buffer planes, geo0, geo1, cplanes, dgeo0, dgeo1;
+    cl::Buffer cfilt, cgeo0, cgeo1;  // the coarse result coming back (sizes m, np)
+  } coarse;
   Buffers* cur = &bufs[0];
 
   cl::Buffer make(std::size_t bytes) {
@@ -216,7 +231,7 @@ struct Denoiser::Impl {
   using Events = std::vector<std::pair<std::string, cl::Event>>;
   void upload(const detail::Prepared& prep, const Params& P, const std::string& defs,
               const std::vector<float>& tol, Buffers& B, Events& events);
-  void download(const detail::Prepared& prep, const cl::Program& pc, Buffers& B,
+  void download(const detail::Prepared& prep, const std::string& defs, Buffers& B,
                 std::vector<F4>& filt, std::vector<F4>& resid, std::vector<F4>& out,
                 Events& events);
   void runNaive(const detail::Prepared& prep, const Params& P, const std::string& defs,
@@ -293,12 +308,6 @@ void Denoiser::Impl::upload(const detail::Prepared& prep, const Params& P,
   }
   cl::Kernel k = kernel(pc, "residual", B.beauty, B.planes, B.res, cl_int(n));
   q.enqueueNDRangeKernel(k, cl::NullRange, g1, l1, nullptr, ev("demodulate"));
-  // The residual is taken; the coarse level's result replaces its planes.
-  std::size_t kc = 0;
-  for (std::size_t c = 0; c < np; ++c)
-    if (prep.plan.entries[c].level == 1 && !prep.upsampled.empty())
-      q.enqueueWriteBuffer(B.planes, CL_FALSE, c * n * f4, n * f4,
-                           prep.upsampled.data() + (kc++) * n, nullptr, ev("upload"));
   if (P.colorFilter == ColorFilter::Pixel && P.radius > 0) {
     // B.filt is free until the filter writes it.
     const cl::Program ps = rt.program("stages.cl", defs);
@@ -315,13 +324,35 @@ void Denoiser::Impl::upload(const detail::Prepared& prep, const Params& P,
 }
 
 // Both kernel sets: recombination of the filtered planes, and the results down.
-void Denoiser::Impl::download(const detail::Prepared& prep, const cl::Program& pc, Buffers& B,
+void Denoiser::Impl::download(const detail::Prepared& prep, const std::string& defs, Buffers& B,
                               std::vector<F4>& filt, std::vector<F4>& resid, std::vector<F4>& out,
                               Events& events) {
   auto& q = rt.queue();
   auto ev = [&](const char* stage) { return stageEvent(events, stage); };
   const std::size_t n = std::size_t(prep.width) * prep.height, f4 = sizeof(F4);
+  const cl::Program pc = rt.program("combine.cl", defs);
   const std::size_t np = prep.plan.entries.size();
+  if (prep.coarse) {  // the coarse level's result, merged into the filtered planes
+    const detail::Coarse& co = *prep.coarse;
+    const std::size_t m = std::size_t(co.width) * co.height;
+    CoarseBuffers& C = coarse;
+    if (C.m != m || C.np != np) {
+      C.cfilt = cl::Buffer(rt.context(), CL_MEM_READ_ONLY, m * np * f4);
+      C.cgeo0 = cl::Buffer(rt.context(), CL_MEM_READ_ONLY, m * f4);
+      C.cgeo1 = cl::Buffer(rt.context(), CL_MEM_READ_ONLY, m * f4);
+      C.m = m, C.np = np;
+    }
+    q.enqueueWriteBuffer(C.cfilt, CL_FALSE, 0, m * np * f4, co.filt.data(), nullptr, ev("merge"));
+    q.enqueueWriteBuffer(C.cgeo0, CL_FALSE, 0, m * f4, co.geo0.data(), nullptr, ev("merge"));
+    q.enqueueWriteBuffer(C.cgeo1, CL_FALSE, 0, m * f4, co.geo1.data(), nullptr, ev("merge"));
+    const cl::Program ps = rt.program("stages.cl", defs);
+    cl::Kernel km = kernel(ps, "coarse_merge", B.filt, C.cfilt, C.cgeo0, C.cgeo1, B.geo0, B.geo1,
+                           cl_int(prep.width), cl_int(prep.height), cl_int(prep.rowOffset),
+                           cl_int(co.width), cl_int(co.height), cl_int(co.factor), B.tol);
+    q.enqueueNDRangeKernel(km, cl::NullRange,
+                           cl::NDRange(roundUp(std::size_t(prep.width), kGroup), prep.height),
+                           cl::NDRange(kGroup, 1), nullptr, ev("merge"));
+  }
   cl::Kernel k = kernel(pc, "combine", B.filt, B.res, B.out, cl_int(n));
   q.enqueueNDRangeKernel(k, cl::NullRange, cl::NDRange(roundUp(n, kGroup)), cl::NDRange(kGroup),
                          nullptr, ev("combine"));
@@ -344,7 +375,6 @@ void Denoiser::Impl::runNaive(const detail::Prepared& prep, const Params& P,
   const bool photometric = P.similarity == Similarity::Full && P.radius > 0;
   const std::size_t nd = shared ? 1 : np;
   auto& q = rt.queue();
-  cl::Program pc = rt.program("combine.cl", defs);
   cl::Program pd = rt.program("descriptor.cl", defs);
   cl::Program pf = rt.program(tiled ? "tiled.cl" : "filter.cl", defs);
   const std::size_t f4 = sizeof(F4);
@@ -383,7 +413,7 @@ void Denoiser::Impl::runNaive(const detail::Prepared& prep, const Params& P,
   } else {
     q.enqueueCopyBuffer(B.planes, B.filt, 0, 0, n * np * f4, nullptr, ev("filter"));
   }
-  download(prep, pc, B, filt, resid, out, events);
+  download(prep, defs, B, filt, resid, out, events);
 }
 
 // The optimised kernels (kernels/fast.cl) on one band; `means` are the whole frame's.
@@ -402,7 +432,6 @@ void Denoiser::Impl::runFast(const detail::Prepared& prep, const Params& P,
   for (int s : slot) nd = std::max<std::size_t>(nd, std::size_t(s + 1));
   const Layout L(W, H, P.radius);
   auto& q = rt.queue();
-  cl::Program pc = rt.program("combine.cl", defs);
   cl::Program pk = rt.program("fast.cl", defs);
   const std::size_t f4 = sizeof(F4);
   const std::vector<float> tol = detail::toleranceBlock(P);
@@ -435,77 +464,76 @@ void Denoiser::Impl::runFast(const detail::Prepared& prep, const Params& P,
   } else {
     q.enqueueCopyBuffer(B.planes, B.filt, 0, 0, n * np * f4, nullptr, ev("filter"));
   }
-  download(prep, pc, B, filt, resid, out, events);
+  download(prep, defs, B, filt, resid, out, events);
 }
 
-// The coarse level (docs/algorithm.md): the stack downsampled by indirectScale, the pass of
-// `set` on that grid for its level-1 planes, and their result brought back along the geometry
-// into prep.upsampled. Its events go into `events` under one stage.
+// The coarse level (docs/algorithm.md): the light planes box-averaged by coarseScale on the
+// device, the pass of `set` on that grid, its result kept in prep.coarse for the full-
+// resolution pass to merge. Its events go into `events` under one stage.
 void Denoiser::Impl::coarseLevel(detail::Prepared& prep, KernelSet set, Events& events) {
   const Params& P = params;
-  const int F = P.indirectScale, W = prep.width, H = prep.height;
+  const int F = P.coarseScale, W = prep.width, H = prep.height;
   const int w = (W + F - 1) / F, h = (H + F - 1) / F;
   const std::size_t n = std::size_t(W) * H, m = std::size_t(w) * h, f4 = sizeof(F4);
-  const std::size_t np = prep.plan.entries.size(), nc = std::size_t(detail::coarsePlanes(prep));
+  const std::size_t np = prep.plan.entries.size();
+  std::size_t nl = 0;
+  for (const auto& e : prep.plan.entries) nl += !e.isColour;
   auto& q = rt.queue();
-  const std::string defs = detail::kernelDefines(P, prep);
-  const cl::Program ps = rt.program("stages.cl", defs);
-  auto buffer = [&](std::size_t bytes) {
-    return cl::Buffer(rt.context(), CL_MEM_READ_WRITE, std::max<std::size_t>(bytes, 16));
-  };
-  cl::Buffer planes = buffer(n * np * f4), beauty = buffer(n * f4), geo0 = buffer(n * f4),
-             geo1 = buffer(n * f4), cplanes = buffer(m * np * f4), cbeauty = buffer(m * f4),
-             cgeo0 = buffer(m * f4), cgeo1 = buffer(m * f4);
-  const std::vector<float> tol = detail::toleranceBlock(P);
-  cl::Buffer tolB = buffer(tol.size() * sizeof(float));
+  const cl::Program ps = rt.program("stages.cl", detail::kernelDefines(P, prep));
+  CoarseBuffers& B = coarse;
+  if (B.n != n || B.m != m || B.nl != nl) {  // kept while the shape is the same
+    auto buffer = [&](std::size_t bytes) {
+      return cl::Buffer(rt.context(), CL_MEM_READ_WRITE, std::max<std::size_t>(bytes, 16));
+    };
+    B.planes = buffer(n * nl * f4), B.geo0 = buffer(n * f4), B.geo1 = buffer(n * f4);
+    B.cplanes = buffer(m * np * f4), B.dgeo0 = buffer(m * f4), B.dgeo1 = buffer(m * f4);
+    B.n = n, B.nl = nl;
+  }
   Events ev;
   auto e = [&] { return stageEvent(ev, "coarse level"); };
-  q.enqueueWriteBuffer(planes, CL_FALSE, 0, n * np * f4, prep.planes.data(), nullptr, e());
-  q.enqueueWriteBuffer(beauty, CL_FALSE, 0, n * f4, prep.beauty.data(), nullptr, e());
-  q.enqueueWriteBuffer(geo0, CL_FALSE, 0, n * f4, prep.geo0.data(), nullptr, e());
-  q.enqueueWriteBuffer(geo1, CL_FALSE, 0, n * f4, prep.geo1.data(), nullptr, e());
-  q.enqueueWriteBuffer(tolB, CL_FALSE, 0, tol.size() * sizeof(float), tol.data(), nullptr, e());
-  cl::Kernel kd = kernel(ps, "coarse_down", planes, beauty, geo0, geo1, cplanes, cbeauty, cgeo0,
-                         cgeo1, cl_int(W), cl_int(H), cl_int(w), cl_int(h), cl_int(F));
+  // Only the light planes (each contiguous in the plane-major layout) and the guides go up.
+  std::size_t k = 0;
+  for (std::size_t c = 0; c < np; ++c)
+    if (!prep.plan.entries[c].isColour)
+      q.enqueueWriteBuffer(B.planes, CL_FALSE, (k++) * n * f4, n * f4,
+                           prep.planes.data() + c * n, nullptr, e());
+  q.enqueueWriteBuffer(B.geo0, CL_FALSE, 0, n * f4, prep.geo0.data(), nullptr, e());
+  q.enqueueWriteBuffer(B.geo1, CL_FALSE, 0, n * f4, prep.geo1.data(), nullptr, e());
+  cl::Kernel kd = kernel(ps, "coarse_down", B.planes, B.geo0, B.geo1, B.cplanes, B.dgeo0,
+                         B.dgeo1, cl_int(W), cl_int(H), cl_int(w), cl_int(h), cl_int(F));
   q.enqueueNDRangeKernel(kd, cl::NullRange, cl::NDRange(roundUp(w, kGroup), h),
                          cl::NDRange(kGroup, 1), nullptr, e());
   detail::Prepared low;
   low.width = w, low.height = h, low.plan = prep.plan, low.level = 1;
   low.hasNormal = prep.hasNormal, low.hasVertex = prep.hasVertex;
   low.pixelAngle = prep.pixelAngle * float(F), low.vertexSource = prep.vertexSource;
-  low.planes.resize(m * np), low.beauty.resize(m), low.geo0.resize(m), low.geo1.resize(m);
-  q.enqueueReadBuffer(cplanes, CL_FALSE, 0, m * np * f4, low.planes.data(), nullptr, e());
-  q.enqueueReadBuffer(cbeauty, CL_FALSE, 0, m * f4, low.beauty.data(), nullptr, e());
-  q.enqueueReadBuffer(cgeo0, CL_FALSE, 0, m * f4, low.geo0.data(), nullptr, e());
-  q.enqueueReadBuffer(cgeo1, CL_FALSE, 0, m * f4, low.geo1.data(), nullptr, e());
+  low.planes.resize(m * np), low.beauty.assign(m, F4{}), low.geo0.resize(m), low.geo1.resize(m);
+  q.enqueueReadBuffer(B.cplanes, CL_FALSE, 0, m * np * f4, low.planes.data(), nullptr, e());
+  q.enqueueReadBuffer(B.dgeo0, CL_FALSE, 0, m * f4, low.geo0.data(), nullptr, e());
+  q.enqueueReadBuffer(B.dgeo1, CL_FALSE, 0, m * f4, low.geo1.data(), nullptr, e());
   q.finish();
 
   // The pass on the coarse grid, with its own buffers (a sequence keeps both levels').
   const Params lowP = detail::coarseParams(P);
   const std::string lowDefs = detail::kernelDefines(lowP, low);
-  std::vector<F4> lf, lr, lo;
+  auto co = std::make_shared<detail::Coarse>();
+  std::vector<F4> lr, lo;
   Events inner;
   cur = &bufs[1];
   try {
     if (set == KernelSet::Fast)
-      runFast(low, lowP, lowDefs, detail::frameMeans(low, lowP), lf, lr, lo, inner);
+      runFast(low, lowP, lowDefs, detail::frameMeans(low, lowP), co->filt, lr, lo, inner);
     else
-      runNaive(low, lowP, lowDefs, set == KernelSet::Tiled, lf, lr, lo, inner);
+      runNaive(low, lowP, lowDefs, set == KernelSet::Tiled, co->filt, lr, lo, inner);
   } catch (...) {
     cur = &bufs[0];
     throw;
   }
   cur = &bufs[0];
   for (auto& [stage, event] : inner) ev.emplace_back("coarse level", event);
-
-  q.enqueueWriteBuffer(cplanes, CL_FALSE, 0, m * np * f4, lf.data(), nullptr, e());
-  cl::Buffer up = buffer(n * nc * f4);
-  cl::Kernel ku = kernel(ps, "coarse_up", cplanes, cgeo0, cgeo1, geo0, geo1, up, cl_int(W),
-                         cl_int(H), cl_int(w), cl_int(h), cl_int(F), tolB);
-  q.enqueueNDRangeKernel(ku, cl::NullRange, cl::NDRange(roundUp(W, kGroup), H),
-                         cl::NDRange(kGroup, 1), nullptr, e());
-  prep.upsampled.resize(n * nc);
-  q.enqueueReadBuffer(up, CL_TRUE, 0, n * nc * f4, prep.upsampled.data(), nullptr, e());
+  co->width = w, co->height = h, co->factor = F;
+  co->geo0.swap(low.geo0), co->geo1.swap(low.geo1);
+  prep.coarse = co;
   events.insert(events.end(), ev.begin(), ev.end());
 }
 
@@ -536,7 +564,7 @@ Result Denoiser::execute(const AovStack& stack) {
     rt.program(filterFile, defs);
     if (set != KernelSet::Fast) rt.program("descriptor.cl", defs);
     if (P.colorFilter == ColorFilter::Pixel && P.radius > 0) rt.program("stages.cl", defs);
-    if (detail::coarsePlanes(prep) > 0) {  // the coarse level's programs too
+    if (detail::coarseLevel(P, prep)) {  // the coarse level's programs too
       detail::Prepared shape;
       shape.plan = prep.plan, shape.level = 1;
       shape.hasNormal = prep.hasNormal, shape.hasVertex = prep.hasVertex;
@@ -548,7 +576,7 @@ Result Denoiser::execute(const AovStack& stack) {
     }
     res.buildMs =
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - b0).count();
-    if (detail::coarsePlanes(prep) > 0) impl_->coarseLevel(prep, set, events);
+    if (detail::coarseLevel(P, prep)) impl_->coarseLevel(prep, set, events);
     if (set != KernelSet::Fast) {
       impl_->runNaive(prep, P, defs, set == KernelSet::Tiled, filt, resid, out, events);
     } else {

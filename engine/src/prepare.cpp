@@ -164,8 +164,8 @@ Prepared prepare(const AovStack& stack, const Params& params, Prepared* reuse) {
   }
   prep.width = stack.width;
   prep.height = stack.height;
-  prep.plan = planComponents(stack, params.indirectScale > 0);
-  if (params.indirectScale >= 2 && params.radius > 0)  // radius 0: the identity, every stage off
+  prep.plan = planComponents(stack, params.indirect != Indirect::Summed);
+  if (params.indirect == Indirect::Coarse && params.coarseScale >= 2 && params.radius > 0)
     for (auto& e : prep.plan.entries)
       if (e.role == Role::DiffuseIndirect) e.level = 1;
   const std::size_t n = stack.pixels();
@@ -182,7 +182,8 @@ Prepared prepare(const AovStack& stack, const Params& params, Prepared* reuse) {
         std::copy(prep.beauty.begin(), prep.beauty.end(), prep.planes.begin() + c * n);
       else
         uploadPlane(stack, r, prep.planes.data() + c * n, prep.stats);
-      if (r == Role::DiffuseLight && params.indirectScale == 0 && stack.has(Role::DiffuseIndirect))
+      if (r == Role::DiffuseLight && params.indirect == Indirect::Summed &&
+          stack.has(Role::DiffuseIndirect))
         addPlane(stack, Role::DiffuseIndirect, prep.planes.data() + c * n, prep.stats);
     }
   }
@@ -331,8 +332,7 @@ Prepared rowsOf(const Prepared& prep, int y0, int y1) {
       std::copy(src.begin() + c * n + off, src.begin() + c * n + off + m, out.begin() + c * m);
     return out;
   };
-  t.level = prep.level;
-  if (!prep.upsampled.empty()) t.upsampled = rows(prep.upsampled, std::size_t(coarsePlanes(prep)));
+  t.level = prep.level, t.coarse = prep.coarse, t.rowOffset = prep.rowOffset + y0;
   t.beauty = rows(prep.beauty, 1);
   t.planes = rows(prep.planes, prep.plan.entries.size());
   t.geo0 = rows(prep.geo0, 1);
@@ -345,21 +345,24 @@ std::vector<float> toleranceBlock(const Params& p) {
   // at every n from 4 to 64 (docs/quality.md).
   const float s = p.scheduleScale, g = p.scheduleGeometry ? s : 1.0f;
   const float inv = 1.0f / (2.0f * p.pixelSigma * p.pixelSigma);
-  return {p.tauD * s, p.tauN * g,         p.tauX * g,          p.kOut, p.kappa,
-          p.epsRel,   p.epsAbs,           std::exp(-inv),      std::exp(-2.0f * inv)};
+  return {p.tauD * s, p.tauN * g, p.tauX * g,     p.kOut,
+          p.kappa,    p.epsRel,   p.epsAbs,       std::exp(-inv),
+          std::exp(-2.0f * inv),  p.starved};
 }
 
 bool planeActive(const Params& p, const Prepared& prep, std::size_t c) {
   const auto& e = prep.plan.entries[c];
-  if (e.level != prep.level) return false;
+  if (prep.level == 1) return !e.isColour;
+  if (e.level != 0) return false;
   if (e.isColour) return p.colorFilter == ColorFilter::Descriptor && p.similarity == Similarity::Full;
   return true;
 }
 
-int coarsePlanes(const Prepared& prep) {
-  int k = 0;
-  for (const auto& e : prep.plan.entries) k += e.level == 1;
-  return k;
+bool coarseLevel(const Params& p, const Prepared& prep) {
+  if (p.coarseScale < 2 || p.radius == 0) return false;
+  bool light = false, alone = false;
+  for (const auto& e : prep.plan.entries) light |= !e.isColour, alone |= e.level == 1;
+  return light && (alone || p.starved > 0.0f);
 }
 
 Params coarseParams(const Params& p) {

@@ -4,6 +4,7 @@
 #pragma once
 #include <algorithm>
 #include <fhd/denoiser.hpp>
+#include <memory>
 #include <thread>
 #include <vector>
 
@@ -28,18 +29,27 @@ struct Prepared {
   float pixelAngle = 0.0f;
   std::string vertexSource = "none";
   std::map<Role, InputStats> stats;
-  // The level this pass filters (ComponentPlan::Entry::level): planes of the other level
-  // are copied through. On the full-resolution pass, `upsampled` holds the coarse level's
-  // result for each level-1 entry (in entry order), written over those planes after the
-  // residual is taken.
+  // The level this pass filters: 0 the full-resolution pass, 1 the coarse level's.
   int level = 0;
-  std::vector<F4> upsampled;
+  int rowOffset = 0;  // the first row of this band in the whole frame
+  // On the full-resolution pass, the coarse level's result, merged after the filter.
+  std::shared_ptr<const struct Coarse> coarse;
 };
 
-// Whether this pass filters plane c (colour planes only with their own descriptor tests).
+// The coarse level's result (docs/algorithm.md): every light plane filtered on a grid
+// `factor` times coarser, with that grid's guides.
+struct Coarse {
+  int width = 0, height = 0, factor = 0;
+  std::vector<F4> filt;        // the coarse pass's filtered planes, plane-major
+  std::vector<F4> geo0, geo1;  // its guides
+};
+
+// Whether this pass filters plane c: on the full-resolution pass the planes of level 0
+// (colour planes only with their own descriptor tests); on the coarse level's, every light.
 bool planeActive(const Params& params, const Prepared& prep, std::size_t c);
-// The number of entries on the coarse level.
-int coarsePlanes(const Prepared& prep);
+// Whether this stack has a coarse level: a grid of 2 or more, a filter, and a plane that is
+// filtered there alone or may fall back to it.
+bool coarseLevel(const Params& params, const Prepared& prep);
 // The parameters of the coarse level's pass: no outlier rule (the box average has already
 // spread the rare bright samples, and a clamp would drop their energy), no pixel filter.
 Params coarseParams(const Params& params);

@@ -23,6 +23,10 @@ enum class Outliers { None, Reject, Clamp };     // ALGORITHM.md 4, the k_out ru
 // neighbours that pass the geometric test (the renderer's pixel filter, which 1 spp lacks).
 enum class ColorFilter { Descriptor, None, Pixel };
 enum class DescriptorSource { PerComponent, Shared };
+// The diffuse indirect light, when the stack gives it apart from the direct light (Blender's
+// DiffInd): on the coarse level alone, filtered apart at full resolution, or summed with the
+// direct light into one plane.
+enum class Indirect { Coarse, Fine, Summed };
 enum class Vertex { Auto, Position, Depth };  // what the vertex-distance test compares
 // Which kernels run the filter: fast (8-pixel SIMD lanes, for CPUs), tiled (one pixel per
 // work-item, the guides of each 16 x 16 tile in local memory, for GPUs), or naive (the first
@@ -47,6 +51,8 @@ template <>
 const std::vector<std::pair<std::string, DescriptorSource>>& enumNames();
 template <>
 const std::vector<std::pair<std::string, Vertex>>& enumNames();
+template <>
+const std::vector<std::pair<std::string, Indirect>>& enumNames();
 template <>
 const std::vector<std::pair<std::string, KernelSet>>& enumNames();
 
@@ -80,11 +86,14 @@ struct Params {
   DescriptorSource descriptorSource = DescriptorSource::PerComponent;
   Vertex vertex = Vertex::Auto;
   float pixelSigma = 0.6f;  // ColorFilter::Pixel: standard deviation in pixels, 3x3 support
-  // The diffuse indirect light, when the stack gives it apart from the direct light: 0 sums
-  // the two into one plane; 1 filters it as a plane of its own; N >= 2 filters it on a grid
-  // N times coarser (box-averaged, so no energy is lost) and brings it back along the
-  // geometry (docs/algorithm.md, "Coarse level").
-  int indirectScale = 4;
+  // The coarse level (docs/algorithm.md): the light planes box-averaged on a grid
+  // coarseScale times coarser (no energy lost), filtered there by the same pass, and
+  // brought back along the geometry. 1: no coarse level.
+  int coarseScale = 4;
+  Indirect indirect = Indirect::Coarse;
+  // A full-resolution window that accepts fewer than this many samples is blended towards
+  // the coarse level, by accepted / starved (0: never): lone fireflies and starved windows.
+  float starved = 16.0f;
   float fovDegrees = 0.0f;  // horizontal field of view; 0: from the stack, else estimated
   // Progressive schedule: tau_d (and tau_n, tau_x when scheduleGeometry) are scaled by
   // scheduleScale, n^-alpha for frame n.

@@ -240,7 +240,7 @@ std::vector<F4> filter(const detail::Prepared& prep, const Params& P,
         F4 r;
         if (wsum[c] > 0.0f)
           r = F4{base[c].x + acc[c].x / wsum[c], base[c].y + acc[c].y / wsum[c],
-                 base[c].z + acc[c].z / wsum[c], 1.0f};
+                 base[c].z + acc[c].z / wsum[c], wsum[c]};
         out[c * n + p] = r;
       }
     }
@@ -341,8 +341,9 @@ detail::Prepared downsample(const detail::Prepared& prep, int F) {
         c1 = F4{xs.x * inv, xs.y * inv, xs.z * inv, xs.w * inv * float(F)};
       }
       low.geo0[p] = c0, low.geo1[p] = c1;
-      for (std::size_t c = 0; c <= np; ++c) {
-        const F4* src = c < np ? prep.planes.data() + c * n : prep.beauty.data();
+      for (std::size_t c = 0; c < np; ++c) {
+        if (prep.plan.entries[c].isColour) continue;  // left unusable: that pass skips it
+        const F4* src = prep.planes.data() + c * n;
         F4 acc;
         float cnt = 0.0f;
         for (int yy = y0; yy < y1; ++yy)
@@ -352,65 +353,70 @@ detail::Prepared downsample(const detail::Prepared& prep, int F) {
             acc.x += v.x, acc.y += v.y, acc.z += v.z;
             cnt += 1.0f;
           }
-        const F4 r = cnt > 0.0f ? F4{acc.x / cnt, acc.y / cnt, acc.z / cnt, 1.0f} : F4{};
-        (c < np ? low.planes[c * m + p] : low.beauty[p]) = r;
+        low.planes[c * m + p] = cnt > 0.0f ? F4{acc.x / cnt, acc.y / cnt, acc.z / cnt, 1.0f} : F4{};
       }
     }
   return low;
 }
 
-std::vector<F4> upsample(const detail::Prepared& fine, const detail::Prepared& coarse,
-                         const std::vector<F4>& cfilt, const Params& P) {
-  const int W = fine.width, H = fine.height, w = coarse.width, h = coarse.height;
-  const int F = P.indirectScale;
+void merge(const detail::Prepared& fine, const Params& P, std::vector<F4>& filt) {
+  const detail::Coarse& co = *fine.coarse;
+  const int W = fine.width, H = fine.height, w = co.width, h = co.height, F = co.factor;
   const std::size_t n = std::size_t(W) * H, m = std::size_t(w) * h;
   const std::vector<float> tb = detail::toleranceBlock(P);
-  const float tauN = tb[1], tauX = tb[2];
-  std::vector<F4> out(n * std::size_t(detail::coarsePlanes(fine)));
+  const float tauN = tb[1], tauX = tb[2], starved = tb[9];
   for (int y = 0; y < H; ++y)
     for (int x = 0; x < W; ++x) {
       const std::size_t p = std::size_t(y) * W + x;
-      const float fx = (float(x) + 0.5f) / float(F) - 0.5f, fy = (float(y) + 0.5f) / float(F) - 0.5f;
+      const float fx = (float(x) + 0.5f) / float(F) - 0.5f;
+      const float fy = (float(y + fine.rowOffset) + 0.5f) / float(F) - 0.5f;
       const int ix = int(std::floor(fx)), iy = int(std::floor(fy));
-      float wt[16];
-      bool ok[16];
-      std::size_t idx[16];
-      for (int t = 0; t < 16; ++t) {
-        const int qx = ix + t % 4 - 1, qy = iy + t / 4 - 1;
+      float wt[4];
+      bool ok[4];
+      std::size_t idx[4];
+      for (int t = 0; t < 4; ++t) {
+        const int qx = ix + (t & 1), qy = iy + (t >> 1);
         wt[t] = 0.0f, ok[t] = false, idx[t] = 0;
         if (qx < 0 || qx >= w || qy < 0 || qy >= h) continue;
         const float ex = std::fabs(fx - float(qx)), ey = std::fabs(fy - float(qy));
-        if (ex >= 2.0f || ey >= 2.0f) continue;
         const std::size_t q = std::size_t(qy) * w + qx;
         idx[t] = q;
-        wt[t] = (1.0f - 0.5f * ex) * (1.0f - 0.5f * ey);
-        ok[t] = geometryAgrees(fine, fine.geo0[p], fine.geo1[p], coarse.geo0[q], coarse.geo1[q],
+        wt[t] = (1.0f - ex) * (1.0f - ey);
+        ok[t] = geometryAgrees(fine, fine.geo0[p], fine.geo1[p], co.geo0[q], co.geo1[q],
                                float(F) * std::sqrt(ex * ex + ey * ey), tauN, tauX);
       }
-      std::size_t k = 0;
       for (std::size_t c = 0; c < fine.plan.entries.size(); ++c) {
-        if (fine.plan.entries[c].level != 1) continue;
+        const auto& e = fine.plan.entries[c];
+        if (e.isColour) continue;
         F4 ag, aa;
         float wg = 0.0f, wa = 0.0f;
-        for (int t = 0; t < 16; ++t) {
+        for (int t = 0; t < 4; ++t) {
           if (wt[t] == 0.0f) continue;
-          const F4& v = cfilt[c * m + idx[t]];
+          const F4& v = co.filt[c * m + idx[t]];
           if (v.w == 0.0f) continue;
           aa.x += wt[t] * v.x, aa.y += wt[t] * v.y, aa.z += wt[t] * v.z, wa += wt[t];
           if (!ok[t]) continue;
           ag.x += wt[t] * v.x, ag.y += wt[t] * v.y, ag.z += wt[t] * v.z, wg += wt[t];
         }
-        F4 r;
+        F4 up;
         if (wg > 0.0f)
-          r = F4{ag.x / wg, ag.y / wg, ag.z / wg, 0.0f};
+          up = F4{ag.x / wg, ag.y / wg, ag.z / wg, 0.0f};
         else if (wa > 0.0f)
-          r = F4{aa.x / wa, aa.y / wa, aa.z / wa, 0.0f};
-        r.w = wa > 0.0f ? 1.0f : 0.0f;
-        out[k * n + p] = r;
-        ++k;
+          up = F4{aa.x / wa, aa.y / wa, aa.z / wa, 0.0f};
+        up.w = wa > 0.0f ? 1.0f : 0.0f;
+        F4& f = filt[c * n + p];
+        F4 r = f;
+        r.w = f.w > 0.0f ? 1.0f : 0.0f;
+        if (e.level == 1 || (f.w == 0.0f && up.w != 0.0f)) {
+          r = up;
+        } else if (up.w != 0.0f && f.w < starved && (f.x != 0.0f || f.y != 0.0f || f.z != 0.0f)) {
+          const float a = f.w / starved;
+          r = F4{a * f.x + (1.0f - a) * up.x, a * f.y + (1.0f - a) * up.y,
+                 a * f.z + (1.0f - a) * up.z, 1.0f};
+        }
+        f = r;
       }
     }
-  return out;
 }
 
 }  // namespace reference
@@ -421,19 +427,13 @@ struct PassOut {
 };
 
 // One pass of the reference on one level, as the engine runs it: demodulation, the
-// residual, the coarse level's result over its planes, the pixel filter, descriptors,
-// filter, recombination.
+// residual, the pixel filter, descriptors, filter, the coarse level's result merged in,
+// recombination.
 PassOut referencePass(detail::Prepared& prep, const Params& P) {
   if (prep.plan.demodulateBeauty) reference::demodulate(prep);
   PassOut o;
   o.res = reference::residual(prep);
   const std::size_t n = std::size_t(prep.width) * prep.height;
-  if (!prep.upsampled.empty()) {
-    std::size_t k = 0;
-    for (std::size_t c = 0; c < prep.plan.entries.size(); ++c)
-      if (prep.plan.entries[c].level == 1)
-        std::copy_n(prep.upsampled.begin() + (k++) * n, n, prep.planes.begin() + c * n);
-  }
   if (P.colorFilter == ColorFilter::Pixel && P.radius > 0)
     prep.planes = reference::pixelFilter(prep, P);
   std::vector<reference::Interval> intv;
@@ -457,6 +457,7 @@ PassOut referencePass(detail::Prepared& prep, const Params& P) {
   if (P.radius == 0)  // the device copies the planes; keep the same validity semantics
     for (auto& v : o.filt)
       if (v.w == 0.0f) v = detail::F4{};
+  if (prep.coarse) reference::merge(prep, P, o.filt);
   o.out = reference::combine(prep, o.filt, o.res);
   return o;
 }
@@ -465,11 +466,13 @@ PassOut referencePass(detail::Prepared& prep, const Params& P) {
 Result referenceDenoise(const AovStack& stack, const Params& P) {
   validateParams(P);
   detail::Prepared prep = detail::prepare(stack, P);
-  if (detail::coarsePlanes(prep) > 0) {
-    detail::Prepared low = reference::downsample(prep, P.indirectScale);
-    const Params lowP = detail::coarseParams(P);
-    const PassOut lo = referencePass(low, lowP);
-    prep.upsampled = reference::upsample(prep, low, lo.filt, P);
+  if (detail::coarseLevel(P, prep)) {
+    detail::Prepared low = reference::downsample(prep, P.coarseScale);
+    const PassOut lo = referencePass(low, detail::coarseParams(P));
+    auto co = std::make_shared<detail::Coarse>();
+    co->width = low.width, co->height = low.height, co->factor = P.coarseScale;
+    co->filt = lo.filt, co->geo0 = low.geo0, co->geo1 = low.geo1;
+    prep.coarse = co;
   }
   const PassOut o = referencePass(prep, P);
   Result r;

@@ -38,11 +38,10 @@ std::vector<detail::F4> filter(const detail::Prepared& prep, const Params& param
 
 // stages.cl pixel_filter: prep.planes with every colour plane through the 3x3 pixel filter.
 std::vector<detail::F4> pixelFilter(const detail::Prepared& prep, const Params& params);
-// stages.cl coarse_down: the coarse grid of `factor` x `factor` blocks, at level 1.
+// stages.cl coarse_down: the coarse grid of `factor` x `factor` blocks, at level 1: the
+// light planes and the guides (the colour planes and the beauty unusable).
 detail::Prepared downsample(const detail::Prepared& prep, int factor);
-// stages.cl coarse_up: the level-1 planes of the coarse pass's result `cfilt`, at full
-// resolution, in plane order (Prepared::upsampled).
-std::vector<detail::F4> upsample(const detail::Prepared& fine, const detail::Prepared& coarse,
-                                 const std::vector<detail::F4>& cfilt, const Params& params);
+// stages.cl coarse_merge: the coarse level's result (prep.coarse) into the filtered planes.
+void merge(const detail::Prepared& prep, const Params& params, std::vector<detail::F4>& filt);
 
 }  // namespace fhd::reference
