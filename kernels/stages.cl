@@ -10,11 +10,14 @@ inline int geometry_agrees(float4 g0p, float4 g1p, float4 g0q, float4 g1q, float
                            float tau_x) {
   if (g0q.w != g0p.w) return 0;
   if (g0p.w == 0.0f) return 1;
+  // Squared, as the fast kernels test: sqrt(max(0, 1 - n.n')) <= tau_n, |x' - x| <= bound.
 #if HAS_NORMAL
-  if (sqrt(fmax(0.0f, 1.0f - dot(g0p.xyz, g0q.xyz))) > tau_n) return 0;
+  if (1.0f - (g0p.x * g0q.x + g0p.y * g0q.y + g0p.z * g0q.z) > tau_n * tau_n) return 0;
 #endif
 #if HAS_VERTEX
-  if (length(g1q.xyz - g1p.xyz) > tau_x * g1p.w * (1.0f + dist)) return 0;
+  const float ex = g1q.x - g1p.x, ey = g1q.y - g1p.y, ez = g1q.z - g1p.z;
+  const float bound = tau_x * g1p.w * (1.0f + dist);
+  if (ex * ex + ey * ey + ez * ez > bound * bound) return 0;
 #endif
   return 1;
 }
@@ -65,7 +68,9 @@ __kernel void pixel_filter(__global const float4* planes, __global const float4*
 // The coarse grid: one work-item per coarse pixel, the mean of the F x F block of full-
 // resolution pixels below it (clipped at the border). `planes` holds the light planes alone,
 // in plane order; each becomes the mean of its usable samples (no energy is lost); the
-// colour planes of `cplanes` are left unusable (that pass does not read them). Guides: a hit
+// colour planes of `cplanes` are left unusable (that pass does not read them), except the
+// albedo of a beauty-and-albedo stack, which the coarse pass demodulates by (plane 0 holds
+// the beauty until then): with DEMODULATE `planes` holds both. Guides: a hit
 // when at least half the block is, with the normalised sum of the hits' normals, the mean of
 // their vertices, and F times their mean footprint (a coarse pixel is F pixels wide).
 __kernel void coarse_down(__global const float4* planes, __global const float4* geo0,
@@ -100,7 +105,7 @@ __kernel void coarse_down(__global const float4* planes, __global const float4* 
   cgeo1[p] = c1;
   int k = 0;
   for (int c = 0; c < NPLANES; ++c) {
-    if (plane_is_colour[c]) {
+    if (plane_is_colour[c] && !DEMODULATE) {
       cplanes[c * cpix + p] = (float4)(0.0f);
       continue;
     }
@@ -143,6 +148,15 @@ __kernel void coarse_merge(__global float4* filt, __global const float4* cfilt,
   const float fx = ((float)x + 0.5f) / (float)F - 0.5f;
   const float fy = ((float)(y + row0) + 0.5f) / (float)F - 0.5f;
   const int ix = (int)floor(fx), iy = (int)floor(fy);
+  // Most windows are well supported: the coarse value is read only where a plane needs it.
+  int need = 0;
+  for (int c = 0; c < NPLANES; ++c) {
+    if (plane_is_colour[c]) continue;
+    const float4 f = filt[c * npix + p];
+    need |= plane_level[c] == 1 || f.w == 0.0f ||
+            (f.w < starved && (f.x != 0.0f || f.y != 0.0f || f.z != 0.0f));
+  }
+  if (!need) return;
   const float4 g0p = geo0[p], g1p = geo1[p];
   float wt[4];
   int ok[4], idx[4];
@@ -159,6 +173,9 @@ __kernel void coarse_merge(__global float4* filt, __global const float4* cfilt,
   }
   for (int c = 0; c < NPLANES; ++c) {
     if (plane_is_colour[c]) continue;
+    const float4 f = filt[c * npix + p];
+    const int blend = f.w < starved && (f.x != 0.0f || f.y != 0.0f || f.z != 0.0f);
+    if (plane_level[c] != 1 && f.w != 0.0f && !blend) continue;  // kept as it is
     float4 ag = (float4)(0.0f), aa = (float4)(0.0f);
     float wg = 0.0f, wa = 0.0f;
     for (int t = 0; t < 4; ++t) {
@@ -171,18 +188,14 @@ __kernel void coarse_merge(__global float4* filt, __global const float4* cfilt,
       ag += wt[t] * v;
       wg += wt[t];
     }
-    float4 up = wg > 0.0f ? ag / wg : (wa > 0.0f ? aa / wa : (float4)(0.0f));
-    up.w = wa > 0.0f ? 1.0f : 0.0f;
-    float4 f = filt[c * npix + p];
-    float4 r = f;
-    r.w = f.w > 0.0f ? 1.0f : 0.0f;
-    if (plane_level[c] == 1 || (f.w == 0.0f && up.w != 0.0f)) {
-      r = up;
-    } else if (up.w != 0.0f && f.w < starved && (f.x != 0.0f || f.y != 0.0f || f.z != 0.0f)) {
+    if (wa == 0.0f) continue;  // no coarse value here: the filtered one stays
+    const float4 up = wg > 0.0f ? ag / wg : aa / wa;
+    float4 r = up;
+    if (plane_level[c] != 1 && f.w != 0.0f) {
       const float a = f.w / starved;
-      r = (float4)(a * f.x + (1.0f - a) * up.x, a * f.y + (1.0f - a) * up.y,
-                   a * f.z + (1.0f - a) * up.z, 1.0f);
+      r = a * f + (1.0f - a) * up;
     }
+    r.w = 1.0f;
     filt[c * npix + p] = r;
   }
 }

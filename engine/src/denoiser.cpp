@@ -476,8 +476,8 @@ void Denoiser::Impl::coarseLevel(detail::Prepared& prep, KernelSet set, Events& 
   const int w = (W + F - 1) / F, h = (H + F - 1) / F;
   const std::size_t n = std::size_t(W) * H, m = std::size_t(w) * h, f4 = sizeof(F4);
   const std::size_t np = prep.plan.entries.size();
-  std::size_t nl = 0;
-  for (const auto& e : prep.plan.entries) nl += !e.isColour;
+  std::size_t nl = 0;  // the planes coarse_down reads
+  for (const auto& e : prep.plan.entries) nl += !e.isColour || prep.plan.demodulateBeauty;
   auto& q = rt.queue();
   const cl::Program ps = rt.program("stages.cl", detail::kernelDefines(P, prep));
   CoarseBuffers& B = coarse;
@@ -491,10 +491,10 @@ void Denoiser::Impl::coarseLevel(detail::Prepared& prep, KernelSet set, Events& 
   }
   Events ev;
   auto e = [&] { return stageEvent(ev, "coarse level"); };
-  // Only the light planes (each contiguous in the plane-major layout) and the guides go up.
+  // Only the planes it reads (each contiguous in the plane-major layout) and the guides go up.
   std::size_t k = 0;
   for (std::size_t c = 0; c < np; ++c)
-    if (!prep.plan.entries[c].isColour)
+    if (!prep.plan.entries[c].isColour || prep.plan.demodulateBeauty)
       q.enqueueWriteBuffer(B.planes, CL_FALSE, (k++) * n * f4, n * f4,
                            prep.planes.data() + c * n, nullptr, e());
   q.enqueueWriteBuffer(B.geo0, CL_FALSE, 0, n * f4, prep.geo0.data(), nullptr, e());

@@ -393,6 +393,7 @@ std::string kernelDefines(const Params& p, const Prepared& prep) {
     << " -DWEIGHTS_SMOOTH=" << (p.weights == Weights::Smooth ? 1 : 0)
     << " -DOUTLIERS=" << int(p.outliers)
     << " -DSHARED_DESC=" << (p.descriptorSource == DescriptorSource::Shared ? 1 : 0)
+    << " -DDEMODULATE=" << (prep.plan.demodulateBeauty ? 1 : 0)
     << " -DHAS_NORMAL=" << (prep.hasNormal ? 1 : 0) << " -DHAS_VERTEX=" << (prep.hasVertex ? 1 : 0);
   // Per-plane tables as initialiser lists, e.g. -DPLANE_IS_COLOUR={0,1}.
   d << " -DPLANE_IS_COLOUR={";

@@ -253,13 +253,12 @@ bool geometryAgrees(const detail::Prepared& prep, const F4& g0p, const F4& g1p, 
                     const F4& g1q, float dist, float tauN, float tauX) {
   if (g0q.w != g0p.w) return false;
   if (g0p.w == 0.0f) return true;
-  if (prep.hasNormal) {
-    const float dot = g0p.x * g0q.x + g0p.y * g0q.y + g0p.z * g0q.z;
-    if (std::sqrt(std::max(0.0f, 1.0f - dot)) > tauN) return false;
-  }
+  if (prep.hasNormal && 1.0f - (g0p.x * g0q.x + g0p.y * g0q.y + g0p.z * g0q.z) > tauN * tauN)
+    return false;
   if (prep.hasVertex) {
     const float ex = g1q.x - g1p.x, ey = g1q.y - g1p.y, ez = g1q.z - g1p.z;
-    if (std::sqrt(ex * ex + ey * ey + ez * ez) > tauX * g1p.w * (1.0f + dist)) return false;
+    const float bound = tauX * g1p.w * (1.0f + dist);
+    if (ex * ex + ey * ey + ez * ez > bound * bound) return false;
   }
   return true;
 }
@@ -342,7 +341,9 @@ detail::Prepared downsample(const detail::Prepared& prep, int F) {
       }
       low.geo0[p] = c0, low.geo1[p] = c1;
       for (std::size_t c = 0; c < np; ++c) {
-        if (prep.plan.entries[c].isColour) continue;  // left unusable: that pass skips it
+        // Colour planes are left unusable (that pass skips them), but for the albedo that
+        // the coarse pass demodulates the beauty by.
+        if (prep.plan.entries[c].isColour && !prep.plan.demodulateBeauty) continue;
         const F4* src = prep.planes.data() + c * n;
         F4 acc;
         float cnt = 0.0f;
@@ -388,6 +389,9 @@ void merge(const detail::Prepared& fine, const Params& P, std::vector<F4>& filt)
       for (std::size_t c = 0; c < fine.plan.entries.size(); ++c) {
         const auto& e = fine.plan.entries[c];
         if (e.isColour) continue;
+        F4& f = filt[c * n + p];
+        const bool blend = f.w < starved && (f.x != 0.0f || f.y != 0.0f || f.z != 0.0f);
+        if (e.level != 1 && f.w != 0.0f && !blend) continue;  // kept as it is
         F4 ag, aa;
         float wg = 0.0f, wa = 0.0f;
         for (int t = 0; t < 4; ++t) {
@@ -398,22 +402,15 @@ void merge(const detail::Prepared& fine, const Params& P, std::vector<F4>& filt)
           if (!ok[t]) continue;
           ag.x += wt[t] * v.x, ag.y += wt[t] * v.y, ag.z += wt[t] * v.z, wg += wt[t];
         }
-        F4 up;
-        if (wg > 0.0f)
-          up = F4{ag.x / wg, ag.y / wg, ag.z / wg, 0.0f};
-        else if (wa > 0.0f)
-          up = F4{aa.x / wa, aa.y / wa, aa.z / wa, 0.0f};
-        up.w = wa > 0.0f ? 1.0f : 0.0f;
-        F4& f = filt[c * n + p];
-        F4 r = f;
-        r.w = f.w > 0.0f ? 1.0f : 0.0f;
-        if (e.level == 1 || (f.w == 0.0f && up.w != 0.0f)) {
-          r = up;
-        } else if (up.w != 0.0f && f.w < starved && (f.x != 0.0f || f.y != 0.0f || f.z != 0.0f)) {
+        if (wa == 0.0f) continue;  // no coarse value here: the filtered one stays
+        F4 r = wg > 0.0f ? F4{ag.x / wg, ag.y / wg, ag.z / wg, 0.0f}
+                         : F4{aa.x / wa, aa.y / wa, aa.z / wa, 0.0f};
+        if (e.level != 1 && f.w != 0.0f) {
           const float a = f.w / starved;
-          r = F4{a * f.x + (1.0f - a) * up.x, a * f.y + (1.0f - a) * up.y,
-                 a * f.z + (1.0f - a) * up.z, 1.0f};
+          r = F4{a * f.x + (1.0f - a) * r.x, a * f.y + (1.0f - a) * r.y, a * f.z + (1.0f - a) * r.z,
+                 0.0f};
         }
+        r.w = 1.0f;
         f = r;
       }
     }
