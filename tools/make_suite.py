@@ -1,8 +1,9 @@
 #!/usr/bin/python3
 # SPDX-License-Identifier: Apache-2.0
-# Copies the scene suite into data/suite, lean: the one-sample frame keeps its channels and
-# pixel types; the reference keeps only its beauty (ViewLayer.Combined.R,G,B,A), half float.
-#   tools/make_suite.py SUITE_DIR data/suite
+# Copies the scene suite into data/suite, lean: the one-sample frame (and a 16-sample frame
+# where there is one) keeps its channels and pixel types; the reference keeps only its beauty
+# (ViewLayer.Combined.R,G,B,A), half float.
+#   tools/make_suite.py SUITE_DIR data/suite [SCENE ...]
 import os, shutil, sys
 import numpy as np
 import OpenImageIO as oiio
@@ -25,11 +26,11 @@ def lean_ref(src, dst):
     out.close()
 
 suite, dest = sys.argv[1], sys.argv[2]
-for scene in sorted(os.listdir(suite)):
+for scene in sys.argv[3:] or sorted(os.listdir(suite)):
     os.makedirs(os.path.join(dest, scene), exist_ok=True)
     for f in sorted(os.listdir(os.path.join(suite, scene))):
         s, d = os.path.join(suite, scene, f), os.path.join(dest, scene, f)
-        if f == "1spp_s0.exr":
+        if f in ("1spp_s0.exr", "16spp_s0.exr"):
             shutil.copyfile(s, d)
         elif f.startswith("ref"):
             lean_ref(s, d)
