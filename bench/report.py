@@ -4,15 +4,26 @@
 # (table of SSIM, PSNR, relMSE and time), image crops side by side, and the progressive curve
 # (relMSE against accumulated spp, log-log). Run through bench/run_all.sh, which installs,
 # builds and renders what this needs.
-import argparse, datetime, json, os, platform, re, shlex, subprocess, sys, tempfile
+import argparse, datetime, json, os, platform, re, shlex, statistics, subprocess, sys, tempfile
 import numpy as np
 import OpenImageIO as oiio
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from quality import SCENES, find_ref, metrics, read_rgb, srgb
 
+PREVIOUS = "--indirect summed --coarse-scale 1 --color-filter none"  # 0.1's defaults
 VARIANTS = [  # (column, fhdenoise options, what it changes)
     ("fhdenoise", "", "defaults"),
     ("geometry-only", "--similarity geometry", "the classical edge-avoiding baseline"),
+    ("previous", PREVIOUS, "0.1's defaults: no coarse level, the indirect light summed with "
+     "the direct, colour planes unfiltered"),
+    ("no coarse level", "--coarse-scale 1", "the indirect light apart at full resolution, no "
+     "fallback for starved windows"),
+    ("indirect fine", "--indirect fine", "the indirect light at full resolution, starved "
+     "windows still fall back to the coarse level"),
+    ("indirect summed", "--indirect summed", "the indirect light summed with the direct, "
+     "the coarse level as the starved windows' fallback alone"),
+    ("starved 0", "--starved 0", "the coarse level for the indirect light alone"),
+    ("colour unfiltered", "--color-filter none", "no pixel filter on the colour planes"),
     ("guides denoising", "--guides denoising", "Blender's first-non-specular-hit guides"),
     ("colour descriptor", "--color-filter descriptor", "colour planes filtered with their own tests"),
     ("reject k3", "--outliers reject --k-out 3", "outliers rejected at k_out 3"),
@@ -25,7 +36,15 @@ VARIANTS = [  # (column, fhdenoise options, what it changes)
 ]
 CROPS = {"room": (300, 150, 200, 150), "room-dof": (300, 150, 200, 150),
          "room-motion": (300, 150, 200, 150), "cornell-box": (156, 200, 200, 150),
-         "veach-mis": (220, 60, 200, 150)}
+         "veach-mis": (220, 60, 200, 150), "dining-room": (40, 60, 200, 150),
+         "bathroom": (380, 20, 200, 150), "living-room-2": (220, 120, 200, 150)}
+SYSTEMS_16 = [("fhdenoise", ""), ("previous", PREVIOUS), ("geometry-only", "--similarity geometry")]
+
+def luminance_ratio(x, r):
+    """Mean Rec.709 luminance of x over that of the reference r."""
+    w = np.array([0.2126, 0.7152, 0.0722])
+    x = np.nan_to_num(x, nan=0.0, posinf=0.0, neginf=0.0)
+    return float((x @ w).mean() / (r @ w).mean())
 
 def run(cmd, **kw):
     return subprocess.run(cmd, check=True, capture_output=True, text=True, **kw).stdout
@@ -58,6 +77,8 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--suite", required=True)
     ap.add_argument("--frames", help="cache of bench/render_frames.sh (SCENE/1spp_s<k>.exr)")
+    ap.add_argument("--frames16", help="cache of bench/render_16spp.sh (SCENE/16spp_s0.exr) for "
+                    "the scenes whose suite folder has no 16-sample frame")
     ap.add_argument("--bin", default="build/fhdenoise")
     ap.add_argument("--oidn-python", default="", help="python of a venv with pyoidn")
     ap.add_argument("--oidn-status", default="", help="why OIDN is missing, when it is")
@@ -90,6 +111,9 @@ def main():
             ms = oidn(a.oidn_python, [noisy], out)
             res["OIDN"] = dict(metrics(read_rgb(out, ""), ref), ms=ms)
             outs["OIDN"] = out
+        for name in outs:
+            res[name]["luminance_ratio"] = luminance_ratio(read_rgb(outs[name], ""), ref)
+        res["noisy"]["luminance_ratio"] = luminance_ratio(read_rgb(noisy, "ViewLayer.Combined"), ref)
         table[scene] = res
         x, y, w, h = CROPS[scene]
         tiles = [read_rgb(noisy, "ViewLayer.Combined"), read_rgb(outs["fhdenoise"], "")]
@@ -97,6 +121,29 @@ def main():
             tiles.append(read_rgb(outs["OIDN"], ""))
         tiles.append(ref)
         write_png(os.path.join(img_dir, f"crops_{scene}.png"), [srgb(t[y:y + h, x:x + w]) for t in tiles])
+
+    # 16 samples per pixel: the interiors' 16-sample frames, and for the other scenes the ones
+    # bench/render_16spp.sh rendered (the same seed and settings).
+    table16 = {}
+    for scene in SCENES:
+        d = os.path.join(a.suite, scene)
+        f16 = os.path.join(d, "16spp_s0.exr")
+        if not os.path.exists(f16) and a.frames16:
+            f16 = os.path.join(a.frames16, scene, "16spp_s0.exr")
+        if not os.path.exists(f16):
+            continue
+        ref = read_rgb(find_ref(d)[0], "ViewLayer.Combined")
+        res = {"noisy": metrics(read_rgb(f16, "ViewLayer.Combined"), ref)}
+        for name, args in SYSTEMS_16:
+            out = os.path.join(tmp, f"{scene}-16-{name}.exr")
+            fhd(a.bin, [f16], out, args)
+            res[name] = metrics(read_rgb(out, ""), ref)
+        if a.oidn_python:
+            out = os.path.join(tmp, f"{scene}-16-oidn.exr")
+            oidn(a.oidn_python, [f16], out)
+            res["OIDN"] = metrics(read_rgb(out, ""), ref)
+        table16[scene] = res
+        print(f"{scene} 16 spp: {res['fhdenoise']['ssim']:.4f}", file=sys.stderr, flush=True)
 
     curves = {}
     for scene in [s for s in a.curve_scenes.split(",") if s] if a.frames else []:
@@ -147,6 +194,14 @@ def main():
         out = run([a.bin, "bench", *args, "--json", "-"])
         return json.loads(out.strip().splitlines()[-1])
     speed["720p"] = bench(["--runs", str(a.bench_runs), "--compare-kernels"])
+    speed["720p_previous"] = bench(["--runs", str(a.bench_runs), "--baseline", "previous"])
+    if a.oidn_python:  # OIDN on the same stack, in the same session
+        stack = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "data", "bench",
+                             "room_1280x720.exr")
+        times = [oidn(a.oidn_python, [stack], os.path.join(tmp, "oidn-720p.exr"))
+                 for _ in range(a.bench_runs)]
+        speed["720p_oidn_ms"] = {"min": min(times), "median": statistics.median(times),
+                                 "max": max(times)}
     speed["720p_shared"] = bench(["--runs", str(a.bench_runs), "--compare-kernels",
                                   "--descriptor-source", "shared"])
     print("bench 1280x720 done", file=sys.stderr, flush=True)
@@ -156,7 +211,8 @@ def main():
 
     cpu, ncpu, devices, version = machine(a.bin)
     with open(os.path.join(a.docs, "benchmarks-data.json"), "w") as f:
-        json.dump({"quality": table, "curves": curves, "speed": speed}, f, indent=1)
+        json.dump({"quality": table, "quality_16spp": table16, "curves": curves, "speed": speed},
+                  f, indent=1)
     L = []
     L += ["# Benchmarks", "",
           f"Written by `bench/run_all.sh` on {datetime.date.today()}; do not edit by hand.", "",
@@ -182,6 +238,22 @@ def main():
     for scene, res in table.items():
         L.append(f"| {scene} | " + " | ".join(f"{res[s]['psnr']:.2f}" for s in systems) + " |")
     L.append("| **mean** | " + " | ".join(f"**{means[s][2]:.2f}**" for s in systems) + " |")
+    L += ["", "Energy: the output's mean luminance over the reference's (1 is exact; the outlier "
+          "clamp of the previous defaults darkens the interiors):", "",
+          "| scene | " + " | ".join(systems) + " |", "|---" * (len(systems) + 1) + "|"]
+    for scene, res in table.items():
+        L.append(f"| {scene} | " + " | ".join(f"{res[s]['luminance_ratio']:.3f}" for s in systems) + " |")
+    if table16:
+        sys16 = ["noisy"] + [n for n, _ in SYSTEMS_16] + (["OIDN"] if a.oidn_python else [])
+        L += ["", "## 16 samples per pixel", "",
+              "One 16-sample frame per scene (seed 116: the interiors' shipped frames, the others "
+              "rendered by `bench/render_16spp.sh` with the suite's settings), SSIM (relMSE):", "",
+              "| scene | " + " | ".join(sys16) + " |", "|---" * (len(sys16) + 1) + "|"]
+        for scene, res in table16.items():
+            L.append(f"| {scene} | " + " | ".join(f"{res[s]['ssim']:.3f}<br>{res[s]['relmse']:.3g}" for s in sys16) + " |")
+        m16 = {s: (np.mean([r[s]["ssim"] for r in table16.values()]),
+                   np.mean([r[s]["relmse"] for r in table16.values()])) for s in sys16}
+        L.append("| **mean** | " + " | ".join(f"**{m16[s][0]:.3f}**<br>{m16[s][1]:.3g}" for s in sys16) + " |")
     timed = [s for s in systems if s != "noisy"]
     L += ["", "Time per frame in ms, one run each (fhdenoise: the engine pass it reports, upload "
           "to download, kernel build excluded; OIDN: the `pyoidn.denoise` call, CPU). Speed "
@@ -228,6 +300,20 @@ def main():
           "the `naive kernels` column above differs from `fhdenoise` by at most "
           f"{max(abs(t['fhdenoise']['ssim'] - t['naive kernels']['ssim']) for t in table.values()):.2g}"
           " SSIM on any scene."]
+    bp = speed["720p_previous"]
+    L += [f"- Against the previous defaults (`fhdenoise bench --runs {bp['runs']} --baseline "
+          f"previous`, interleaved runs in one process): engine pass "
+          f"{bp['engine_ms']['median']:.0f} ms against {bp['baseline']['engine_ms']['median']:.0f}"
+          f" ms, **{bp['ratio_to_baseline']:.2f}x** the time (coarse level "
+          f"{bp['stages_ms'].get('coarse level', {}).get('median', 0):.0f} ms, pixel filter "
+          f"{bp['stages_ms'].get('pixel filter', {}).get('median', 0):.0f} ms, merge "
+          f"{bp['stages_ms'].get('merge', {}).get('median', 0):.0f} ms)."]
+    if "720p_oidn_ms" in speed:
+        o = speed["720p_oidn_ms"]
+        L += [f"- Intel Open Image Denoise on the same stack in the same session (`pyoidn.denoise`, "
+              f"CPU, {a.bench_runs} runs): median {o['median']:.0f} ms ({o['min']:.0f} to "
+              f"{o['max']:.0f}); fhdenoise's default pass takes "
+              f"**{bp['engine_ms']['median'] / o['median']:.2f}x** OIDN's time."]
     sh = speed["720p_shared"]
     dss = [t["shared"]["ssim"] - t["fhdenoise"]["ssim"] for t in table.values()]
     L += [f"- The one approximation with an option, `--descriptor-source shared` (one descriptor "
@@ -248,11 +334,13 @@ def main():
     L += ["- No GPU was at hand for these figures; docs/speed.md says what runs on one.", ""]
     if a.oidn_python:
         L += ["## Where fhdenoise loses", ""]
-        for scene, res in table.items():
-            d = res["OIDN"]["ssim"] - res["fhdenoise"]["ssim"]
-            L.append(f"- {scene}: OIDN {res['OIDN']['ssim']:.3f} against fhdenoise "
-                     f"{res['fhdenoise']['ssim']:.3f} SSIM ({'+' if d >= 0 else ''}{d:.3f} for OIDN); "
-                     f"relMSE {res['OIDN']['relmse']:.3g} against {res['fhdenoise']['relmse']:.3g}.")
+        for label, tab in [("1 spp", table), ("16 spp", table16)]:
+            for scene, res in tab.items():
+                d = res["OIDN"]["ssim"] - res["fhdenoise"]["ssim"]
+                L.append(f"- {scene}, {label}: OIDN {res['OIDN']['ssim']:.3f} against fhdenoise "
+                         f"{res['fhdenoise']['ssim']:.3f} SSIM ({'+' if d >= 0 else ''}{d:.3f} for "
+                         f"OIDN); relMSE {res['OIDN']['relmse']:.3g} against "
+                         f"{res['fhdenoise']['relmse']:.3g}.")
         L.append("")
     with open(os.path.join(a.docs, "benchmarks.md"), "w") as f:
         f.write("\n".join(L) + "\n")
