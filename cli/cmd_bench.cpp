@@ -24,6 +24,7 @@ namespace {
 AovStack resample(const AovStack& s, int w, int h) {
   AovStack o;
   o.width = w, o.height = h, o.fovDegrees = s.fovDegrees;  // the same view, resampled
+  o.samples = s.samples;
   for (const auto& [role, p] : s.planes) {
     Plane& q = o.set(role, p.channels);
     for (int y = 0; y < h; ++y)

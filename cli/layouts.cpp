@@ -334,12 +334,48 @@ float headerFovDegrees(const OIIO::ImageSpec& spec, std::string* source) {
   return float(fov);
 }
 
+int headerSamples(const OIIO::ImageSpec& spec, const std::string& viewLayer, std::string* source) {
+  auto parse = [](const OIIO::ParamValue& p) -> int {
+    if (p.type() == OIIO::TypeInt) return p.get_int();
+    if (p.type() == OIIO::TypeString) {
+      const std::string v = p.get_string();
+      char* end = nullptr;
+      const long n = std::strtol(v.c_str(), &end, 10);
+      return end && *end == '\0' && n > 0 && n < (1L << 30) ? int(n) : 0;
+    }
+    return 0;
+  };
+  int any = 0;
+  std::string anyName;
+  for (const auto& p : spec.extra_attribs) {
+    const std::string n = p.name().string();
+    const bool cycles = n.rfind("cycles.", 0) == 0 && n.size() > 15 &&
+                        n.compare(n.size() - 8, 8, ".samples") == 0;
+    if (!cycles && n != "spp" && n != "samples") continue;
+    const int v = parse(p);
+    if (v <= 0) continue;
+    if (cycles && !viewLayer.empty() && n == "cycles." + viewLayer + ".samples") {
+      if (source) *source = n;
+      return v;
+    }
+    if (!any) any = v, anyName = n;
+  }
+  if (source && any) *source = anyName;
+  return any;
+}
+
 AovStack buildStack(const ExrFile& file, const Binding& b) {
   const OIIO::ImageSpec& bs = file.parts[b.beautyPart].spec;
   AovStack s;
   s.width = bs.width;
   s.height = bs.height;
   s.fovDegrees = headerFovDegrees(bs);
+  {
+    // The beauty's view layer: "ViewLayer" of "ViewLayer.Combined".
+    const std::string& bn = file.layers[b.roles.at(Role::Beauty).layers[0]].name;
+    const auto dot = bn.find('.');
+    s.samples = headerSamples(bs, dot == std::string::npos ? "" : bn.substr(0, dot));
+  }
   s.fovWidth = bs.full_width;
   for (const auto& [role, src] : b.roles) {
     for (int li : src.layers) {

@@ -52,4 +52,10 @@ AovStack buildStack(const ExrFile& file, const Binding& binding);
 // pbrt-v4 writes them) over its shorter axis. `source` receives the attribute's name.
 float headerFovDegrees(const OIIO::ImageSpec& spec, std::string* source = nullptr);
 
+// Samples per pixel that a header records, or 0 when it records none: Blender's
+// cycles.<view layer>.samples (the view layer of `viewLayer` when given, else any), or an
+// integer attribute spp or samples. `source` receives the attribute's name.
+int headerSamples(const OIIO::ImageSpec& spec, const std::string& viewLayer = "",
+                  std::string* source = nullptr);
+
 }  // namespace fhd::io

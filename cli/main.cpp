@@ -73,12 +73,16 @@ void addFilterOptions(CLI::App& app, Options& o) {
   app.add_option("--pixel-sigma", p.pixelSigma,
                  "with --color-filter pixel: the Gaussian's standard deviation in pixels")
       ->group(g);
+  app.add_option("--spp", p.samples,
+                 "samples per pixel of the input; 0 = from the header (Blender's "
+                 "cycles.<layer>.samples, spp), else 1")
+      ->group(g);
   app.add_option("--coarse-scale", p.coarseScale,
                  "the coarse level's grid, N times coarser (1..16; 1 = no coarse level)")
       ->group(g);
   addEnum(app, "--indirect", p.indirect,
-          "diffuse indirect light: coarse (on the coarse level), fine (apart, full resolution) "
-          "or summed (with the direct light)",
+          "diffuse indirect light: auto (coarse up to 4 spp, else fine), coarse (on the "
+          "coarse level), fine (apart, full resolution) or summed (with the direct light)",
           g);
   app.add_option("--starved", p.starved,
                  "windows accepting fewer samples than this blend towards the coarse level (0 = "

@@ -266,3 +266,23 @@ TEST_CASE("A header's field of view sets the pixel footprint over its display wi
   const float given = float(2.0 * std::tan(30.0 * 3.14159265358979 / 180.0) / 30.0);
   CHECK(referenceDenoise(s, p).pixelAngle == Approx(given).epsilon(1e-5));
 }
+
+TEST_CASE("Samples per pixel from the header: Blender's cycles.<layer>.samples, spp",
+          "[layouts]") {
+  OIIO::ImageSpec spec(8, 6, 3, OIIO::TypeDesc::HALF);
+  CHECK(io::headerSamples(spec) == 0);
+  spec.attribute("cycles.BG.samples", "64");
+  spec.attribute("cycles.ViewLayer.samples", "16");
+  std::string source;
+  CHECK(io::headerSamples(spec, "ViewLayer", &source) == 16);
+  CHECK(source == "cycles.ViewLayer.samples");
+  CHECK(io::headerSamples(spec, "BG") == 64);
+  OIIO::ImageSpec bad(8, 6, 3, OIIO::TypeDesc::HALF);
+  bad.attribute("cycles.ViewLayer.samples", "16x");  // not a number: not taken
+  CHECK(io::headerSamples(bad) == 0);
+  bad.attribute("spp", 4);
+  CHECK(io::headerSamples(bad) == 4);
+  // A bundled Blender frame records its sample count, and the stack carries it.
+  const io::ExrFile f = io::readExr(dataDir() + "/crops/room_1spp_s0.exr");
+  CHECK(io::buildStack(f, io::bindRoles(f, "auto", {}, io::Guides::Primary)).samples == 1);
+}

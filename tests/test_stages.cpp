@@ -216,3 +216,28 @@ TEST_CASE("The coarse level keeps the indirect light's energy, where the clamp d
   CHECK(coarse == Approx(1.0).epsilon(0.02));
   CHECK(clamped < 0.5);
 }
+
+TEST_CASE("The sample count narrows the pixel filter and moves the indirect light to full "
+          "resolution",
+          "[reference][stages]") {
+  AovStack s = lightStack(
+      24, 12, flat, flat, [](int x, int y) { return x == 10 && y == 6 ? 1.0f : 0.0f; },
+      [](int, int) { return 2.0f; });
+  for (int spp : {1, 4, 16}) {
+    Params p;
+    p.samples = spp;
+    const detail::Prepared prep = detail::prepare(s, p);
+    // Indirect::Auto: the coarse level up to kAutoCoarseSamples, full resolution above.
+    CHECK(prep.plan.entries[planeOf(prep, Role::DiffuseIndirect)].level ==
+          (spp <= kAutoCoarseSamples ? 1 : 0));
+    // The pixel filter's weight at distance 1 is exp(-spp / (2 sigma^2)).
+    const std::vector<F4> out = reference::pixelFilter(prep, p);
+    const std::size_t c = planeOf(prep, Role::DiffuseColor), n = 24 * 12;
+    const double e1 = std::exp(-spp / (2 * 0.36)), e2 = std::exp(-2.0 * spp / (2 * 0.36));
+    INFO(spp << " samples per pixel");
+    CHECK(out[c * n + 6 * 24 + 11].x == Approx(e1 / (1 + 4 * e1 + 4 * e2)).epsilon(1e-4));
+  }
+  // The stack's own count stands when the parameters give none.
+  s.samples = 16;
+  CHECK(detail::prepare(s, Params{}).samples == 16);
+}

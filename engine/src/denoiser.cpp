@@ -61,7 +61,10 @@ const std::vector<std::pair<std::string, Vertex>>& enumNames() {
 template <>
 const std::vector<std::pair<std::string, Indirect>>& enumNames() {
   static const std::vector<std::pair<std::string, Indirect>> t = {
-      {"coarse", Indirect::Coarse}, {"fine", Indirect::Fine}, {"summed", Indirect::Summed}};
+      {"auto", Indirect::Auto},
+      {"coarse", Indirect::Coarse},
+      {"fine", Indirect::Fine},
+      {"summed", Indirect::Summed}};
   return t;
 }
 
@@ -83,6 +86,7 @@ std::string Params::describe() const {
     << " color_filter=" << nameOf(colorFilter) << " descriptor_source=" << nameOf(descriptorSource)
     << " vertex=" << nameOf(vertex) << " coarse_scale=" << coarseScale
     << " indirect=" << nameOf(indirect) << " starved=" << starved;
+  if (samples > 0) s << " spp=" << samples;
   if (colorFilter == ColorFilter::Pixel) s << " pixel_sigma=" << pixelSigma;
   if (fovDegrees > 0) s << " fov=" << fovDegrees;
   if (scheduleScale != 1.0f)
@@ -107,6 +111,7 @@ void validateParams(const Params& p) {
   if (p.fovDegrees >= 180.0f) bad("--fov must be below 180 degrees");
   if (p.tileRows < 0) bad("--tile-rows must be >= 0");
   if (p.coarseScale < 1 || p.coarseScale > 16) bad("--coarse-scale must be in 1..16");
+  if (p.samples < 0 || p.samples > (1 << 24)) bad("--spp must be in 0..16777216");
   if (!(p.starved >= 0.0f) || !std::isfinite(p.starved)) bad("--starved must be finite and >= 0");
   if (!(p.pixelSigma > 0.0f) || !std::isfinite(p.pixelSigma))
     bad("--pixel-sigma must be finite and > 0");
@@ -378,7 +383,7 @@ void Denoiser::Impl::runNaive(const detail::Prepared& prep, const Params& P,
   cl::Program pd = rt.program("descriptor.cl", defs);
   cl::Program pf = rt.program(tiled ? "tiled.cl" : "filter.cl", defs);
   const std::size_t f4 = sizeof(F4);
-  const std::vector<float> tol = detail::toleranceBlock(P);
+  const std::vector<float> tol = detail::toleranceBlock(P, prep);
   auto& B = naiveBuffers(n, np, nd, nd * H, tol.size());
   auto ev = [&](const char* stage) { return stageEvent(events, stage); };
   upload(prep, P, defs, tol, B, events);
@@ -434,7 +439,7 @@ void Denoiser::Impl::runFast(const detail::Prepared& prep, const Params& P,
   auto& q = rt.queue();
   cl::Program pk = rt.program("fast.cl", defs);
   const std::size_t f4 = sizeof(F4);
-  const std::vector<float> tol = detail::toleranceBlock(P);
+  const std::vector<float> tol = detail::toleranceBlock(P, prep);
   auto& B = fastBuffers(n, np, nd, L.PN, tol.size());
   auto ev = [&](const char* stage) { return stageEvent(events, stage); };
   upload(prep, P, defs, tol, B, events);
@@ -504,7 +509,7 @@ void Denoiser::Impl::coarseLevel(detail::Prepared& prep, KernelSet set, Events& 
   q.enqueueNDRangeKernel(kd, cl::NullRange, cl::NDRange(roundUp(w, kGroup), h),
                          cl::NDRange(kGroup, 1), nullptr, e());
   detail::Prepared low;
-  low.width = w, low.height = h, low.plan = prep.plan, low.level = 1;
+  low.width = w, low.height = h, low.plan = prep.plan, low.level = 1, low.samples = prep.samples;
   low.hasNormal = prep.hasNormal, low.hasVertex = prep.hasVertex;
   low.pixelAngle = prep.pixelAngle * float(F), low.vertexSource = prep.vertexSource;
   low.planes.resize(m * np), low.beauty.assign(m, F4{}), low.geo0.resize(m), low.geo1.resize(m);

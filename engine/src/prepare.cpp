@@ -164,8 +164,11 @@ Prepared prepare(const AovStack& stack, const Params& params, Prepared* reuse) {
   }
   prep.width = stack.width;
   prep.height = stack.height;
+  prep.samples = params.samples > 0 ? params.samples : std::max(stack.samples, 1);
   prep.plan = planComponents(stack, params.indirect != Indirect::Summed);
-  if (params.indirect == Indirect::Coarse && params.coarseScale >= 2 && params.radius > 0)
+  const bool coarse = params.indirect == Indirect::Coarse ||
+                      (params.indirect == Indirect::Auto && prep.samples <= kAutoCoarseSamples);
+  if (coarse && params.coarseScale >= 2 && params.radius > 0)
     for (auto& e : prep.plan.entries)
       if (e.role == Role::DiffuseIndirect) e.level = 1;
   const std::size_t n = stack.pixels();
@@ -333,6 +336,7 @@ Prepared rowsOf(const Prepared& prep, int y0, int y1) {
     return out;
   };
   t.level = prep.level, t.coarse = prep.coarse, t.rowOffset = prep.rowOffset + y0;
+  t.samples = prep.samples;
   t.beauty = rows(prep.beauty, 1);
   t.planes = rows(prep.planes, prep.plan.entries.size());
   t.geo0 = rows(prep.geo0, 1);
@@ -340,11 +344,12 @@ Prepared rowsOf(const Prepared& prep, int y0, int y1) {
   return t;
 }
 
-std::vector<float> toleranceBlock(const Params& p) {
+std::vector<float> toleranceBlock(const Params& p, const Prepared& prep) {
   // k_out stays fixed: loosening it with n let fireflies back in and raised relMSE on room
   // at every n from 4 to 64 (docs/quality.md).
   const float s = p.scheduleScale, g = p.scheduleGeometry ? s : 1.0f;
-  const float inv = 1.0f / (2.0f * p.pixelSigma * p.pixelSigma);
+  // At n samples per pixel the colour is already the mean of n samples over the pixel.
+  const float inv = float(std::max(prep.samples, 1)) / (2.0f * p.pixelSigma * p.pixelSigma);
   return {p.tauD * s, p.tauN * g, p.tauX * g,     p.kOut,
           p.kappa,    p.epsRel,   p.epsAbs,       std::exp(-inv),
           std::exp(-2.0f * inv),  p.starved};

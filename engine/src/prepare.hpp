@@ -31,6 +31,7 @@ struct Prepared {
   std::map<Role, InputStats> stats;
   // The level this pass filters: 0 the full-resolution pass, 1 the coarse level's.
   int level = 0;
+  int samples = 1;    // samples per pixel (Params::samples, else the stack's, else 1)
   int rowOffset = 0;  // the first row of this band in the whole frame
   // On the full-resolution pass, the coarse level's result, merged after the filter.
   std::shared_ptr<const struct Coarse> coarse;
@@ -78,7 +79,8 @@ void parallelRanges(std::size_t n, F&& f) {
 }
 
 // The tolerance block, in the order the kernels read it (common.cl P_*).
-std::vector<float> toleranceBlock(const Params& params);
+// The pixel filter's width there is params.pixelSigma / sqrt(prep.samples).
+std::vector<float> toleranceBlock(const Params& params, const Prepared& prep);
 
 // A Result for the prepared stack, every plane zero: the one place both the device path
 // and the reference build their results.

@@ -60,6 +60,7 @@ struct AovStack {
   // Horizontal field of view in degrees when the file states it; 0 when unknown.
   float fovDegrees = 0.0f;
   int fovWidth = 0;  // pixels the field of view spans (the display window); 0: width
+  int samples = 0;   // samples per pixel when the file states it; 0 when unknown
 
   bool has(Role r) const { return planes.count(r) != 0; }
   const Plane& at(Role r) const;

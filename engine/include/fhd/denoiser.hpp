@@ -25,8 +25,11 @@ enum class ColorFilter { Descriptor, None, Pixel };
 enum class DescriptorSource { PerComponent, Shared };
 // The diffuse indirect light, when the stack gives it apart from the direct light (Blender's
 // DiffInd): on the coarse level alone, filtered apart at full resolution, or summed with the
-// direct light into one plane.
-enum class Indirect { Coarse, Fine, Summed };
+// direct light into one plane. Auto: the coarse level up to kAutoCoarseSamples samples per
+// pixel (where a full-resolution window holds too few of its rare bright samples), full
+// resolution above (where the coarse level's blur costs more than it saves).
+enum class Indirect { Auto, Coarse, Fine, Summed };
+inline constexpr int kAutoCoarseSamples = 4;
 enum class Vertex { Auto, Position, Depth };  // what the vertex-distance test compares
 // Which kernels run the filter: fast (8-pixel SIMD lanes, for CPUs), tiled (one pixel per
 // work-item, the guides of each 16 x 16 tile in local memory, for GPUs), or naive (the first
@@ -86,11 +89,15 @@ struct Params {
   DescriptorSource descriptorSource = DescriptorSource::PerComponent;
   Vertex vertex = Vertex::Auto;
   float pixelSigma = 0.6f;  // ColorFilter::Pixel: standard deviation in pixels, 3x3 support
+  // Samples per pixel of the input; 0: the stack's (AovStack::samples), else 1. The pixel
+  // filter narrows as 1/sqrt(samples), and Indirect::Auto takes the coarse level up to
+  // kAutoCoarseSamples samples per pixel.
+  int samples = 0;
   // The coarse level (docs/algorithm.md): the light planes box-averaged on a grid
   // coarseScale times coarser (no energy lost), filtered there by the same pass, and
   // brought back along the geometry. 1: no coarse level.
   int coarseScale = 4;
-  Indirect indirect = Indirect::Coarse;
+  Indirect indirect = Indirect::Auto;
   // A full-resolution window that accepts fewer than this many samples is blended towards
   // the coarse level, by accepted / starved (0: never): lone fireflies and starved windows.
   float starved = 16.0f;

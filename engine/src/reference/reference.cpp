@@ -267,7 +267,7 @@ bool geometryAgrees(const detail::Prepared& prep, const F4& g0p, const F4& g1p, 
 std::vector<F4> pixelFilter(const detail::Prepared& prep, const Params& P) {
   const int W = prep.width, H = prep.height;
   const std::size_t n = std::size_t(W) * H;
-  const std::vector<float> tb = detail::toleranceBlock(P);
+  const std::vector<float> tb = detail::toleranceBlock(P, prep);
   const float tauN = tb[1], tauX = tb[2], w1 = tb[7], w2 = tb[8];
   std::vector<F4> out = prep.planes;
   for (int y = 0; y < H; ++y)
@@ -311,7 +311,7 @@ detail::Prepared downsample(const detail::Prepared& prep, int F) {
   low.hasNormal = prep.hasNormal, low.hasVertex = prep.hasVertex;
   low.pixelAngle = prep.pixelAngle * float(F), low.vertexSource = prep.vertexSource;
   low.stats = prep.stats;
-  low.level = 1;
+  low.level = 1, low.samples = prep.samples;
   const std::size_t n = std::size_t(W) * H, m = std::size_t(low.width) * low.height;
   const std::size_t np = prep.plan.entries.size();
   low.planes.resize(m * np), low.beauty.resize(m), low.geo0.resize(m), low.geo1.resize(m);
@@ -364,7 +364,7 @@ void merge(const detail::Prepared& fine, const Params& P, std::vector<F4>& filt)
   const detail::Coarse& co = *fine.coarse;
   const int W = fine.width, H = fine.height, w = co.width, h = co.height, F = co.factor;
   const std::size_t n = std::size_t(W) * H, m = std::size_t(w) * h;
-  const std::vector<float> tb = detail::toleranceBlock(P);
+  const std::vector<float> tb = detail::toleranceBlock(P, fine);
   const float tauN = tb[1], tauX = tb[2], starved = tb[9];
   for (int y = 0; y < H; ++y)
     for (int x = 0; x < W; ++x) {
