@@ -56,6 +56,7 @@ void Progressive::add(const AovStack& frame) {
     first_.height = frame.height;
     first_.fovDegrees = frame.fovDegrees;
     first_.fovWidth = frame.fovWidth;
+    first_.samples = std::max(frame.samples, 1);  // per frame
     for (const auto& [role, plane] : frame.planes) {
       first_.planes[role].channels = plane.channels;
       sum_[role].assign(plane.data.size(), 0.0);
@@ -109,6 +110,7 @@ Result Progressive::result() {
   Result r;
   if (pp_.mode == ProgressiveMode::Mean) {
     AovStack mean = first_;
+    mean.samples = first_.samples * n_;  // the running mean holds n frames' samples
     for (auto& [role, plane] : mean.planes) {
       const auto& s = sum_.at(role);
       const auto& c = count_.at(role);
