@@ -10,11 +10,11 @@ import OpenImageIO as oiio
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from quality import SCENES, find_ref, metrics, read_rgb, srgb
 
-PREVIOUS = "--indirect summed --coarse-scale 1 --color-filter none"  # 0.1's defaults
+PREVIOUS = "--indirect summed --coarse-scale 1 --color-filter none"  # the defaults before the coarse level
 VARIANTS = [  # (column, fhdenoise options, what it changes)
     ("fhdenoise", "", "defaults"),
     ("geometry-only", "--similarity geometry", "the classical edge-avoiding baseline"),
-    ("previous", PREVIOUS, "0.1's defaults: no coarse level, the indirect light summed with "
+    ("previous", PREVIOUS, "the earlier defaults: no coarse level, the indirect light summed with "
      "the direct, colour planes unfiltered"),
     ("no coarse level", "--coarse-scale 1", "the indirect light apart at full resolution, no "
      "fallback for starved windows"),

@@ -215,8 +215,8 @@ int main(int argc, char** argv) {
                      "that both agree (exit 1 if not)");
   benchCmd
       ->add_option("--baseline", bench.baseline,
-                   "also time a baseline in the same runs and print the ratio: previous (0.1's "
-                   "defaults: no coarse level, indirect light summed, colour planes unfiltered) "
+                   "also time a baseline in the same runs and print the ratio: previous (the "
+                   "defaults before the coarse level: indirect light summed, colour planes unfiltered) "
                    "or geometry")
       ->check(CLI::IsMember({"previous", "geometry"}));
   addInputOptions(*benchCmd, o);

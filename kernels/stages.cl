@@ -24,8 +24,8 @@ inline int geometry_agrees(float4 g0p, float4 g1p, float4 g0q, float4 g1q, float
 
 // The colour planes through a 3x3 Gaussian (Params::pixelSigma; weights P_PIXEL_W1, W2) over the
 // neighbours that pass the geometric test: at 1 spp a colour plane is a point sample per
-// pixel, where the reference averages the pixel's footprint. Writes the colour planes of
-// `out`; the filter then copies them through.
+// pixel, where the reference averages the pixel's footprint. After the filter, which copies
+// them through: reads the unfiltered `planes`, writes the colour planes of `out`.
 __kernel void pixel_filter(__global const float4* planes, __global const float4* geo0,
                            __global const float4* geo1, __global float4* out, int width,
                            int height, __constant float* P) {

@@ -234,9 +234,9 @@ struct Denoiser::Impl {
   }
 
   using Events = std::vector<std::pair<std::string, cl::Event>>;
-  void upload(const detail::Prepared& prep, const Params& P, const std::string& defs,
+  void upload(const detail::Prepared& prep, const std::string& defs,
               const std::vector<float>& tol, Buffers& B, Events& events);
-  void download(const detail::Prepared& prep, const std::string& defs, Buffers& B,
+  void download(const detail::Prepared& prep, const Params& P, const std::string& defs, Buffers& B,
                 std::vector<F4>& filt, std::vector<F4>& resid, std::vector<F4>& out,
                 Events& events);
   void runNaive(const detail::Prepared& prep, const Params& P, const std::string& defs,
@@ -291,9 +291,8 @@ cl::Event* stageEvent(std::vector<std::pair<std::string, cl::Event>>& events, co
 }  // namespace
 
 // Both kernel sets: the inputs and tolerances up, then demodulation and the residual.
-void Denoiser::Impl::upload(const detail::Prepared& prep, const Params& P,
-                            const std::string& defs, const std::vector<float>& tol, Buffers& B,
-                            Events& events) {
+void Denoiser::Impl::upload(const detail::Prepared& prep, const std::string& defs,
+                            const std::vector<float>& tol, Buffers& B, Events& events) {
   auto& q = rt.queue();
   const cl::Program pc = rt.program("combine.cl", defs);
   auto ev = [&](const char* stage) { return stageEvent(events, stage); };
@@ -313,23 +312,13 @@ void Denoiser::Impl::upload(const detail::Prepared& prep, const Params& P,
   }
   cl::Kernel k = kernel(pc, "residual", B.beauty, B.planes, B.res, cl_int(n));
   q.enqueueNDRangeKernel(k, cl::NullRange, g1, l1, nullptr, ev("demodulate"));
-  if (P.colorFilter == ColorFilter::Pixel && P.radius > 0) {
-    // B.filt is free until the filter writes it.
-    const cl::Program ps = rt.program("stages.cl", defs);
-    cl::Kernel kp = kernel(ps, "pixel_filter", B.planes, B.geo0, B.geo1, B.filt,
-                           cl_int(prep.width), cl_int(prep.height), B.tol);
-    q.enqueueNDRangeKernel(kp, cl::NullRange,
-                           cl::NDRange(roundUp(std::size_t(prep.width), kGroup), prep.height),
-                           cl::NDRange(kGroup, 1), nullptr, ev("pixel filter"));
-    for (std::size_t c = 0; c < np; ++c)
-      if (prep.plan.entries[c].isColour)
-        q.enqueueCopyBuffer(B.filt, B.planes, c * n * f4, c * n * f4, n * f4, nullptr,
-                            ev("pixel filter"));
-  }
+
 }
 
-// Both kernel sets: recombination of the filtered planes, and the results down.
-void Denoiser::Impl::download(const detail::Prepared& prep, const std::string& defs, Buffers& B,
+// Every kernel set: the pixel filter and the coarse level into the filtered planes, their
+// recombination, and the results down.
+void Denoiser::Impl::download(const detail::Prepared& prep, const Params& P,
+                              const std::string& defs, Buffers& B,
                               std::vector<F4>& filt, std::vector<F4>& resid, std::vector<F4>& out,
                               Events& events) {
   auto& q = rt.queue();
@@ -337,6 +326,15 @@ void Denoiser::Impl::download(const detail::Prepared& prep, const std::string& d
   const std::size_t n = std::size_t(prep.width) * prep.height, f4 = sizeof(F4);
   const cl::Program pc = rt.program("combine.cl", defs);
   const std::size_t np = prep.plan.entries.size();
+  if (P.colorFilter == ColorFilter::Pixel && P.radius > 0) {
+    // The colour planes, copied through by the filter, from their unfiltered values.
+    const cl::Program ps = rt.program("stages.cl", defs);
+    cl::Kernel kp = kernel(ps, "pixel_filter", B.planes, B.geo0, B.geo1, B.filt,
+                           cl_int(prep.width), cl_int(prep.height), B.tol);
+    q.enqueueNDRangeKernel(kp, cl::NullRange,
+                           cl::NDRange(roundUp(std::size_t(prep.width), kGroup), prep.height),
+                           cl::NDRange(kGroup, 1), nullptr, ev("pixel filter"));
+  }
   if (prep.coarse) {  // the coarse level's result, merged into the filtered planes
     const detail::Coarse& co = *prep.coarse;
     const std::size_t m = std::size_t(co.width) * co.height;
@@ -386,7 +384,7 @@ void Denoiser::Impl::runNaive(const detail::Prepared& prep, const Params& P,
   const std::vector<float> tol = detail::toleranceBlock(P, prep);
   auto& B = naiveBuffers(n, np, nd, nd * H, tol.size());
   auto ev = [&](const char* stage) { return stageEvent(events, stage); };
-  upload(prep, P, defs, tol, B, events);
+  upload(prep, defs, tol, B, events);
   const cl::NDRange g2(roundUp(W, kGroup), H), l2(kGroup, 1);
   if (photometric) {
     // Frame-mean luminance of every described plane, for eps_abs: one launch, one read.
@@ -418,7 +416,7 @@ void Denoiser::Impl::runNaive(const detail::Prepared& prep, const Params& P,
   } else {
     q.enqueueCopyBuffer(B.planes, B.filt, 0, 0, n * np * f4, nullptr, ev("filter"));
   }
-  download(prep, defs, B, filt, resid, out, events);
+  download(prep, P, defs, B, filt, resid, out, events);
 }
 
 // The optimised kernels (kernels/fast.cl) on one band; `means` are the whole frame's.
@@ -442,7 +440,7 @@ void Denoiser::Impl::runFast(const detail::Prepared& prep, const Params& P,
   const std::vector<float> tol = detail::toleranceBlock(P, prep);
   auto& B = fastBuffers(n, np, nd, L.PN, tol.size());
   auto ev = [&](const char* stage) { return stageEvent(events, stage); };
-  upload(prep, P, defs, tol, B, events);
+  upload(prep, defs, tol, B, events);
   const cl::NDRange g8(roundUp((std::size_t(W) + 7) / 8, kGroup8), H), l8(kGroup8, 1);
   if (P.radius > 0) {
     cl::Kernel k =
@@ -469,7 +467,7 @@ void Denoiser::Impl::runFast(const detail::Prepared& prep, const Params& P,
   } else {
     q.enqueueCopyBuffer(B.planes, B.filt, 0, 0, n * np * f4, nullptr, ev("filter"));
   }
-  download(prep, defs, B, filt, resid, out, events);
+  download(prep, P, defs, B, filt, resid, out, events);
 }
 
 // The coarse level (docs/algorithm.md): the light planes box-averaged by coarseScale on the

@@ -424,15 +424,13 @@ struct PassOut {
 };
 
 // One pass of the reference on one level, as the engine runs it: demodulation, the
-// residual, the pixel filter, descriptors, filter, the coarse level's result merged in,
-// recombination.
+// residual, descriptors, filter, the pixel filter of the colour planes, the coarse level's
+// result merged in, recombination.
 PassOut referencePass(detail::Prepared& prep, const Params& P) {
   if (prep.plan.demodulateBeauty) reference::demodulate(prep);
   PassOut o;
   o.res = reference::residual(prep);
   const std::size_t n = std::size_t(prep.width) * prep.height;
-  if (P.colorFilter == ColorFilter::Pixel && P.radius > 0)
-    prep.planes = reference::pixelFilter(prep, P);
   std::vector<reference::Interval> intv;
   std::vector<reference::Descriptor> desc;
   if (P.similarity == Similarity::Full && P.radius > 0) {
@@ -454,6 +452,12 @@ PassOut referencePass(detail::Prepared& prep, const Params& P) {
   if (P.radius == 0)  // the device copies the planes; keep the same validity semantics
     for (auto& v : o.filt)
       if (v.w == 0.0f) v = detail::F4{};
+  if (P.colorFilter == ColorFilter::Pixel && P.radius > 0) {  // the colour planes, copied through
+    const std::vector<detail::F4> pf = reference::pixelFilter(prep, P);
+    for (std::size_t c = 0; c < prep.plan.entries.size(); ++c)
+      if (prep.plan.entries[c].isColour)
+        std::copy_n(pf.begin() + c * n, n, o.filt.begin() + c * n);
+  }
   if (prep.coarse) reference::merge(prep, P, o.filt);
   o.out = reference::combine(prep, o.filt, o.res);
   return o;
