@@ -203,9 +203,10 @@ int runBench(const BenchOptions& b, Options& o) {
       << report(tb, (b.baseline + " (ms)").c_str()).substr(1);
     const double ratio = stats(tf.total).median / stats(tb.total).median;
     std::printf("\nbaseline %s: %s\n", b.baseline.c_str(), baseParams.describe().c_str());
-    std::printf("these parameters take %.2fx the time of the baseline %s (median engine pass "
-                "%.2f ms against %.2f ms)\n",
-                ratio, b.baseline.c_str(), stats(tf.total).median, stats(tb.total).median);
+    std::printf(
+        "these parameters take %.2fx the time of the baseline %s (median engine pass "
+        "%.2f ms against %.2f ms)\n",
+        ratio, b.baseline.c_str(), stats(tf.total).median, stats(tb.total).median);
     j << ", \"ratio_to_baseline\": " << io::jsonNumber(ratio);
   }
   if (naive) {

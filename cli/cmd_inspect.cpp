@@ -126,9 +126,9 @@ int runInfo(const std::string& path, Options& o) {
                 fovSource.c_str());
   else
     std::printf("field of view: not in the header; estimated from position and depth\n");
-  std::printf("samples per pixel: %s\n",
-              l.stack.samples > 0 ? std::to_string(l.stack.samples).c_str()
-                                  : "not in the header (taken as 1; --spp sets it)");
+  std::printf("samples per pixel: %s\n", l.stack.samples > 0
+                                             ? std::to_string(l.stack.samples).c_str()
+                                             : "not in the header (taken as 1; --spp sets it)");
   std::printf("filter: %s\n", plan.summary().c_str());
   for (const auto& n : l.binding.notes) std::printf("note: %s\n", n.c_str());
   return 0;

@@ -221,11 +221,12 @@ Binding bindRoles(const ExrFile& file, const std::string& layoutIn,
 
   for (const auto& kv : overrides)
     if (!roleFromName(kv.first))
-      throw Error(ErrorCode::Usage,
-                  "--map " + kv.first + "=" + kv.second +
-                      ": unknown role (beauty, albedo, normal, depth, position, diffuse_light, "
-                      "diffuse_indirect, diffuse_color, glossy_light, glossy_color, transmission_light, "
-                      "transmission_color, emission)");
+      throw Error(
+          ErrorCode::Usage,
+          "--map " + kv.first + "=" + kv.second +
+              ": unknown role (beauty, albedo, normal, depth, position, diffuse_light, "
+              "diffuse_indirect, diffuse_color, glossy_light, glossy_color, transmission_light, "
+              "transmission_color, emission)");
   for (Role r : kAllRoles) {
     RoleSource rs;
     auto ov = overrides.find(roleName(r));
@@ -349,8 +350,8 @@ int headerSamples(const OIIO::ImageSpec& spec, const std::string& viewLayer, std
   std::string anyName;
   for (const auto& p : spec.extra_attribs) {
     const std::string n = p.name().string();
-    const bool cycles = n.rfind("cycles.", 0) == 0 && n.size() > 15 &&
-                        n.compare(n.size() - 8, 8, ".samples") == 0;
+    const bool cycles =
+        n.rfind("cycles.", 0) == 0 && n.size() > 15 && n.compare(n.size() - 8, 8, ".samples") == 0;
     if (!cycles && n != "spp" && n != "samples") continue;
     const int v = parse(p);
     if (v <= 0) continue;

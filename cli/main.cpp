@@ -214,10 +214,11 @@ int main(int argc, char** argv) {
                      "also time the naive kernels in the same runs, print the ratio and check "
                      "that both agree (exit 1 if not)");
   benchCmd
-      ->add_option("--baseline", bench.baseline,
-                   "also time a baseline in the same runs and print the ratio: previous (the "
-                   "defaults before the coarse level: indirect light summed, colour planes unfiltered) "
-                   "or geometry")
+      ->add_option(
+          "--baseline", bench.baseline,
+          "also time a baseline in the same runs and print the ratio: previous (the "
+          "defaults before the coarse level: indirect light summed, colour planes unfiltered) "
+          "or geometry")
       ->check(CLI::IsMember({"previous", "geometry"}));
   addInputOptions(*benchCmd, o);
   addFilterOptions(*benchCmd, o);

@@ -4,13 +4,13 @@
 // before its pass, coarse_merge after the full-resolution filter). Planes are float4 with
 // w = 1 for a usable sample.
 
-// The geometric test of the filter (docs/algorithm.md, similarity steps 2 to 4) between pixel p and a
-// sample q `dist` pixels away.
+// The geometric test of the filter (docs/algorithm.md, similarity steps 2 to 4) between pixel p and
+// a sample q `dist` pixels away.
 inline int geometry_agrees(float4 g0p, float4 g1p, float4 g0q, float4 g1q, float dist, float tau_n,
                            float tau_x) {
   if (g0q.w != g0p.w) return 0;
   if (g0p.w == 0.0f) return 1;
-  // Squared, as the fast kernels test: sqrt(max(0, 1 - n.n')) <= tau_n, |x' - x| <= bound.
+    // Squared, as the fast kernels test: sqrt(max(0, 1 - n.n')) <= tau_n, |x' - x| <= bound.
 #if HAS_NORMAL
   if (1.0f - (g0p.x * g0q.x + g0p.y * g0q.y + g0p.z * g0q.z) > tau_n * tau_n) return 0;
 #endif
@@ -27,8 +27,8 @@ inline int geometry_agrees(float4 g0p, float4 g1p, float4 g0q, float4 g1q, float
 // pixel, where the reference averages the pixel's footprint. After the filter, which copies
 // them through: reads the unfiltered `planes`, writes the colour planes of `out`.
 __kernel void pixel_filter(__global const float4* planes, __global const float4* geo0,
-                           __global const float4* geo1, __global float4* out, int width,
-                           int height, __constant float* P) {
+                           __global const float4* geo1, __global float4* out, int width, int height,
+                           __constant float* P) {
   const int x = get_global_id(0), y = get_global_id(1);
   if (x >= width || y >= height) return;
   const int npix = width * height, p = y * width + x;
@@ -76,10 +76,12 @@ __kernel void pixel_filter(__global const float4* planes, __global const float4*
 __kernel void coarse_down(__global const float4* planes, __global const float4* geo0,
                           __global const float4* geo1, __global float4* cplanes,
                           __global float4* cgeo0, __global float4* cgeo1, int width, int height,
-                          int cwidth, int cheight, int F) {
+                          int npix, int cwidth, int cheight, int cy0, int F) {
+  // A band of `height` rows (`npix` pixels apart from plane to plane) whose first row is the
+  // first of coarse row cy0; y counts the band's block rows.
   const int x = get_global_id(0), y = get_global_id(1);
-  if (x >= cwidth || y >= cheight) return;
-  const int npix = width * height, cpix = cwidth * cheight, p = y * cwidth + x;
+  if (x >= cwidth || y * F >= height || cy0 + y >= cheight) return;
+  const int cpix = cwidth * cheight, p = (cy0 + y) * cwidth + x;
   const int x0 = x * F, y0 = y * F, x1 = min(x0 + F, width), y1 = min(y0 + F, height);
   int hits = 0, total = 0;
   float4 ns = (float4)(0.0f), xs = (float4)(0.0f);
@@ -168,8 +170,8 @@ __kernel void coarse_merge(__global float4* filt, __global const float4* cfilt,
     const int q = qy * cwidth + qx;
     idx[t] = q;
     wt[t] = (1.0f - ex) * (1.0f - ey);
-    ok[t] = geometry_agrees(g0p, g1p, cgeo0[q], cgeo1[q], (float)F * sqrt(ex * ex + ey * ey),
-                            tau_n, tau_x);
+    ok[t] = geometry_agrees(g0p, g1p, cgeo0[q], cgeo1[q], (float)F * sqrt(ex * ex + ey * ey), tau_n,
+                            tau_x);
   }
   for (int c = 0; c < NPLANES; ++c) {
     if (plane_is_colour[c]) continue;

@@ -117,8 +117,9 @@ TEST_CASE("Kernels match the reference on synthetic stacks", "[kernels]") {
   for (Role r : {Role::DiffuseLight, Role::DiffuseIndirect, Role::DiffuseColor}) {
     Plane& pl = lights.set(r, 3);
     for (std::size_t i = 0; i < pl.data.size(); ++i)
-      pl.data[i] = r == Role::DiffuseColor ? 0.5f + 0.4f * float((i / 3) % 5 == 0)
-                                           : lights.at(Role::Beauty).data[i] * (r == Role::DiffuseLight ? 0.3f : 0.7f);
+      pl.data[i] = r == Role::DiffuseColor
+                       ? 0.5f + 0.4f * float((i / 3) % 5 == 0)
+                       : lights.at(Role::Beauty).data[i] * (r == Role::DiffuseLight ? 0.3f : 0.7f);
   }
   agree(lights, Params{}, "direct and indirect diffuse light, 37 x 29");
 }

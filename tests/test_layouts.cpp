@@ -267,8 +267,7 @@ TEST_CASE("A header's field of view sets the pixel footprint over its display wi
   CHECK(referenceDenoise(s, p).pixelAngle == Approx(given).epsilon(1e-5));
 }
 
-TEST_CASE("Samples per pixel from the header: Blender's cycles.<layer>.samples, spp",
-          "[layouts]") {
+TEST_CASE("Samples per pixel from the header: Blender's cycles.<layer>.samples, spp", "[layouts]") {
   OIIO::ImageSpec spec(8, 6, 3, OIIO::TypeDesc::HALF);
   CHECK(io::headerSamples(spec) == 0);
   spec.attribute("cycles.BG.samples", "64");

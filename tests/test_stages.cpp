@@ -18,7 +18,8 @@ namespace {
 // their colour, beauty = (direct + indirect) * colour. depth(x) gives a step where wanted.
 template <class L, class I, class C, class Z>
 AovStack lightStack(int w, int h, L direct, I indirect, C colour, Z depth) {
-  AovStack s = planeStack(w, h, [](int, int, int) { return 0.0f; }, depth);
+  AovStack s = planeStack(
+      w, h, [](int, int, int) { return 0.0f; }, depth);
   Plane& d = s.set(Role::DiffuseLight, 3);
   Plane& i = s.set(Role::DiffuseIndirect, 3);
   Plane& c = s.set(Role::DiffuseColor, 3);
@@ -50,9 +51,9 @@ TEST_CASE("The coarse grid is the mean of each block: no energy lost, guides of 
   std::vector<float> v(23 * 18);
   for (auto& x : v) x = u(rng);
   // 23 x 18 at factor 4: the last column and row of blocks are clipped (3 and 2 pixels).
-  const AovStack s =
-      lightStack(23, 18, flat, [&](int x, int y) { return v[std::size_t(y) * 23 + x]; }, flat,
-                 [](int x, int) { return x < 2 ? 1e10f : 2.0f; });  // two columns of background
+  const AovStack s = lightStack(
+      23, 18, flat, [&](int x, int y) { return v[std::size_t(y) * 23 + x]; }, flat,
+      [](int x, int) { return x < 2 ? 1e10f : 2.0f; });  // two columns of background
   const detail::Prepared prep = detail::prepare(s, Params{});
   const detail::Prepared low = reference::downsample(prep, 4);
   REQUIRE(low.width == 6);
@@ -142,11 +143,11 @@ TEST_CASE("A starved window blends towards the coarse level by its accepted weig
   const std::size_t n = 16 * 8, cd = planeOf(prep, Role::DiffuseLight);
   const std::size_t cc = planeOf(prep, Role::DiffuseColor);
   std::vector<F4> filt(prep.planes.size(), F4{1.0f, 1.0f, 1.0f, 8.0f});
-  filt[cd * n + 0] = F4{1.0f, 1.0f, 1.0f, 2.0f};    // 2 of 8: a quarter of the fine value
-  filt[cd * n + 1] = F4{1.0f, 1.0f, 1.0f, 1.0f};    // a lone sample: 1/8 of it
-  filt[cd * n + 2] = F4{0.0f, 0.0f, 0.0f, 1.0f};    // an exact zero is kept
-  filt[cd * n + 3] = F4{};                          // nothing usable: the coarse value
-  filt[cd * n + 4] = F4{1.0f, 1.0f, 1.0f, 30.0f};   // well supported: kept
+  filt[cd * n + 0] = F4{1.0f, 1.0f, 1.0f, 2.0f};     // 2 of 8: a quarter of the fine value
+  filt[cd * n + 1] = F4{1.0f, 1.0f, 1.0f, 1.0f};     // a lone sample: 1/8 of it
+  filt[cd * n + 2] = F4{0.0f, 0.0f, 0.0f, 1.0f};     // an exact zero is kept
+  filt[cd * n + 3] = F4{};                           // nothing usable: the coarse value
+  filt[cd * n + 4] = F4{1.0f, 1.0f, 1.0f, 30.0f};    // well supported: kept
   filt[cc * n + 0] = F4{0.25f, 0.25f, 0.25f, 1.0f};  // a colour plane passes
   reference::merge(prep, p, filt);
   CHECK(filt[cd * n + 0].x == Approx(0.25 * 1.0 + 0.75 * 3.0));
@@ -167,7 +168,8 @@ TEST_CASE("A starved window blends towards the coarse level by its accepted weig
 TEST_CASE("The pixel filter is a 3x3 Gaussian of the colour over the geometry alone",
           "[reference][stages]") {
   const AovStack s = lightStack(
-      40, 20, flat, flat, [](int x, int y) { return (x == 10 || x == 19) && y == 10 ? 1.0f : 0.0f; },
+      40, 20, flat, flat,
+      [](int x, int y) { return (x == 10 || x == 19) && y == 10 ? 1.0f : 0.0f; },
       [](int x, int) { return x < 20 ? 1.0f : 1.5f; });
   Params p;
   p.fovDegrees = 2.5f;
@@ -198,8 +200,9 @@ TEST_CASE("The coarse level keeps the indirect light's energy, where the clamp d
   std::vector<float> ind(64 * 48);
   for (auto& x : ind) x = pick(rng) == 0 ? 40.0f : 0.0f;
   const AovStack s = lightStack(
-      64, 48, [](int, int) { return 0.2f; }, [&](int x, int y) { return ind[std::size_t(y) * 64 + x]; },
-      [](int, int) { return 0.8f; }, [](int, int) { return 2.0f; });
+      64, 48, [](int, int) { return 0.2f; },
+      [&](int x, int y) { return ind[std::size_t(y) * 64 + x]; }, [](int, int) { return 0.8f; },
+      [](int, int) { return 2.0f; });
   double in = 0;
   for (float v : s.at(Role::Beauty).data) in += v;
   auto energy = [&](Indirect mode) {
@@ -217,9 +220,10 @@ TEST_CASE("The coarse level keeps the indirect light's energy, where the clamp d
   CHECK(clamped < 0.5);
 }
 
-TEST_CASE("The sample count narrows the pixel filter and moves the indirect light to full "
-          "resolution",
-          "[reference][stages]") {
+TEST_CASE(
+    "The sample count narrows the pixel filter and moves the indirect light to full "
+    "resolution",
+    "[reference][stages]") {
   AovStack s = lightStack(
       24, 12, flat, flat, [](int x, int y) { return x == 10 && y == 6 ? 1.0f : 0.0f; },
       [](int, int) { return 2.0f; });

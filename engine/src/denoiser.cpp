@@ -60,11 +60,10 @@ const std::vector<std::pair<std::string, Vertex>>& enumNames() {
 
 template <>
 const std::vector<std::pair<std::string, Indirect>>& enumNames() {
-  static const std::vector<std::pair<std::string, Indirect>> t = {
-      {"auto", Indirect::Auto},
-      {"coarse", Indirect::Coarse},
-      {"fine", Indirect::Fine},
-      {"summed", Indirect::Summed}};
+  static const std::vector<std::pair<std::string, Indirect>> t = {{"auto", Indirect::Auto},
+                                                                  {"coarse", Indirect::Coarse},
+                                                                  {"fine", Indirect::Fine},
+                                                                  {"summed", Indirect::Summed}};
   return t;
 }
 
@@ -234,18 +233,25 @@ struct Denoiser::Impl {
   }
 
   using Events = std::vector<std::pair<std::string, cl::Event>>;
-  void upload(const detail::Prepared& prep, const std::string& defs,
-              const std::vector<float>& tol, Buffers& B, Events& events);
+  void upload(const detail::Prepared& prep, const std::string& defs, const std::vector<float>& tol,
+              Buffers& B, Events& events);
   void download(const detail::Prepared& prep, const Params& P, const std::string& defs, Buffers& B,
                 std::vector<F4>& filt, std::vector<F4>& resid, std::vector<F4>& out,
                 Events& events);
-  void runNaive(const detail::Prepared& prep, const Params& P, const std::string& defs,
-                bool tiled, std::vector<F4>& filt, std::vector<F4>& resid, std::vector<F4>& out,
+  void runNaive(const detail::Prepared& prep, const Params& P, const std::string& defs, bool tiled,
+                std::vector<F4>& filt, std::vector<F4>& resid, std::vector<F4>& out,
                 Events& events);
   void runFast(const detail::Prepared& prep, const Params& P, const std::string& defs,
                const std::vector<float>& means, std::vector<F4>& filt, std::vector<F4>& resid,
                std::vector<F4>& out, Events& events);
   void coarseLevel(detail::Prepared& prep, KernelSet set, Events& events);
+  // Device memory a pass may use: --device-memory, else 3/4 of the device, at most 4 GiB.
+  std::uint64_t memoryBudget() const {
+    const std::uint64_t mb = 1024 * 1024;
+    return params.deviceMemoryMB > 0
+               ? params.deviceMemoryMB * mb
+               : std::min<std::uint64_t>(rt.info().globalMemory / 4 * 3, 4096 * mb);
+  }
 };
 
 Denoiser::Denoiser(const DeviceInfo& device) : impl_(std::make_unique<Impl>(device)) {}
@@ -312,15 +318,13 @@ void Denoiser::Impl::upload(const detail::Prepared& prep, const std::string& def
   }
   cl::Kernel k = kernel(pc, "residual", B.beauty, B.planes, B.res, cl_int(n));
   q.enqueueNDRangeKernel(k, cl::NullRange, g1, l1, nullptr, ev("demodulate"));
-
 }
 
 // Every kernel set: the pixel filter and the coarse level into the filtered planes, their
 // recombination, and the results down.
 void Denoiser::Impl::download(const detail::Prepared& prep, const Params& P,
-                              const std::string& defs, Buffers& B,
-                              std::vector<F4>& filt, std::vector<F4>& resid, std::vector<F4>& out,
-                              Events& events) {
+                              const std::string& defs, Buffers& B, std::vector<F4>& filt,
+                              std::vector<F4>& resid, std::vector<F4>& out, Events& events) {
   auto& q = rt.queue();
   auto ev = [&](const char* stage) { return stageEvent(events, stage); };
   const std::size_t n = std::size_t(prep.width) * prep.height, f4 = sizeof(F4);
@@ -329,8 +333,8 @@ void Denoiser::Impl::download(const detail::Prepared& prep, const Params& P,
   if (P.colorFilter == ColorFilter::Pixel && P.radius > 0) {
     // The colour planes, copied through by the filter, from their unfiltered values.
     const cl::Program ps = rt.program("stages.cl", defs);
-    cl::Kernel kp = kernel(ps, "pixel_filter", B.planes, B.geo0, B.geo1, B.filt,
-                           cl_int(prep.width), cl_int(prep.height), B.tol);
+    cl::Kernel kp = kernel(ps, "pixel_filter", B.planes, B.geo0, B.geo1, B.filt, cl_int(prep.width),
+                           cl_int(prep.height), B.tol);
     q.enqueueNDRangeKernel(kp, cl::NullRange,
                            cl::NDRange(roundUp(std::size_t(prep.width), kGroup), prep.height),
                            cl::NDRange(kGroup, 1), nullptr, ev("pixel filter"));
@@ -420,10 +424,9 @@ void Denoiser::Impl::runNaive(const detail::Prepared& prep, const Params& P,
 }
 
 // The optimised kernels (kernels/fast.cl) on one band; `means` are the whole frame's.
-void Denoiser::Impl::runFast(const detail::Prepared& prep, const Params& P,
-                             const std::string& defs, const std::vector<float>& means,
-                             std::vector<F4>& filt, std::vector<F4>& resid, std::vector<F4>& out,
-                             Events& events) {
+void Denoiser::Impl::runFast(const detail::Prepared& prep, const Params& P, const std::string& defs,
+                             const std::vector<float>& means, std::vector<F4>& filt,
+                             std::vector<F4>& resid, std::vector<F4>& out, Events& events) {
   const int W = prep.width, H = prep.height;
   const std::size_t n = std::size_t(W) * H;
   const std::size_t np = prep.plan.entries.size();
@@ -483,29 +486,41 @@ void Denoiser::Impl::coarseLevel(detail::Prepared& prep, KernelSet set, Events& 
   for (const auto& e : prep.plan.entries) nl += !e.isColour || prep.plan.demodulateBeauty;
   auto& q = rt.queue();
   const cl::Program ps = rt.program("stages.cl", detail::kernelDefines(P, prep));
+  // The frame goes down in bands of whole blocks, each within an eighth of the memory budget
+  // (a 4K or 8K frame would otherwise hold its light planes on the device twice).
+  const std::uint64_t rowBytes = std::uint64_t(W) * (nl + 2) * f4;
+  const int bandRows = std::min(h * F, std::max(F, int(memoryBudget() / 8 / rowBytes) / F * F));
+  const std::size_t bn = std::size_t(W) * bandRows;
   CoarseBuffers& B = coarse;
-  if (B.n != n || B.m != m || B.nl != nl) {  // kept while the shape is the same
+  if (B.n != bn || B.m != m || B.nl != nl) {  // kept while the shape is the same
     auto buffer = [&](std::size_t bytes) {
       return cl::Buffer(rt.context(), CL_MEM_READ_WRITE, std::max<std::size_t>(bytes, 16));
     };
-    B.planes = buffer(n * nl * f4), B.geo0 = buffer(n * f4), B.geo1 = buffer(n * f4);
+    B.planes = buffer(bn * nl * f4), B.geo0 = buffer(bn * f4), B.geo1 = buffer(bn * f4);
     B.cplanes = buffer(m * np * f4), B.dgeo0 = buffer(m * f4), B.dgeo1 = buffer(m * f4);
-    B.n = n, B.nl = nl;
+    B.n = bn, B.m = m, B.nl = nl;
   }
   Events ev;
   auto e = [&] { return stageEvent(ev, "coarse level"); };
-  // Only the planes it reads (each contiguous in the plane-major layout) and the guides go up.
-  std::size_t k = 0;
-  for (std::size_t c = 0; c < np; ++c)
-    if (!prep.plan.entries[c].isColour || prep.plan.demodulateBeauty)
-      q.enqueueWriteBuffer(B.planes, CL_FALSE, (k++) * n * f4, n * f4,
-                           prep.planes.data() + c * n, nullptr, e());
-  q.enqueueWriteBuffer(B.geo0, CL_FALSE, 0, n * f4, prep.geo0.data(), nullptr, e());
-  q.enqueueWriteBuffer(B.geo1, CL_FALSE, 0, n * f4, prep.geo1.data(), nullptr, e());
-  cl::Kernel kd = kernel(ps, "coarse_down", B.planes, B.geo0, B.geo1, B.cplanes, B.dgeo0,
-                         B.dgeo1, cl_int(W), cl_int(H), cl_int(w), cl_int(h), cl_int(F));
-  q.enqueueNDRangeKernel(kd, cl::NullRange, cl::NDRange(roundUp(w, kGroup), h),
-                         cl::NDRange(kGroup, 1), nullptr, e());
+  for (int y0 = 0; y0 < H; y0 += bandRows) {
+    const int rows = std::min(bandRows, H - y0);
+    const std::size_t off = std::size_t(W) * y0, len = std::size_t(W) * rows;
+    // Only the planes it reads (each contiguous in the plane-major layout) and the guides.
+    std::size_t k = 0;
+    for (std::size_t c = 0; c < np; ++c)
+      if (!prep.plan.entries[c].isColour || prep.plan.demodulateBeauty)
+        q.enqueueWriteBuffer(B.planes, CL_FALSE, (k++) * bn * f4, len * f4,
+                             prep.planes.data() + c * n + off, nullptr, e());
+    q.enqueueWriteBuffer(B.geo0, CL_FALSE, 0, len * f4, prep.geo0.data() + off, nullptr, e());
+    q.enqueueWriteBuffer(B.geo1, CL_FALSE, 0, len * f4, prep.geo1.data() + off, nullptr, e());
+    const int ch = (rows + F - 1) / F;
+    cl::Kernel kd =
+        kernel(ps, "coarse_down", B.planes, B.geo0, B.geo1, B.cplanes, B.dgeo0, B.dgeo1, cl_int(W),
+               cl_int(rows), cl_int(bn), cl_int(w), cl_int(h), cl_int(y0 / F), cl_int(F));
+    q.enqueueNDRangeKernel(kd, cl::NullRange, cl::NDRange(roundUp(w, kGroup), ch),
+                           cl::NDRange(kGroup, 1), nullptr, e());
+    q.finish();  // the band's buffers are written again next
+  }
   detail::Prepared low;
   low.width = w, low.height = h, low.plan = prep.plan, low.level = 1, low.samples = prep.samples;
   low.hasNormal = prep.hasNormal, low.hasVertex = prep.hasVertex;
@@ -533,6 +548,11 @@ void Denoiser::Impl::coarseLevel(detail::Prepared& prep, KernelSet set, Events& 
     throw;
   }
   cur = &bufs[0];
+  if (bandRows < H) {  // a large frame: its coarse level's buffers are not kept for the next
+    bufs[1] = Buffers{};
+    B.planes = B.geo0 = B.geo1 = cl::Buffer();
+    B.n = 0;
+  }
   for (auto& [stage, event] : inner) ev.emplace_back("coarse level", event);
   co->width = w, co->height = h, co->factor = F;
   co->geo0.swap(low.geo0), co->geo1.swap(low.geo1);
@@ -586,9 +606,7 @@ Result Denoiser::execute(const AovStack& stack) {
       // Horizontal bands within the memory budget, each with an apron of radius + 2 rows
       // (the filter's window and the descriptor's 5x5 around it), so no band sees a seam.
       const std::uint64_t mb = 1024 * 1024;
-      const std::uint64_t budget =
-          P.deviceMemoryMB > 0 ? P.deviceMemoryMB * mb
-                               : std::min<std::uint64_t>(rt.info().globalMemory / 4 * 3, 4096 * mb);
+      const std::uint64_t budget = impl_->memoryBudget();
       const int apron = P.radius > 0 ? P.radius + 2 : 0;
       if (P.tileRows > 0) {
         bandRows = std::min(H, P.tileRows);
@@ -636,7 +654,9 @@ Result Denoiser::execute(const AovStack& stack) {
       impl_->scratch.beauty.swap(prep.beauty), impl_->scratch.planes.swap(prep.planes);
       impl_->scratch.geo0.swap(prep.geo0), impl_->scratch.geo1.swap(prep.geo1);
     } else {
-      impl_->scratch = detail::Prepared{};
+      detail::Prepared& sc = impl_->scratch;
+      std::vector<F4>().swap(sc.beauty), std::vector<F4>().swap(sc.planes);
+      std::vector<F4>().swap(sc.geo0), std::vector<F4>().swap(sc.geo1);
       std::vector<F4>().swap(prep.beauty), std::vector<F4>().swap(prep.planes);
       std::vector<F4>().swap(prep.geo0), std::vector<F4>().swap(prep.geo1);
     }

@@ -350,16 +350,18 @@ std::vector<float> toleranceBlock(const Params& p, const Prepared& prep) {
   const float s = p.scheduleScale, g = p.scheduleGeometry ? s : 1.0f;
   // At n samples per pixel the colour is already the mean of n samples over the pixel.
   const float inv = float(std::max(prep.samples, 1)) / (2.0f * p.pixelSigma * p.pixelSigma);
-  return {p.tauD * s, p.tauN * g, p.tauX * g,     p.kOut,
-          p.kappa,    p.epsRel,   p.epsAbs,       std::exp(-inv),
-          std::exp(-2.0f * inv),  p.starved};
+  return {p.tauD * s, p.tauN * g,     p.tauX * g,
+          p.kOut,     p.kappa,        p.epsRel,
+          p.epsAbs,   std::exp(-inv), std::exp(-2.0f * inv),
+          p.starved};
 }
 
 bool planeActive(const Params& p, const Prepared& prep, std::size_t c) {
   const auto& e = prep.plan.entries[c];
   if (prep.level == 1) return !e.isColour;
   if (e.level != 0) return false;
-  if (e.isColour) return p.colorFilter == ColorFilter::Descriptor && p.similarity == Similarity::Full;
+  if (e.isColour)
+    return p.colorFilter == ColorFilter::Descriptor && p.similarity == Similarity::Full;
   return true;
 }
 
@@ -406,7 +408,8 @@ std::string kernelDefines(const Params& p, const Prepared& prep) {
   d << "} -DPLANE_COLOUR_OF={";
   for (std::size_t i = 0; i < e.size(); ++i) d << (i ? "," : "") << e[i].colour;
   d << "} -DPLANE_ACTIVE={";
-  for (std::size_t i = 0; i < e.size(); ++i) d << (i ? "," : "") << (planeActive(p, prep, i) ? 1 : 0);
+  for (std::size_t i = 0; i < e.size(); ++i)
+    d << (i ? "," : "") << (planeActive(p, prep, i) ? 1 : 0);
   d << "} -DPLANE_LEVEL={";
   for (std::size_t i = 0; i < e.size(); ++i) d << (i ? "," : "") << e[i].level;
   d << "} -DPIXEL_FILTER=" << (p.colorFilter == ColorFilter::Pixel ? 1 : 0);

@@ -455,8 +455,7 @@ PassOut referencePass(detail::Prepared& prep, const Params& P) {
   if (P.colorFilter == ColorFilter::Pixel && P.radius > 0) {  // the colour planes, copied through
     const std::vector<detail::F4> pf = reference::pixelFilter(prep, P);
     for (std::size_t c = 0; c < prep.plan.entries.size(); ++c)
-      if (prep.plan.entries[c].isColour)
-        std::copy_n(pf.begin() + c * n, n, o.filt.begin() + c * n);
+      if (prep.plan.entries[c].isColour) std::copy_n(pf.begin() + c * n, n, o.filt.begin() + c * n);
   }
   if (prep.coarse) reference::merge(prep, P, o.filt);
   o.out = reference::combine(prep, o.filt, o.res);
