@@ -34,6 +34,7 @@ struct Options {
   std::string frames;
   std::string jsonReport;  // --json FILE or - for a frame sequence
   bool skipExisting = false;
+  bool inPlace = false;  // an output may be its own input (replaced atomically)
   bool continueOnError = false;
   std::string refPath;   // --ref: regression check against this reference
   double maxError = -1;  // --max-error on relMSE; < 0 = no check

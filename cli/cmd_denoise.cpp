@@ -204,10 +204,21 @@ double msSince(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
 }
 
+// Refuses an output that is one of the inputs (by device and inode: through links, "..",
+// "./" alike), unless --in-place asks for it; it is then replaced atomically.
+void checkNotInput(const Options& o, const std::string& out, const std::vector<std::string>& ins) {
+  if (o.inPlace) return;
+  for (const std::string& in : ins)
+    if (io::sameFile(in, out))
+      throw Error(ErrorCode::Usage, out + " is the input " + in +
+                                        ": refusing to overwrite it (--in-place replaces it)");
+}
+
 // A frame sequence: one device and one set of built kernels for every frame.
 int runBatch(const Options& o, const std::vector<io::Frame>& frames) {
   const std::vector<std::string> outs = io::outputsFor(o.output, frames);
   io::checkWritable(outs[0]);
+  for (std::size_t i = 0; i < frames.size(); ++i) checkNotInput(o, outs[i], {frames[i].path});
   const DeviceInfo dev = selectDevice(o.device);
   Denoiser dn(dev);
   bool committed = false;
@@ -331,6 +342,7 @@ int runDenoise(Options& o) {
                 "--json, --skip-existing and --continue-on-error are for frame sequences");
   const std::string out = o.output.empty() ? defaultOutput(files[0]) : o.output;
   io::checkWritable(out);
+  checkNotInput(o, out, files);
   if (o.useProgressive) return runProgressive(o, files, out);
   if (!o.writeAccumulated.empty() || !o.writeDoublings.empty())
     throw Error(ErrorCode::Usage, "--write-accumulated and --write-doublings need --progressive");

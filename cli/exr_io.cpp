@@ -4,11 +4,12 @@
 
 #include <Imath/half.h>
 #include <OpenImageIO/filesystem.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <algorithm>
-#include <atomic>
 #include <cctype>
+#include <cerrno>
 #include <csignal>
 #include <cstdio>
 #include <cstring>
@@ -161,14 +162,32 @@ void removeActiveTemporary() noexcept {
   if (g_hasTemporary) ::unlink(g_activeTemporary);
 }
 
-std::string temporaryPathFor(const std::string& path) {
-  static std::atomic<int> counter{0};
+std::string createTemporaryFor(const std::string& path) {
   const std::string dir = OIIO::Filesystem::parent_path(path);
-  const std::string base = OIIO::Filesystem::filename(path);
-  const std::string ext = OIIO::Filesystem::extension(path);
-  return (dir.empty() ? std::string() : dir + "/") + "." + base + ".tmp-" +
-         std::to_string(::getpid()) + "-" + std::to_string(counter++) +
-         (ext.empty() ? ".exr" : ext);
+  const std::string ext = OIIO::Filesystem::extension(path).empty()
+                              ? std::string(".exr")
+                              : OIIO::Filesystem::extension(path).substr(0, 16);
+  const std::string base = OIIO::Filesystem::filename(path).substr(0, 64);
+  std::string tmpl = (dir.empty() ? std::string() : dir + "/") + "." + base + ".tmp-XXXXXX" + ext;
+  std::vector<char> buf(tmpl.begin(), tmpl.end());
+  buf.push_back('\0');
+  // mkstemps opens with O_CREAT | O_EXCL (so never through a planted link) and mode 0600.
+  const int fd = ::mkstemps(buf.data(), int(ext.size()));
+  if (fd < 0)
+    throw Error(ErrorCode::CannotCreate,
+                path + ": cannot create a temporary file beside it (" + std::strerror(errno) + ")");
+  const mode_t mask = ::umask(0);
+  ::umask(mask);
+  ::fchmod(fd, 0666 & ~mask);  // the output gets the mode a plain create would give it
+  ::close(fd);
+  return std::string(buf.data());
+}
+
+bool sameFile(const std::string& a, const std::string& b) {
+  struct stat sa {
+  }, sb{};
+  if (::stat(a.c_str(), &sa) != 0 || ::stat(b.c_str(), &sb) != 0) return false;
+  return sa.st_dev == sb.st_dev && sa.st_ino == sb.st_ino;
 }
 
 void checkWritable(const std::string& path) {
@@ -180,6 +199,12 @@ void checkWritable(const std::string& path) {
     throw Error(ErrorCode::CannotCreate, path + ": the folder " + dir + " is not writable");
   if (OIIO::Filesystem::is_directory(path))
     throw Error(ErrorCode::CannotCreate, path + ": is a folder");
+  struct stat st {};
+  if (::stat(path.c_str(), &st) == 0 && !S_ISREG(st.st_mode))
+    throw Error(ErrorCode::CannotCreate,
+                path +
+                    ": is not a regular file (a device, a FIFO or a socket); it is never "
+                    "replaced");
 }
 
 void writeExr(const ExrFile& in, const WriteSpec& ws, const std::string& outPath) {
@@ -262,7 +287,7 @@ void writeExr(const ExrFile& in, const WriteSpec& ws, const std::string& outPath
     parts.push_back(std::move(op));
   }
 
-  const std::string tmp = temporaryPathFor(outPath);
+  const std::string tmp = createTemporaryFor(outPath);
   ActiveTemporary active(tmp);
   auto fail = [&](const std::string& why) {
     OIIO::Filesystem::remove(tmp);

@@ -62,11 +62,19 @@ void writeExr(const ExrFile& in, const WriteSpec& ws, const std::string& out);
 // for SIGINT/SIGTERM handlers, so that an interrupted run leaves no partial file.
 void removeActiveTemporary() noexcept;
 
-// A temporary name beside `path` that keeps its extension (OpenImageIO picks the format by it).
-std::string temporaryPathFor(const std::string& path);
+// A new, empty temporary file beside `path`, created exclusively (O_EXCL, never through a
+// link, mode 0666 less the umask) under an unpredictable name that keeps the extension
+// (OpenImageIO picks the format by it) and stays short: ".<up to 64 characters of the
+// name>.tmp-XXXXXX<extension>". Throws Error(CannotCreate).
+std::string createTemporaryFor(const std::string& path);
 
 // Rejects outputs we cannot create before any work is done: the folder must exist and be
-// writable. Throws Error(CannotCreate).
+// writable, and an existing output must be a regular file (a device or a FIFO is never
+// replaced). Throws Error(CannotCreate).
 void checkWritable(const std::string& path);
+
+// Whether two paths name the same existing file (the same device and inode: through links,
+// "..", "./" alike).
+bool sameFile(const std::string& a, const std::string& b);
 
 }  // namespace fhd::io

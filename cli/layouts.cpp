@@ -258,6 +258,10 @@ Binding bindRoles(const ExrFile& file, const std::string& layoutIn,
   b.beautyPart = beauty.part;
   for (const char* s : {"r", "g", "b", "a"})
     if (beauty.suffix.count(s)) b.beautyChannels.push_back(beauty.suffix.at(s));
+  if (!beauty.suffix.count("r") || !beauty.suffix.count("g") || !beauty.suffix.count("b"))
+    throw Error(ErrorCode::BadInput,
+                file.path + ": the beauty layer " + (beauty.name.empty() ? "(bare)" : beauty.name) +
+                    " has no R, G and B channels; name an RGB layer with --map beauty=LAYER");
   if (beauty.suffix.count("a")) b.alphaChannel = beauty.suffix.at("a");
 
   auto has = [&](Role r) { return b.roles.count(r) != 0; };

@@ -143,6 +143,9 @@ int main(int argc, char** argv) {
   app.add_flag("--fail-on-nonfinite", o.failOnNonFinite,
                "exit 65 instead of repairing non-finite input samples");
   app.add_flag("-v,--verbose", o.verbose, "print the device, roles and per-stage times");
+  app.add_flag("--in-place", o.inPlace,
+               "allow an output that is its own input: it is replaced atomically (temporary + "
+               "rename); without it such an output is refused");
   app.add_option("--ref", o.refPath, "reference EXR: print SSIM, PSNR and relMSE of the result");
   app.add_option("--max-error", o.maxError,
                  "with --ref: exit 1 when relMSE exceeds this (a regression check)");

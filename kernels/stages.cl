@@ -70,11 +70,13 @@ __kernel void pixel_filter(__global const float4* planes, __global const float4*
 // in plane order; each becomes the mean of its usable samples (no energy is lost); the
 // colour planes of `cplanes` are left unusable (that pass does not read them), except the
 // albedo of a beauty-and-albedo stack, which the coarse pass demodulates by (plane 0 holds
-// the beauty until then): with DEMODULATE `planes` holds both. Guides: a hit
+// the beauty until then): with DEMODULATE `planes` holds both. The beauty too, which a
+// shared descriptor is computed from. Guides: a hit
 // when at least half the block is, with the normalised sum of the hits' normals, the mean of
 // their vertices, and F times their mean footprint (a coarse pixel is F pixels wide).
-__kernel void coarse_down(__global const float4* planes, __global const float4* geo0,
-                          __global const float4* geo1, __global float4* cplanes,
+__kernel void coarse_down(__global const float4* planes, __global const float4* beauty,
+                          __global const float4* geo0, __global const float4* geo1,
+                          __global float4* cplanes, __global float4* cbeauty,
                           __global float4* cgeo0, __global float4* cgeo1, int width, int height,
                           int npix, int cwidth, int cheight, int cy0, int F) {
   // A band of `height` rows (`npix` pixels apart from plane to plane) whose first row is the
@@ -106,12 +108,12 @@ __kernel void coarse_down(__global const float4* planes, __global const float4* 
   cgeo0[p] = c0;
   cgeo1[p] = c1;
   int k = 0;
-  for (int c = 0; c < NPLANES; ++c) {
-    if (plane_is_colour[c] && !DEMODULATE) {
+  for (int c = 0; c <= NPLANES; ++c) {  // the planes, then the beauty
+    if (c < NPLANES && plane_is_colour[c] && !DEMODULATE) {
       cplanes[c * cpix + p] = (float4)(0.0f);
       continue;
     }
-    __global const float4* src = planes + (k++) * npix;
+    __global const float4* src = c < NPLANES ? planes + (k++) * npix : beauty;
     float4 acc = (float4)(0.0f);
     float cnt = 0.0f;
     for (int yy = y0; yy < y1; ++yy)
@@ -123,7 +125,10 @@ __kernel void coarse_down(__global const float4* planes, __global const float4* 
       }
     float4 r = cnt > 0.0f ? acc / cnt : (float4)(0.0f);
     r.w = cnt > 0.0f ? 1.0f : 0.0f;
-    cplanes[c * cpix + p] = r;
+    if (c < NPLANES)
+      cplanes[c * cpix + p] = r;
+    else
+      cbeauty[p] = r;  // the shared descriptor's source
   }
 }
 

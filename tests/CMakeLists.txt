@@ -37,6 +37,7 @@ cli_test(part_sizes 65 "every part must share the data window" ${CLI_DIR}/part_s
 cli_test(nonfinite_strict 65 "non-finite samples in the input" ${CLI_DIR}/nonfinite.exr -o OUT --fail-on-nonfinite)
 cli_test(unwritable 73 "does not exist" ${CLI_DIR}/good.exr -o ${CLI_DIR}/no/such/folder/out.exr)
 cli_test(map_missing 65 "--map albedo=nosuch: no such layer" ${CLI_DIR}/good.exr -o OUT --map albedo=nosuch)
+cli_test(map_beauty_xyz 65 "beauty layer ViewLayer.Normal has no R, G and B channels" ${CMAKE_SOURCE_DIR}/data/crops/room_1spp_s0.exr -o OUT --map beauty=ViewLayer.Normal)
 cli_test(bad_option 64 "--radius" ${CLI_DIR}/good.exr -o OUT --radius -3)
 cli_test(unknown_option 64 "--frobnicate" ${CLI_DIR}/good.exr -o OUT --frobnicate)
 cli_test(no_platform 69 "pocl-opencl-icd.*/etc/OpenCL/vendors" ${CLI_DIR}/good.exr -o OUT ENV:OCL_ICD_VENDORS=${CLI_DIR}/no-vendors)
@@ -61,6 +62,9 @@ cli_test(compare_missing 66 "nosuch.exr: no such file" compare ${CLI_DIR}/good.e
 add_test(NAME cli.compare_matches_skimage COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/cross_check_metrics.py
          $<TARGET_FILE:fhdenoise> ${CMAKE_SOURCE_DIR}/data)
 cli_test(denoise_word 0 "" denoise ${CLI_DIR}/good.exr -o OUT --radius 3 EXPECT_OUTPUT)
+add_test(NAME cli.output_is_input COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/same_file.sh
+         $<TARGET_FILE:fhdenoise> ${CLI_DIR}/good.exr)
+set_tests_properties(cli.output_is_input PROPERTIES FIXTURES_REQUIRED cli_inputs)
 
 add_test(NAME cli.info_json COMMAND bash -c
   "$<TARGET_FILE:fhdenoise> info --json ${CMAKE_SOURCE_DIR}/data/crops/room_1spp_s0.exr | /usr/bin/python3 -c 'import json,sys; d=json.load(sys.stdin); assert d[\"layout\"]==\"blender\", d; assert d[\"roles\"][\"diffuse_light\"]==\"ViewLayer.DiffDir\", d; assert d[\"roles\"][\"diffuse_indirect\"]==\"ViewLayer.DiffInd\", d; print(\"ok\")'")

@@ -186,9 +186,11 @@ struct Denoiser::Impl {
   Buffers bufs[2];
   // The coarse level's own: its planes and guides at both resolutions, the way back.
   struct CoarseBuffers {
-    std::size_t n = 0, m = 0, np = 0, nl = 0;  // the light planes and guides going down
-    cl::Buffer planes, geo0, geo1, cplanes, dgeo0, dgeo1;
-    cl::Buffer cfilt, cgeo0, cgeo1;  // the coarse result coming back (sizes m, np)
+    std::size_t n = 0, m = 0, nl = 0;           // a band's pixels, coarse pixels, planes going down
+    cl::Buffer planes, beauty, geo0, geo1;      // a band going down
+    cl::Buffer cplanes, cbeauty, dgeo0, dgeo1;  // the grid coarse_down makes
+    std::size_t mm = 0, np = 0;                 // the coarse result coming back, for
+    cl::Buffer cfilt, cgeo0, cgeo1;             // coarse_merge (m pixels, np planes)
   } coarse;
   Buffers* cur = &bufs[0];
 
@@ -343,11 +345,11 @@ void Denoiser::Impl::download(const detail::Prepared& prep, const Params& P,
     const detail::Coarse& co = *prep.coarse;
     const std::size_t m = std::size_t(co.width) * co.height;
     CoarseBuffers& C = coarse;
-    if (C.m != m || C.np != np) {
+    if (C.mm != m || C.np != np) {
       C.cfilt = cl::Buffer(rt.context(), CL_MEM_READ_ONLY, m * np * f4);
       C.cgeo0 = cl::Buffer(rt.context(), CL_MEM_READ_ONLY, m * f4);
       C.cgeo1 = cl::Buffer(rt.context(), CL_MEM_READ_ONLY, m * f4);
-      C.m = m, C.np = np;
+      C.mm = m, C.np = np;
     }
     q.enqueueWriteBuffer(C.cfilt, CL_FALSE, 0, m * np * f4, co.filt.data(), nullptr, ev("merge"));
     q.enqueueWriteBuffer(C.cgeo0, CL_FALSE, 0, m * f4, co.geo0.data(), nullptr, ev("merge"));
@@ -488,7 +490,7 @@ void Denoiser::Impl::coarseLevel(detail::Prepared& prep, KernelSet set, Events& 
   const cl::Program ps = rt.program("stages.cl", detail::kernelDefines(P, prep));
   // The frame goes down in bands of whole blocks, each within an eighth of the memory budget
   // (a 4K or 8K frame would otherwise hold its light planes on the device twice).
-  const std::uint64_t rowBytes = std::uint64_t(W) * (nl + 2) * f4;
+  const std::uint64_t rowBytes = std::uint64_t(W) * (nl + 3) * f4;
   const int bandRows = std::min(h * F, std::max(F, int(memoryBudget() / 8 / rowBytes) / F * F));
   const std::size_t bn = std::size_t(W) * bandRows;
   CoarseBuffers& B = coarse;
@@ -496,8 +498,10 @@ void Denoiser::Impl::coarseLevel(detail::Prepared& prep, KernelSet set, Events& 
     auto buffer = [&](std::size_t bytes) {
       return cl::Buffer(rt.context(), CL_MEM_READ_WRITE, std::max<std::size_t>(bytes, 16));
     };
-    B.planes = buffer(bn * nl * f4), B.geo0 = buffer(bn * f4), B.geo1 = buffer(bn * f4);
-    B.cplanes = buffer(m * np * f4), B.dgeo0 = buffer(m * f4), B.dgeo1 = buffer(m * f4);
+    B.planes = buffer(bn * nl * f4), B.beauty = buffer(bn * f4);
+    B.geo0 = buffer(bn * f4), B.geo1 = buffer(bn * f4);
+    B.cplanes = buffer(m * np * f4), B.cbeauty = buffer(m * f4);
+    B.dgeo0 = buffer(m * f4), B.dgeo1 = buffer(m * f4);
     B.n = bn, B.m = m, B.nl = nl;
   }
   Events ev;
@@ -511,12 +515,13 @@ void Denoiser::Impl::coarseLevel(detail::Prepared& prep, KernelSet set, Events& 
       if (!prep.plan.entries[c].isColour || prep.plan.demodulateBeauty)
         q.enqueueWriteBuffer(B.planes, CL_FALSE, (k++) * bn * f4, len * f4,
                              prep.planes.data() + c * n + off, nullptr, e());
+    q.enqueueWriteBuffer(B.beauty, CL_FALSE, 0, len * f4, prep.beauty.data() + off, nullptr, e());
     q.enqueueWriteBuffer(B.geo0, CL_FALSE, 0, len * f4, prep.geo0.data() + off, nullptr, e());
     q.enqueueWriteBuffer(B.geo1, CL_FALSE, 0, len * f4, prep.geo1.data() + off, nullptr, e());
     const int ch = (rows + F - 1) / F;
-    cl::Kernel kd =
-        kernel(ps, "coarse_down", B.planes, B.geo0, B.geo1, B.cplanes, B.dgeo0, B.dgeo1, cl_int(W),
-               cl_int(rows), cl_int(bn), cl_int(w), cl_int(h), cl_int(y0 / F), cl_int(F));
+    cl::Kernel kd = kernel(ps, "coarse_down", B.planes, B.beauty, B.geo0, B.geo1, B.cplanes,
+                           B.cbeauty, B.dgeo0, B.dgeo1, cl_int(W), cl_int(rows), cl_int(bn),
+                           cl_int(w), cl_int(h), cl_int(y0 / F), cl_int(F));
     q.enqueueNDRangeKernel(kd, cl::NullRange, cl::NDRange(roundUp(w, kGroup), ch),
                            cl::NDRange(kGroup, 1), nullptr, e());
     q.finish();  // the band's buffers are written again next
@@ -525,8 +530,9 @@ void Denoiser::Impl::coarseLevel(detail::Prepared& prep, KernelSet set, Events& 
   low.width = w, low.height = h, low.plan = prep.plan, low.level = 1, low.samples = prep.samples;
   low.hasNormal = prep.hasNormal, low.hasVertex = prep.hasVertex;
   low.pixelAngle = prep.pixelAngle * float(F), low.vertexSource = prep.vertexSource;
-  low.planes.resize(m * np), low.beauty.assign(m, F4{}), low.geo0.resize(m), low.geo1.resize(m);
+  low.planes.resize(m * np), low.beauty.resize(m), low.geo0.resize(m), low.geo1.resize(m);
   q.enqueueReadBuffer(B.cplanes, CL_FALSE, 0, m * np * f4, low.planes.data(), nullptr, e());
+  q.enqueueReadBuffer(B.cbeauty, CL_FALSE, 0, m * f4, low.beauty.data(), nullptr, e());
   q.enqueueReadBuffer(B.dgeo0, CL_FALSE, 0, m * f4, low.geo0.data(), nullptr, e());
   q.enqueueReadBuffer(B.dgeo1, CL_FALSE, 0, m * f4, low.geo1.data(), nullptr, e());
   q.finish();
@@ -550,7 +556,7 @@ void Denoiser::Impl::coarseLevel(detail::Prepared& prep, KernelSet set, Events& 
   cur = &bufs[0];
   if (bandRows < H) {  // a large frame: its coarse level's buffers are not kept for the next
     bufs[1] = Buffers{};
-    B.planes = B.geo0 = B.geo1 = cl::Buffer();
+    B.planes = B.beauty = B.geo0 = B.geo1 = cl::Buffer();
     B.n = 0;
   }
   for (auto& [stage, event] : inner) ev.emplace_back("coarse level", event);

@@ -340,11 +340,11 @@ detail::Prepared downsample(const detail::Prepared& prep, int F) {
         c1 = F4{xs.x * inv, xs.y * inv, xs.z * inv, xs.w * inv * float(F)};
       }
       low.geo0[p] = c0, low.geo1[p] = c1;
-      for (std::size_t c = 0; c < np; ++c) {
+      for (std::size_t c = 0; c <= np; ++c) {  // the planes, then the beauty
         // Colour planes are left unusable (that pass skips them), but for the albedo that
         // the coarse pass demodulates the beauty by.
-        if (prep.plan.entries[c].isColour && !prep.plan.demodulateBeauty) continue;
-        const F4* src = prep.planes.data() + c * n;
+        if (c < np && prep.plan.entries[c].isColour && !prep.plan.demodulateBeauty) continue;
+        const F4* src = c < np ? prep.planes.data() + c * n : prep.beauty.data();
         F4 acc;
         float cnt = 0.0f;
         for (int yy = y0; yy < y1; ++yy)
@@ -354,7 +354,8 @@ detail::Prepared downsample(const detail::Prepared& prep, int F) {
             acc.x += v.x, acc.y += v.y, acc.z += v.z;
             cnt += 1.0f;
           }
-        low.planes[c * m + p] = cnt > 0.0f ? F4{acc.x / cnt, acc.y / cnt, acc.z / cnt, 1.0f} : F4{};
+        (c < np ? low.planes[c * m + p] : low.beauty[p]) =
+            cnt > 0.0f ? F4{acc.x / cnt, acc.y / cnt, acc.z / cnt, 1.0f} : F4{};
       }
     }
   return low;

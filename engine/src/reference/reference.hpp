@@ -39,7 +39,7 @@ std::vector<detail::F4> filter(const detail::Prepared& prep, const Params& param
 // stages.cl pixel_filter: prep.planes with every colour plane through the 3x3 pixel filter.
 std::vector<detail::F4> pixelFilter(const detail::Prepared& prep, const Params& params);
 // stages.cl coarse_down: the coarse grid of `factor` x `factor` blocks, at level 1: the
-// light planes and the guides (the colour planes and the beauty unusable).
+// light planes, the beauty and the guides (the colour planes unusable).
 detail::Prepared downsample(const detail::Prepared& prep, int factor);
 // stages.cl coarse_merge: the coarse level's result (prep.coarse) into the filtered planes.
 void merge(const detail::Prepared& prep, const Params& params, std::vector<detail::F4>& filt);
