@@ -218,6 +218,7 @@ void checkNotInput(const Options& o, const std::string& out, const std::vector<s
 int runBatch(const Options& o, const std::vector<io::Frame>& frames) {
   const std::vector<std::string> outs = io::outputsFor(o.output, frames);
   io::checkWritable(outs[0]);
+  if (!o.jsonReport.empty() && o.jsonReport != "-") io::checkWritable(o.jsonReport);
   for (std::size_t i = 0; i < frames.size(); ++i) checkNotInput(o, outs[i], {frames[i].path});
   const DeviceInfo dev = selectDevice(o.device);
   Denoiser dn(dev);
@@ -305,7 +306,9 @@ int runBatch(const Options& o, const std::vector<io::Frame>& frames) {
     if (jsonToStdout) {
       std::cout << js.str();
     } else {
-      std::ofstream(o.jsonReport) << js.str();
+      std::ofstream f(o.jsonReport);
+      if (!(f << js.str()) || !(f.close(), f))
+        throw Error(ErrorCode::CannotCreate, o.jsonReport + ": cannot write the JSON report");
     }
   }
   if (!failed.empty()) {
@@ -327,6 +330,9 @@ int runDenoise(Options& o) {
   if (frames.empty()) throw Error(ErrorCode::Usage, "no INPUT given");
   std::vector<std::string> files;
   for (const auto& f : frames) files.push_back(f.path);
+  if (std::isnan(o.maxError)) throw Error(ErrorCode::Usage, "--max-error must be a number >= 0");
+  if (!(o.progressive.stopTauD >= 0.0f) || !std::isfinite(o.progressive.stopTauD))
+    throw Error(ErrorCode::Usage, "--stop-tau-d must be finite and >= 0");
   if (o.maxError >= 0 && o.refPath.empty())
     throw Error(ErrorCode::Usage, "--max-error needs --ref");
   if (!o.refPath.empty() && !OIIO::Filesystem::exists(o.refPath))

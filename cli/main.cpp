@@ -103,6 +103,7 @@ void addFilterOptions(CLI::App& app, Options& o) {
   app.add_option("--device-memory", p.deviceMemoryMB,
                  "device memory budget in MiB; larger frames are filtered in bands (0 = 3/4 of "
                  "the device, at most 4096)")
+      ->check(CLI::NonNegativeNumber)
       ->group(d);
 }
 
