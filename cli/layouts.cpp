@@ -113,7 +113,10 @@ struct Matcher {
   }
 
   // One candidate: every '+' term that exists; fails when none does or a shape is wrong.
-  bool match(const std::string& cand, Role role, bool nocase, RoleSource& out) const {
+  // With `missing`, the terms that match no layer are listed there (a user's --map sum
+  // must not drop one silently).
+  bool match(const std::string& cand, Role role, bool nocase, RoleSource& out,
+             std::vector<std::string>* missing = nullptr) const {
     std::string chan;
     std::string body = cand;
     if (auto h = body.find('#'); h != std::string::npos) chan = body.substr(h + 1), body.resize(h);
@@ -134,7 +137,10 @@ struct Matcher {
       } else {
         l = byName(t, vl, nocase);
       }
-      if (!l) continue;
+      if (!l) {
+        if (missing) missing->push_back(t);
+        continue;
+      }
       if (single) {
         std::string c = singleChannel(*l, chan);
         if (c.empty()) continue;
@@ -231,7 +237,13 @@ Binding bindRoles(const ExrFile& file, const std::string& layoutIn,
     RoleSource rs;
     auto ov = overrides.find(roleName(r));
     if (ov != overrides.end()) {
-      if (!m.match(ov->second, r, false, rs))
+      std::vector<std::string> missing;
+      const bool found = m.match(ov->second, r, false, rs, &missing);
+      if (found && !missing.empty())
+        throw Error(ErrorCode::BadInput, file.path + ": --map " + ov->first + "=" + ov->second +
+                                             ": no layer " + missing[0] +
+                                             " (layers: " + layerList(file) + ")");
+      if (!found)
         throw Error(ErrorCode::BadInput, file.path + ": --map " + ov->first + "=" + ov->second +
                                              ": no such layer with the channels a " + roleName(r) +
                                              " needs (layers: " + layerList(file) + ")");

@@ -43,6 +43,7 @@ cli_test(json_is_folder 73 "is a folder" ${FRAMES}/room_frame_s@.exr --frames 0-
 cli_test(max_error_nan 64 "--max-error must be a number" ${CLI_DIR}/good.exr -o OUT --ref ${CLI_DIR}/good.exr --max-error nan)
 cli_test(stop_tau_d_nan 64 "--stop-tau-d must be finite" ${FRAMES}/room_frame_s0.exr ${FRAMES}/room_frame_s1.exr --progressive --stop-tau-d nan -o OUT)
 cli_test(device_memory_negative 64 "--device-memory" ${CLI_DIR}/good.exr -o OUT --device-memory -1)
+cli_test(map_sum_typo 65 "--map diffuse_light=ViewLayer.DiffDir\\+ViewLayer.DifInd: no layer ViewLayer.DifInd" ${CMAKE_SOURCE_DIR}/data/crops/room_1spp_s0.exr -o OUT "--map" "diffuse_light=ViewLayer.DiffDir+ViewLayer.DifInd")
 cli_test(map_beauty_xyz 65 "beauty layer ViewLayer.Normal has no R, G and B channels" ${CMAKE_SOURCE_DIR}/data/crops/room_1spp_s0.exr -o OUT --map beauty=ViewLayer.Normal)
 cli_test(bad_option 64 "--radius" ${CLI_DIR}/good.exr -o OUT --radius -3)
 cli_test(unknown_option 64 "--frobnicate" ${CLI_DIR}/good.exr -o OUT --frobnicate)
