@@ -240,7 +240,19 @@ int runBatch(const Options& o, const std::vector<io::Frame>& frames) {
     std::string status = "ok", error, roles = "{}", params;
     long long nonFinite = 0;
     std::map<std::string, double> stages;
+    // An existing output is skipped only when it reads back whole: one cut short or emptied
+    // by something else (a full disk on another host, a copy) is computed again.
+    bool complete = false;
     if (o.skipExisting && OIIO::Filesystem::exists(out)) {
+      try {
+        io::readExr(out);
+        complete = true;
+      } catch (const Error&) {
+        std::fprintf(stderr, "fhdenoise: %s exists but does not read back whole: redone\n",
+                     out.c_str());
+      }
+    }
+    if (complete) {
       status = "skipped";
     } else {
       try {

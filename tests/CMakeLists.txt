@@ -94,6 +94,9 @@ add_test(NAME cli.sequence_report COMMAND bash -c
    /usr/bin/python3 -c \"import json; r=json.load(open('$d/r.json')); assert r['failed']==[1002]; assert [f['status'] for f in r['frames']]==['ok','failed','ok']; assert 'filter' in r['frames'][0]['stages_ms']; assert r['frames'][0]['roles']['beauty']=='ViewLayer.Combined'\" && \
    test ! -e $d/out.1002.exr && $<TARGET_FILE:fhdenoise> $d/in.####.exr -o $d/out.####.exr --frames 1001 --skip-existing | grep -qx 'frame 1001: skipped' && \
    ! $<TARGET_FILE:fhdenoise> $d/in.####.exr -o $d/out.####.exr --frames 1001-1003 > $d/stop 2>/dev/null && ! grep -q 'frame 1003' $d/stop")
+# --skip-existing redoes an output that does not read back whole (cut short, emptied).
+add_test(NAME cli.skip_existing_incomplete COMMAND bash -c
+  "d=$(mktemp -d) && cp ${FRAMES}/room_frame_s1.exr $d/in.1001.exr && cp ${FRAMES}/room_frame_s2.exr $d/in.1002.exr &&    $<TARGET_FILE:fhdenoise> $d/in.####.exr -o $d/out.####.exr --frames 1001-1002 > /dev/null &&    head -c 2000 $d/out.1001.exr > $d/cut && mv $d/cut $d/out.1001.exr && : > $d/out.1002.exr &&    $<TARGET_FILE:fhdenoise> $d/in.####.exr -o $d/out.####.exr --frames 1001-1002 --skip-existing > $d/stdout 2> $d/stderr &&    grep -qx 'frame 1001: ok [0-9]* ms' $d/stdout && grep -qx 'frame 1002: ok [0-9]* ms' $d/stdout &&    grep -q 'out.1001.exr exists but does not read back whole: redone' $d/stderr &&    $<TARGET_FILE:fhdenoise> $d/in.####.exr -o $d/out.####.exr --frames 1001-1002 --skip-existing | grep -qx 'frame 1002: skipped'")
 add_test(NAME cli.interrupt COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/interrupt.sh ${CMAKE_SOURCE_DIR} $<TARGET_FILE:fhdenoise>)
 add_test(NAME farm.openjd COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/farm/openjd_test.sh
          ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR} $<TARGET_FILE:fhdenoise>)
