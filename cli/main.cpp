@@ -125,6 +125,7 @@ int exitCode(const Error& e) { return int(e.code()); }
 }  // namespace
 
 int main(int argc, char** argv) {
+  fhd::prepareOpenCLEnvironment();
   std::vector<std::string> args(argv + 1, argv + argc);
   if (!args.empty() && args[0] == "denoise") args.erase(args.begin());
   Options o;

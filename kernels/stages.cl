@@ -109,7 +109,12 @@ __kernel void coarse_down(__global const float4* planes, __global const float4* 
   cgeo1[p] = c1;
   int k = 0;
   for (int c = 0; c <= NPLANES; ++c) {  // the planes, then the beauty
-    if (c < NPLANES && plane_is_colour[c] && !DEMODULATE) {
+#if DEMODULATE
+    const int skip = 0;  // the albedo goes down too
+#else
+    const int skip = c < NPLANES && plane_is_colour[c];
+#endif
+    if (skip) {
       cplanes[c * cpix + p] = (float4)(0.0f);
       continue;
     }

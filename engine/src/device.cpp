@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: Apache-2.0
 // Device listing and selection: --device, $FHD_DEVICE, default GPU-then-CPU.
 #include <sys/stat.h>
+#include <unistd.h>
 
 #include <CL/opencl.hpp>
 #include <algorithm>
@@ -15,7 +16,7 @@ namespace fhd {
 namespace {
 void mkdirs(const std::string& path) {
   for (std::size_t i = 1; i <= path.size(); ++i)
-    if (i == path.size() || path[i] == '/') ::mkdir(path.substr(0, i).c_str(), 0755);
+    if (i == path.size() || path[i] == '/') ::mkdir(path.substr(0, i).c_str(), 0700);
 }
 std::string lower(std::string s) {
   std::transform(s.begin(), s.end(), s.begin(), [](unsigned char c) { return std::tolower(c); });
@@ -35,14 +36,20 @@ void prepareOpenCLEnvironment() {
   else if (const char* h = std::getenv("HOME"); h && *h)
     base = std::string(h) + "/.cache";
   else
-    base = "/tmp";
-  std::string dir = base + "/fhdenoise/pocl";
+    return;  // no private folder to use: PoCL's own default
+  const std::string dir = base + "/fhdenoise/pocl";
   mkdirs(dir);
+  ::chmod(dir.c_str(), 0700);
+  // PoCL loads the compiled kernels it finds there: only a folder of this user's that no one
+  // else can write is used.
+  struct stat st {};
+  if (::lstat(dir.c_str(), &st) != 0 || !S_ISDIR(st.st_mode) || st.st_uid != ::getuid() ||
+      (st.st_mode & 022) != 0)
+    return;
   ::setenv("POCL_CACHE_DIR", dir.c_str(), 0);
 }
 
 std::vector<DeviceInfo> listDevices() {
-  prepareOpenCLEnvironment();
   std::vector<cl::Platform> platforms;
   try {
     cl::Platform::get(&platforms);

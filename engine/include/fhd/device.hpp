@@ -28,8 +28,11 @@ std::vector<DeviceInfo> listDevices();
 // $FHD_DEVICE if set, else the first GPU, else the first CPU. Throws Error(NoDevice).
 DeviceInfo selectDevice(const std::string& spec);
 
-// Points POCL_CACHE_DIR at a per-user cache folder when it is unset, so that repeated runs
-// reuse PoCL's compiled kernels. Called before the first OpenCL call; idempotent.
+// Points POCL_CACHE_DIR at a private per-user cache folder ($XDG_CACHE_HOME or
+// $HOME/.cache, then fhdenoise/pocl, mode 0700, owned by this user and writable by no one
+// else) when it is unset, so that repeated runs reuse PoCL's compiled kernels; without HOME,
+// or when the folder fails those checks, PoCL's own default stays. A process-wide setting:
+// the library never calls it; the command line does, before its first OpenCL call.
 void prepareOpenCLEnvironment();
 
 }  // namespace fhd
