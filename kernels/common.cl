@@ -66,7 +66,8 @@ __constant int plane_colour_of[NPLANES] = PLANE_COLOUR_OF;
 // only with their own photometric tests, and each plane on its own level (full resolution
 // or the coarse grid). An inactive plane is copied through.
 __constant int plane_active[NPLANES] = PLANE_ACTIVE;
-// 0: the plane is filtered at full resolution; 1: on the coarse grid (stages.cl).
+// 0: the plane is filtered at full resolution and starved windows fall back to the coarse
+// level; 1: on the coarse level alone; 2: at full resolution alone (stages.cl).
 __constant int plane_level[NPLANES] = PLANE_LEVEL;
 
 // The reference computes in plain float; contraction into fma would round differently.

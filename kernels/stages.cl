@@ -110,9 +110,9 @@ __kernel void coarse_down(__global const float4* planes, __global const float4* 
   int k = 0;
   for (int c = 0; c <= NPLANES; ++c) {  // the planes, then the beauty
 #if DEMODULATE
-    const int skip = 0;  // the albedo goes down too
+    const int skip = c < NPLANES && plane_level[c] == 2;  // the albedo goes down too
 #else
-    const int skip = c < NPLANES && plane_is_colour[c];
+    const int skip = c < NPLANES && (plane_is_colour[c] || plane_level[c] == 2);
 #endif
     if (skip) {
       cplanes[c * cpix + p] = (float4)(0.0f);
@@ -163,7 +163,7 @@ __kernel void coarse_merge(__global float4* filt, __global const float4* cfilt,
   // Most windows are well supported: the coarse value is read only where a plane needs it.
   int need = 0;
   for (int c = 0; c < NPLANES; ++c) {
-    if (plane_is_colour[c]) continue;
+    if (plane_is_colour[c] || plane_level[c] == 2) continue;
     const float4 f = filt[c * npix + p];
     need |= plane_level[c] == 1 || f.w == 0.0f ||
             (f.w < starved && (f.x != 0.0f || f.y != 0.0f || f.z != 0.0f));
@@ -184,7 +184,7 @@ __kernel void coarse_merge(__global float4* filt, __global const float4* cfilt,
                             tau_x);
   }
   for (int c = 0; c < NPLANES; ++c) {
-    if (plane_is_colour[c]) continue;
+    if (plane_is_colour[c] || plane_level[c] == 2) continue;
     const float4 f = filt[c * npix + p];
     const int blend = f.w < starved && (f.x != 0.0f || f.y != 0.0f || f.z != 0.0f);
     if (plane_level[c] != 1 && f.w != 0.0f && !blend) continue;  // kept as it is

@@ -332,7 +332,7 @@ void Denoiser::Impl::download(const detail::Prepared& prep, const Params& P,
   const std::size_t n = std::size_t(prep.width) * prep.height, f4 = sizeof(F4);
   const cl::Program pc = rt.program("combine.cl", defs);
   const std::size_t np = prep.plan.entries.size();
-  if (P.colorFilter == ColorFilter::Pixel && P.radius > 0) {
+  if (detail::pixelFilter(P)) {
     // The colour planes, copied through by the filter, from their unfiltered values.
     const cl::Program ps = rt.program("stages.cl", defs);
     cl::Kernel kp = kernel(ps, "pixel_filter", B.planes, B.geo0, B.geo1, B.filt, cl_int(prep.width),
@@ -484,8 +484,11 @@ void Denoiser::Impl::coarseLevel(detail::Prepared& prep, KernelSet set, Events& 
   const int w = (W + F - 1) / F, h = (H + F - 1) / F;
   const std::size_t n = std::size_t(W) * H, m = std::size_t(w) * h, f4 = sizeof(F4);
   const std::size_t np = prep.plan.entries.size();
-  std::size_t nl = 0;  // the planes coarse_down reads
-  for (const auto& e : prep.plan.entries) nl += !e.isColour || prep.plan.demodulateBeauty;
+  std::size_t nl = 0;                                   // the planes coarse_down reads
+  auto goesDown = [&](const ComponentPlan::Entry& e) {  // as coarse_down skips them
+    return (!e.isColour || prep.plan.demodulateBeauty) && e.level != 2;
+  };
+  for (const auto& e : prep.plan.entries) nl += goesDown(e);
   auto& q = rt.queue();
   const cl::Program ps = rt.program("stages.cl", detail::kernelDefines(P, prep));
   // The frame goes down in bands of whole blocks, each within an eighth of the memory budget
@@ -512,7 +515,7 @@ void Denoiser::Impl::coarseLevel(detail::Prepared& prep, KernelSet set, Events& 
     // Only the planes it reads (each contiguous in the plane-major layout) and the guides.
     std::size_t k = 0;
     for (std::size_t c = 0; c < np; ++c)
-      if (!prep.plan.entries[c].isColour || prep.plan.demodulateBeauty)
+      if (goesDown(prep.plan.entries[c]))
         q.enqueueWriteBuffer(B.planes, CL_FALSE, (k++) * bn * f4, len * f4,
                              prep.planes.data() + c * n + off, nullptr, e());
     q.enqueueWriteBuffer(B.beauty, CL_FALSE, 0, len * f4, prep.beauty.data() + off, nullptr, e());
@@ -592,7 +595,7 @@ Result Denoiser::execute(const AovStack& stack) {
                                                        : "filter.cl";
     rt.program(filterFile, defs);
     if (set != KernelSet::Fast) rt.program("descriptor.cl", defs);
-    if (P.colorFilter == ColorFilter::Pixel && P.radius > 0) rt.program("stages.cl", defs);
+    if (detail::pixelFilter(P)) rt.program("stages.cl", defs);
     if (detail::coarseLevel(P, prep)) {  // the coarse level's programs too
       detail::Prepared shape;
       shape.plan = prep.plan, shape.level = 1;

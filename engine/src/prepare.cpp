@@ -168,9 +168,13 @@ Prepared prepare(const AovStack& stack, const Params& params, Prepared* reuse) {
   prep.plan = planComponents(stack, params.indirect != Indirect::Summed);
   const bool coarse = params.indirect == Indirect::Coarse ||
                       (params.indirect == Indirect::Auto && prep.samples <= kAutoCoarseSamples);
-  if (coarse && params.coarseScale >= 2 && params.radius > 0)
-    for (auto& e : prep.plan.entries)
-      if (e.role == Role::DiffuseIndirect) e.level = 1;
+  for (auto& e : prep.plan.entries) {
+    // Emission is sharp and deterministic (a lamp seen directly): never the coarse level's.
+    if (e.role == Role::Emission) e.level = 2;
+    if (e.role == Role::DiffuseIndirect && coarse && params.coarseScale >= 2 && params.radius > 0 &&
+        params.similarity == Similarity::Full)
+      e.level = 1;
+  }
   const std::size_t n = stack.pixels();
   prep.beauty.resize(n);
   uploadPlane(stack, Role::Beauty, prep.beauty.data(), prep.stats);
@@ -358,18 +362,23 @@ std::vector<float> toleranceBlock(const Params& p, const Prepared& prep) {
 
 bool planeActive(const Params& p, const Prepared& prep, std::size_t c) {
   const auto& e = prep.plan.entries[c];
-  if (prep.level == 1) return !e.isColour;
-  if (e.level != 0) return false;
+  if (prep.level == 1) return !e.isColour && e.level != 2;
+  if (e.level == 1) return false;
   if (e.isColour)
     return p.colorFilter == ColorFilter::Descriptor && p.similarity == Similarity::Full;
   return true;
 }
 
 bool coarseLevel(const Params& p, const Prepared& prep) {
-  if (p.coarseScale < 2 || p.radius == 0) return false;
+  if (p.coarseScale < 2 || p.radius == 0 || p.similarity != Similarity::Full) return false;
   bool light = false, alone = false;
-  for (const auto& e : prep.plan.entries) light |= !e.isColour, alone |= e.level == 1;
+  for (const auto& e : prep.plan.entries)
+    light |= !e.isColour && e.level != 2, alone |= e.level == 1;
   return light && (alone || p.starved > 0.0f);
+}
+
+bool pixelFilter(const Params& p) {
+  return p.colorFilter == ColorFilter::Pixel && p.radius > 0 && p.similarity == Similarity::Full;
 }
 
 Params coarseParams(const Params& p) {
@@ -412,7 +421,7 @@ std::string kernelDefines(const Params& p, const Prepared& prep) {
     d << (i ? "," : "") << (planeActive(p, prep, i) ? 1 : 0);
   d << "} -DPLANE_LEVEL={";
   for (std::size_t i = 0; i < e.size(); ++i) d << (i ? "," : "") << e[i].level;
-  d << "} -DPIXEL_FILTER=" << (p.colorFilter == ColorFilter::Pixel ? 1 : 0);
+  d << "}";
   const std::vector<int> slot = descriptorSlots(p, prep);
   int nd = 0;
   for (int s : slot) nd = std::max(nd, s + 1);

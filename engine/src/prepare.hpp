@@ -48,9 +48,12 @@ struct Coarse {
 // Whether this pass filters plane c: on the full-resolution pass the planes of level 0
 // (colour planes only with their own descriptor tests); on the coarse level's, every light.
 bool planeActive(const Params& params, const Prepared& prep, std::size_t c);
-// Whether this stack has a coarse level: a grid of 2 or more, a filter, and a plane that is
-// filtered there alone or may fall back to it.
+// Whether this stack has a coarse level: a grid of 2 or more, the full filter (the geometry-
+// only baseline stays the plain filter), and a plane that is filtered there alone or may
+// fall back to it.
 bool coarseLevel(const Params& params, const Prepared& prep);
+// Whether the colour planes get the pixel filter (not in the geometry-only baseline).
+bool pixelFilter(const Params& params);
 // The parameters of the coarse level's pass: no outlier rule (the box average has already
 // spread the rare bright samples, and a clamp would drop their energy), no pixel filter.
 Params coarseParams(const Params& params);

@@ -144,7 +144,9 @@ struct ComponentPlan {
     Role role;        // role of the filtered plane
     int colour = -1;  // for a light: index of its colour entry, -1 when it has none
     bool isColour = false;
-    int level = 0;  // 0: filtered at full resolution; 1: on the coarse grid
+    // 0: filtered at full resolution, starved windows fall back to the coarse level; 1: on
+    // the coarse level alone; 2: at full resolution alone (emission).
+    int level = 0;
   };
   std::vector<Entry> entries;
   bool demodulateBeauty = false;  // beauty/albedo: the diffuse light is beauty / albedo

@@ -343,7 +343,9 @@ detail::Prepared downsample(const detail::Prepared& prep, int F) {
       for (std::size_t c = 0; c <= np; ++c) {  // the planes, then the beauty
         // Colour planes are left unusable (that pass skips them), but for the albedo that
         // the coarse pass demodulates the beauty by.
-        if (c < np && prep.plan.entries[c].isColour && !prep.plan.demodulateBeauty) continue;
+        if (c < np && ((prep.plan.entries[c].isColour && !prep.plan.demodulateBeauty) ||
+                       prep.plan.entries[c].level == 2))
+          continue;
         const F4* src = c < np ? prep.planes.data() + c * n : prep.beauty.data();
         F4 acc;
         float cnt = 0.0f;
@@ -389,7 +391,7 @@ void merge(const detail::Prepared& fine, const Params& P, std::vector<F4>& filt)
       }
       for (std::size_t c = 0; c < fine.plan.entries.size(); ++c) {
         const auto& e = fine.plan.entries[c];
-        if (e.isColour) continue;
+        if (e.isColour || e.level == 2) continue;
         F4& f = filt[c * n + p];
         const bool blend = f.w < starved && (f.x != 0.0f || f.y != 0.0f || f.z != 0.0f);
         if (e.level != 1 && f.w != 0.0f && !blend) continue;  // kept as it is
@@ -453,7 +455,7 @@ PassOut referencePass(detail::Prepared& prep, const Params& P) {
   if (P.radius == 0)  // the device copies the planes; keep the same validity semantics
     for (auto& v : o.filt)
       if (v.w == 0.0f) v = detail::F4{};
-  if (P.colorFilter == ColorFilter::Pixel && P.radius > 0) {  // the colour planes, copied through
+  if (detail::pixelFilter(P)) {  // the colour planes, copied through
     const std::vector<detail::F4> pf = reference::pixelFilter(prep, P);
     for (std::size_t c = 0; c < prep.plan.entries.size(); ++c)
       if (prep.plan.entries[c].isColour) std::copy_n(pf.begin() + c * n, n, o.filt.begin() + c * n);
