@@ -7,9 +7,16 @@
 # (Bitterli's, converted). Frame k is seed k; Depth and Position come from one sample-0
 # render merged into every frame (Cycles writes them for sample 0 only). Existing frames
 # are kept, so the script resumes.
+#   bench/render_frames.sh SCENE 16spp [CACHE]   ->  CACHE/SCENE/16spp_s0.exr
+# renders one 16-sample frame instead, as the interiors ship theirs (seed 116, sample index
+# 0 included, so Depth and Position are its own).
 set -euo pipefail
-scene=$1 first=$2 last=$3
-cache=${4:-${XDG_CACHE_HOME:-$HOME/.cache}/fhdenoise/frames}
+scene=$1 first=$2
+if [ "$first" = 16spp ]; then
+  last=-1 cache=${3:-${XDG_CACHE_HOME:-$HOME/.cache}/fhdenoise/frames16}
+else
+  last=$3 cache=${4:-${XDG_CACHE_HOME:-$HOME/.cache}/fhdenoise/frames}
+fi
 tools=${FHD_RENDER_TOOLS:-$(cd "$(dirname "$0")/.." && pwd)/../shared/tools/render}
 command -v blender >/dev/null || { echo "render_frames: needs blender (apt-get install blender)" >&2; exit 69; }
 [ -d "$tools" ] || { echo "render_frames: no render scripts at $tools (set FHD_RENDER_TOOLS)" >&2; exit 66; }
@@ -30,6 +37,12 @@ render() {  # render OUT extra-options...
     || { echo "render_frames: blender failed, see $out/render.log" >&2; exit 70; }
   mv "$o.tmp.exr" "$o"
 }
+if [ "$first" = 16spp ]; then
+  f="$out/16spp_s0.exr"
+  [ -s "$f" ] || render "$f" --spp 16 --seed 116 --sample-offset 0
+  echo "$f"
+  exit 0
+fi
 [ -s "$out/data.exr" ] || render "$out/data.exr" --spp 1 --seed 0 --sample-offset 0
 for k in $(seq "$first" "$last"); do
   f="$out/1spp_s$k.exr"

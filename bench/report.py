@@ -77,7 +77,7 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--suite", required=True)
     ap.add_argument("--frames", help="cache of bench/render_frames.sh (SCENE/1spp_s<k>.exr)")
-    ap.add_argument("--frames16", help="cache of bench/render_16spp.sh (SCENE/16spp_s0.exr) for "
+    ap.add_argument("--frames16", help="cache of bench/render_frames.sh SCENE 16spp (SCENE/16spp_s0.exr) for "
                     "the scenes whose suite folder has no 16-sample frame")
     ap.add_argument("--bin", default="build/fhdenoise")
     ap.add_argument("--oidn-python", default="", help="python of a venv with pyoidn")
@@ -123,7 +123,7 @@ def main():
         write_png(os.path.join(img_dir, f"crops_{scene}.png"), [srgb(t[y:y + h, x:x + w]) for t in tiles])
 
     # 16 samples per pixel: the interiors' 16-sample frames, and for the other scenes the ones
-    # bench/render_16spp.sh rendered (the same seed and settings).
+    # `bench/render_frames.sh SCENE 16spp` rendered (the same seed and settings).
     table16 = {}
     for scene in SCENES:
         d = os.path.join(a.suite, scene)
@@ -247,7 +247,7 @@ def main():
         sys16 = ["noisy"] + [n for n, _ in SYSTEMS_16] + (["OIDN"] if a.oidn_python else [])
         L += ["", "## 16 samples per pixel", "",
               "One 16-sample frame per scene (seed 116: the interiors' shipped frames, the others "
-              "rendered by `bench/render_16spp.sh` with the suite's settings), SSIM (relMSE):", "",
+              "rendered by `bench/render_frames.sh SCENE 16spp` with the suite's settings), SSIM (relMSE):", "",
               "| scene | " + " | ".join(sys16) + " |", "|---" * (len(sys16) + 1) + "|"]
         for scene, res in table16.items():
             L.append(f"| {scene} | " + " | ".join(f"{res[s]['ssim']:.3f}<br>{res[s]['relmse']:.3g}" for s in sys16) + " |")

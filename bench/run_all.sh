@@ -5,7 +5,7 @@
 # Installs what it needs (Debian: the build deps, blender, python3-matplotlib; PyPI: pyoidn in
 # a virtual environment), builds fhdenoise, renders 64 one-sample frames of room and
 # cornell-box and a 16-sample frame of each directly lit scene into a cache outside the
-# repository (bench/render_frames.sh, bench/render_16spp.sh; about 6 minutes the first time),
+# repository (bench/render_frames.sh; about 6 minutes the first time),
 # then runs bench/report.py. Takes about 30 minutes on 2 cores.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -34,7 +34,7 @@ for scene in room cornell-box; do
   bash bench/render_frames.sh "$scene" 0 63 "$cache/frames" >/dev/null
 done
 for scene in room room-dof room-motion cornell-box veach-mis; do  # the interiors ship theirs
-  bash bench/render_16spp.sh "$scene" "$cache/frames16" >/dev/null
+  bash bench/render_frames.sh "$scene" 16spp "$cache/frames16" >/dev/null
 done
 /usr/bin/python3 bench/report.py --suite "$suite" --frames "$cache/frames" \
   --frames16 "$cache/frames16" --bin build/fhdenoise \
