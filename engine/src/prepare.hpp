@@ -15,6 +15,8 @@ struct F4 {
 };
 static_assert(sizeof(F4) == 16, "F4 must match cl_float4");
 
+struct Coarse;
+
 struct Prepared {
   int width = 0, height = 0;
   ComponentPlan plan;
@@ -34,7 +36,7 @@ struct Prepared {
   int samples = 1;    // samples per pixel (Params::samples, else the stack's, else 1)
   int rowOffset = 0;  // the first row of this band in the whole frame
   // On the full-resolution pass, the coarse level's result, merged after the filter.
-  std::shared_ptr<const struct Coarse> coarse;
+  std::shared_ptr<const Coarse> coarse;
 };
 
 // The coarse level's result (docs/algorithm.md): every light plane filtered on a grid
@@ -45,8 +47,9 @@ struct Coarse {
   std::vector<F4> geo0, geo1;  // its guides
 };
 
-// Whether this pass filters plane c: on the full-resolution pass the planes of level 0
-// (colour planes only with their own descriptor tests); on the coarse level's, every light.
+// Whether this pass filters plane c: on the full-resolution pass the planes of levels 0 and 2
+// (colour planes only with their own descriptor tests); on the coarse level's, every light
+// plane but those of level 2.
 bool planeActive(const Params& params, const Prepared& prep, std::size_t c);
 // Whether this stack has a coarse level: a grid of 2 or more, the full filter (the geometry-
 // only baseline stays the plain filter), and a plane that is filtered there alone or may
