@@ -4,6 +4,7 @@
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
+#include <cctype>
 #include <chrono>
 #include <cmath>
 #include <csignal>
@@ -214,8 +215,22 @@ void checkNotInput(const Options& o, const std::string& out, const std::vector<s
                                         ": refusing to overwrite it (--in-place replaces it)");
 }
 
+// Outputs are multilayer EXR files: another format cannot hold the layers that pass through
+// (and an 8-bit one not the linear values), so it is refused before any work.
+void checkExrOutput(const std::string& out) {
+  std::string ext = OIIO::Filesystem::extension(out);
+  for (char& c : ext) c = char(std::tolower((unsigned char)c));
+  if (ext != ".exr")
+    throw Error(ErrorCode::Usage, out + ": fhdenoise writes EXR files only (a " +
+                                      (ext.empty() ? std::string("file without extension") : ext) +
+                                      " cannot hold the layers); convert the EXR afterwards, e.g. "
+                                      "oiiotool out.exr --ch R,G,B --colorconvert linear sRGB -o "
+                                      "out.png");
+}
+
 // A frame sequence: one device and one set of built kernels for every frame.
 int runBatch(const Options& o, const std::vector<io::Frame>& frames) {
+  checkExrOutput(o.output);
   const std::vector<std::string> outs = io::outputsFor(o.output, frames);
   io::checkWritable(outs[0]);
   if (!o.jsonReport.empty() && o.jsonReport != "-") io::checkWritable(o.jsonReport);
@@ -359,6 +374,7 @@ int runDenoise(Options& o) {
     throw Error(ErrorCode::Usage,
                 "--json, --skip-existing and --continue-on-error are for frame sequences");
   const std::string out = o.output.empty() ? defaultOutput(files[0]) : o.output;
+  checkExrOutput(out);
   io::checkWritable(out);
   checkNotInput(o, out, files);
   if (o.useProgressive) return runProgressive(o, files, out);

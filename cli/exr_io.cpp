@@ -4,6 +4,7 @@
 
 #include <Imath/half.h>
 #include <OpenImageIO/filesystem.h>
+#include <dirent.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -13,6 +14,7 @@
 #include <csignal>
 #include <cstdio>
 #include <cstring>
+#include <ctime>
 #include <fhd/error.hpp>
 #include <regex>
 
@@ -162,8 +164,30 @@ void removeActiveTemporary() noexcept {
   if (g_hasTemporary) ::unlink(g_activeTemporary);
 }
 
+namespace {
+// Temporaries of this program (".<name>.tmp-XXXXXX.<ext>", or the earlier
+// ".<name>.tmp-<pid>-<n>.<ext>") in `dir` that a killed run left behind: removed when they
+// are this user's regular files and older than a day, so that no run still writes them.
+void removeStaleTemporaries(const std::string& dir) {
+  static const std::regex stale(R"(^\..+\.tmp-([A-Za-z0-9]{6}|[0-9]+-[0-9]+)\.[A-Za-z0-9]+$)");
+  DIR* d = ::opendir(dir.empty() ? "." : dir.c_str());
+  if (!d) return;
+  const std::time_t dayAgo = std::time(nullptr) - 24 * 3600;
+  while (const dirent* e = ::readdir(d)) {
+    if (!std::regex_match(e->d_name, stale)) continue;
+    const std::string p = (dir.empty() ? std::string(".") : dir) + "/" + e->d_name;
+    struct stat st {};
+    if (::lstat(p.c_str(), &st) == 0 && S_ISREG(st.st_mode) && st.st_uid == ::getuid() &&
+        st.st_mtime < dayAgo)
+      ::unlink(p.c_str());
+  }
+  ::closedir(d);
+}
+}  // namespace
+
 std::string createTemporaryFor(const std::string& path) {
   const std::string dir = OIIO::Filesystem::parent_path(path);
+  removeStaleTemporaries(dir);
   const std::string ext = OIIO::Filesystem::extension(path).empty()
                               ? std::string(".exr")
                               : OIIO::Filesystem::extension(path).substr(0, 16);

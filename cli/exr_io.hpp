@@ -65,7 +65,8 @@ void removeActiveTemporary() noexcept;
 // A new, empty temporary file beside `path`, created exclusively (O_EXCL, never through a
 // link, mode 0666 less the umask) under an unpredictable name that keeps the extension
 // (OpenImageIO picks the format by it) and stays short: ".<up to 64 characters of the
-// name>.tmp-XXXXXX<extension>". Throws Error(CannotCreate).
+// name>.tmp-XXXXXX<extension>". Temporaries of this program older than a day in that folder
+// (a killed run's) are removed first. Throws Error(CannotCreate).
 std::string createTemporaryFor(const std::string& path);
 
 // Rejects outputs we cannot create before any work is done: the folder must exist and be

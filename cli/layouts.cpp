@@ -401,9 +401,11 @@ AovStack buildStack(const ExrFile& file, const Binding& b) {
       if (ps.width != bs.width || ps.height != bs.height || ps.x != bs.x || ps.y != bs.y)
         throw Error(ErrorCode::BadInput,
                     file.path + ": layer " + l->name + " (" + roleName(role) + ") is " +
-                        std::to_string(ps.width) + "x" + std::to_string(ps.height) +
-                        " but the beauty is " + std::to_string(bs.width) + "x" +
-                        std::to_string(bs.height) + ": every part must share the data window");
+                        std::to_string(ps.width) + "x" + std::to_string(ps.height) + " at (" +
+                        std::to_string(ps.x) + "," + std::to_string(ps.y) + ") but the beauty is " +
+                        std::to_string(bs.width) + "x" + std::to_string(bs.height) + " at (" +
+                        std::to_string(bs.x) + "," + std::to_string(bs.y) +
+                        "): every part must share the data window");
     }
     const int nc = roleChannels(role);
     Plane& p = s.set(role, nc);

@@ -33,7 +33,11 @@ cli_test(missing_file 66 "nosuch.exr: no such file" ${CLI_DIR}/nosuch.exr -o OUT
 cli_test(not_exr 66 "not_exr.exr: cannot open" ${CLI_DIR}/not_exr.exr -o OUT)
 cli_test(truncated 65 "truncated.exr: cannot read the pixels" ${CLI_DIR}/truncated.exr -o OUT)
 cli_test(no_beauty 65 "no_beauty.exr: no beauty layer found" ${CLI_DIR}/no_beauty.exr -o OUT)
-cli_test(part_sizes 65 "every part must share the data window" ${CLI_DIR}/part_sizes.exr -o OUT)
+cli_test(part_sizes 65 "is 8x6 at .0,0. but the beauty is 16x12 at .0,0.: every part must share the data window" ${CLI_DIR}/part_sizes.exr -o OUT)
+cli_test(output_not_exr 64 "out.jpg: fhdenoise writes EXR files only" ${CLI_DIR}/good.exr -o ${CLI_DIR}/out.jpg)
+add_test(NAME cli.stale_temporaries COMMAND bash -c
+  "d=$(mktemp -d) && touch -d '2 days ago' $d/.a.exr.tmp-AbC123.exr $d/.b.exr.tmp-4242-0.exr && touch $d/.c.exr.tmp-XyZ789.exr &&    $<TARGET_FILE:fhdenoise> ${CLI_DIR}/good.exr -o $d/out.exr --radius 2 > /dev/null && test -s $d/out.exr &&    test ! -e $d/.a.exr.tmp-AbC123.exr && test ! -e $d/.b.exr.tmp-4242-0.exr && test -e $d/.c.exr.tmp-XyZ789.exr")
+set_tests_properties(cli.stale_temporaries PROPERTIES FIXTURES_REQUIRED cli_inputs)
 cli_test(nonfinite_strict 65 "non-finite samples in the input" ${CLI_DIR}/nonfinite.exr -o OUT --fail-on-nonfinite)
 cli_test(unwritable 73 "does not exist" ${CLI_DIR}/good.exr -o ${CLI_DIR}/no/such/folder/out.exr)
 cli_test(map_missing 65 "--map albedo=nosuch: no such layer" ${CLI_DIR}/good.exr -o OUT --map albedo=nosuch)
