@@ -6,6 +6,7 @@
 
 #include <fhd/error.hpp>
 #include <regex>
+#include <sstream>
 
 namespace fhd::io {
 
@@ -36,6 +37,45 @@ static bool parsePattern(const std::string& in, std::string& pattern, std::strin
   return OIIO::Filesystem::parse_pattern(normalizeHashes(in).c_str(), 0, pattern, spec);
 }
 
+std::vector<int> parseFrameList(const std::string& spec) {
+  // Items N, A-B or A-BxS (S >= 1; B may be below A to count down), comma-separated, every
+  // number a plain integer; the count is known before anything is allocated.
+  static const std::regex item(R"(^(-?[0-9]{1,10})(?:-(-?[0-9]{1,10})(?:x([0-9]{1,10}))?)?$)");
+  auto bad = [&](const std::string& why) {
+    throw Error(ErrorCode::Usage, "--frames " + spec + ": " + why +
+                                      " (expected a list like 1-100, 1-100x2 or 3,7,10-20)");
+  };
+  struct Range {
+    long long a, b, step;
+  };
+  std::vector<Range> ranges;
+  long long count = 0;
+  std::stringstream ss(spec);
+  std::string part;
+  while (std::getline(ss, part, ',')) {
+    std::smatch m;
+    if (!std::regex_match(part, m, item))
+      bad("'" + part + "' is not a frame, range or stepped range");
+    const long long a = std::stoll(m[1]), b = m[2].matched ? std::stoll(m[2]) : a;
+    const long long step = m[3].matched ? std::stoll(m[3]) : 1;
+    const long long lim = 2147483647;
+    if (a < -lim || a > lim || b < -lim || b > lim || step > lim)
+      bad("'" + part + "' is out of the range of frame numbers");
+    if (step < 1) bad("a step must be at least 1");
+    count += (b >= a ? b - a : a - b) / step + 1;
+    if (count > kMaxFrames)
+      bad("more than " + std::to_string(kMaxFrames) + " frames; split the sequence");
+    ranges.push_back({a, b, step});
+  }
+  if (ranges.empty()) bad("no frames");
+  std::vector<int> out;
+  out.reserve(std::size_t(count));
+  for (const Range& r : ranges)
+    for (long long f = r.a; r.b >= r.a ? f <= r.b : f >= r.b; f += r.b >= r.a ? r.step : -r.step)
+      out.push_back(int(f));
+  return out;
+}
+
 std::vector<Frame> expandFrames(const std::vector<std::string>& inputs, const std::string& frames) {
   std::vector<Frame> out;
   for (const std::string& in : inputs) {
@@ -50,9 +90,7 @@ std::vector<Frame> expandFrames(const std::vector<std::string>& inputs, const st
     std::vector<int> numbers;
     std::vector<std::string> files;
     if (!spec.empty()) {
-      if (!OIIO::Filesystem::enumerate_sequence(spec, numbers) || numbers.empty())
-        throw Error(ErrorCode::Usage,
-                    "--frames " + spec + ": expected a list like 1-100, 1-100x2 or 3,7,10-20");
+      numbers = parseFrameList(spec);
       OIIO::Filesystem::enumerate_file_sequence(pattern, numbers, files);
     } else {
       OIIO::Filesystem::scan_for_matching_filenames(pattern, numbers, files);

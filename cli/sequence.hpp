@@ -19,6 +19,13 @@ struct Frame {
 // frame list, Error(NoInput) for a pattern that matches no file.
 std::vector<Frame> expandFrames(const std::vector<std::string>& inputs, const std::string& frames);
 
+// The most frames one --frames list may name (a larger sequence is split across runs).
+inline constexpr long long kMaxFrames = 1000000;
+// --frames LIST: N, A-B, A-BxS (S >= 1), comma-separated, plain integers only; refused
+// (Error(Usage), naming the item) before anything is allocated when malformed or longer than
+// kMaxFrames.
+std::vector<int> parseFrameList(const std::string& spec);
+
 // The output file of each frame: `pattern` with the frames' numbers. Throws Error(Usage).
 std::vector<std::string> outputsFor(const std::string& pattern, const std::vector<Frame>& frames);
 
