@@ -6,8 +6,9 @@ cd "$(dirname "$0")/.."
 bash scripts/install-deps.sh
 build=${FHD_BUILD_DIR:-build}
 out=${FHD_DEMO_OUT:-out/room_denoised.exr}
-cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=Release >/dev/null
-cmake --build "$build" -j"$(nproc)" >/dev/null
+# The command line alone: the tests are scripts/test.sh's.
+cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=Release -DFHD_BUILD_TESTS=OFF >/dev/null
+cmake --build "$build" -j"$(nproc)" --target fhdenoise >/dev/null
 mkdir -p "$(dirname "$out")"
 "$build/fhdenoise" data/suite/room/1spp_s0.exr -o "$out"
 echo "Result: $out (the noisy input is data/suite/room/1spp_s0.exr)"

@@ -91,6 +91,7 @@ add_test(NAME cli.version COMMAND bash -c "$<TARGET_FILE:fhdenoise> --version | 
 # The README's first command, on the bundled sample, as a new user runs it.
 add_test(NAME readme.first_command COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/readme_first_command.sh
          ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR})
+set_tests_properties(readme.first_command PROPERTIES TIMEOUT 900)  # it builds the CLI
 
 # Frame sequences and the farm.
 cli_test(sequence_needs_pattern 64 "several frames need an output pattern" "${FRAMES}/room_frame_s@.exr" --frames 0-2 -o ${CLI_DIR}/plain.exr)

@@ -1,14 +1,15 @@
 #!/usr/bin/env bash
 # SPDX-License-Identifier: Apache-2.0
-# Runs the README's first set-up command as written, on this build tree, and checks that it
-# denoised the bundled sample and said where the result went.
+# Runs the README's first set-up command as written, in a build folder of its own (never the
+# tree under test, which it would configure and build again while other tests run), and
+# checks that it denoised the bundled sample and said where the result went.
 set -euo pipefail
 src=$1 build=$2
 cmd=$(sed -n '/<!-- first-command -->/,/<!-- \/first-command -->/p' "$src/README.md" | grep -v '^<!--' | grep -v '^```' | head -n 1)
 [ "$cmd" = "bash scripts/demo.sh" ] || { echo "FAIL: README's first command is '$cmd'"; exit 1; }
 out="$build/readme-demo/room_denoised.exr"
 rm -f "$out"
-log=$(cd "$src" && FHD_BUILD_DIR="$build" FHD_DEMO_OUT="$out" $cmd)
+log=$(cd "$src" && FHD_BUILD_DIR="$build/readme-demo/build" FHD_DEMO_OUT="$out" $cmd)
 echo "$log"
 [ -s "$out" ] || { echo "FAIL: no $out"; exit 1; }
 echo "$log" | grep -q "Result: $out" || { echo "FAIL: it did not say where the result went"; exit 1; }
