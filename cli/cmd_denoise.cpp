@@ -78,7 +78,10 @@ void writeOutput(const Loaded& l, const Options& o, const Plane& beauty, const R
   ws.alphaFrom = l.binding.alphaChannel;
   ws.passthrough = o.passthrough;
   const auto& bs = l.file.parts[ws.beautyPart].spec;
-  const OIIO::TypeDesc btype = bs.channelformat(l.binding.beautyChannels[0]);
+  // The beauty's own type when it is half or float; an integer beauty (a UINT channel) is
+  // written back as float: the filtered values are not integers.
+  OIIO::TypeDesc btype = bs.channelformat(l.binding.beautyChannels[0]);
+  if (btype != OIIO::TypeDesc::HALF) btype = OIIO::TypeDesc::FLOAT;
   ws.add.push_back({"", &beauty.data, btype});
   if (o.writeComponents && r) {
     for (const auto& [role, plane] : r->components)

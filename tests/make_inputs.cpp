@@ -27,6 +27,18 @@ int main(int argc, char** argv) {
     if (c == 1 && y == 7 && x == 2) return INFINITY;
     return pattern(c, x, y);
   });
+  // A beauty of unsigned integers (100 everywhere): written back as float, never as bits.
+  {
+    OIIO::ImageSpec spec(12, 8, 3, OIIO::TypeDesc::UINT);
+    spec.channelnames = {"R", "G", "B"};
+    std::vector<unsigned> px(12 * 8 * 3, 100u);
+    auto out = OIIO::ImageOutput::create(d + "/uint_beauty.exr");
+    if (!out || !out->open(d + "/uint_beauty.exr", spec) ||
+        !out->write_image(OIIO::TypeDesc::UINT, px.data()) || !out->close()) {
+      std::cerr << "uint_beauty.exr: " << OIIO::geterror() << "\n";
+      return 1;
+    }
+  }
   std::ofstream(d + "/not_exr.exr") << "this is not an EXR file\n";
   {  // the first half of a real file
     std::ifstream in(FHD_SOURCE_DIR "/data/crops/room_1spp_s0.exr", std::ios::binary);
