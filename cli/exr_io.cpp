@@ -109,6 +109,11 @@ static void groupLayers(ExrFile& f) {
   }
 }
 
+namespace {
+std::uint64_t g_maxPixels = kDefaultMaxPixels;
+}  // namespace
+void setMaxPixels(std::uint64_t n) { g_maxPixels = n; }
+
 ExrFile readExr(const std::string& path) {
   if (!OIIO::Filesystem::exists(path)) throw Error(ErrorCode::NoInput, path + ": no such file");
   if (OIIO::Filesystem::is_directory(path))
@@ -132,6 +137,13 @@ ExrFile readExr(const std::string& path) {
     if (part.spec.depth > 1 || part.spec.nchannels < 1)
       throw Error(ErrorCode::BadInput,
                   path + ": part " + std::to_string(s) + " is not a flat 2D image");
+    // The declared data window decides what is allocated: bounded before anything is.
+    const double pixels = double(part.spec.width) * double(part.spec.height);
+    if (part.spec.width <= 0 || part.spec.height <= 0 || pixels > double(g_maxPixels))
+      throw Error(ErrorCode::BadInput,
+                  path + ": part " + std::to_string(s) + " declares " +
+                      std::to_string(part.spec.width) + "x" + std::to_string(part.spec.height) +
+                      " pixels, more than --max-pixels " + std::to_string(g_maxPixels));
     part.native.resize(part.pixelBytes() * std::size_t(part.spec.width) * part.spec.height);
     if (!in->read_image(s, 0, 0, part.spec.nchannels, TypeDesc::UNKNOWN, part.native.data())) {
       std::string e = in->geterror();

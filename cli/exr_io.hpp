@@ -4,6 +4,7 @@
 #pragma once
 #include <OpenImageIO/imageio.h>
 
+#include <cstdint>
 #include <map>
 #include <string>
 #include <vector>
@@ -37,6 +38,11 @@ struct ExrFile {
 // Throws Error(NoInput) when the file cannot be opened or is no image, Error(BadInput) when
 // its pixels cannot be read (a truncated file).
 ExrFile readExr(const std::string& path);
+
+// The largest data window readExr() reads, in pixels per part (--max-pixels): a header that
+// declares more is refused (Error(BadInput)) before any allocation. Default 2^28 (16384^2).
+inline constexpr std::uint64_t kDefaultMaxPixels = std::uint64_t(1) << 28;
+void setMaxPixels(std::uint64_t pixels);
 
 // A layer to add to the output: name (without suffix), RGB floats, half or float.
 struct NewLayer {

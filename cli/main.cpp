@@ -32,7 +32,8 @@ using namespace fhd::cli;
 const char* kExitCodes =
     "Exit codes: 0 ok, 1 --max-error exceeded, 64 usage, 65 bad input data, 66 cannot open input, "
     "69 no OpenCL device,\n"
-    "70 internal or kernel error, 73 cannot create output, 130/143 interrupted (SIGINT/SIGTERM).\n"
+    "70 internal or kernel error, 71 out of memory, 73 cannot create output, 130/143 "
+    "interrupted (SIGINT/SIGTERM).\n"
     "`fhdenoise INPUT -o OUTPUT` is short for `fhdenoise denoise INPUT -o OUTPUT`.";
 
 // An option spelled by the engine's names for a variant; its default is the current value.
@@ -148,6 +149,10 @@ int main(int argc, char** argv) {
   app.add_flag("--in-place", o.inPlace,
                "allow an output that is its own input: it is replaced atomically (temporary + "
                "rename); without it such an output is refused");
+  app.add_option_function<std::uint64_t>(
+         "--max-pixels", [](std::uint64_t n) { fhd::io::setMaxPixels(n); },
+         "refuse inputs whose data window holds more pixels (default 268435456 = 16384^2)")
+      ->check(CLI::NonNegativeNumber);
   app.add_option("--ref", o.refPath, "reference EXR: print SSIM, PSNR and relMSE of the result");
   app.add_option("--max-error", o.maxError,
                  "with --ref: exit 1 when relMSE exceeds this (a regression check)");
@@ -253,6 +258,10 @@ int main(int argc, char** argv) {
     std::cerr << "fhdenoise: " << e.what() << "\n";
     if (!e.detail().empty()) std::cerr << e.detail() << "\n";
     return exitCode(e);
+  } catch (const std::bad_alloc&) {
+    std::cerr << "fhdenoise: out of memory (the input, or the filter's planes for it, do not fit "
+                 "this machine's memory; --device-memory filters large frames in bands)\n";
+    return 71;
   } catch (const std::exception& e) {
     std::cerr << "fhdenoise: internal error: " << e.what() << "\n";
     return 70;
