@@ -134,6 +134,10 @@ ExrFile readExr(const std::string& path) {
     part.name = part.spec.get_string_attribute("oiio:subimagename");
     if (part.spec.channelformats.empty())
       part.spec.channelformats.assign(part.spec.nchannels, part.spec.format);
+    if (part.spec.deep)
+      throw Error(ErrorCode::BadInput, path + ": part " + std::to_string(s) +
+                                           " is a deep image; fhdenoise reads flat EXR images "
+                                           "(flatten it first, e.g. oiiotool --flatten)");
     if (part.spec.depth > 1 || part.spec.nchannels < 1)
       throw Error(ErrorCode::BadInput,
                   path + ": part " + std::to_string(s) + " is not a flat 2D image");

@@ -38,6 +38,7 @@ add_test(NAME cli.uint_beauty COMMAND bash -c
   "d=$(mktemp -d) && $<TARGET_FILE:fhdenoise> ${CLI_DIR}/uint_beauty.exr -o $d/o.exr --radius 0 > /dev/null &&    /usr/bin/python3 -c \"import OpenImageIO as o; i=o.ImageInput.open('$d/o.exr'); s=i.spec(); p=i.read_image(o.FLOAT); assert s.channelformat(0)==o.FLOAT, s.channelformat(0); assert abs(float(p[3,4,0])-100.0)<1e-3, p[3,4]\"")
 set_tests_properties(cli.uint_beauty PROPERTIES FIXTURES_REQUIRED cli_inputs)
 cli_test(max_pixels 65 "declares 24x16 pixels, more than --max-pixels 100" ${CLI_DIR}/good.exr -o OUT --max-pixels 100)
+cli_test(deep 65 "deep.exr: part 0 is a deep image" ${CLI_DIR}/deep.exr -o OUT)
 cli_test(output_not_exr 64 "out.jpg: fhdenoise writes EXR files only" ${CLI_DIR}/good.exr -o ${CLI_DIR}/out.jpg)
 add_test(NAME cli.stale_temporaries COMMAND bash -c
   "d=$(mktemp -d) && touch -d '2 days ago' $d/.a.exr.tmp-AbC123.exr $d/.b.exr.tmp-4242-0.exr && touch $d/.c.exr.tmp-XyZ789.exr &&    $<TARGET_FILE:fhdenoise> ${CLI_DIR}/good.exr -o $d/out.exr --radius 2 > /dev/null && test -s $d/out.exr &&    test ! -e $d/.a.exr.tmp-AbC123.exr && test ! -e $d/.b.exr.tmp-4242-0.exr && test -e $d/.c.exr.tmp-XyZ789.exr")

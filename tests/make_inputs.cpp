@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: Apache-2.0
 // Writes the inputs of the command-line tests into a folder: good and deliberately bad files.
+#include <OpenImageIO/deepdata.h>
 #include <OpenImageIO/filesystem.h>
 #include <OpenImageIO/imageio.h>
 
@@ -36,6 +37,18 @@ int main(int argc, char** argv) {
     if (!out || !out->open(d + "/uint_beauty.exr", spec) ||
         !out->write_image(OIIO::TypeDesc::UINT, px.data()) || !out->close()) {
       std::cerr << "uint_beauty.exr: " << OIIO::geterror() << "\n";
+      return 1;
+    }
+  }
+  {  // a deep image: one sample in every pixel
+    OIIO::ImageSpec spec(4, 3, 4, OIIO::TypeDesc::FLOAT);
+    spec.channelnames = {"R", "G", "B", "A"};
+    spec.deep = true;
+    OIIO::DeepData dd(spec);
+    for (int p = 0; p < 12; ++p) dd.set_samples(p, 1);
+    auto out = OIIO::ImageOutput::create(d + "/deep.exr");
+    if (!out || !out->open(d + "/deep.exr", spec) || !out->write_deep_image(dd) || !out->close()) {
+      std::cerr << "deep.exr: " << OIIO::geterror() << "\n";
       return 1;
     }
   }
