@@ -184,13 +184,12 @@ struct Denoiser::Impl {
   };
   // One set for the full-resolution pass, one for the coarse level's.
   Buffers bufs[2];
-  // The coarse level's own: its planes and guides at both resolutions, the way back.
+  // The coarse level's own: a band of the frame going down, and the coarse grid: its planes
+  // (coarse_down's, then the coarse pass's result, which coarse_merge reads) and guides.
   struct CoarseBuffers {
     std::size_t n = 0, m = 0, nl = 0;           // a band's pixels, coarse pixels, planes going down
     cl::Buffer planes, beauty, geo0, geo1;      // a band going down
-    cl::Buffer cplanes, cbeauty, dgeo0, dgeo1;  // the grid coarse_down makes
-    std::size_t mm = 0, np = 0;                 // the coarse result coming back, for
-    cl::Buffer cfilt, cgeo0, cgeo1;             // coarse_merge (m pixels, np planes)
+    cl::Buffer cplanes, cbeauty, dgeo0, dgeo1;  // the coarse grid
   } coarse;
   Buffers* cur = &bufs[0];
 
@@ -246,7 +245,7 @@ struct Denoiser::Impl {
   void runFast(const detail::Prepared& prep, const Params& P, const std::string& defs,
                const std::vector<float>& means, std::vector<F4>& filt, std::vector<F4>& resid,
                std::vector<F4>& out, Events& events);
-  void coarseLevel(detail::Prepared& prep, KernelSet set, Events& events);
+  void coarseLevel(detail::Prepared& prep, const std::string& defs, KernelSet set, Events& events);
   // Device memory a pass may use: --device-memory, else 3/4 of the device, at most 4 GiB.
   std::uint64_t memoryBudget() const {
     const std::uint64_t mb = 1024 * 1024;
@@ -341,21 +340,11 @@ void Denoiser::Impl::download(const detail::Prepared& prep, const Params& P,
                            cl::NDRange(roundUp(std::size_t(prep.width), kGroup), prep.height),
                            cl::NDRange(kGroup, 1), nullptr, ev("pixel filter"));
   }
-  if (prep.coarse) {  // the coarse level's result, merged into the filtered planes
+  if (prep.coarse) {  // the coarse level's result (on the device since coarseLevel), merged
     const detail::Coarse& co = *prep.coarse;
-    const std::size_t m = std::size_t(co.width) * co.height;
-    CoarseBuffers& C = coarse;
-    if (C.mm != m || C.np != np) {
-      C.cfilt = cl::Buffer(rt.context(), CL_MEM_READ_ONLY, m * np * f4);
-      C.cgeo0 = cl::Buffer(rt.context(), CL_MEM_READ_ONLY, m * f4);
-      C.cgeo1 = cl::Buffer(rt.context(), CL_MEM_READ_ONLY, m * f4);
-      C.mm = m, C.np = np;
-    }
-    q.enqueueWriteBuffer(C.cfilt, CL_FALSE, 0, m * np * f4, co.filt.data(), nullptr, ev("merge"));
-    q.enqueueWriteBuffer(C.cgeo0, CL_FALSE, 0, m * f4, co.geo0.data(), nullptr, ev("merge"));
-    q.enqueueWriteBuffer(C.cgeo1, CL_FALSE, 0, m * f4, co.geo1.data(), nullptr, ev("merge"));
+    const CoarseBuffers& C = coarse;
     const cl::Program ps = rt.program("stages.cl", defs);
-    cl::Kernel km = kernel(ps, "coarse_merge", B.filt, C.cfilt, C.cgeo0, C.cgeo1, B.geo0, B.geo1,
+    cl::Kernel km = kernel(ps, "coarse_merge", B.filt, C.cplanes, C.dgeo0, C.dgeo1, B.geo0, B.geo1,
                            cl_int(prep.width), cl_int(prep.height), cl_int(prep.rowOffset),
                            cl_int(co.width), cl_int(co.height), cl_int(co.factor), B.tol);
     q.enqueueNDRangeKernel(km, cl::NullRange,
@@ -478,7 +467,8 @@ void Denoiser::Impl::runFast(const detail::Prepared& prep, const Params& P, cons
 // The coarse level (docs/algorithm.md): the light planes box-averaged by coarseScale on the
 // device, the pass of `set` on that grid, its result kept in prep.coarse for the full-
 // resolution pass to merge. Its events go into `events` under one stage.
-void Denoiser::Impl::coarseLevel(detail::Prepared& prep, KernelSet set, Events& events) {
+void Denoiser::Impl::coarseLevel(detail::Prepared& prep, const std::string& defs, KernelSet set,
+                                 Events& events) {
   const Params& P = params;
   const int F = P.coarseScale, W = prep.width, H = prep.height;
   const int w = (W + F - 1) / F, h = (H + F - 1) / F;
@@ -490,7 +480,7 @@ void Denoiser::Impl::coarseLevel(detail::Prepared& prep, KernelSet set, Events& 
   };
   for (const auto& e : prep.plan.entries) nl += goesDown(e);
   auto& q = rt.queue();
-  const cl::Program ps = rt.program("stages.cl", detail::kernelDefines(P, prep));
+  const cl::Program ps = rt.program("stages.cl", defs);
   // The frame goes down in bands of whole blocks, each within an eighth of the memory budget
   // (a 4K or 8K frame would otherwise hold its light planes on the device twice).
   const std::uint64_t rowBytes = std::uint64_t(W) * (nl + 3) * f4;
@@ -562,6 +552,8 @@ void Denoiser::Impl::coarseLevel(detail::Prepared& prep, KernelSet set, Events& 
     B.planes = B.beauty = B.geo0 = B.geo1 = cl::Buffer();
     B.n = 0;
   }
+  // The result goes back up once, for every band's coarse_merge.
+  q.enqueueWriteBuffer(B.cplanes, CL_FALSE, 0, m * np * f4, co->filt.data(), nullptr, e());
   for (auto& [stage, event] : inner) ev.emplace_back("coarse level", event);
   co->width = w, co->height = h, co->factor = F;
   co->geo0.swap(low.geo0), co->geo1.swap(low.geo1);
@@ -595,20 +587,20 @@ Result Denoiser::execute(const AovStack& stack) {
                                                        : "filter.cl";
     rt.program(filterFile, defs);
     if (set != KernelSet::Fast) rt.program("descriptor.cl", defs);
-    if (detail::pixelFilter(P)) rt.program("stages.cl", defs);
-    if (detail::coarseLevel(P, prep)) {  // the coarse level's programs too
+    const bool coarse = detail::coarseLevel(P, prep);
+    if (coarse || detail::pixelFilter(P)) rt.program("stages.cl", defs);
+    if (coarse) {  // the coarse level's programs too
       detail::Prepared shape;
       shape.plan = prep.plan, shape.level = 1;
       shape.hasNormal = prep.hasNormal, shape.hasVertex = prep.hasVertex;
       const std::string low = detail::kernelDefines(detail::coarseParams(P), shape);
-      rt.program("stages.cl", defs);
       rt.program("combine.cl", low);
       rt.program(filterFile, low);
       if (set != KernelSet::Fast) rt.program("descriptor.cl", low);
     }
     res.buildMs =
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - b0).count();
-    if (detail::coarseLevel(P, prep)) impl_->coarseLevel(prep, set, events);
+    if (coarse) impl_->coarseLevel(prep, defs, set, events);
     if (set != KernelSet::Fast) {
       impl_->runNaive(prep, P, defs, set == KernelSet::Tiled, filt, resid, out, events);
     } else {
