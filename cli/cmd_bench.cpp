@@ -115,17 +115,18 @@ constexpr double kAgreementFraction = 0.002;
 int runBench(const BenchOptions& b, Options& o) {
   if (b.runs < 1) throw Error(ErrorCode::Usage, "--runs must be at least 1");
   Loaded l = load(b.input, o);
-  AovStack stack = l.stack;
+  View& view = l.views[0];  // the first view layer is timed
+  AovStack stack = view.stack;
   if (!b.size.empty()) {
     int w = 0, h = 0;
     char x = 0;
     std::istringstream in(b.size);
     if (!(in >> w >> x >> h) || (x != 'x' && x != 'X') || w < 8 || h < 8 || w > 16384 || h > 16384)
       throw Error(ErrorCode::Usage, "--size " + b.size + ": expected WxH, e.g. 1280x720");
-    stack = resample(l.stack, w, h);
-    l.stack = AovStack{};  // the resampled copy is all that is needed from here on
+    stack = resample(view.stack, w, h);
+    view.stack = AovStack{};  // the resampled copy is all that is needed from here on
   }
-  const Params params = effectiveParams(o, l.binding);
+  const Params params = effectiveParams(o, view.binding);
   validateParams(params);
   const DeviceInfo dev = selectDevice(o.device);
   Denoiser dn(dev);

@@ -4,6 +4,7 @@
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
+#include <algorithm>
 #include <cctype>
 #include <chrono>
 #include <cmath>
@@ -16,6 +17,7 @@
 #include <fstream>
 #include <iostream>
 #include <map>
+#include <memory>
 #include <sstream>
 
 #include "app.hpp"
@@ -35,20 +37,22 @@ std::string defaultOutput(const std::string& input) {
   return stem + ".denoised.exr";
 }
 
-void reportNonFinite(const std::string& path, const Result& r) {
-  std::ostringstream s;
+// Warnings about input samples the filter excluded, per pass.
+void reportExcluded(const std::string& what, const Result& r) {
+  std::ostringstream nf, ng;
   long long total = 0, neg = 0;
   for (const auto& [role, st] : r.inputStats) {
-    if (st.nonFinite) s << " " << roleName(role) << ": " << st.nonFinite;
+    if (st.nonFinite) nf << ", " << roleName(role) << ": " << st.nonFinite;
+    if (st.negative) ng << ", " << roleName(role) << ": " << st.negative;
     total += st.nonFinite;
     neg += st.negative;
   }
   if (total > 0)
-    std::cerr << "fhdenoise: warning: " << path << ": " << total << " non-finite input samples ("
-              << s.str().substr(1) << ") were excluded from every average\n";
+    std::cerr << "fhdenoise: warning: " << what << ": " << total << " non-finite input samples ("
+              << nf.str().substr(2) << ") were excluded from every average\n";
   if (neg > 0)
-    std::cerr << "fhdenoise: warning: " << path << ": " << neg
-              << " negative input samples were excluded from every average\n";
+    std::cerr << "fhdenoise: warning: " << what << ": " << neg << " negative input samples ("
+              << ng.str().substr(2) << ") were excluded from every average\n";
 }
 
 // --ref/--max-error: exit 1 when the result is further from the reference than allowed.
@@ -65,129 +69,254 @@ int regressionCheck(const Options& o, const std::string& out, const Result& r) {
   return 0;
 }
 
-// Writes `beauty` (and, with --write-components, the components of `r`) into a copy of the
-// loaded file's layers.
-void writeOutput(const Loaded& l, const Options& o, const Plane& beauty, const Result* r,
-                 const std::string& paramText, const DeviceInfo& dev, const std::string& out) {
-  for (float v : beauty.data)
-    if (!std::isfinite(v))
-      throw Error(ErrorCode::Internal, "the filter produced a non-finite value; nothing written");
+// One view's result, for writeOutput().
+struct Written {
+  const View* view = nullptr;
+  const Plane* beauty = nullptr;
+  const Result* result = nullptr;  // its components, for --write-components; may be null
+  std::string params;
+};
+
+std::string layerLabel(const std::string& name) { return name.empty() ? "R,G,B" : name; }
+
+// Writes each view's beauty over its own channels (and, with --write-components, its
+// components beside them) into a copy of the loaded file.
+void writeOutput(const Loaded& l, const Options& o, const std::vector<Written>& views,
+                 const DeviceInfo& dev, const std::string& out) {
   io::WriteSpec ws;
-  ws.beautyPart = l.binding.beautyPart;
-  ws.dropChannels = l.binding.beautyChannels;
-  ws.alphaFrom = l.binding.alphaChannel;
   ws.passthrough = o.passthrough;
-  const auto& bs = l.file.parts[ws.beautyPart].spec;
-  // The beauty's own type when it is half or float; an integer beauty (a UINT channel) is
-  // written back as float: the filtered values are not integers.
-  OIIO::TypeDesc btype = bs.channelformat(l.binding.beautyChannels[0]);
-  if (btype != OIIO::TypeDesc::HALF) btype = OIIO::TypeDesc::FLOAT;
-  ws.add.push_back({"", &beauty.data, btype});
-  if (o.writeComponents && r) {
-    for (const auto& [role, plane] : r->components)
-      ws.add.push_back(
-          {std::string("fhdenoise.") + roleName(role), &plane.data, OIIO::TypeDesc::FLOAT});
-    ws.add.push_back({"fhdenoise.residual", &r->residual.data, OIIO::TypeDesc::FLOAT});
+  std::vector<std::string> denoised = o.passthrough ? l.denoisedBefore : std::vector<std::string>{};
+  std::string params;
+  for (const Written& w : views) {
+    for (float v : w.beauty->data)
+      if (!std::isfinite(v))
+        throw Error(ErrorCode::Internal, "the filter produced a non-finite value; nothing written");
+    const io::Binding& b = w.view->binding;
+    ws.replace.push_back({b.outputPart, b.outputChannels, &w.beauty->data});
+    if (o.writeComponents && w.result) {
+      // Blender reads "ViewLayer.fhdenoise_diffuse_light.R" as a pass of that view layer.
+      const std::string pre = w.view->name.empty() ? "fhdenoise." : w.view->name + ".fhdenoise_";
+      for (const auto& [role, plane] : w.result->components)
+        ws.add.push_back({pre + roleName(role), &plane.data, OIIO::TypeDesc::FLOAT, b.outputPart});
+      ws.add.push_back({pre + "residual", &w.result->residual.data, OIIO::TypeDesc::FLOAT,
+                        b.outputPart});
+    }
+    const std::string label = o.passthrough ? layerLabel(b.outputLayer) : "R,G,B";
+    if (std::find(denoised.begin(), denoised.end(), label) == denoised.end())
+      denoised.push_back(label);
+    params += (params.empty() ? "" : "; ") + viewPrefix(*w.view) + w.params;
   }
+  ws.alphaFrom = views[0].view->binding.outputAlpha;
+  std::string list;
+  for (const auto& d : denoised) list += (list.empty() ? "" : "; ") + d;
   ws.attributes["fhdenoise:version"] = version();
-  ws.attributes["fhdenoise:params"] = paramText;
+  ws.attributes["fhdenoise:params"] = params;
   ws.attributes["fhdenoise:device"] = dev.name;
+  ws.attributes["fhdenoise:denoised"] = list;
   io::writeExr(l.file, ws, out);
+}
+
+// A file written by fhdenoise may be denoised again (Blender's Noisy Image stays noisy in
+// it), but a beauty it already denoised is said to be.
+void warnDenoisedBefore(const std::string& path, const Loaded& l) {
+  for (const View& v : l.views) {
+    const std::string& beauty = v.binding.roles.at(Role::Beauty).names[0];
+    if (std::find(l.denoisedBefore.begin(), l.denoisedBefore.end(), layerLabel(beauty)) ==
+        l.denoisedBefore.end())
+      continue;
+    const auto& spec = l.file.parts[v.binding.beautyPart].spec;
+    std::cerr << "fhdenoise: warning: " << path << ": " << layerLabel(beauty)
+              << " was already denoised by fhdenoise "
+              << spec.get_string_attribute("fhdenoise:version", "?") << "; it is filtered again\n";
+  }
+}
+
+// Options that need one beauty.
+void checkViews(const Options& o, const Loaded& l) {
+  if (l.views.size() > 1 && !o.passthrough) {
+    std::string names;
+    for (const View& v : l.views) names += (names.empty() ? "" : ", ") + v.name;
+    throw Error(ErrorCode::Usage, l.file.path +
+                                      ": --no-passthrough writes one beauty, and this file has "
+                                      "view layers " +
+                                      names + ": pick one with --view-layer");
+  }
 }
 
 void printVerboseSetup(const Options& o, const DeviceInfo& dev, const Loaded& l) {
   if (!o.verbose) return;
   std::cerr << "fhdenoise: device " << dev.index << ": " << dev.name << " (" << dev.platform << ", "
-            << dev.computeUnits << " compute units)\n"
-            << "fhdenoise: layout " << l.binding.layout << ", " << planComponents(l.stack).summary()
-            << "\n";
-  std::string src;
-  io::headerFovDegrees(l.file.parts[l.binding.beautyPart].spec, &src);
-  if (o.params.fovDegrees > 0)
-    std::cerr << "fhdenoise: field of view " << o.params.fovDegrees << " degrees (--fov)\n";
-  else if (l.stack.fovDegrees > 0)
-    std::cerr << "fhdenoise: field of view " << l.stack.fovDegrees << " degrees (header: " << src
-              << ")\n";
-  else
-    std::cerr << "fhdenoise: field of view not in the header: pixel footprint estimated\n";
+            << dev.computeUnits << " compute units)\n";
+  for (const View& v : l.views) {
+    std::cerr << "fhdenoise: " << viewPrefix(v) << "layout " << v.binding.layout << ", "
+              << planComponents(v.stack).summary() << "; result to "
+              << layerLabel(v.binding.outputLayer) << "\n";
+    std::string src;
+    io::headerFovDegrees(l.file.parts[v.binding.beautyPart].spec, &src);
+    if (o.params.fovDegrees > 0)
+      std::cerr << "fhdenoise: field of view " << o.params.fovDegrees << " degrees (--fov)\n";
+    else if (v.stack.fovDegrees > 0)
+      std::cerr << "fhdenoise: field of view " << v.stack.fovDegrees << " degrees (header: " << src
+                << ")\n";
+    else
+      std::cerr << "fhdenoise: field of view not in the header: pixel footprint estimated\n";
+  }
 }
 
-void printStages(const Options& o, const Result& r) {
+double msSince(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+}
+
+// -v: where the wall time went, in the order the work ran; the rows add up to the total.
+struct Timeline {
+  std::chrono::steady_clock::time_point start = std::chrono::steady_clock::now();
+  std::chrono::steady_clock::time_point mark = start;
+  std::vector<std::pair<std::string, double>> rows;
+  void lap(const std::string& what) {
+    const auto now = std::chrono::steady_clock::now();
+    rows.emplace_back(what, std::chrono::duration<double, std::milli>(now - mark).count());
+    mark = now;
+  }
+  void print(const Options& o) const {
+    if (!o.verbose) return;
+    double sum = 0;
+    for (const auto& [what, ms] : rows) {
+      std::fprintf(stderr, "fhdenoise:   %-28s %9.1f ms\n", what.c_str(), ms);
+      sum += ms;
+    }
+    std::fprintf(stderr, "fhdenoise:   %-28s %9.1f ms (wall %.1f ms)\n", "total", sum,
+                 msSince(start));
+  }
+};
+
+void printStages(const Options& o, const View& v, const Result& r) {
   if (!o.verbose) return;
-  std::fprintf(stderr, "fhdenoise: vertex test on %s, %.6g radians per pixel\n",
-               r.vertexSource.c_str(), r.pixelAngle);
+  std::fprintf(stderr, "fhdenoise: %svertex test on %s, %.6g radians per pixel; device stages:\n",
+               viewPrefix(v).c_str(), r.vertexSource.c_str(), r.pixelAngle);
   for (const auto& [stage, ms] : r.stageMs)
-    std::fprintf(stderr, "fhdenoise:   %-11s %8.2f ms\n", stage.c_str(), ms);
+    std::fprintf(stderr, "fhdenoise:     %-11s %8.2f ms\n", stage.c_str(), ms);
 }
 
-void checkNonFinite(const Options& o, const std::string& path, const Result& r) {
-  reportNonFinite(path, r);
+void checkNonFinite(const Options& o, const std::string& what, const Result& r) {
+  reportExcluded(what, r);
   if (o.failOnNonFinite && r.nonFiniteTotal() > 0)
     throw Error(ErrorCode::BadInput,
-                path + ": non-finite samples in the input (--fail-on-nonfinite)");
+                what + ": non-finite samples in the input (--fail-on-nonfinite)");
 }
 
-// Several one-sample frames of one view: the progressive schedule (ALGORITHM.md 6).
+std::string where(const std::string& path, const View& v) {
+  return v.name.empty() ? path : path + " (view layer " + v.name + ")";
+}
+
+// Sets the denoiser's parameters for a view; builds only when they changed.
+struct Committer {
+  Denoiser& dn;
+  std::string last;
+  bool any = false;
+  std::string use(const Params& p) {
+    const std::string d = p.describe();
+    if (!any || d != last) {
+      dn.setParams(p);
+      dn.commit();
+      any = true, last = d;
+    }
+    return d;
+  }
+};
+
+// Several one-sample frames of one view: the progressive schedule (ALGORITHM.md 6). Each
+// view layer accumulates apart, on one device.
 int runProgressive(const Options& o, const std::vector<std::string>& files,
                    const std::string& out) {
   if (!o.writeAccumulated.empty()) io::checkWritable(o.writeAccumulated);
   if (!o.writeDoublings.empty()) io::checkWritable(o.writeDoublings + "/progressive_1.exr");
   Loaded first = load(files[0], o);
-  const Params params = effectiveParams(o, first.binding);
+  checkViews(o, first);
+  warnDenoisedBefore(files[0], first);
   const DeviceInfo dev = selectDevice(o.device);
   printVerboseSetup(o, dev, first);
   Denoiser dn(dev);
-  dn.setParams(params);
-  dn.commit();
-  Result r;
-  Plane accumulated;
-  {
-    Progressive prog(dn, o.progressive);
-    for (std::size_t i = 0; i < files.size(); ++i) {
-      const int n = int(i) + 1;
-      try {
-        if (i == 0) {
-          prog.add(first.stack);
-        } else {
-          Loaded l = load(files[i], o);
-          prog.add(l.stack);
-        }
-      } catch (const Error& e) {
-        const std::string what = e.what();
-        if (what.rfind(files[i], 0) == 0) throw;
-        throw Error(e.code(), files[i] + ": " + what, e.detail());
-      }
-      if (o.verbose)
-        std::fprintf(stderr, "fhdenoise: frame %d %s: tolerance scale %.4f%s\n", n,
-                     files[i].c_str(), prog.scale(n), prog.filters(n) ? "" : " (not filtered)");
-      if (!o.writeDoublings.empty() && (n & (n - 1)) == 0) {  // n = 1, 2, 4, ...
-        const std::string tag = std::to_string(n);
-        const Result snap = prog.result();
-        writeOutput(first, o, snap.beauty, &snap, params.describe() + " frames=" + tag, dev,
-                    o.writeDoublings + "/progressive_" + tag + ".exr");
-        writeOutput(first, o, prog.accumulatedBeauty(), nullptr, "accumulated frames=" + tag, dev,
-                    o.writeDoublings + "/accumulated_" + tag + ".exr");
-      }
-    }
-    r = prog.result();
-    accumulated = prog.accumulatedBeauty();
+  const std::size_t nv = first.views.size();
+  std::vector<Params> params;
+  std::vector<std::unique_ptr<Progressive>> progs;
+  for (const View& v : first.views) {
+    params.push_back(effectiveParams(o, v.binding));
+    dn.setParams(params.back());
+    dn.commit();
+    progs.push_back(std::make_unique<Progressive>(dn, o.progressive));
   }
-  checkNonFinite(o, files[0] + " (and the frames after it)", r);
-  const std::string text = params.describe() + " progressive=" + nameOf(o.progressive.mode) +
+  std::vector<Result> results(nv);
+  std::vector<Plane> accumulated(nv);
+  auto written = [&](const std::vector<const Plane*>& beauties, bool withComponents,
+                     const std::string& tag) {
+    std::vector<Written> w;
+    for (std::size_t k = 0; k < nv; ++k)
+      w.push_back({&first.views[k], beauties[k], withComponents ? &results[k] : nullptr,
+                   params[k].describe() + tag});
+    return w;
+  };
+  for (std::size_t i = 0; i < files.size(); ++i) {
+    const int n = int(i) + 1;
+    try {
+      Loaded later;
+      if (i > 0) later = load(files[i], o);
+      const Loaded& l = i == 0 ? first : later;
+      for (std::size_t k = 0; k < nv; ++k) {
+        if (l.views.size() != nv || l.views[k].name != first.views[k].name)
+          throw Error(ErrorCode::BadInput,
+                      files[i] + ": its view layers differ from those of " + files[0]);
+        progs[k]->add(l.views[k].stack);
+      }
+    } catch (const Error& e) {
+      const std::string what = e.what();
+      if (what.rfind(files[i], 0) == 0) throw;
+      throw Error(e.code(), files[i] + ": " + what, e.detail());
+    }
+    for (View& v : first.views) v.stack = AovStack{};  // accumulated: no longer needed
+    if (o.verbose)
+      std::fprintf(stderr, "fhdenoise: frame %d %s: tolerance scale %.4f%s\n", n,
+                   files[i].c_str(), progs[0]->scale(n), progs[0]->filters(n) ? "" : " (not filtered)");
+    if (!o.writeDoublings.empty() && (n & (n - 1)) == 0) {  // n = 1, 2, 4, ...
+      const std::string tag = std::to_string(n);
+      std::vector<const Plane*> snap, acc;
+      for (std::size_t k = 0; k < nv; ++k) {
+        results[k] = progs[k]->result();
+        accumulated[k] = progs[k]->accumulatedBeauty();
+        snap.push_back(&results[k].beauty);
+        acc.push_back(&accumulated[k]);
+      }
+      writeOutput(first, o, written(snap, true, " frames=" + tag), dev,
+                  o.writeDoublings + "/progressive_" + tag + ".exr");
+      writeOutput(first, o, written(acc, false, " accumulated frames=" + tag), dev,
+                  o.writeDoublings + "/accumulated_" + tag + ".exr");
+    }
+  }
+  std::vector<const Plane*> beauties, acc;
+  double ms = 0;
+  for (std::size_t k = 0; k < nv; ++k) {
+    results[k] = progs[k]->result();
+    accumulated[k] = progs[k]->accumulatedBeauty();
+    beauties.push_back(&results[k].beauty);
+    acc.push_back(&accumulated[k]);
+    checkNonFinite(o, where(files[0], first.views[k]) + " (and the frames after it)", results[k]);
+    ms += results[k].totalMs;
+  }
+  progs.clear();
+  const std::string text = " progressive=" + nameOf(o.progressive.mode) +
                            " alpha=" + std::to_string(o.progressive.alpha) +
                            " frames=" + std::to_string(files.size());
-  writeOutput(first, o, r.beauty, &r, text, dev, out);
+  writeOutput(first, o, written(beauties, true, text), dev, out);
   std::printf("fhdenoise: wrote %s (%zu frames, %dx%d, %.0f ms on %s)\n", out.c_str(), files.size(),
-              r.width, r.height, r.totalMs, dev.name.c_str());
+              results[0].width, results[0].height, ms, dev.name.c_str());
   if (!o.writeAccumulated.empty()) {
-    writeOutput(first, o, accumulated, nullptr,
-                "accumulated, unfiltered, frames=" + std::to_string(files.size()), dev,
-                o.writeAccumulated);
+    writeOutput(first, o,
+                written(acc, false, " accumulated, unfiltered, frames=" + std::to_string(files.size())),
+                dev, o.writeAccumulated);
     std::printf("fhdenoise: wrote %s (the unfiltered mean of %zu frames)\n",
                 o.writeAccumulated.c_str(), files.size());
   }
-  printStages(o, r);
-  return regressionCheck(o, out, r);
+  for (std::size_t k = 0; k < nv; ++k) printStages(o, first.views[k], results[k]);
+  return regressionCheck(o, out, results[0]);
 }
 
 // SIGINT/SIGTERM: remove the temporary file being written, exit 128 + signal.
@@ -202,10 +331,6 @@ std::string rolesJson(const io::Binding& b) {
     j += (j.size() > 1 ? ", " : "") + io::jsonString(roleName(role)) + ": " +
          io::jsonString(src.describe());
   return j + "}";
-}
-
-double msSince(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
 }
 
 // Refuses an output that is one of the inputs (by device and inode: through links, "..",
@@ -231,33 +356,35 @@ void checkExrOutput(const std::string& out) {
                                       "out.png");
 }
 
-// A frame sequence: one device and one set of built kernels for every frame.
-int runBatch(const Options& o, const std::vector<io::Frame>& frames) {
-  checkExrOutput(o.output);
-  const std::vector<std::string> outs = io::outputsFor(o.output, frames);
-  io::checkWritable(outs[0]);
+// Frames, each to its own output: one device and one set of built kernels for every frame
+// and view layer. `single`: one file named outright (its line is "wrote OUT", not "frame N").
+int runFrames(const Options& o, const std::vector<io::Frame>& frames,
+              const std::vector<std::string>& outs, bool single) {
   if (!o.jsonReport.empty() && o.jsonReport != "-") io::checkWritable(o.jsonReport);
   for (std::size_t i = 0; i < frames.size(); ++i) checkNotInput(o, outs[i], {frames[i].path});
+  Timeline tl;
   const DeviceInfo dev = selectDevice(o.device);
   Denoiser dn(dev);
-  bool committed = false;
-  std::string lastParams;
+  Committer commit{dn, "", false};
+  tl.lap("device");
   const bool jsonToStdout = o.jsonReport == "-";
   FILE* lines = jsonToStdout ? stderr : stdout;
-  const bool bar = !jsonToStdout && ::isatty(1);
+  const bool bar = !single && !jsonToStdout && ::isatty(1);
   std::ostringstream js;
   js << "{\"version\": " << io::jsonString(version())
      << ", \"device\": " << io::jsonString(dev.name) << ", \"compute_units\": " << dev.computeUnits
      << ", \"parameters\": " << io::jsonString(o.params.describe()) << ", \"frames\": [";
   std::vector<int> failed;
   int firstCode = 0;
+  int regression = 0;
   for (std::size_t i = 0; i < frames.size(); ++i) {
     const io::Frame& f = frames[i];
     const std::string& out = outs[i];
     const auto t0 = std::chrono::steady_clock::now();
-    std::string status = "ok", error, roles = "{}", params;
+    std::string status = "ok", error, roles = "{}", views, params;
     long long nonFinite = 0;
     std::map<std::string, double> stages;
+    std::string summary;
     // An existing output is skipped only when it reads back whole: one cut short or emptied
     // by something else (a full disk on another host, a copy) is computed again.
     bool complete = false;
@@ -275,51 +402,91 @@ int runBatch(const Options& o, const std::vector<io::Frame>& frames) {
     } else {
       try {
         Loaded l = load(f.path, o);
+        checkViews(o, l);
+        warnDenoisedBefore(f.path, l);
         stages["read"] = msSince(t0);
-        roles = rolesJson(l.binding);
-        const Params p = effectiveParams(o, l.binding);
-        params = p.describe();
-        if (!committed || params != lastParams) {
-          dn.setParams(p);
-          dn.commit();
-          committed = true, lastParams = params;
+        tl.lap("read " + OIIO::Filesystem::filename(f.path));
+        roles = rolesJson(l.views[0].binding);
+        if (l.views.size() > 1 || !l.views[0].name.empty()) {
+          views = "{";
+          for (const View& v : l.views)
+            views += (views.size() > 1 ? ", " : "") + io::jsonString(v.name) + ": " +
+                     rolesJson(v.binding);
+          views += "}";
         }
         if (o.verbose && i == 0) printVerboseSetup(o, dev, l);
-        const Result r = dn.execute(l.stack);
-        nonFinite = r.nonFiniteTotal();
-        checkNonFinite(o, f.path, r);
-        for (const auto& kv : r.stageMs) stages[kv.first] = kv.second;
-        stages["engine"] = r.totalMs;
-        stages["build"] = r.buildMs;
+        std::vector<Result> results(l.views.size());
+        std::vector<Written> written;
+        double engine = 0, build = 0;
+        for (std::size_t k = 0; k < l.views.size(); ++k) {
+          View& v = l.views[k];
+          const auto tb = std::chrono::steady_clock::now();
+          const std::string p = commit.use(effectiveParams(o, v.binding));
+          build += msSince(tb);
+          tl.lap(viewPrefix(v) + "kernel build");
+          params += (params.empty() ? "" : "; ") + viewPrefix(v) + p;
+          results[k] = dn.execute(v.stack);
+          v.stack = AovStack{};
+          tl.lap(viewPrefix(v) + "filter");
+          const Result& r = results[k];
+          nonFinite += r.nonFiniteTotal();
+          checkNonFinite(o, where(f.path, v), r);
+          for (const auto& kv : r.stageMs) stages[kv.first] += kv.second;
+          engine += r.totalMs;
+          build += r.buildMs;
+          written.push_back({&v, &r.beauty, &r, p});
+        }
+        stages["engine"] = engine;
+        stages["build"] = build;
         const auto tw = std::chrono::steady_clock::now();
-        writeOutput(l, o, r.beauty, &r, params, dev, out);
+        writeOutput(l, o, written, dev, out);
         stages["write"] = msSince(tw);
+        tl.lap("write " + OIIO::Filesystem::filename(out));
+        if (single) {
+          std::printf("fhdenoise: wrote %s (%dx%d%s, %.0f ms on %s)\n", out.c_str(),
+                      results[0].width, results[0].height,
+                      l.views.size() > 1
+                          ? (", " + std::to_string(l.views.size()) + " view layers").c_str()
+                          : "",
+                      engine, dev.name.c_str());
+          for (std::size_t k = 0; k < l.views.size(); ++k)
+            printStages(o, l.views[k], results[k]);
+          regression = regressionCheck(o, out, results[0]);
+        }
       } catch (const Error& e) {
+        if (single && o.jsonReport.empty()) throw;
         status = "failed";
         error = e.what();
         if (!firstCode) firstCode = int(e.code());
         failed.push_back(f.number);
-        std::fprintf(stderr, "fhdenoise: frame %d: %s\n", f.number, e.what());
+        if (single)
+          std::fprintf(stderr, "fhdenoise: %s\n", e.what());
+        else
+          std::fprintf(stderr, "fhdenoise: frame %d: %s\n", f.number, e.what());
       }
     }
     const double ms = msSince(t0);
-    if (bar) std::printf("\r\033[K");
-    if (status == "ok")
-      std::fprintf(lines, "frame %d: ok %.0f ms\n", f.number, ms);
-    else
-      std::fprintf(lines, "frame %d: %s\n", f.number, status.c_str());
-    if (bar) {
-      const int w = 30, done = int(w * (i + 1) / frames.size());
-      std::printf("[%s%s] %zu/%zu", std::string(done, '#').c_str(),
-                  std::string(w - done, '.').c_str(), i + 1, frames.size());
+    if (!single) {
+      if (bar) std::printf("\r\033[K");
+      if (status == "ok")
+        std::fprintf(lines, "frame %d: ok %.0f ms\n", f.number, ms);
+      else
+        std::fprintf(lines, "frame %d: %s\n", f.number, status.c_str());
+      if (bar) {
+        const int w = 30, done = int(w * (i + 1) / frames.size());
+        std::printf("[%s%s] %zu/%zu", std::string(done, '#').c_str(),
+                    std::string(w - done, '.').c_str(), i + 1, frames.size());
+      }
+      std::fflush(lines);
     }
-    std::fflush(lines);
-    js << (i ? ", " : "") << "{\"frame\": " << f.number << ", \"input\": " << io::jsonString(f.path)
-       << ", \"output\": " << io::jsonString(out) << ", \"status\": " << io::jsonString(status);
+    js << (i ? ", " : "") << "{\"frame\": " << (f.number >= 0 ? std::to_string(f.number) : "null")
+       << ", \"input\": " << io::jsonString(f.path) << ", \"output\": " << io::jsonString(out)
+       << ", \"status\": " << io::jsonString(status);
     if (!error.empty()) js << ", \"error\": " << io::jsonString(error);
-    js << ", \"roles\": " << roles << ", \"params\": " << io::jsonString(params)
-       << ", \"nonfinite_samples\": " << nonFinite << ", \"ms\": " << io::jsonNumber(ms)
-       << ", \"stages_ms\": {";
+    js << ", \"roles\": " << roles;
+    if (!views.empty()) js << ", \"view_layers\": " << views;
+    js << ", \"params\": " << io::jsonString(params) << ", \"nonfinite_samples\": " << nonFinite
+       << ", \"ms\": " << io::jsonNumber(ms) << ", \"stages_ms\": {";
     bool first = true;
     for (const auto& [k, v] : stages) {
       js << (first ? "" : ", ") << io::jsonString(k) << ": " << io::jsonNumber(v);
@@ -330,7 +497,8 @@ int runBatch(const Options& o, const std::vector<io::Frame>& frames) {
   }
   if (bar) std::printf("\r\033[K");
   js << "], \"failed\": [";
-  for (std::size_t i = 0; i < failed.size(); ++i) js << (i ? ", " : "") << failed[i];
+  for (std::size_t i = 0; i < failed.size(); ++i)
+    js << (i ? ", " : "") << (failed[i] >= 0 ? std::to_string(failed[i]) : "null");
   js << "]}\n";
   if (!o.jsonReport.empty()) {
     if (jsonToStdout) {
@@ -341,13 +509,16 @@ int runBatch(const Options& o, const std::vector<io::Frame>& frames) {
         throw Error(ErrorCode::CannotCreate, o.jsonReport + ": cannot write the JSON report");
     }
   }
+  tl.print(o);
   if (!failed.empty()) {
-    std::string list;
-    for (int n : failed) list += (list.empty() ? "" : " ") + std::to_string(n);
-    std::fprintf(stderr, "fhdenoise: %zu frame(s) failed: %s\n", failed.size(), list.c_str());
+    if (!single) {
+      std::string list;
+      for (int n : failed) list += (list.empty() ? "" : " ") + std::to_string(n);
+      std::fprintf(stderr, "fhdenoise: %zu frame(s) failed: %s\n", failed.size(), list.c_str());
+    }
     return firstCode;
   }
-  return 0;
+  return regression;
 }
 
 }  // namespace
@@ -365,42 +536,33 @@ int runDenoise(Options& o) {
     throw Error(ErrorCode::Usage, "--stop-tau-d must be finite and >= 0");
   if (o.maxError >= 0 && o.refPath.empty())
     throw Error(ErrorCode::Usage, "--max-error needs --ref");
-  if (!o.refPath.empty() && !OIIO::Filesystem::exists(o.refPath))
-    throw Error(ErrorCode::NoInput, o.refPath + ": no such file (--ref)");
+  if (!o.refPath.empty()) loadBeauty(o.refPath, "", o);  // an unusable --ref fails before work
   const bool sequence = !o.useProgressive && (io::isFramePattern(o.output) ||
                                               (frames.size() > 1 && frames[0].number >= 0));
   if (sequence) {
     if (!o.refPath.empty()) throw Error(ErrorCode::Usage, "--ref takes one INPUT, not a sequence");
-    return runBatch(o, frames);
+    checkExrOutput(o.output);
+    const std::vector<std::string> outs = io::outputsFor(o.output, frames);
+    io::checkWritable(outs[0]);
+    return runFrames(o, frames, outs, false);
   }
-  if (!o.jsonReport.empty() || o.skipExisting || o.continueOnError)
-    throw Error(ErrorCode::Usage,
-                "--json, --skip-existing and --continue-on-error are for frame sequences");
+  if (o.skipExisting || o.continueOnError)
+    throw Error(ErrorCode::Usage, "--skip-existing and --continue-on-error are for frame sequences");
   const std::string out = o.output.empty() ? defaultOutput(files[0]) : o.output;
   checkExrOutput(out);
   io::checkWritable(out);
   checkNotInput(o, out, files);
-  if (o.useProgressive) return runProgressive(o, files, out);
+  if (o.useProgressive) {
+    if (!o.jsonReport.empty())
+      throw Error(ErrorCode::Usage, "--json reports frames denoised apart, not --progressive");
+    return runProgressive(o, files, out);
+  }
   if (!o.writeAccumulated.empty() || !o.writeDoublings.empty())
     throw Error(ErrorCode::Usage, "--write-accumulated and --write-doublings need --progressive");
   if (files.size() != 1)
     throw Error(ErrorCode::Usage, "expected one INPUT (got " + std::to_string(files.size()) +
                                       "); several frames of one view need --progressive");
-  const std::string& in = files[0];
-  Loaded l = load(in, o);
-  const Params params = effectiveParams(o, l.binding);
-  const DeviceInfo dev = selectDevice(o.device);
-  printVerboseSetup(o, dev, l);
-  Denoiser dn(dev);
-  dn.setParams(params);
-  dn.commit();
-  Result r = dn.execute(l.stack);
-  checkNonFinite(o, in, r);
-  writeOutput(l, o, r.beauty, &r, params.describe(), dev, out);
-  std::printf("fhdenoise: wrote %s (%dx%d, %.0f ms on %s)\n", out.c_str(), r.width, r.height,
-              r.totalMs, dev.name.c_str());
-  printStages(o, r);
-  return regressionCheck(o, out, r);
+  return runFrames(o, {frames[0]}, {out}, true);
 }
 
 }  // namespace fhd::cli

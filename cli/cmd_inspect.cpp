@@ -44,17 +44,52 @@ int runCompare(const std::string& test, const std::string& ref, const std::strin
   return 0;
 }
 
+namespace {
+std::string rolesJson(const io::Binding& b) {
+  std::ostringstream j;
+  j << "{";
+  bool first = true;
+  for (const auto& [role, src] : b.roles) {
+    j << (first ? "" : ", ") << io::jsonString(roleName(role)) << ": "
+      << io::jsonString(src.describe());
+    first = false;
+  }
+  j << "}";
+  return j.str();
+}
+
+// The roles, notes and filter of one view layer, as JSON members (no braces).
+std::string viewJson(const View& v, const Options& o) {
+  std::ostringstream j;
+  j << "\"roles\": " << rolesJson(v.binding) << ", \"missing\": [";
+  bool first = true;
+  for (Role r : kAllRoles)
+    if (!v.binding.roles.count(r)) {
+      j << (first ? "" : ", ") << io::jsonString(roleName(r));
+      first = false;
+    }
+  j << "], \"notes\": [";
+  for (std::size_t i = 0; i < v.binding.notes.size(); ++i)
+    j << (i ? ", " : "") << io::jsonString(v.binding.notes[i]);
+  j << "], \"output\": " << io::jsonString(v.binding.outputLayer)
+    << ", \"samples\": " << v.stack.samples
+    << ", \"filter\": " << io::jsonString(planComponents(v.stack).summary())
+    << ", \"params\": " << io::jsonString(effectiveParams(o, v.binding).describe());
+  return j.str();
+}
+}  // namespace
+
 int runInfo(const std::string& path, Options& o) {
   Loaded l = load(path, o);
-  const Params p = effectiveParams(o, l.binding);
-  const ComponentPlan plan = planComponents(l.stack);
+  const View& v0 = l.views[0];
   const auto& f = l.file;
   std::string fovSource;
-  io::headerFovDegrees(f.parts[l.binding.beautyPart].spec, &fovSource);
+  io::headerFovDegrees(f.parts[v0.binding.beautyPart].spec, &fovSource);
+  const auto& spec0 = f.parts[v0.binding.outputPart].spec;
   if (o.json) {
     std::ostringstream j;
-    j << "{\"file\": " << io::jsonString(path) << ", \"width\": " << l.stack.width
-      << ", \"height\": " << l.stack.height << ", \"layout\": " << io::jsonString(l.binding.layout)
+    j << "{\"file\": " << io::jsonString(path) << ", \"width\": " << v0.stack.width
+      << ", \"height\": " << v0.stack.height << ", \"layout\": " << io::jsonString(v0.binding.layout)
       << ", \"parts\": [";
     for (std::size_t i = 0; i < f.parts.size(); ++i) {
       const auto& s = f.parts[i].spec;
@@ -66,38 +101,34 @@ int runInfo(const std::string& path, Options& o) {
           << ", \"type\": " << io::jsonString(s.channelformat(c).c_str()) << "}";
       j << "]}";
     }
-    j << "], \"roles\": {";
-    bool first = true;
-    for (const auto& [role, src] : l.binding.roles) {
-      j << (first ? "" : ", ") << io::jsonString(roleName(role)) << ": "
-        << io::jsonString(src.describe());
-      first = false;
-    }
-    j << "}, \"missing\": [";
-    first = true;
-    for (Role r : kAllRoles)
-      if (!l.binding.roles.count(r)) {
-        j << (first ? "" : ", ") << io::jsonString(roleName(r));
-        first = false;
-      }
-    j << "], \"notes\": [";
-    for (std::size_t i = 0; i < l.binding.notes.size(); ++i)
-      j << (i ? ", " : "") << io::jsonString(l.binding.notes[i]);
-    j << "], \"samples\": " << l.stack.samples
-      << ", \"fov_degrees\": " << io::jsonNumber(l.stack.fovDegrees)
-      << ", \"fov_source\": " << io::jsonString(fovSource)
-      << ", \"filter\": " << io::jsonString(plan.summary())
-      << ", \"params\": " << io::jsonString(p.describe()) << "}\n";
+    j << "], " << viewJson(v0, o) << ", \"view_layers\": [";
+    for (std::size_t i = 0; i < l.views.size(); ++i)
+      j << (i ? ", " : "") << "{\"name\": " << io::jsonString(l.views[i].name) << ", "
+        << viewJson(l.views[i], o) << "}";
+    j << "], \"denoised\": [";
+    for (std::size_t i = 0; i < l.denoisedBefore.size(); ++i)
+      j << (i ? ", " : "") << io::jsonString(l.denoisedBefore[i]);
+    j << "], \"fov_degrees\": " << io::jsonNumber(v0.stack.fovDegrees)
+      << ", \"fov_source\": " << io::jsonString(fovSource) << "}\n";
     std::cout << j.str();
     return 0;
   }
-  std::printf("%s: %dx%d, %zu part(s), layout %s\n", path.c_str(), l.stack.width, l.stack.height,
-              f.parts.size(), l.binding.layout.c_str());
+  std::printf("%s: %dx%d, %zu part(s), layout %s\n", path.c_str(), v0.stack.width, v0.stack.height,
+              f.parts.size(), v0.binding.layout.c_str());
   for (std::size_t i = 0; i < f.parts.size(); ++i) {
     const auto& s = f.parts[i].spec;
     std::printf("  part %zu%s%s: %dx%d at (%d,%d), display %dx%d, %d channels\n", i,
                 f.parts[i].name.empty() ? "" : " ", f.parts[i].name.c_str(), s.width, s.height, s.x,
                 s.y, s.full_width, s.full_height, s.nchannels);
+  }
+  if (!l.denoisedBefore.empty())
+    std::printf("already denoised by fhdenoise %s: %s\n",
+                spec0.get_string_attribute("fhdenoise:version", "?").c_str(),
+                spec0.get_string_attribute("fhdenoise:denoised").c_str());
+  if (l.views.size() > 1 || !v0.name.empty()) {
+    std::string names;
+    for (const View& v : l.views) names += (names.empty() ? "" : ", ") + v.name;
+    std::printf("view layers: %s\n", names.c_str());
   }
   std::printf("layers:\n");
   for (const auto& L : f.layers) {
@@ -109,28 +140,36 @@ int runInfo(const std::string& path, Options& o) {
       chans += (chans.empty() ? "" : ",") + (d == std::string::npos ? n : n.substr(d + 1));
     }
     std::string role;
-    for (const auto& [r, src] : l.binding.roles)
-      for (int x : src.layers)
-        if (&f.layers[x] == &L) role += (role.empty() ? "" : ", ") + std::string(roleName(r));
+    for (const View& v : l.views)
+      for (const auto& [r, src] : v.binding.roles)
+        for (int x : src.layers)
+          if (&f.layers[x] == &L) role += (role.empty() ? "" : ", ") + std::string(roleName(r));
     std::printf("  %-36s %-8s %-6s %s\n", L.name.empty() ? "(bare)" : L.name.c_str(), chans.c_str(),
                 s.channelformat(L.channels[0]).c_str(), role.empty() ? "" : ("-> " + role).c_str());
   }
-  std::printf("roles:\n");
-  for (Role r : kAllRoles) {
-    auto it = l.binding.roles.find(r);
-    std::printf("  %-19s %s\n", roleName(r),
-                it == l.binding.roles.end() ? "(missing)" : it->second.describe().c_str());
+  for (const View& v : l.views) {
+    if (v.name.empty())
+      std::printf("roles:\n");
+    else
+      std::printf("view layer %s: roles\n", v.name.c_str());
+    for (Role r : kAllRoles) {
+      auto it = v.binding.roles.find(r);
+      std::printf("  %-19s %s\n", roleName(r),
+                  it == v.binding.roles.end() ? "(missing)" : it->second.describe().c_str());
+    }
+    std::printf("  %-19s %s\n", "(result to)",
+                v.binding.outputLayer.empty() ? "R,G,B" : v.binding.outputLayer.c_str());
+    std::printf("samples per pixel: %s\n", v.stack.samples > 0
+                                               ? std::to_string(v.stack.samples).c_str()
+                                               : "not in the header (taken as 1; --spp sets it)");
+    std::printf("filter: %s\n", planComponents(v.stack).summary().c_str());
+    for (const auto& n : v.binding.notes) std::printf("note: %s\n", n.c_str());
   }
-  if (l.stack.fovDegrees > 0)
-    std::printf("field of view: %.4g degrees, from the header's %s\n", l.stack.fovDegrees,
+  if (v0.stack.fovDegrees > 0)
+    std::printf("field of view: %.4g degrees, from the header's %s\n", v0.stack.fovDegrees,
                 fovSource.c_str());
   else
     std::printf("field of view: not in the header; estimated from position and depth\n");
-  std::printf("samples per pixel: %s\n", l.stack.samples > 0
-                                             ? std::to_string(l.stack.samples).c_str()
-                                             : "not in the header (taken as 1; --spp sets it)");
-  std::printf("filter: %s\n", plan.summary().c_str());
-  for (const auto& n : l.binding.notes) std::printf("note: %s\n", n.c_str());
   return 0;
 }
 

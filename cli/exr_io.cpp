@@ -254,10 +254,11 @@ void writeExr(const ExrFile& in, const WriteSpec& ws, const std::string& outPath
     std::vector<unsigned char> pixels;
   };
   std::vector<OutPart> parts;
+  auto typeOf = [](TypeDesc t) { return t == TypeDesc::HALF ? t : TypeDesc(TypeDesc::FLOAT); };
+  const int plainPart = ws.replace.empty() ? 0 : ws.replace[0].part;
   for (int pi = 0; pi < int(in.parts.size()); ++pi) {
     const Part& src = in.parts[pi];
-    const bool isBeauty = pi == ws.beautyPart;
-    if (!ws.passthrough && !isBeauty) continue;
+    if (!ws.passthrough && pi != plainPart) continue;
     // Columns of the output part: (source channel or new layer channel), name, format.
     struct Col {
       int srcChannel = -1;
@@ -267,24 +268,43 @@ void writeExr(const ExrFile& in, const WriteSpec& ws, const std::string& outPath
       TypeDesc type;
     };
     std::vector<Col> cols;
-    if (isBeauty) {
-      for (const NewLayer& nl : ws.add)
+    auto replaced = [&](int c, Col& col) {
+      for (const Replace& r : ws.replace)
+        for (int k = 0; k < int(r.channels.size()); ++k)
+          if (r.part == pi && r.channels[k] == c) {
+            col = {-1, r.rgb, k, src.spec.channelnames[c], typeOf(src.spec.channelformat(c))};
+            return true;
+          }
+      return false;
+    };
+    if (!ws.passthrough) {
+      if (!ws.replace.empty()) {
+        const Replace& r = ws.replace[0];
         for (int k = 0; k < 3; ++k)
-          cols.push_back({-1, nl.rgb, k,
-                          (nl.name.empty() ? "" : nl.name + ".") + std::string(1, "RGB"[k]),
-                          nl.type});
+          cols.push_back({-1, r.rgb, k, std::string(1, "RGB"[k]),
+                          typeOf(src.spec.channelformat(r.channels[k]))});
+      }
       if (ws.alphaFrom >= 0)
         cols.push_back({ws.alphaFrom, nullptr, 0, "A", src.spec.channelformat(ws.alphaFrom)});
+    } else {
+      for (int c = 0; c < src.spec.nchannels; ++c) {
+        Col col;
+        if (!replaced(c, col)) col = {c, nullptr, 0, src.spec.channelnames[c], src.spec.channelformat(c)};
+        cols.push_back(col);
+      }
     }
-    for (int c = 0; c < src.spec.nchannels; ++c) {
-      const bool dropped = isBeauty && std::find(ws.dropChannels.begin(), ws.dropChannels.end(),
-                                                 c) != ws.dropChannels.end();
-      const std::string& nm = src.spec.channelnames[c];
-      if (dropped || !ws.passthrough) continue;
-      bool clash = false;
-      for (const Col& k : cols) clash |= k.name == nm;
-      if (clash) continue;  // a pass-through channel never shadows a new one
-      cols.push_back({c, nullptr, 0, nm, src.spec.channelformat(c)});
+    for (const NewLayer& nl : ws.add) {
+      if (nl.part != pi && ws.passthrough) continue;
+      for (int k = 0; k < 3; ++k) {
+        const std::string nm = (nl.name.empty() ? "" : nl.name + ".") + std::string(1, "RGB"[k]);
+        // A channel of that name (an earlier run's component) is replaced, not doubled.
+        const Col col{-1, nl.rgb, k, nm, nl.type};
+        auto same = std::find_if(cols.begin(), cols.end(), [&](const Col& x) { return x.name == nm; });
+        if (same != cols.end())
+          *same = col;
+        else
+          cols.push_back(col);
+      }
     }
     OutPart op;
     op.spec = src.spec;

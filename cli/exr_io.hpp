@@ -44,19 +44,29 @@ ExrFile readExr(const std::string& path);
 inline constexpr std::uint64_t kDefaultMaxPixels = std::uint64_t(1) << 28;
 void setMaxPixels(std::uint64_t pixels);
 
+// A result written over existing channels: their names, part and place are kept; half
+// stays half, float stays float (an integer channel becomes float: results are not integers).
+struct Replace {
+  int part = 0;
+  std::vector<int> channels;                // R, G, B of that part
+  const std::vector<float>* rgb = nullptr;  // width*height*3
+};
+
 // A layer to add to the output: name (without suffix), RGB floats, half or float.
 struct NewLayer {
   std::string name;                         // "" writes bare R,G,B
   const std::vector<float>* rgb = nullptr;  // width*height*3
   OIIO::TypeDesc type = OIIO::TypeDesc::HALF;
+  int part = 0;
 };
 
 struct WriteSpec {
-  int beautyPart = 0;
-  std::vector<int> dropChannels;  // channels of beautyPart not written (the old beauty)
-  std::vector<NewLayer> add;      // into beautyPart
-  int alphaFrom = -1;             // channel of beautyPart copied, bit for bit, as bare A
-  bool passthrough = true;        // keep every other layer and part
+  std::vector<Replace> replace;  // the denoised beauties
+  std::vector<NewLayer> add;     // extra layers (components)
+  // false: a plain file of one part, replace[0] as bare R,G,B (its type kept), the channel
+  // alphaFrom of that part as A (bit for bit), then `add`; nothing else.
+  bool passthrough = true;
+  int alphaFrom = -1;
   std::map<std::string, std::string> attributes;  // added to every part's header
 };
 

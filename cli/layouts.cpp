@@ -92,17 +92,32 @@ std::string singleChannel(const Layer& l, const std::string& want) {
   return "";
 }
 
+// The channels a layer has, for messages: "R,G,B,A".
+std::string channelList(const ExrFile& file, const Layer& l) {
+  std::string s;
+  const OIIO::ImageSpec& spec = file.parts[l.part].spec;
+  for (int c : l.channels) {
+    const std::string& n = spec.channelnames[c];
+    const auto d = n.rfind('.');
+    s += (s.empty() ? "" : ",") + (d == std::string::npos ? n : n.substr(d + 1));
+  }
+  return s;
+}
+
 struct Matcher {
   const ExrFile& file;
-  std::string viewLayer;  // "ViewLayer." once the beauty fixed it
+  std::string viewLayer;  // "ViewLayer." once given or fixed by the beauty
 
   const Layer* byName(const std::string& name, bool vl, bool nocase) const {
     auto eq = [&](const std::string& a, const std::string& b) {
       return nocase ? lower(a) == lower(b) : a == b;
     };
-    if (vl && !viewLayer.empty())
+    // Within a known view layer, its own passes only: another view layer's never stand in.
+    if (vl && !viewLayer.empty()) {
       for (const Layer& l : file.layers)
         if (eq(l.name, viewLayer + name)) return &l;
+      return nullptr;
+    }
     for (const Layer& l : file.layers) {
       if (eq(l.name, name)) return &l;
       if (vl && l.name.size() > name.size() + 1 &&
@@ -112,11 +127,28 @@ struct Matcher {
     return nullptr;
   }
 
+  // A layer a user named (--map): the full name, else the name within the view layer
+  // ("DiffCol" in "ViewLayer."), else the one layer whose name ends with ".name".
+  const Layer* byUserName(const std::string& name) const {
+    if (const Layer* l = byName(name, false, false)) return l;
+    if (!viewLayer.empty())
+      if (const Layer* l = byName(viewLayer + name, false, false)) return l;
+    const Layer* only = nullptr;
+    int count = 0;
+    if (viewLayer.empty())
+      for (const Layer& l : file.layers)
+        if (l.name.size() > name.size() + 1 &&
+            l.name.compare(l.name.size() - name.size() - 1, std::string::npos, "." + name) == 0)
+          only = &l, ++count;
+    return count == 1 ? only : nullptr;
+  }
+
   // One candidate: every '+' term that exists; fails when none does or a shape is wrong.
-  // With `missing`, the terms that match no layer are listed there (a user's --map sum
-  // must not drop one silently).
+  // With `missing` (a user's --map), terms that match no layer are listed there, and
+  // layers without the channels the role needs in `wrongShape`: a sum must not drop one.
   bool match(const std::string& cand, Role role, bool nocase, RoleSource& out,
-             std::vector<std::string>* missing = nullptr) const {
+             std::vector<std::string>* missing = nullptr,
+             std::vector<const Layer*>* wrongShape = nullptr) const {
     std::string chan;
     std::string body = cand;
     if (auto h = body.find('#'); h != std::string::npos) chan = body.substr(h + 1), body.resize(h);
@@ -134,6 +166,8 @@ struct Matcher {
       if (t == "*") {  // any layer with that single channel
         for (const Layer& c : file.layers)
           if (c.suffix.size() == 1 && c.suffix.count(chan)) l = &c;
+      } else if (missing && !vl) {
+        l = byUserName(t);
       } else {
         l = byName(t, vl, nocase);
       }
@@ -143,9 +177,13 @@ struct Matcher {
       }
       if (single) {
         std::string c = singleChannel(*l, chan);
-        if (c.empty()) continue;
+        if (c.empty()) {
+          if (wrongShape) wrongShape->push_back(l);
+          continue;
+        }
         rs.channel = c;
       } else if (!hasRGB(*l)) {
+        if (wrongShape) wrongShape->push_back(l);
         continue;
       }
       rs.fromDenoisingPass |= l->name.find("Denoising") != std::string::npos;
@@ -166,15 +204,28 @@ struct Matcher {
   }
 };
 
-std::string detectLayout(const ExrFile& f) {
-  for (const Layer& l : f.layers) {
-    for (const char* b : {"Combined", "Noisy Image"}) {
-      const std::string s = b;
-      if (l.name == s ||
-          (l.name.size() > s.size() && l.name.substr(l.name.size() - s.size() - 1) == "." + s))
-        return "blender";
+// The name before ".Combined" or ".Noisy Image" (Blender's beauty passes), if `name` is one.
+bool blenderBeauty(const std::string& name, std::string* viewLayer) {
+  for (const char* b : {"Combined", "Noisy Image"}) {
+    const std::string s = b;
+    if (name == s) {
+      if (viewLayer) *viewLayer = "";
+      return true;
+    }
+    if (name.size() > s.size() + 1 && name.compare(name.size() - s.size() - 1, std::string::npos,
+                                                   "." + s) == 0) {
+      if (viewLayer) *viewLayer = name.substr(0, name.size() - s.size() - 1);
+      return true;
     }
   }
+  return false;
+}
+
+}  // namespace
+
+std::string detectLayout(const ExrFile& f) {
+  for (const Layer& l : f.layers)
+    if (blenderBeauty(l.name, nullptr)) return "blender";
   auto has = [&](const char* n) { return f.findLayer(n) != nullptr; };
   if (has("Albedo") && (has("Ns") || has("P"))) return "pbrt";
   if (has("denoise_albedo") || has("diffuse_albedo") || has("diffuse_direct") ||
@@ -185,13 +236,26 @@ std::string detectLayout(const ExrFile& f) {
   return "plain";
 }
 
+std::vector<std::string> viewLayers(const ExrFile& f, const std::string& layout) {
+  const std::string lay = layout == "auto" || layout.empty() ? detectLayout(f) : layout;
+  std::vector<std::string> out;
+  if (lay == "blender")
+    for (const Layer& l : f.layers) {
+      std::string vl;
+      if (blenderBeauty(l.name, &vl) && std::find(out.begin(), out.end(), vl) == out.end())
+        out.push_back(vl);
+    }
+  if (out.empty()) out.push_back("");
+  return out;
+}
+
+namespace {
 std::string layerList(const ExrFile& f) {
   std::string s;
   for (const Layer& l : f.layers)
     s += (s.empty() ? "" : ", ") + (l.name.empty() ? "(bare)" : l.name);
   return s;
 }
-
 }  // namespace
 
 std::string RoleSource::describe() const {
@@ -208,7 +272,8 @@ std::vector<std::string> layoutNames() {
 }
 
 Binding bindRoles(const ExrFile& file, const std::string& layoutIn,
-                  const std::map<std::string, std::string>& overrides, Guides guides) {
+                  const std::map<std::string, std::string>& overrides, Guides guides,
+                  const std::string& viewLayer) {
   const auto all = presets(guides);
   const std::string layout = layoutIn == "auto" || layoutIn.empty() ? detectLayout(file) : layoutIn;
   const Preset* preset = nullptr;
@@ -223,7 +288,8 @@ Binding bindRoles(const ExrFile& file, const std::string& layoutIn,
   const Preset& plain = all.back();
   Binding b;
   b.layout = layout;
-  Matcher m{file, ""};
+  b.viewLayer = viewLayer;
+  Matcher m{file, viewLayer.empty() ? "" : viewLayer + "."};
 
   for (const auto& kv : overrides)
     if (!roleFromName(kv.first))
@@ -238,15 +304,23 @@ Binding bindRoles(const ExrFile& file, const std::string& layoutIn,
     auto ov = overrides.find(roleName(r));
     if (ov != overrides.end()) {
       std::vector<std::string> missing;
-      const bool found = m.match(ov->second, r, false, rs, &missing);
-      if (found && !missing.empty())
-        throw Error(ErrorCode::BadInput, file.path + ": --map " + ov->first + "=" + ov->second +
-                                             ": no layer " + missing[0] +
+      std::vector<const Layer*> wrong;
+      const bool found = m.match(ov->second, r, false, rs, &missing, &wrong);
+      const std::string what = file.path + ": --map " + ov->first + "=" + ov->second + ": ";
+      const std::string in = viewLayer.empty() ? "" : " in view layer " + viewLayer;
+      if (!missing.empty())
+        throw Error(ErrorCode::BadInput, what + "no layer " + missing[0] + in +
                                              " (layers: " + layerList(file) + ")");
-      if (!found)
-        throw Error(ErrorCode::BadInput, file.path + ": --map " + ov->first + "=" + ov->second +
-                                             ": no such layer with the channels a " + roleName(r) +
-                                             " needs (layers: " + layerList(file) + ")");
+      if (!wrong.empty() || !found) {
+        const std::string need = roleChannels(r) == 1 ? "one channel (Z, T, R or Y)"
+                                                      : "R,G,B or X,Y,Z channels";
+        const Layer* w = wrong.empty() ? nullptr : wrong[0];
+        throw Error(ErrorCode::BadInput,
+                    what + (w ? "the layer " + (w->name.empty() ? "(bare)" : w->name) +
+                                    " has channels " + channelList(file, *w)
+                              : std::string("no usable layer")) +
+                        "; a " + roleName(r) + " needs " + need);
+      }
     } else {
       auto it = preset->roles.find(r);
       bool found = it != preset->roles.end() && m.find(it->second, r, rs);
@@ -275,6 +349,22 @@ Binding bindRoles(const ExrFile& file, const std::string& layoutIn,
                 file.path + ": the beauty layer " + (beauty.name.empty() ? "(bare)" : beauty.name) +
                     " has no R, G and B channels; name an RGB layer with --map beauty=LAYER");
   if (beauty.suffix.count("a")) b.alphaChannel = beauty.suffix.at("a");
+  if (b.viewLayer.empty() && layout == "blender") blenderBeauty(beauty.name, &b.viewLayer);
+  // The result goes to the beauty's own channels; Blender's Noisy Image is the noisy copy of
+  // Combined, so with both the result goes to Combined and the noisy input stays.
+  const Layer* target = &beauty;
+  if (layout == "blender" && beauty.name.size() >= 11 &&
+      beauty.name.compare(beauty.name.size() - 11, 11, "Noisy Image") == 0) {
+    const std::string combined = beauty.name.substr(0, beauty.name.size() - 11) + "Combined";
+    const Layer* c = file.findLayer(combined);
+    if (c && c->part == beauty.part && c->suffix.count("r") && c->suffix.count("g") &&
+        c->suffix.count("b"))
+      target = c;
+  }
+  b.outputPart = target->part;
+  b.outputLayer = target->name;
+  for (const char* s : {"r", "g", "b"}) b.outputChannels.push_back(target->suffix.at(s));
+  b.outputAlpha = target->suffix.count("a") ? target->suffix.at("a") : b.alphaChannel;
 
   auto has = [&](Role r) { return b.roles.count(r) != 0; };
   const bool lights = has(Role::DiffuseLight) || has(Role::DiffuseIndirect) ||
@@ -387,7 +477,9 @@ AovStack buildStack(const ExrFile& file, const Binding& b) {
   s.width = bs.width;
   s.height = bs.height;
   s.fovDegrees = headerFovDegrees(bs);
-  {
+  if (!b.viewLayer.empty()) {
+    s.samples = headerSamples(bs, b.viewLayer);
+  } else {
     // The beauty's view layer: "ViewLayer" of "ViewLayer.Combined".
     const std::string& bn = file.layers[b.roles.at(Role::Beauty).layers[0]].name;
     const auto dot = bn.find('.');

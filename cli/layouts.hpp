@@ -24,22 +24,40 @@ struct RoleSource {
 };
 
 struct Binding {
-  std::string layout;  // the preset that matched: blender, pbrt, mitsuba, arnold, plain
+  std::string layout;     // the preset that matched: blender, pbrt, mitsuba, arnold, plain
+  std::string viewLayer;  // Blender's view layer ("ViewLayer"), "" for a file with one beauty
   std::map<Role, RoleSource> roles;
   int beautyPart = 0;
   std::vector<int> beautyChannels;  // R,G,B (and A) of the beauty layer
   int alphaChannel = -1;
+  // Where the result goes: the R,G,B channels of the beauty layer, or of the view layer's
+  // Combined when the beauty is Blender's Noisy Image (Combined then holds the result, the
+  // noisy input stays in Noisy Image). Written under their own names and part.
+  int outputPart = 0;
+  std::vector<int> outputChannels;  // R, G, B
+  int outputAlpha = -1;             // that layer's A, or the beauty's
+  std::string outputLayer;          // its name, "" for bare R,G,B
   std::vector<std::string> notes;  // what is missing and what the filter does instead
 };
 
 // The names of the presets --layout accepts.
 std::vector<std::string> layoutNames();
 
-// Finds the roles. layout: "auto" or a preset; overrides: role name -> layer name (--map).
+// The layout a file's channel names follow ("blender", "pbrt", ...): what "auto" picks.
+std::string detectLayout(const ExrFile& file);
+
+// The beauties of a file that carry their own AOVs: Blender's view layers ("ViewLayer",
+// "BG", each with a Combined or Noisy Image), in file order; {""} for every other file.
+std::vector<std::string> viewLayers(const ExrFile& file, const std::string& layout);
+
+// Finds the roles of one view layer (one of viewLayers(); "" for the file's only beauty).
+// layout: "auto" or a preset; overrides: role name -> layer name (--map), a full name or one
+// within the view layer ("DiffCol" for "ViewLayer.DiffCol").
 // Throws Error(BadInput) naming the file when there is no beauty or a --map layer is absent,
 // and Error(Usage) for an unknown role or layout.
 Binding bindRoles(const ExrFile& file, const std::string& layout,
-                  const std::map<std::string, std::string>& overrides, Guides guides);
+                  const std::map<std::string, std::string>& overrides, Guides guides,
+                  const std::string& viewLayer = "");
 
 // The AOV stack of those roles, as floats. Throws Error(BadInput) when a part's size differs.
 AovStack buildStack(const ExrFile& file, const Binding& binding);

@@ -114,7 +114,12 @@ void addInputOptions(CLI::App& app, Options& o) {
                  "AOV naming preset: auto, blender, pbrt, arnold, mitsuba, plain")
       ->check(CLI::IsMember(io::layoutNames()))
       ->group(g);
-  app.add_option("--map", o.maps, "override a role: ROLE=LAYER (repeatable; '+' sums layers)")
+  app.add_option("--map", o.maps,
+                 "override a role: ROLE=LAYER, the layer's full name or its name within the "
+                 "view layer (albedo=DiffCol); repeatable; '+' sums layers")
+      ->group(g);
+  app.add_option("--view-layer", o.viewLayers,
+                 "denoise this view layer only (repeatable; default: every view layer)")
       ->group(g);
   app.add_option("--guides", o.guides, "denoising (first non-specular hit) or primary passes")
       ->check(CLI::IsMember({"denoising", "primary"}))

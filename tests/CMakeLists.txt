@@ -45,7 +45,7 @@ add_test(NAME cli.stale_temporaries COMMAND bash -c
 set_tests_properties(cli.stale_temporaries PROPERTIES FIXTURES_REQUIRED cli_inputs)
 cli_test(nonfinite_strict 65 "non-finite samples in the input" ${CLI_DIR}/nonfinite.exr -o OUT --fail-on-nonfinite)
 cli_test(unwritable 73 "does not exist" ${CLI_DIR}/good.exr -o ${CLI_DIR}/no/such/folder/out.exr)
-cli_test(map_missing 65 "--map albedo=nosuch: no such layer" ${CLI_DIR}/good.exr -o OUT --map albedo=nosuch)
+cli_test(map_missing 65 "--map albedo=nosuch: no layer nosuch" ${CLI_DIR}/good.exr -o OUT --map albedo=nosuch)
 set(FRAMES ${CMAKE_SOURCE_DIR}/data/frames)
 cli_test(json_no_folder 73 "report.json: the folder .*no/such does not exist" ${FRAMES}/room_frame_s@.exr --frames 0-1 -o ${CLI_DIR}/seq.@.exr --json ${CLI_DIR}/no/such/report.json)
 cli_test(json_is_folder 73 "is a folder" ${FRAMES}/room_frame_s@.exr --frames 0-1 -o ${CLI_DIR}/seq.@.exr --json ${CLI_DIR})
@@ -82,6 +82,8 @@ cli_test(compare_missing 66 "nosuch.exr: no such file" compare ${CLI_DIR}/good.e
 add_test(NAME cli.compare_matches_skimage COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/cross_check_metrics.py
          $<TARGET_FILE:fhdenoise> ${CMAKE_SOURCE_DIR}/data)
 cli_test(denoise_word 0 "" denoise ${CLI_DIR}/good.exr -o OUT --radius 3 EXPECT_OUTPUT)
+add_test(NAME cli.view_layers COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/cli/view_layers.py
+         $<TARGET_FILE:fhdenoise> ${CMAKE_SOURCE_DIR}/data)
 add_test(NAME cli.output_is_input COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/same_file.sh
          $<TARGET_FILE:fhdenoise> ${CLI_DIR}/good.exr)
 set_tests_properties(cli.output_is_input PROPERTIES FIXTURES_REQUIRED cli_inputs)

@@ -196,6 +196,7 @@ TEST_CASE("Non-finite input samples are excluded, counted, and never reach the o
   b[3 * 47] = std::nanf("");
   b[3 * 200 + 1] = INFINITY;
   b[3 * 300 + 2] = -1.0f;
+  b[3 * 400 + 1] = -3e-9f;  // round-off: zero, not a negative sample
   Denoiser dn(testDevice());
   dn.setParams(Params{});
   dn.commit();
@@ -203,6 +204,7 @@ TEST_CASE("Non-finite input samples are excluded, counted, and never reach the o
   CHECK(r.inputStats.at(Role::Beauty).nonFinite == 2);
   CHECK(r.inputStats.at(Role::Beauty).negative == 1);
   for (float v : r.beauty.data) REQUIRE(std::isfinite(v));
+  CHECK(r.beauty.data[3 * 400 + 1] >= 0.0f);
   // The repaired pixel is an average of its neighbours, close to the mean.
   CHECK(r.beauty.data[3 * 47] == Approx(1.0).margin(0.3));
   const Result id = [&] {

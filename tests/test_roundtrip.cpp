@@ -41,32 +41,30 @@ void roundTrip(const std::string& in, const std::string& out) {
   CHECK(maxRelError(r.beauty.data, s.at(Role::Beauty).data) <= 1e-6);
 
   io::WriteSpec ws;
-  ws.beautyPart = b.beautyPart;
-  ws.dropChannels = b.beautyChannels;
-  ws.alphaFrom = b.alphaChannel;
+  ws.replace.push_back({b.outputPart, b.outputChannels, &r.beauty.data});
   const OIIO::TypeDesc bt = f.parts[b.beautyPart].spec.channelformat(b.beautyChannels[0]);
-  ws.add.push_back({"", &r.beauty.data, bt});
   io::writeExr(f, ws, out);
 
   const io::ExrFile g = io::readExr(out);
   REQUIRE(g.parts.size() == f.parts.size());
   const auto& gs = g.parts[b.beautyPart].spec;
   const auto& fs = f.parts[b.beautyPart].spec;
-  // The beauty as R,G,B in the input's type; every other channel bit for bit.
-  for (const char* c : {"R", "G", "B"}) {
-    const int gi = gs.channelindex(c);
+  // The beauty under its own channel names, in the input's type; every other channel bit
+  // for bit.
+  REQUIRE(gs.nchannels == fs.nchannels);
+  for (int k = 0; k < 3; ++k) {
+    const std::string& name = fs.channelnames[b.outputChannels[k]];
+    INFO("beauty channel " << name);
+    const int gi = gs.channelindex(name);
     REQUIRE(gi >= 0);
     CHECK(gs.channelformat(gi) == bt);
     const std::vector<float> v = g.parts[b.beautyPart].channelAsFloat(gi);
-    const std::vector<float> want =
-        f.parts[b.beautyPart].channelAsFloat(b.beautyChannels[*c == 'R'   ? 0
-                                                              : *c == 'G' ? 1
-                                                                          : 2]);
+    const std::vector<float> want = f.parts[b.beautyPart].channelAsFloat(b.outputChannels[k]);
     CHECK(maxRelError(v, want) <= (bt == OIIO::TypeDesc::HALF ? 0.0 : 1e-6));
   }
   int compared = 0;
   for (int c = 0; c < fs.nchannels; ++c) {
-    if (std::find(b.beautyChannels.begin(), b.beautyChannels.end(), c) != b.beautyChannels.end())
+    if (std::find(b.outputChannels.begin(), b.outputChannels.end(), c) != b.outputChannels.end())
       continue;
     const int gi = gs.channelindex(fs.channelnames[c]);
     INFO("channel " << fs.channelnames[c]);
@@ -85,8 +83,7 @@ void roundTrip(const std::string& in, const std::string& out) {
     CHECK(same);
     ++compared;
   }
-  CHECK(compared == fs.nchannels - int(b.beautyChannels.size()));
-  if (b.alphaChannel >= 0) CHECK(gs.channelindex("A") >= 0);
+  CHECK(compared == fs.nchannels - 3);
   CHECK(gs.get_string_attribute("compression") == fs.get_string_attribute("compression"));
 }
 }  // namespace

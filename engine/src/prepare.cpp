@@ -77,6 +77,12 @@ F4 sanitize(const float* v, int channels, InputStats& st) {
     ++st.nonFinite;
     return out;
   }
+  // Round-off below zero (a pass written as a difference of two others: -3e-9) is zero, not
+  // a negative sample: within 1e-6 of the sample's largest channel, or of 1.
+  const float tol =
+      -1e-6f * std::max(1.0f, std::max(std::fabs(c[0]), std::max(std::fabs(c[1]), std::fabs(c[2]))));
+  for (float& x : c)
+    if (x < 0.0f && x >= tol) x = 0.0f;
   if (c[0] < 0 || c[1] < 0 || c[2] < 0) {
     ++st.negative;
     return out;
