@@ -39,3 +39,5 @@ done
 /usr/bin/python3 bench/report.py --suite "$suite" --frames "$cache/frames" \
   --frames16 "$cache/frames16" --bin build/fhdenoise \
   --oidn-python "$oidn_py" --oidn-status "$oidn_status" --docs docs
+# Blender reads the output's view layers as the denoised images (needs blender, as above).
+bash bench/blender_check.sh build/fhdenoise

@@ -84,6 +84,10 @@ add_test(NAME cli.compare_matches_skimage COMMAND /usr/bin/python3 ${CMAKE_CURRE
 cli_test(denoise_word 0 "" denoise ${CLI_DIR}/good.exr -o OUT --radius 3 EXPECT_OUTPUT)
 add_test(NAME cli.view_layers COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/cli/view_layers.py
          $<TARGET_FILE:fhdenoise> ${CMAKE_SOURCE_DIR}/data)
+# Blender's compositor reads the output's view layers as the denoised images; skipped (77)
+# where blender is not installed (CI does not install it).
+add_test(NAME blender.reads_output COMMAND bash ${CMAKE_SOURCE_DIR}/bench/blender_check.sh $<TARGET_FILE:fhdenoise>)
+set_tests_properties(blender.reads_output PROPERTIES SKIP_RETURN_CODE 77)
 add_test(NAME cli.output_is_input COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/same_file.sh
          $<TARGET_FILE:fhdenoise> ${CLI_DIR}/good.exr)
 set_tests_properties(cli.output_is_input PROPERTIES FIXTURES_REQUIRED cli_inputs)
