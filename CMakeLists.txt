@@ -63,14 +63,33 @@ target_include_directories(fhd_io PUBLIC cli)
 target_link_libraries(fhd_io PUBLIC fhd::engine OpenImageIO::OpenImageIO OpenEXR::OpenEXR Imath::Imath)
 target_compile_definitions(fhd_io PUBLIC FHD_VERSION="${PROJECT_VERSION}")
 
+# The commit the binary is built from, for --version; refreshed by every build.
+add_custom_target(fhd_commit
+  COMMAND ${CMAKE_COMMAND} -DSRC=${CMAKE_SOURCE_DIR} -DOUT=${CMAKE_BINARY_DIR}/generated/fhd_commit.hpp
+          -P ${CMAKE_SOURCE_DIR}/cmake/commit.cmake
+  BYPRODUCTS ${CMAKE_BINARY_DIR}/generated/fhd_commit.hpp)
+
 add_executable(fhdenoise cli/main.cpp cli/app_common.cpp cli/cmd_bench.cpp cli/cmd_denoise.cpp
                          cli/cmd_inspect.cpp)
 target_link_libraries(fhdenoise PRIVATE fhd_io CLI11::CLI11)
+target_include_directories(fhdenoise PRIVATE ${CMAKE_BINARY_DIR}/generated)
+add_dependencies(fhdenoise fhd_commit)
 # Where `fhdenoise bench` finds its bundled stack when run outside the source tree.
 target_compile_definitions(fhdenoise PRIVATE FHD_SOURCE_DATA="${CMAKE_SOURCE_DIR}/data")
 
 include(GNUInstallDirs)
+# The man page, from the binary's own --help; bash completion that reads the same help.
+set(FHD_MANPAGE ${CMAKE_BINARY_DIR}/fhdenoise.1)
+add_custom_command(OUTPUT ${FHD_MANPAGE}
+  COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:fhdenoise> -DVERSION=${PROJECT_VERSION}
+          -DOUT=${FHD_MANPAGE} -P ${CMAKE_SOURCE_DIR}/cmake/make_manpage.cmake
+  DEPENDS fhdenoise ${CMAKE_SOURCE_DIR}/cmake/make_manpage.cmake
+  COMMENT "Writing the man page fhdenoise.1 from --help")
+add_custom_target(fhd_manpage ALL DEPENDS ${FHD_MANPAGE})
 install(TARGETS fhdenoise RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(FILES ${FHD_MANPAGE} DESTINATION ${CMAKE_INSTALL_MANDIR}/man1)
+install(FILES cli/share/fhdenoise.bash DESTINATION ${CMAKE_INSTALL_DATADIR}/bash-completion/completions
+        RENAME fhdenoise)
 
 if(FHD_BUILD_TESTS)
   enable_testing()

@@ -26,6 +26,7 @@ struct Options {
   bool writeComponents = false;
   bool failOnNonFinite = false;
   bool verbose = false;
+  bool quiet = false;  // -q: warnings and errors only
   bool json = false;
   Params params;
   bool useProgressive = false;

@@ -59,8 +59,9 @@ void reportExcluded(const std::string& what, const Result& r) {
 int regressionCheck(const Options& o, const std::string& out, const Result& r) {
   if (o.refPath.empty()) return 0;
   const io::Metrics m = compareFiles(out, r.beauty.data, r.width, r.height, o.refPath, "", o);
-  std::printf("fhdenoise: against %s: SSIM %.4f  PSNR %.2f dB  relMSE %.5g\n", o.refPath.c_str(),
-              m.ssim, m.psnr, m.relmse);
+  if (!o.quiet)
+    std::printf("fhdenoise: against %s: SSIM %.4f  PSNR %.2f dB  relMSE %.5g\n",
+                o.refPath.c_str(), m.ssim, m.psnr, m.relmse);
   if (o.maxError >= 0 && !(m.relmse <= o.maxError)) {
     std::fprintf(stderr, "fhdenoise: %s: relMSE %.5g against %s exceeds --max-error %g\n",
                  out.c_str(), m.relmse, o.refPath.c_str(), o.maxError);
@@ -306,14 +307,16 @@ int runProgressive(const Options& o, const std::vector<std::string>& files,
                            " alpha=" + std::to_string(o.progressive.alpha) +
                            " frames=" + std::to_string(files.size());
   writeOutput(first, o, written(beauties, true, text), dev, out);
-  std::printf("fhdenoise: wrote %s (%zu frames, %dx%d, %.0f ms on %s)\n", out.c_str(), files.size(),
-              results[0].width, results[0].height, ms, dev.name.c_str());
+  if (!o.quiet)
+    std::printf("fhdenoise: wrote %s (%zu frames, %dx%d, %.0f ms on %s)\n", out.c_str(),
+                files.size(), results[0].width, results[0].height, ms, dev.name.c_str());
   if (!o.writeAccumulated.empty()) {
     writeOutput(first, o,
                 written(acc, false, " accumulated, unfiltered, frames=" + std::to_string(files.size())),
                 dev, o.writeAccumulated);
-    std::printf("fhdenoise: wrote %s (the unfiltered mean of %zu frames)\n",
-                o.writeAccumulated.c_str(), files.size());
+    if (!o.quiet)
+      std::printf("fhdenoise: wrote %s (the unfiltered mean of %zu frames)\n",
+                  o.writeAccumulated.c_str(), files.size());
   }
   for (std::size_t k = 0; k < nv; ++k) printStages(o, first.views[k], results[k]);
   return regressionCheck(o, out, results[0]);
@@ -369,7 +372,7 @@ int runFrames(const Options& o, const std::vector<io::Frame>& frames,
   tl.lap("device");
   const bool jsonToStdout = o.jsonReport == "-";
   FILE* lines = jsonToStdout ? stderr : stdout;
-  const bool bar = !single && !jsonToStdout && ::isatty(1);
+  const bool bar = !single && !o.quiet && !jsonToStdout && ::isatty(1);
   std::ostringstream js;
   js << "{\"version\": " << io::jsonString(version())
      << ", \"device\": " << io::jsonString(dev.name) << ", \"compute_units\": " << dev.computeUnits
@@ -443,7 +446,8 @@ int runFrames(const Options& o, const std::vector<io::Frame>& frames,
         stages["write"] = msSince(tw);
         tl.lap("write " + OIIO::Filesystem::filename(out));
         if (single) {
-          std::printf("fhdenoise: wrote %s (%dx%d%s, %.0f ms on %s)\n", out.c_str(),
+          if (!o.quiet)
+            std::printf("fhdenoise: wrote %s (%dx%d%s, %.0f ms on %s)\n", out.c_str(),
                       results[0].width, results[0].height,
                       l.views.size() > 1
                           ? (", " + std::to_string(l.views.size()) + " view layers").c_str()
@@ -466,7 +470,7 @@ int runFrames(const Options& o, const std::vector<io::Frame>& frames,
       }
     }
     const double ms = msSince(t0);
-    if (!single) {
+    if (!single && !o.quiet) {
       if (bar) std::printf("\r\033[K");
       if (status == "ok")
         std::fprintf(lines, "frame %d: ok %.0f ms\n", f.number, ms);

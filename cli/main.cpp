@@ -12,13 +12,18 @@
 #include <fhd/device.hpp>
 #include <fhd/error.hpp>
 #include <fhd/progressive.hpp>
+#include <algorithm>
 #include <filesystem>
+#include <memory>
 #include <fstream>
 #include <iostream>
 #include <map>
 #include <sstream>
 
+#include <OpenEXR/OpenEXRConfig.h>
+
 #include "app.hpp"
+#include "fhd_commit.hpp"
 #include "exr_io.hpp"
 #include "json.hpp"
 #include "layouts.hpp"
@@ -52,11 +57,11 @@ void addEnum(CLI::App& app, const std::string& flag, E& target, const std::strin
 void addFilterOptions(CLI::App& app, Options& o) {
   Params& p = o.params;
   const std::string g = "Filter";
-  app.add_option("--radius", p.radius, "filter window radius: (2r+1)^2 pixels; 0 = identity")
+  app.add_option("--radius", p.radius, "filter window radius, 0..64: (2r+1)^2 pixels; 0 = identity")
       ->group(g);
-  app.add_option("--tau-d", p.tauD, "descriptor distance tolerance")->group(g);
-  app.add_option("--tau-n", p.tauN, "normal divergence tolerance, sqrt(1 - n.n')")->group(g);
-  app.add_option("--tau-x", p.tauX, "vertex distance tolerance, in pixel footprints")->group(g);
+  app.add_option("--tau-d", p.tauD, "descriptor distance tolerance, >= 0")->group(g);
+  app.add_option("--tau-n", p.tauN, "normal divergence tolerance, sqrt(1 - n.n'), >= 0")->group(g);
+  app.add_option("--tau-x", p.tauX, "vertex distance tolerance in pixel footprints, >= 0")->group(g);
   app.add_option("--kappa", p.kappa, "interval floor kappa*IQR/2; 0 = the literal |median-mean|")
       ->group(g);
   app.add_option("--eps-rel", p.epsRel, "interval floor relative to |median|")->group(g);
@@ -79,7 +84,7 @@ void addFilterOptions(CLI::App& app, Options& o) {
                  "cycles.<layer>.samples, spp), else 1")
       ->group(g);
   app.add_option("--coarse-scale", p.coarseScale,
-                 "the coarse level's grid, N times coarser (1..16; 1 = no coarse level)")
+                 "the coarse level's grid, N times coarser, 1..16 (1 = no coarse level)")
       ->group(g);
   addEnum(app, "--indirect", p.indirect,
           "diffuse indirect light: auto (coarse up to 4 spp, else fine), coarse (on the "
@@ -117,9 +122,11 @@ void addInputOptions(CLI::App& app, Options& o) {
   app.add_option("--map", o.maps,
                  "override a role: ROLE=LAYER, the layer's full name or its name within the "
                  "view layer (albedo=DiffCol); repeatable; '+' sums layers")
+      ->option_text("ROLE=LAYER")
       ->group(g);
   app.add_option("--view-layer", o.viewLayers,
                  "denoise this view layer only (repeatable; default: every view layer)")
+      ->option_text("NAME")
       ->group(g);
   app.add_option("--guides", o.guides, "denoising (first non-specular hit) or primary passes")
       ->check(CLI::IsMember({"denoising", "primary"}))
@@ -127,6 +134,66 @@ void addInputOptions(CLI::App& app, Options& o) {
 }
 
 int exitCode(const Error& e) { return int(e.code()); }
+
+// --version: this build and what it runs on.
+std::string versionText() {
+  std::ostringstream s;
+  const int v = OIIO::openimageio_version();
+  s << "fhdenoise " << fhd::version() << " (commit " << FHD_COMMIT << ")\n"
+    << "OpenImageIO " << v / 10000 << "." << v / 100 % 100 << "." << v % 100 << ", OpenEXR "
+    << OPENEXR_VERSION_STRING << ", CLI11 " << CLI11_VERSION << "\n";
+  try {
+    std::vector<std::string> seen;
+    for (const auto& d : fhd::listDevices()) {
+      const std::string line = d.platform + ": " + d.platformVersion;
+      if (std::find(seen.begin(), seen.end(), line) != seen.end()) continue;
+      seen.push_back(line);
+      s << "OpenCL platform " << line << "\n";
+    }
+    if (seen.empty()) s << "OpenCL: no platform with a device\n";
+  } catch (const fhd::Error& e) {
+    s << "OpenCL: " << e.what() << "\n";
+  }
+  std::string t = s.str();
+  t.pop_back();  // CLI11 ends the text with a newline
+  return t;
+}
+
+// Help text without CLI11's type annotations: "--radius N  ... (default 10)" instead of
+// "--radius INT=10", "--similarity full|geometry" instead of "TEXT:{full,geometry}".
+class Help : public CLI::Formatter {
+ public:
+  Help() { column_width(34); }
+  std::string make_option_opts(const CLI::Option* opt) const override {
+    if (opt->get_type_size() == 0) return "";  // a flag
+    if (!opt->get_option_text().empty()) return " " + opt->get_option_text();
+    std::string t = opt->get_type_name();
+    if (const auto b = t.find(":{"); b != std::string::npos) {  // a choice: a|b|c
+      std::string c = t.substr(b + 2, t.find('}', b) - b - 2);
+      for (char& ch : c)
+        if (ch == ',') ch = '|';
+      return " " + c;
+    }
+    t = t.substr(0, t.find(':'));
+    if (t == "INT" || t == "UINT") t = "N";
+    if (t == "FLOAT") t = "X";
+    if (t == "TEXT") t = "VALUE";
+    return " " + t + (opt->get_expected_max() > 1 ? " ..." : "");
+  }
+  std::string make_option_name(const CLI::Option* opt, bool positional) const override {
+    std::string n = CLI::Formatter::make_option_name(opt, positional);
+    for (auto b = n.find('{'); b != std::string::npos; b = n.find('{'))  // "{false}"
+      n.erase(b, n.find('}', b) - b + 1);
+    return n;
+  }
+  std::string make_option_desc(const CLI::Option* opt) const override {
+    std::string d = opt->get_description();
+    const std::string def = opt->get_default_str();
+    if (opt->get_type_size() != 0 && !def.empty() && def != "[]" && def != "\"\"")
+      d += " (default " + def + ")";
+    return d;
+  }
+};
 
 }  // namespace
 
@@ -140,17 +207,26 @@ int main(int argc, char** argv) {
   app.name("fhdenoise");
   app.footer(kExitCodes);
   app.option_defaults()->always_capture_default();
-  app.set_version_flag("--version", "fhdenoise " + fhd::version());
-  app.add_option("input", o.inputs, "input EXR file (multilayer or multi-part)");
-  app.add_option("-o,--output", o.output, "output EXR; default: INPUT.denoised.exr here");
+  app.formatter(std::make_shared<Help>());
+  app.set_version_flag("--version", std::function<std::string()>(versionText),
+                       "print the version, the commit, and the OpenImageIO and OpenCL platform "
+                       "versions");
+  app.add_option("input", o.inputs, "input EXR file (multilayer or multi-part), or a frame pattern")
+      ->option_text("FILE ...");
+  app.add_option("-o,--output", o.output, "output EXR; default: INPUT.denoised.exr here")
+      ->option_text("FILE");
   app.add_option("-d,--device", o.device,
-                 "OpenCL device: index, name substring, cpu or gpu (env FHD_DEVICE)");
+                 "OpenCL device: index, name substring, cpu or gpu (env FHD_DEVICE)")
+      ->option_text("DEVICE");
   app.add_flag("!--no-passthrough", o.passthrough, "write only the filtered beauty (and A)");
   app.add_flag("--write-components", o.writeComponents,
-               "also write the filtered components as fhdenoise.<role> layers");
+               "also write the filtered components and the residual: layers fhdenoise.<role>, or <view layer>.fhdenoise_<role> in a Blender file");
   app.add_flag("--fail-on-nonfinite", o.failOnNonFinite,
                "exit 65 instead of repairing non-finite input samples");
-  app.add_flag("-v,--verbose", o.verbose, "print the device, roles and per-stage times");
+  app.add_flag("-v,--verbose", o.verbose,
+               "print the device, the roles, and where the time went: each step in the order "
+               "it ran (read, kernel build, filter, write), adding up to the wall time");
+  app.add_flag("-q,--quiet", o.quiet, "print nothing but warnings and errors");
   app.add_flag("--in-place", o.inPlace,
                "allow an output that is its own input: it is replaced atomically (temporary + "
                "rename); without it such an output is refused");
@@ -158,7 +234,8 @@ int main(int argc, char** argv) {
          "--max-pixels", [](std::uint64_t n) { fhd::io::setMaxPixels(n); },
          "refuse inputs whose data window holds more pixels (default 268435456 = 16384^2)")
       ->check(CLI::NonNegativeNumber);
-  app.add_option("--ref", o.refPath, "reference EXR: print SSIM, PSNR and relMSE of the result");
+  app.add_option("--ref", o.refPath, "reference EXR: print SSIM, PSNR and relMSE of the result")
+      ->option_text("FILE");
   app.add_option("--max-error", o.maxError,
                  "with --ref: exit 1 when relMSE exceeds this (a regression check)");
   const std::string sg = "Frame sequences (INPUT and -o as patterns: in.####.exr -o out.####.exr)";
@@ -168,10 +245,12 @@ int main(int argc, char** argv) {
                "go on past a failed frame; exit non-zero at the end, listing the failed frames")
       ->group(sg);
   app.add_option("--json", o.jsonReport,
-                 "write a JSON report of every frame to FILE (- for stdout)")
+                 "write a JSON report of every frame (or the one file) to FILE (- for stdout)")
+      ->option_text("FILE")
       ->group(sg);
   app.add_option("--frames", o.frames,
-                 "frames of an INPUT pattern (beauty.####.exr): 1-100, 1-100x2, 3,7,10-20");
+                 "frames of an INPUT pattern (beauty.####.exr): 1-100, 1-100x2, 3,7,10-20")
+      ->option_text("LIST");
   const std::string pg = "Progressive (several 1 spp frames of one view)";
   app.add_flag("--progressive", o.useProgressive,
                "accumulate the INPUT frames with tolerances tau(n) = tau(1) n^-alpha")
@@ -191,11 +270,13 @@ int main(int argc, char** argv) {
   app.add_option(
          "--write-doublings", o.writeDoublings,
          "write progressive_N.exr and accumulated_N.exr into this folder at N = 1, 2, 4, ...")
+      ->option_text("FOLDER")
       ->group(pg);
   addEnum(app, "--progressive-mode", o.progressive.mode,
           "frames: filter each frame, average; mean: filter the running mean", pg);
   app.add_option("--write-accumulated", o.writeAccumulated,
                  "also write the unfiltered running mean to this EXR")
+      ->option_text("FILE")
       ->group(pg);
   addInputOptions(app, o);
   addFilterOptions(app, o);

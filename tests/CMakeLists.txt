@@ -96,8 +96,15 @@ add_test(NAME cli.info_json COMMAND bash -c
   "$<TARGET_FILE:fhdenoise> info --json ${CMAKE_SOURCE_DIR}/data/crops/room_1spp_s0.exr | /usr/bin/python3 -c 'import json,sys; d=json.load(sys.stdin); assert d[\"layout\"]==\"blender\", d; assert d[\"roles\"][\"diffuse_light\"]==\"ViewLayer.DiffDir\", d; assert d[\"roles\"][\"diffuse_indirect\"]==\"ViewLayer.DiffInd\", d; print(\"ok\")'")
 add_test(NAME cli.devices COMMAND bash -c "$<TARGET_FILE:fhdenoise> devices | grep -q '^0: '")
 add_test(NAME cli.help_lists_defaults COMMAND bash -c
-  "$<TARGET_FILE:fhdenoise> --help | grep -q -- '--radius INT=10' && $<TARGET_FILE:fhdenoise> --help | grep -q 'Exit codes: 0 ok, 1 --max-error exceeded, 64 usage'")
-add_test(NAME cli.version COMMAND bash -c "$<TARGET_FILE:fhdenoise> --version | grep -q '^fhdenoise ${PROJECT_VERSION}$'")
+  "h=$($<TARGET_FILE:fhdenoise> --help) && grep -q -- '--radius N .*0..64.*(default 10)' <<< \"$h\" && grep -q 'Exit codes: 0 ok, 1 --max-error exceeded, 64 usage' <<< \"$h\" && grep -q -- '--similarity full|geometry' <<< \"$h\" && ! grep -qE '\\b(INT|FLOAT|TEXT)\\b|\\{false\\}|:\\{' <<< \"$h\" && grep -qE '^  info +show the parts' <<< \"$h\" && $<TARGET_FILE:fhdenoise> denoise --help | grep -q -- '--view-layer NAME' && $<TARGET_FILE:fhdenoise> bench --help | grep -q -- '--compare-kernels'")
+add_test(NAME cli.version COMMAND bash -c "v=$($<TARGET_FILE:fhdenoise> --version) && grep -qE '^fhdenoise ${PROJECT_VERSION} \\(commit [0-9a-f]{12}(-dirty)?|unknown\\)$' <<< \"$v\" && grep -q '^OpenImageIO [0-9]' <<< \"$v\" && grep -q '^OpenCL platform Portable Computing Language: OpenCL .* PoCL' <<< \"$v\"")
+add_test(NAME cli.quiet COMMAND bash -c
+  "d=$(mktemp -d) && $<TARGET_FILE:fhdenoise> ${CMAKE_SOURCE_DIR}/data/crops/room_1spp_s0.exr -o $d/o.exr -q > $d/stdout && test -s $d/o.exr && test ! -s $d/stdout && $<TARGET_FILE:fhdenoise> ${CMAKE_SOURCE_DIR}/data/crops/room_1spp_s0.exr -o $d/o.exr | grep -q 'wrote'")
+# -v: the steps in the order they ran, adding up to the wall time.
+add_test(NAME cli.verbose_timeline COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/cli/verbose_timeline.py
+         $<TARGET_FILE:fhdenoise> ${CMAKE_SOURCE_DIR}/data/crops/room_1spp_s0.exr)
+
+add_test(NAME cli.install COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/install.sh ${CMAKE_BINARY_DIR})
 
 # The README's first command, on the bundled sample, as a new user runs it.
 add_test(NAME readme.first_command COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/readme_first_command.sh

@@ -69,6 +69,7 @@ std::vector<DeviceInfo> listDevices() {
       DeviceInfo info;
       info.index = int(out.size());
       info.platform = pl.getInfo<CL_PLATFORM_NAME>();
+      info.platformVersion = pl.getInfo<CL_PLATFORM_VERSION>();
       info.name = d.getInfo<CL_DEVICE_NAME>();
       info.vendor = d.getInfo<CL_DEVICE_VENDOR>();
       info.version = d.getInfo<CL_DEVICE_VERSION>();

@@ -10,6 +10,7 @@ namespace fhd {
 struct DeviceInfo {
   int index = -1;  // position in listDevices(), stable for one machine
   std::string platform;
+  std::string platformVersion;  // "OpenCL 3.0 PoCL 3.1+debian ..."
   std::string name;
   std::string vendor;
   std::string version;  // the device's OpenCL version string
