@@ -14,6 +14,7 @@
 #include <fhd/device.hpp>
 #include <fhd/error.hpp>
 #include <fhd/progressive.hpp>
+#include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <map>
@@ -108,6 +109,18 @@ void writeOutput(const Loaded& l, const Options& o, const std::vector<Written>& 
     params += (params.empty() ? "" : "; ") + viewPrefix(*w.view) + w.params;
   }
   ws.alphaFrom = views[0].view->binding.outputAlpha;
+  if (io::isDisplayFormat(out)) {  // checkOutputFormat(): --no-passthrough, one view
+    const io::Binding& b = views[0].view->binding;
+    const io::Part& part = l.file.parts[b.outputPart];
+    std::vector<float> alpha;
+    if (b.outputAlpha >= 0) alpha = part.channelAsFloat(b.outputAlpha);
+    io::writeDisplay(views[0].beauty->data, alpha.empty() ? nullptr : &alpha, part.spec.width,
+                     part.spec.height, out);
+    if (!o.quiet)
+      std::printf("fhdenoise: %s holds the beauty alone, 8-bit sRGB (values clipped to 0..1)\n",
+                  out.c_str());
+    return;
+  }
   std::string list;
   for (const auto& d : denoised) list += (list.empty() ? "" : "; ") + d;
   ws.attributes["fhdenoise:version"] = version();
@@ -230,7 +243,14 @@ struct Committer {
 int runProgressive(const Options& o, const std::vector<std::string>& files,
                    const std::string& out) {
   if (!o.writeAccumulated.empty()) io::checkWritable(o.writeAccumulated);
-  if (!o.writeDoublings.empty()) io::checkWritable(o.writeDoublings + "/progressive_1.exr");
+  if (!o.writeDoublings.empty()) {  // the folder is made when it does not exist
+    std::error_code ec;
+    std::filesystem::create_directories(o.writeDoublings, ec);
+    if (ec)
+      throw Error(ErrorCode::CannotCreate,
+                  o.writeDoublings + ": cannot create the folder (" + ec.message() + ")");
+    io::checkWritable(o.writeDoublings + "/progressive_1.exr");
+  }
   Loaded first = load(files[0], o);
   checkViews(o, first);
   warnDenoisedBefore(files[0], first);
@@ -346,17 +366,23 @@ void checkNotInput(const Options& o, const std::string& out, const std::vector<s
                                         ": refusing to overwrite it (--in-place replaces it)");
 }
 
-// Outputs are multilayer EXR files: another format cannot hold the layers that pass through
-// (and an 8-bit one not the linear values), so it is refused before any work.
-void checkExrOutput(const std::string& out) {
+// Outputs are multilayer EXR files. A PNG, JPEG or TIFF holds the beauty alone, for display
+// (8-bit sRGB): written with --no-passthrough, which asks for the beauty alone; without it, or
+// for any other format, refused before any work.
+void checkOutputFormat(const Options& o, const std::string& out) {
   std::string ext = OIIO::Filesystem::extension(out);
   for (char& c : ext) c = char(std::tolower((unsigned char)c));
-  if (ext != ".exr")
-    throw Error(ErrorCode::Usage, out + ": fhdenoise writes EXR files only (a " +
-                                      (ext.empty() ? std::string("file without extension") : ext) +
-                                      " cannot hold the layers); convert the EXR afterwards, e.g. "
-                                      "oiiotool out.exr --ch R,G,B --colorconvert linear sRGB -o "
-                                      "out.png");
+  if (ext == ".exr") return;
+  const std::string what = ext.empty() ? std::string("file without extension") : ext;
+  if (!io::isDisplayFormat(out))
+    throw Error(ErrorCode::Usage, out + ": fhdenoise writes EXR, or with --no-passthrough the "
+                                        "beauty alone as PNG, JPEG or TIFF; not a " +
+                                        what);
+  if (o.passthrough || o.writeComponents)
+    throw Error(ErrorCode::Usage,
+                out + ": a " + what +
+                    " cannot hold the layers that pass through (or --write-components): add "
+                    "--no-passthrough to write the beauty alone, 8-bit sRGB, or write EXR");
 }
 
 // Frames, each to its own output: one device and one set of built kernels for every frame
@@ -545,7 +571,7 @@ int runDenoise(Options& o) {
                                               (frames.size() > 1 && frames[0].number >= 0));
   if (sequence) {
     if (!o.refPath.empty()) throw Error(ErrorCode::Usage, "--ref takes one INPUT, not a sequence");
-    checkExrOutput(o.output);
+    checkOutputFormat(o, o.output);
     const std::vector<std::string> outs = io::outputsFor(o.output, frames);
     io::checkWritable(outs[0]);
     return runFrames(o, frames, outs, false);
@@ -553,7 +579,8 @@ int runDenoise(Options& o) {
   if (o.skipExisting || o.continueOnError)
     throw Error(ErrorCode::Usage, "--skip-existing and --continue-on-error are for frame sequences");
   const std::string out = o.output.empty() ? defaultOutput(files[0]) : o.output;
-  checkExrOutput(out);
+  checkOutputFormat(o, out);
+  if (!o.writeAccumulated.empty()) checkOutputFormat(o, o.writeAccumulated);
   io::checkWritable(out);
   checkNotInput(o, out, files);
   if (o.useProgressive) {

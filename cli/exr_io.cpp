@@ -9,6 +9,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cctype>
 #include <cerrno>
 #include <csignal>
@@ -367,6 +368,60 @@ void writeExr(const ExrFile& in, const WriteSpec& ws, const std::string& outPath
         fail(out->geterror());
       if (!out->write_image(TypeDesc::UNKNOWN, parts[i].pixels.data())) fail(out->geterror());
     }
+    if (!out->close()) fail(out->geterror());
+  }
+  std::string err;
+  if (!OIIO::Filesystem::rename(tmp, outPath, err)) fail(err);
+}
+
+bool isDisplayFormat(const std::string& path) {
+  std::string ext = OIIO::Filesystem::extension(path);
+  for (char& c : ext) c = char(std::tolower((unsigned char)c));
+  return ext == ".png" || ext == ".jpg" || ext == ".jpeg" || ext == ".tif" || ext == ".tiff";
+}
+
+namespace {
+// The sRGB transfer function (IEC 61966-2-1) of a linear value, clipped to [0, 1].
+float toSrgb(float v) {
+  if (!(v > 0.0f)) return 0.0f;
+  if (v >= 1.0f) return 1.0f;
+  return v <= 0.0031308f ? 12.92f * v : 1.055f * std::pow(v, 1.0f / 2.4f) - 0.055f;
+}
+}  // namespace
+
+void writeDisplay(const std::vector<float>& rgb, const std::vector<float>* alpha, int width,
+                  int height, const std::string& outPath) {
+  checkWritable(outPath);
+  std::string ext = OIIO::Filesystem::extension(outPath);
+  for (char& c : ext) c = char(std::tolower((unsigned char)c));
+  const bool jpeg = ext == ".jpg" || ext == ".jpeg";
+  const int nc = alpha && !jpeg ? 4 : 3;  // JPEG has no alpha
+  OIIO::ImageSpec spec(width, height, nc, TypeDesc::UINT8);
+  if (nc == 4) spec.alpha_channel = 3;
+  spec.attribute("oiio:ColorSpace", "sRGB");
+  spec.attribute("Software", std::string("fhdenoise ") + FHD_VERSION);
+  if (jpeg) spec.attribute("Compression", "jpeg:95");
+  const std::size_t n = std::size_t(width) * height;
+  std::vector<unsigned char> px(n * nc);
+  for (std::size_t i = 0; i < n; ++i) {
+    for (int k = 0; k < 3; ++k)
+      px[i * nc + k] = (unsigned char)std::lround(255.0f * toSrgb(rgb[3 * i + k]));
+    if (nc == 4) {  // alpha is linear coverage: no transfer function
+      const float a = (*alpha)[i];
+      px[i * nc + 3] = (unsigned char)std::lround(255.0f * (a > 0.0f ? std::min(a, 1.0f) : 0.0f));
+    }
+  }
+  const std::string tmp = createTemporaryFor(outPath);
+  ActiveTemporary active(tmp);
+  auto fail = [&](const std::string& why) {
+    OIIO::Filesystem::remove(tmp);
+    throw Error(ErrorCode::CannotCreate, outPath + ": cannot write (" + why + ")");
+  };
+  {
+    auto out = OIIO::ImageOutput::create(tmp);
+    if (!out) fail("no writer for " + ext + ": " + OIIO::geterror());
+    if (!out->open(tmp, spec)) fail(out->geterror());
+    if (!out->write_image(TypeDesc::UINT8, px.data())) fail(out->geterror());
     if (!out->close()) fail(out->geterror());
   }
   std::string err;

@@ -74,6 +74,14 @@ struct WriteSpec {
 // temporary file in the target folder, renamed at the end. Throws Error(CannotCreate).
 void writeExr(const ExrFile& in, const WriteSpec& ws, const std::string& out);
 
+// PNG, JPEG or TIFF (by the extension): formats for a display, not for linear layers.
+bool isDisplayFormat(const std::string& path);
+
+// Writes a beauty alone for display: 8-bit, sRGB-encoded (values clipped to [0, 1]), with
+// its alpha when given (not in JPEG). Atomic like writeExr(). Throws Error(CannotCreate).
+void writeDisplay(const std::vector<float>& rgb, const std::vector<float>* alpha, int width,
+                  int height, const std::string& out);
+
 // Removes the temporary file a writeExr() in progress is writing, if any. Async-signal-safe:
 // for SIGINT/SIGTERM handlers, so that an interrupted run leaves no partial file.
 void removeActiveTemporary() noexcept;

@@ -39,7 +39,15 @@ add_test(NAME cli.uint_beauty COMMAND bash -c
 set_tests_properties(cli.uint_beauty PROPERTIES FIXTURES_REQUIRED cli_inputs)
 cli_test(max_pixels 65 "declares 24x16 pixels, more than --max-pixels 100" ${CLI_DIR}/good.exr -o OUT --max-pixels 100)
 cli_test(deep 65 "deep.exr: part 0 is a deep image" ${CLI_DIR}/deep.exr -o OUT)
-cli_test(output_not_exr 64 "out.jpg: fhdenoise writes EXR files only" ${CLI_DIR}/good.exr -o ${CLI_DIR}/out.jpg)
+cli_test(output_not_exr 64 "out.jpg: a .jpg cannot hold the layers that pass through" ${CLI_DIR}/good.exr -o ${CLI_DIR}/out.jpg)
+cli_test(output_bmp 64 "out.bmp: fhdenoise writes EXR, or with --no-passthrough the beauty alone as PNG, JPEG or TIFF; not a .bmp" ${CLI_DIR}/good.exr -o ${CLI_DIR}/out.bmp --no-passthrough)
+cli_test(output_png_components 64 "out.png: a .png cannot hold the layers" ${CLI_DIR}/good.exr -o ${CLI_DIR}/out.png --no-passthrough --write-components)
+# --no-passthrough to a PNG/JPEG: the beauty alone, 8-bit sRGB, equal to the EXR result encoded.
+add_test(NAME cli.display_output COMMAND bash -c
+  "d=$(mktemp -d) && in=${CMAKE_SOURCE_DIR}/data/crops/room_1spp_s0.exr && $<TARGET_FILE:fhdenoise> $in -o $d/o.exr --no-passthrough > /dev/null &&    $<TARGET_FILE:fhdenoise> $in -o $d/o.png --no-passthrough | grep -q '8-bit sRGB' && $<TARGET_FILE:fhdenoise> $in -o $d/o.jpg --no-passthrough > /dev/null &&    /usr/bin/python3 -c \"import OpenImageIO as o, numpy as np; e=o.ImageBuf('$d/o.exr').get_pixels(o.FLOAT); p=o.ImageBuf('$d/o.png'); j=o.ImageBuf('$d/o.jpg'); assert p.spec().format==o.UINT8 and p.nchannels==4 and j.nchannels==3, (p.spec().format, p.nchannels, j.nchannels); x=np.clip(e[:,:,:3],0,1); s=np.where(x<=0.0031308,12.92*x,1.055*x**(1/2.4)-0.055); d=np.abs(p.get_pixels(o.FLOAT)[:,:,:3]-s).max(); assert d<=1.0/255, d; a=np.clip(e[:,:,3],0,1); assert np.abs(p.get_pixels(o.FLOAT)[:,:,3]-a).max()<=0.5/255+1e-6; print('ok', d)\" && ls -A $d | grep -c . | grep -qx 3")
+# --write-doublings makes its folder.
+add_test(NAME cli.doublings_folder_made COMMAND bash -c
+  "d=$(mktemp -d) && $<TARGET_FILE:fhdenoise> ${CMAKE_SOURCE_DIR}/data/frames/room_frame_s0.exr ${CMAKE_SOURCE_DIR}/data/frames/room_frame_s1.exr --progressive -o $d/o.exr --write-doublings $d/new/sub > /dev/null && test -s $d/new/sub/progressive_2.exr && test -s $d/new/sub/accumulated_1.exr")
 add_test(NAME cli.stale_temporaries COMMAND bash -c
   "d=$(mktemp -d) && touch -d '2 days ago' $d/.a.exr.tmp-AbC123.exr $d/.b.exr.tmp-4242-0.exr && touch $d/.c.exr.tmp-XyZ789.exr &&    $<TARGET_FILE:fhdenoise> ${CLI_DIR}/good.exr -o $d/out.exr --radius 2 > /dev/null && test -s $d/out.exr &&    test ! -e $d/.a.exr.tmp-AbC123.exr && test ! -e $d/.b.exr.tmp-4242-0.exr && test -e $d/.c.exr.tmp-XyZ789.exr")
 set_tests_properties(cli.stale_temporaries PROPERTIES FIXTURES_REQUIRED cli_inputs)
