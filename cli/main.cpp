@@ -339,6 +339,16 @@ int main(int argc, char** argv) {
       std::cerr << "fhdenoise: no INPUT given (see fhdenoise --help)\n";
       return 64;
     }
+    // Options this run ignores are said to be ignored.
+    if (!o.useProgressive)
+      for (const char* opt :
+           {"--alpha", "--blend-tile", "--stop-tau-d", "--schedule-geometry", "--progressive-mode"})
+        if (app.count(opt))
+          std::cerr << "fhdenoise: warning: " << opt << " has no effect without --progressive\n";
+    if (!o.frames.empty() &&
+        std::none_of(o.inputs.begin(), o.inputs.end(), fhd::io::isFramePattern))
+      std::cerr << "fhdenoise: warning: --frames has no effect: no INPUT is a frame pattern "
+                   "(in.####.exr)\n";
     return runDenoise(o);
   } catch (const fhd::Error& e) {
     std::cerr << "fhdenoise: " << e.what() << "\n";

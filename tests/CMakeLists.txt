@@ -68,6 +68,8 @@ cli_test(no_platform 69 "pocl-opencl-icd.*/etc/OpenCL/vendors" ${CLI_DIR}/good.e
 cli_test(bad_device 69 "--device nosuchdevice: no OpenCL device matches" ${CLI_DIR}/good.exr -o OUT --device nosuchdevice)
 cli_test(nonfinite_repaired 0 "3 non-finite input samples .beauty: 3. were excluded" ${CLI_DIR}/nonfinite.exr -o OUT EXPECT_OUTPUT)
 cli_test(good 0 "" ${CLI_DIR}/good.exr -o OUT EXPECT_OUTPUT)
+cli_test(alpha_without_progressive 0 "warning: --alpha has no effect without --progressive" ${CLI_DIR}/good.exr -o OUT --alpha 0.5 EXPECT_OUTPUT)
+cli_test(frames_without_pattern 0 "warning: --frames has no effect: no INPUT is a frame pattern" ${CLI_DIR}/good.exr -o OUT --frames 1-3 EXPECT_OUTPUT)
 set(FRAMES ${CMAKE_SOURCE_DIR}/data/frames)
 cli_test(progressive_pattern 0 "frame 4 .*room_frame_s3.exr: tolerance scale 0.7071"
          ${FRAMES}/room_frame_s@.exr --frames 0-3 --progressive -o OUT -v EXPECT_OUTPUT)
