@@ -141,6 +141,9 @@ set_tests_properties(farm.openjd PROPERTIES TIMEOUT 900)
 
 add_test(NAME cli.bench_json COMMAND bash -c
   "cd ${CMAKE_SOURCE_DIR} && $<TARGET_FILE:fhdenoise> bench --size 64x48 --runs 3 --radius 3 --json - | tail -n 1 | /usr/bin/python3 -c \"import json,sys; d=json.load(sys.stdin); assert d['width']==64 and d['height']==48 and d['runs']==3, d; e=d['engine_ms']; assert 0 < e['min'] <= e['median'] <= e['max'], e; assert 'filter' in d['stages_ms'] and 'descriptor' in d['stages_ms'], d; print('ok')\"")
+# bench says how far it is: a line per run on stderr.
+add_test(NAME cli.bench_progress COMMAND bash -c
+  "cd ${CMAKE_SOURCE_DIR} && $<TARGET_FILE:fhdenoise> bench --size 64x48 --runs 3 --radius 3 2>&1 >/dev/null | grep -c '^fhdenoise bench: run [1-3] of 3: [0-9.]* ms$' | grep -qx 3")
 add_test(NAME cli.bench_compare_kernels COMMAND bash -c
   "cd ${CMAKE_SOURCE_DIR} && $<TARGET_FILE:fhdenoise> bench data/crops/room_1spp_s0.exr --runs 1 --compare-kernels --json - | tail -n 1 | /usr/bin/python3 -c \"import json,sys; d=json.load(sys.stdin); g=d['agreement']; assert g['ok'] and g['fraction_over'] <= g['allowed_fraction'], g; assert d['kernels']=='fast' and d['naive']['engine_ms']['median'] > 0 and d['speedup'] > 0, d; assert d['tiles']==1 and d['device_bytes'] > 0 and d['peak_host_bytes'] > d['device_bytes'], d; print('ok', d['speedup'])\"")
 cli_test(bad_kernels 64 "--kernels" ${CMAKE_SOURCE_DIR}/data/crops/room_1spp_s0.exr -o OUT --kernels quick)

@@ -13,3 +13,6 @@ log=$(cd "$src" && FHD_BUILD_DIR="$build/readme-demo/build" FHD_DEMO_OUT="$out" 
 echo "$log"
 [ -s "$out" ] || { echo "FAIL: no $out"; exit 1; }
 echo "$log" | grep -q "Result: $out" || { echo "FAIL: it did not say where the result went"; exit 1; }
+# It shows the build as it goes, and says where the binary is and how to install it.
+echo "$log" | grep -q "Built target fhdenoise" || { echo "FAIL: the build's progress was not shown"; exit 1; }
+echo "$log" | grep -q "cmake --install" || { echo "FAIL: it did not say how to install"; exit 1; }
