@@ -8,9 +8,9 @@
 #include <string>
 #include <vector>
 
-#include "exr_io.hpp"
-#include "layouts.hpp"
-#include "metrics.hpp"
+#include <fhd/io/exr.hpp>
+#include <fhd/io/layouts.hpp>
+#include <fhd/io/metrics.hpp>
 
 namespace fhd::cli {
 

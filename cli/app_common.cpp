@@ -19,11 +19,11 @@
 #include <sstream>
 
 #include "app.hpp"
-#include "exr_io.hpp"
+#include <fhd/io/exr.hpp>
 #include "json.hpp"
-#include "layouts.hpp"
-#include "metrics.hpp"
-#include "sequence.hpp"
+#include <fhd/io/layouts.hpp>
+#include <fhd/io/metrics.hpp>
+#include <fhd/io/sequence.hpp>
 
 namespace fhd::cli {
 
@@ -98,15 +98,8 @@ Loaded load(const std::string& path, const Options& o) {
   return l;
 }
 
-// Blender's denoising normal follows mirrors while Position stops at them: comparing the
-// two would mix vertices, so the vertex test then compares the denoising depth alone.
 Params effectiveParams(const Options& o, const io::Binding& b) {
-  Params p = o.params;
-  auto n = b.roles.find(Role::Normal), x = b.roles.find(Role::Position);
-  if (p.vertex == Vertex::Auto && n != b.roles.end() && x != b.roles.end() &&
-      n->second.fromDenoisingPass && !x->second.fromDenoisingPass)
-    p.vertex = Vertex::Depth;
-  return p;
+  return io::paramsFor(o.params, b);
 }
 
 // The beauty (or `layer`) of an EXR file as RGB floats.

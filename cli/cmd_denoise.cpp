@@ -22,11 +22,11 @@
 #include <sstream>
 
 #include "app.hpp"
-#include "exr_io.hpp"
+#include <fhd/io/exr.hpp>
 #include "json.hpp"
-#include "layouts.hpp"
-#include "metrics.hpp"
-#include "sequence.hpp"
+#include <fhd/io/layouts.hpp>
+#include <fhd/io/metrics.hpp>
+#include <fhd/io/sequence.hpp>
 
 namespace fhd::cli {
 

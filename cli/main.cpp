@@ -24,11 +24,11 @@
 
 #include "app.hpp"
 #include "fhd_commit.hpp"
-#include "exr_io.hpp"
+#include <fhd/io/exr.hpp>
 #include "json.hpp"
-#include "layouts.hpp"
-#include "metrics.hpp"
-#include "sequence.hpp"
+#include <fhd/io/layouts.hpp>
+#include <fhd/io/metrics.hpp>
+#include <fhd/io/sequence.hpp>
 
 namespace {
 using namespace fhd;
@@ -294,13 +294,11 @@ int main(int argc, char** argv) {
   compare->add_option("--ref-layer", cmpRefLayer, "layer of REF, when it differs from --layer");
   compare->add_flag("--json", o.json, "machine-readable output");
   BenchOptions bench;
-  // The bundled 1280x720 stack: in the working directory's data/, else in the source tree's.
+  // The bundled 1280x720 stack, in the working directory's data/ (the source tree's root):
+  // an installed binary holds no path into the tree it was built from.
   bench.input = "data/bench/room_1280x720.exr";
-  if (!std::filesystem::exists(bench.input) &&
-      std::filesystem::exists(FHD_SOURCE_DATA "/bench/room_1280x720.exr"))
-    bench.input = FHD_SOURCE_DATA "/bench/room_1280x720.exr";
   auto* benchCmd = app.add_subcommand("bench", "time the engine pass and each kernel");
-  benchCmd->add_option("input", bench.input, "AOV stack to time");
+  benchCmd->add_option("input", bench.input, "AOV stack to time (default: data/bench/room_1280x720.exr, from the source tree's root)");
   benchCmd->add_option("--size", bench.size, "resample the stack to WxH first (e.g. 1280x720)");
   benchCmd->add_option("--runs", bench.runs, "timed runs after one warm-up");
   benchCmd->add_option("--json", bench.json,

@@ -5,20 +5,20 @@ include(Catch)
 
 add_executable(fhd_tests test_main.cpp test_layouts.cpp test_roundtrip.cpp test_reference.cpp
                          test_kernels.cpp test_progressive.cpp test_stages.cpp)
-target_include_directories(fhd_tests PRIVATE ${CMAKE_SOURCE_DIR}/engine/src)
+target_include_directories(fhd_tests PRIVATE ${PROJECT_SOURCE_DIR}/engine/src)
 target_compile_definitions(fhd_tests PRIVATE
-  FHD_SOURCE_DIR="${CMAKE_SOURCE_DIR}" FHD_BINARY_DIR="${CMAKE_BINARY_DIR}"
+  FHD_SOURCE_DIR="${PROJECT_SOURCE_DIR}" FHD_BINARY_DIR="${PROJECT_BINARY_DIR}"
   CL_HPP_TARGET_OPENCL_VERSION=120 CL_HPP_MINIMUM_OPENCL_VERSION=120 CL_HPP_ENABLE_EXCEPTIONS)
 target_link_libraries(fhd_tests PRIVATE fhd_io Catch2::Catch2 OpenCL::OpenCL OpenCL::HeadersCpp)
 catch_discover_tests(fhd_tests)
 
 # Command-line behaviour: exit codes, messages, no output on failure.
 add_executable(fhd_make_inputs make_inputs.cpp)
-target_include_directories(fhd_make_inputs PRIVATE ${CMAKE_SOURCE_DIR}/tests)
+target_include_directories(fhd_make_inputs PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 target_compile_definitions(fhd_make_inputs PRIVATE
-  FHD_SOURCE_DIR="${CMAKE_SOURCE_DIR}" FHD_BINARY_DIR="${CMAKE_BINARY_DIR}")
+  FHD_SOURCE_DIR="${PROJECT_SOURCE_DIR}" FHD_BINARY_DIR="${PROJECT_BINARY_DIR}")
 target_link_libraries(fhd_make_inputs PRIVATE fhd_io)
-set(CLI_DIR ${CMAKE_BINARY_DIR}/cli-tests)
+set(CLI_DIR ${PROJECT_BINARY_DIR}/cli-tests)
 add_test(NAME cli.make_inputs COMMAND fhd_make_inputs ${CLI_DIR})
 set_tests_properties(cli.make_inputs PROPERTIES FIXTURES_SETUP cli_inputs)
 
@@ -44,24 +44,24 @@ cli_test(output_bmp 64 "out.bmp: fhdenoise writes EXR, or with --no-passthrough 
 cli_test(output_png_components 64 "out.png: a .png cannot hold the layers" ${CLI_DIR}/good.exr -o ${CLI_DIR}/out.png --no-passthrough --write-components)
 # --no-passthrough to a PNG/JPEG: the beauty alone, 8-bit sRGB, equal to the EXR result encoded.
 add_test(NAME cli.display_output COMMAND bash -c
-  "d=$(mktemp -d) && in=${CMAKE_SOURCE_DIR}/data/crops/room_1spp_s0.exr && $<TARGET_FILE:fhdenoise> $in -o $d/o.exr --no-passthrough > /dev/null &&    $<TARGET_FILE:fhdenoise> $in -o $d/o.png --no-passthrough | grep -q '8-bit sRGB' && $<TARGET_FILE:fhdenoise> $in -o $d/o.jpg --no-passthrough > /dev/null &&    /usr/bin/python3 -c \"import OpenImageIO as o, numpy as np; e=o.ImageBuf('$d/o.exr').get_pixels(o.FLOAT); p=o.ImageBuf('$d/o.png'); j=o.ImageBuf('$d/o.jpg'); assert p.spec().format==o.UINT8 and p.nchannels==4 and j.nchannels==3, (p.spec().format, p.nchannels, j.nchannels); x=np.clip(e[:,:,:3],0,1); s=np.where(x<=0.0031308,12.92*x,1.055*x**(1/2.4)-0.055); d=np.abs(p.get_pixels(o.FLOAT)[:,:,:3]-s).max(); assert d<=1.0/255, d; a=np.clip(e[:,:,3],0,1); assert np.abs(p.get_pixels(o.FLOAT)[:,:,3]-a).max()<=0.5/255+1e-6; print('ok', d)\" && ls -A $d | grep -c . | grep -qx 3")
+  "d=$(mktemp -d) && in=${PROJECT_SOURCE_DIR}/data/crops/room_1spp_s0.exr && $<TARGET_FILE:fhdenoise> $in -o $d/o.exr --no-passthrough > /dev/null &&    $<TARGET_FILE:fhdenoise> $in -o $d/o.png --no-passthrough | grep -q '8-bit sRGB' && $<TARGET_FILE:fhdenoise> $in -o $d/o.jpg --no-passthrough > /dev/null &&    /usr/bin/python3 -c \"import OpenImageIO as o, numpy as np; e=o.ImageBuf('$d/o.exr').get_pixels(o.FLOAT); p=o.ImageBuf('$d/o.png'); j=o.ImageBuf('$d/o.jpg'); assert p.spec().format==o.UINT8 and p.nchannels==4 and j.nchannels==3, (p.spec().format, p.nchannels, j.nchannels); x=np.clip(e[:,:,:3],0,1); s=np.where(x<=0.0031308,12.92*x,1.055*x**(1/2.4)-0.055); d=np.abs(p.get_pixels(o.FLOAT)[:,:,:3]-s).max(); assert d<=1.0/255, d; a=np.clip(e[:,:,3],0,1); assert np.abs(p.get_pixels(o.FLOAT)[:,:,3]-a).max()<=0.5/255+1e-6; print('ok', d)\" && ls -A $d | grep -c . | grep -qx 3")
 # --write-doublings makes its folder.
 add_test(NAME cli.doublings_folder_made COMMAND bash -c
-  "d=$(mktemp -d) && $<TARGET_FILE:fhdenoise> ${CMAKE_SOURCE_DIR}/data/frames/room_frame_s0.exr ${CMAKE_SOURCE_DIR}/data/frames/room_frame_s1.exr --progressive -o $d/o.exr --write-doublings $d/new/sub > /dev/null && test -s $d/new/sub/progressive_2.exr && test -s $d/new/sub/accumulated_1.exr")
+  "d=$(mktemp -d) && $<TARGET_FILE:fhdenoise> ${PROJECT_SOURCE_DIR}/data/frames/room_frame_s0.exr ${PROJECT_SOURCE_DIR}/data/frames/room_frame_s1.exr --progressive -o $d/o.exr --write-doublings $d/new/sub > /dev/null && test -s $d/new/sub/progressive_2.exr && test -s $d/new/sub/accumulated_1.exr")
 add_test(NAME cli.stale_temporaries COMMAND bash -c
   "d=$(mktemp -d) && touch -d '2 days ago' $d/.a.exr.tmp-AbC123.exr $d/.b.exr.tmp-4242-0.exr && touch $d/.c.exr.tmp-XyZ789.exr &&    $<TARGET_FILE:fhdenoise> ${CLI_DIR}/good.exr -o $d/out.exr --radius 2 > /dev/null && test -s $d/out.exr &&    test ! -e $d/.a.exr.tmp-AbC123.exr && test ! -e $d/.b.exr.tmp-4242-0.exr && test -e $d/.c.exr.tmp-XyZ789.exr")
 set_tests_properties(cli.stale_temporaries PROPERTIES FIXTURES_REQUIRED cli_inputs)
 cli_test(nonfinite_strict 65 "non-finite samples in the input" ${CLI_DIR}/nonfinite.exr -o OUT --fail-on-nonfinite)
 cli_test(unwritable 73 "does not exist" ${CLI_DIR}/good.exr -o ${CLI_DIR}/no/such/folder/out.exr)
 cli_test(map_missing 65 "--map albedo=nosuch: no layer nosuch" ${CLI_DIR}/good.exr -o OUT --map albedo=nosuch)
-set(FRAMES ${CMAKE_SOURCE_DIR}/data/frames)
+set(FRAMES ${PROJECT_SOURCE_DIR}/data/frames)
 cli_test(json_no_folder 73 "report.json: the folder .*no/such does not exist" ${FRAMES}/room_frame_s@.exr --frames 0-1 -o ${CLI_DIR}/seq.@.exr --json ${CLI_DIR}/no/such/report.json)
 cli_test(json_is_folder 73 "is a folder" ${FRAMES}/room_frame_s@.exr --frames 0-1 -o ${CLI_DIR}/seq.@.exr --json ${CLI_DIR})
 cli_test(max_error_nan 64 "--max-error must be a number" ${CLI_DIR}/good.exr -o OUT --ref ${CLI_DIR}/good.exr --max-error nan)
 cli_test(stop_tau_d_nan 64 "--stop-tau-d must be finite" ${FRAMES}/room_frame_s0.exr ${FRAMES}/room_frame_s1.exr --progressive --stop-tau-d nan -o OUT)
 cli_test(device_memory_negative 64 "--device-memory" ${CLI_DIR}/good.exr -o OUT --device-memory -1)
-cli_test(map_sum_typo 65 "--map diffuse_light=ViewLayer.DiffDir\\+ViewLayer.DifInd: no layer ViewLayer.DifInd" ${CMAKE_SOURCE_DIR}/data/crops/room_1spp_s0.exr -o OUT "--map" "diffuse_light=ViewLayer.DiffDir+ViewLayer.DifInd")
-cli_test(map_beauty_xyz 65 "beauty layer ViewLayer.Normal has no R, G and B channels" ${CMAKE_SOURCE_DIR}/data/crops/room_1spp_s0.exr -o OUT --map beauty=ViewLayer.Normal)
+cli_test(map_sum_typo 65 "--map diffuse_light=ViewLayer.DiffDir\\+ViewLayer.DifInd: no layer ViewLayer.DifInd" ${PROJECT_SOURCE_DIR}/data/crops/room_1spp_s0.exr -o OUT "--map" "diffuse_light=ViewLayer.DiffDir+ViewLayer.DifInd")
+cli_test(map_beauty_xyz 65 "beauty layer ViewLayer.Normal has no R, G and B channels" ${PROJECT_SOURCE_DIR}/data/crops/room_1spp_s0.exr -o OUT --map beauty=ViewLayer.Normal)
 cli_test(bad_option 64 "--radius" ${CLI_DIR}/good.exr -o OUT --radius -3)
 cli_test(unknown_option 64 "--frobnicate" ${CLI_DIR}/good.exr -o OUT --frobnicate)
 cli_test(no_platform 69 "pocl-opencl-icd.*/etc/OpenCL/vendors" ${CLI_DIR}/good.exr -o OUT ENV:OCL_ICD_VENDORS=${CLI_DIR}/no-vendors)
@@ -70,7 +70,7 @@ cli_test(nonfinite_repaired 0 "3 non-finite input samples .beauty: 3. were exclu
 cli_test(good 0 "" ${CLI_DIR}/good.exr -o OUT EXPECT_OUTPUT)
 cli_test(alpha_without_progressive 0 "warning: --alpha has no effect without --progressive" ${CLI_DIR}/good.exr -o OUT --alpha 0.5 EXPECT_OUTPUT)
 cli_test(frames_without_pattern 0 "warning: --frames has no effect: no INPUT is a frame pattern" ${CLI_DIR}/good.exr -o OUT --frames 1-3 EXPECT_OUTPUT)
-set(FRAMES ${CMAKE_SOURCE_DIR}/data/frames)
+set(FRAMES ${PROJECT_SOURCE_DIR}/data/frames)
 cli_test(progressive_pattern 0 "frame 4 .*room_frame_s3.exr: tolerance scale 0.7071"
          ${FRAMES}/room_frame_s@.exr --frames 0-3 --progressive -o OUT -v EXPECT_OUTPUT)
 cli_test(progressive_list 0 "" ${FRAMES}/room_frame_s0.exr ${FRAMES}/room_frame_s1.exr
@@ -84,41 +84,46 @@ cli_test(frames_too_many 64 "more than 1000000 frames" ${FRAMES}/room_frame_s@.e
 cli_test(progressive_missing_frame 66 "room_frame_s9.exr: no such file" ${FRAMES}/room_frame_s@.exr --frames 0,9 --progressive -o OUT)
 cli_test(several_without_progressive 64 "need --progressive" ${FRAMES}/room_frame_s0.exr ${FRAMES}/room_frame_s1.exr -o OUT)
 cli_test(accumulated_without_progressive 64 "need --progressive" ${CLI_DIR}/good.exr -o OUT --write-accumulated ${CLI_DIR}/acc.exr)
-cli_test(max_error_ok 0 "" ${CMAKE_SOURCE_DIR}/data/crops/room_1spp_s0.exr -o OUT --ref ${CMAKE_SOURCE_DIR}/data/crops/room_ref1024.exr --max-error 1.0 EXPECT_OUTPUT)
-cli_test(max_error_exceeded 1 "relMSE .* exceeds --max-error 0.001" ${CMAKE_SOURCE_DIR}/data/crops/room_1spp_s0.exr -o OUT --ref ${CMAKE_SOURCE_DIR}/data/crops/room_ref1024.exr --max-error 0.001 EXPECT_OUTPUT)
+cli_test(max_error_ok 0 "" ${PROJECT_SOURCE_DIR}/data/crops/room_1spp_s0.exr -o OUT --ref ${PROJECT_SOURCE_DIR}/data/crops/room_ref1024.exr --max-error 1.0 EXPECT_OUTPUT)
+cli_test(max_error_exceeded 1 "relMSE .* exceeds --max-error 0.001" ${PROJECT_SOURCE_DIR}/data/crops/room_1spp_s0.exr -o OUT --ref ${PROJECT_SOURCE_DIR}/data/crops/room_ref1024.exr --max-error 0.001 EXPECT_OUTPUT)
 cli_test(max_error_without_ref 64 "--max-error needs --ref" ${CLI_DIR}/good.exr -o OUT --max-error 0.1)
-cli_test(compare_sizes 65 "is 96x96 but the reference .*good.exr is 24x16" compare ${CMAKE_SOURCE_DIR}/data/crops/room_1spp_s0.exr ${CLI_DIR}/good.exr)
+cli_test(compare_sizes 65 "is 96x96 but the reference .*good.exr is 24x16" compare ${PROJECT_SOURCE_DIR}/data/crops/room_1spp_s0.exr ${CLI_DIR}/good.exr)
 cli_test(compare_missing 66 "nosuch.exr: no such file" compare ${CLI_DIR}/good.exr ${CLI_DIR}/nosuch.exr)
 add_test(NAME cli.compare_matches_skimage COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/cross_check_metrics.py
-         $<TARGET_FILE:fhdenoise> ${CMAKE_SOURCE_DIR}/data)
+         $<TARGET_FILE:fhdenoise> ${PROJECT_SOURCE_DIR}/data)
 cli_test(denoise_word 0 "" denoise ${CLI_DIR}/good.exr -o OUT --radius 3 EXPECT_OUTPUT)
 add_test(NAME cli.view_layers COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/cli/view_layers.py
-         $<TARGET_FILE:fhdenoise> ${CMAKE_SOURCE_DIR}/data)
+         $<TARGET_FILE:fhdenoise> ${PROJECT_SOURCE_DIR}/data)
 # Blender's compositor reads the output's view layers as the denoised images; skipped (77)
 # where blender is not installed (CI does not install it).
-add_test(NAME blender.reads_output COMMAND bash ${CMAKE_SOURCE_DIR}/bench/blender_check.sh $<TARGET_FILE:fhdenoise>)
+add_test(NAME blender.reads_output COMMAND bash ${PROJECT_SOURCE_DIR}/bench/blender_check.sh $<TARGET_FILE:fhdenoise>)
 set_tests_properties(blender.reads_output PROPERTIES SKIP_RETURN_CODE 77)
 add_test(NAME cli.output_is_input COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/same_file.sh
          $<TARGET_FILE:fhdenoise> ${CLI_DIR}/good.exr)
 set_tests_properties(cli.output_is_input PROPERTIES FIXTURES_REQUIRED cli_inputs)
 
 add_test(NAME cli.info_json COMMAND bash -c
-  "$<TARGET_FILE:fhdenoise> info --json ${CMAKE_SOURCE_DIR}/data/crops/room_1spp_s0.exr | /usr/bin/python3 -c 'import json,sys; d=json.load(sys.stdin); assert d[\"layout\"]==\"blender\", d; assert d[\"roles\"][\"diffuse_light\"]==\"ViewLayer.DiffDir\", d; assert d[\"roles\"][\"diffuse_indirect\"]==\"ViewLayer.DiffInd\", d; print(\"ok\")'")
+  "$<TARGET_FILE:fhdenoise> info --json ${PROJECT_SOURCE_DIR}/data/crops/room_1spp_s0.exr | /usr/bin/python3 -c 'import json,sys; d=json.load(sys.stdin); assert d[\"layout\"]==\"blender\", d; assert d[\"roles\"][\"diffuse_light\"]==\"ViewLayer.DiffDir\", d; assert d[\"roles\"][\"diffuse_indirect\"]==\"ViewLayer.DiffInd\", d; print(\"ok\")'")
 add_test(NAME cli.devices COMMAND bash -c "$<TARGET_FILE:fhdenoise> devices | grep -q '^0: '")
 add_test(NAME cli.help_lists_defaults COMMAND bash -c
   "h=$($<TARGET_FILE:fhdenoise> --help) && grep -q -- '--radius N .*0..64.*(default 10)' <<< \"$h\" && grep -q 'Exit codes: 0 ok, 1 --max-error exceeded, 64 usage' <<< \"$h\" && grep -q -- '--similarity full|geometry' <<< \"$h\" && ! grep -qE '\\b(INT|FLOAT|TEXT)\\b|\\{false\\}|:\\{' <<< \"$h\" && grep -qE '^  info +show the parts' <<< \"$h\" && $<TARGET_FILE:fhdenoise> denoise --help | grep -q -- '--view-layer NAME' && $<TARGET_FILE:fhdenoise> bench --help | grep -q -- '--compare-kernels'")
 add_test(NAME cli.version COMMAND bash -c "v=$($<TARGET_FILE:fhdenoise> --version) && grep -qE '^fhdenoise ${PROJECT_VERSION} \\(commit [0-9a-f]{12}(-dirty)?|unknown\\)$' <<< \"$v\" && grep -q '^OpenImageIO [0-9]' <<< \"$v\" && grep -q '^OpenCL platform Portable Computing Language: OpenCL .* PoCL' <<< \"$v\"")
 add_test(NAME cli.quiet COMMAND bash -c
-  "d=$(mktemp -d) && $<TARGET_FILE:fhdenoise> ${CMAKE_SOURCE_DIR}/data/crops/room_1spp_s0.exr -o $d/o.exr -q > $d/stdout && test -s $d/o.exr && test ! -s $d/stdout && $<TARGET_FILE:fhdenoise> ${CMAKE_SOURCE_DIR}/data/crops/room_1spp_s0.exr -o $d/o.exr | grep -q 'wrote'")
+  "d=$(mktemp -d) && $<TARGET_FILE:fhdenoise> ${PROJECT_SOURCE_DIR}/data/crops/room_1spp_s0.exr -o $d/o.exr -q > $d/stdout && test -s $d/o.exr && test ! -s $d/stdout && $<TARGET_FILE:fhdenoise> ${PROJECT_SOURCE_DIR}/data/crops/room_1spp_s0.exr -o $d/o.exr | grep -q 'wrote'")
 # -v: the steps in the order they ran, adding up to the wall time.
 add_test(NAME cli.verbose_timeline COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/cli/verbose_timeline.py
-         $<TARGET_FILE:fhdenoise> ${CMAKE_SOURCE_DIR}/data/crops/room_1spp_s0.exr)
+         $<TARGET_FILE:fhdenoise> ${PROJECT_SOURCE_DIR}/data/crops/room_1spp_s0.exr)
 
-add_test(NAME cli.install COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/install.sh ${CMAKE_BINARY_DIR})
+add_test(NAME cli.install COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/install.sh ${PROJECT_BINARY_DIR})
+
+# An installed fhdenoise and add_subdirectory() serve a program outside the tree.
+add_test(NAME package.consumer COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.sh
+         ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR})
+set_tests_properties(package.consumer PROPERTIES TIMEOUT 900)
 
 # The README's first command, on the bundled sample, as a new user runs it.
 add_test(NAME readme.first_command COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/readme_first_command.sh
-         ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR})
+         ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR})
 set_tests_properties(readme.first_command PROPERTIES TIMEOUT 900)  # it builds the CLI
 
 # Frame sequences and the farm.
@@ -134,21 +139,21 @@ add_test(NAME cli.sequence_report COMMAND bash -c
 # --skip-existing redoes an output that does not read back whole (cut short, emptied).
 add_test(NAME cli.skip_existing_incomplete COMMAND bash -c
   "d=$(mktemp -d) && cp ${FRAMES}/room_frame_s1.exr $d/in.1001.exr && cp ${FRAMES}/room_frame_s2.exr $d/in.1002.exr &&    $<TARGET_FILE:fhdenoise> $d/in.####.exr -o $d/out.####.exr --frames 1001-1002 > /dev/null &&    head -c 2000 $d/out.1001.exr > $d/cut && mv $d/cut $d/out.1001.exr && : > $d/out.1002.exr &&    $<TARGET_FILE:fhdenoise> $d/in.####.exr -o $d/out.####.exr --frames 1001-1002 --skip-existing > $d/stdout 2> $d/stderr &&    grep -qx 'frame 1001: ok [0-9]* ms' $d/stdout && grep -qx 'frame 1002: ok [0-9]* ms' $d/stdout &&    grep -q 'out.1001.exr exists but does not read back whole: redone' $d/stderr &&    $<TARGET_FILE:fhdenoise> $d/in.####.exr -o $d/out.####.exr --frames 1001-1002 --skip-existing | grep -qx 'frame 1002: skipped'")
-add_test(NAME cli.interrupt COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/interrupt.sh ${CMAKE_SOURCE_DIR} $<TARGET_FILE:fhdenoise>)
+add_test(NAME cli.interrupt COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/interrupt.sh ${PROJECT_SOURCE_DIR} $<TARGET_FILE:fhdenoise>)
 add_test(NAME farm.openjd COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/farm/openjd_test.sh
-         ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR} $<TARGET_FILE:fhdenoise>)
+         ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR} $<TARGET_FILE:fhdenoise>)
 set_tests_properties(farm.openjd PROPERTIES TIMEOUT 900)
 
 add_test(NAME cli.bench_json COMMAND bash -c
-  "cd ${CMAKE_SOURCE_DIR} && $<TARGET_FILE:fhdenoise> bench --size 64x48 --runs 3 --radius 3 --json - | tail -n 1 | /usr/bin/python3 -c \"import json,sys; d=json.load(sys.stdin); assert d['width']==64 and d['height']==48 and d['runs']==3, d; e=d['engine_ms']; assert 0 < e['min'] <= e['median'] <= e['max'], e; assert 'filter' in d['stages_ms'] and 'descriptor' in d['stages_ms'], d; print('ok')\"")
+  "cd ${PROJECT_SOURCE_DIR} && $<TARGET_FILE:fhdenoise> bench --size 64x48 --runs 3 --radius 3 --json - | tail -n 1 | /usr/bin/python3 -c \"import json,sys; d=json.load(sys.stdin); assert d['width']==64 and d['height']==48 and d['runs']==3, d; e=d['engine_ms']; assert 0 < e['min'] <= e['median'] <= e['max'], e; assert 'filter' in d['stages_ms'] and 'descriptor' in d['stages_ms'], d; print('ok')\"")
 # bench says how far it is: a line per run on stderr.
 add_test(NAME cli.bench_progress COMMAND bash -c
-  "cd ${CMAKE_SOURCE_DIR} && $<TARGET_FILE:fhdenoise> bench --size 64x48 --runs 3 --radius 3 2>&1 >/dev/null | grep -c '^fhdenoise bench: run [1-3] of 3: [0-9.]* ms$' | grep -qx 3")
+  "cd ${PROJECT_SOURCE_DIR} && $<TARGET_FILE:fhdenoise> bench --size 64x48 --runs 3 --radius 3 2>&1 >/dev/null | grep -c '^fhdenoise bench: run [1-3] of 3: [0-9.]* ms$' | grep -qx 3")
 add_test(NAME cli.bench_compare_kernels COMMAND bash -c
-  "cd ${CMAKE_SOURCE_DIR} && $<TARGET_FILE:fhdenoise> bench data/crops/room_1spp_s0.exr --runs 1 --compare-kernels --json - | tail -n 1 | /usr/bin/python3 -c \"import json,sys; d=json.load(sys.stdin); g=d['agreement']; assert g['ok'] and g['fraction_over'] <= g['allowed_fraction'], g; assert d['kernels']=='fast' and d['naive']['engine_ms']['median'] > 0 and d['speedup'] > 0, d; assert d['tiles']==1 and d['device_bytes'] > 0 and d['peak_host_bytes'] > d['device_bytes'], d; print('ok', d['speedup'])\"")
-cli_test(bad_kernels 64 "--kernels" ${CMAKE_SOURCE_DIR}/data/crops/room_1spp_s0.exr -o OUT --kernels quick)
-cli_test(bad_blend_tile 64 "--blend-tile" ${CMAKE_SOURCE_DIR}/data/crops/room_1spp_s0.exr -o OUT --progressive --blend-tile -3)
-cli_test(device_memory_too_small 64 "--device-memory 1 is too small" ${CMAKE_SOURCE_DIR}/data/crops/room_1spp_s0.exr -o OUT --device-memory 1)
-cli_test(fast_radius_too_large 64 "--kernels fast takes --radius up to 24" ${CMAKE_SOURCE_DIR}/data/crops/room_1spp_s0.exr -o OUT --kernels fast --radius 25)
-cli_test(large_radius_runs 0 "" ${CMAKE_SOURCE_DIR}/data/crops/room_1spp_s0.exr -o OUT --radius 64 EXPECT_OUTPUT)
-cli_test(bench_bad_size 64 "--size 12by5" bench ${CMAKE_SOURCE_DIR}/data/crops/room_1spp_s0.exr --size 12by5)
+  "cd ${PROJECT_SOURCE_DIR} && $<TARGET_FILE:fhdenoise> bench data/crops/room_1spp_s0.exr --runs 1 --compare-kernels --json - | tail -n 1 | /usr/bin/python3 -c \"import json,sys; d=json.load(sys.stdin); g=d['agreement']; assert g['ok'] and g['fraction_over'] <= g['allowed_fraction'], g; assert d['kernels']=='fast' and d['naive']['engine_ms']['median'] > 0 and d['speedup'] > 0, d; assert d['tiles']==1 and d['device_bytes'] > 0 and d['peak_host_bytes'] > d['device_bytes'], d; print('ok', d['speedup'])\"")
+cli_test(bad_kernels 64 "--kernels" ${PROJECT_SOURCE_DIR}/data/crops/room_1spp_s0.exr -o OUT --kernels quick)
+cli_test(bad_blend_tile 64 "--blend-tile" ${PROJECT_SOURCE_DIR}/data/crops/room_1spp_s0.exr -o OUT --progressive --blend-tile -3)
+cli_test(device_memory_too_small 64 "--device-memory 1 is too small" ${PROJECT_SOURCE_DIR}/data/crops/room_1spp_s0.exr -o OUT --device-memory 1)
+cli_test(fast_radius_too_large 64 "--kernels fast takes --radius up to 24" ${PROJECT_SOURCE_DIR}/data/crops/room_1spp_s0.exr -o OUT --kernels fast --radius 25)
+cli_test(large_radius_runs 0 "" ${PROJECT_SOURCE_DIR}/data/crops/room_1spp_s0.exr -o OUT --radius 64 EXPECT_OUTPUT)
+cli_test(bench_bad_size 64 "--size 12by5" bench ${PROJECT_SOURCE_DIR}/data/crops/room_1spp_s0.exr --size 12by5)

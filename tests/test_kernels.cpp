@@ -12,7 +12,7 @@
 
 #include "cl/runtime.hpp"
 #include "helpers.hpp"
-#include "layouts.hpp"
+#include <fhd/io/layouts.hpp>
 #include "synthetic.hpp"
 
 using namespace fhd;

@@ -9,7 +9,7 @@
 #include <fhd/error.hpp>
 
 #include "helpers.hpp"
-#include "layouts.hpp"
+#include <fhd/io/layouts.hpp>
 #include "synthetic.hpp"
 
 using namespace fhd;

@@ -7,7 +7,7 @@
 #include <fhd/progressive.hpp>
 
 #include "helpers.hpp"
-#include "layouts.hpp"
+#include <fhd/io/layouts.hpp>
 #include "synthetic.hpp"
 
 using namespace fhd;

@@ -9,7 +9,7 @@
 #include <fhd/denoiser.hpp>
 
 #include "helpers.hpp"
-#include "layouts.hpp"
+#include <fhd/io/layouts.hpp>
 
 using namespace fhd;
 using namespace fhd::test;

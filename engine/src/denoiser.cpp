@@ -4,6 +4,7 @@
 #include <cmath>
 #include <fhd/denoiser.hpp>
 #include <fhd/error.hpp>
+#include <fhd/version.h>
 #include <sstream>
 
 #include "cl/runtime.hpp"
@@ -11,7 +12,7 @@
 
 namespace fhd {
 
-std::string version() { return FHD_VERSION; }
+std::string version() { return FHD_VERSION_STRING; }
 
 template <>
 const std::vector<std::pair<std::string, Similarity>>& enumNames() {

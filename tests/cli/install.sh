@@ -26,6 +26,6 @@ got=$(complete_line "$exe" --similarity "" | sort | tr '\n' ' ')
 [ "$got" = "full geometry " ] || { echo "FAIL: --similarity completes to '$got'"; exit 1; }
 got=$(complete_line "$exe" bench --compare-k)
 [ "$got" = "--compare-kernels" ] || { echo "FAIL: bench --compare-k completes to '$got'"; exit 1; }
-got=$(cd "$d" && complete_line "$exe" i)
+got=$(cd "$(mktemp -d)" && complete_line "$exe" i)
 [ "$got" = "info" ] || { echo "FAIL: a subcommand 'i' completes to '$got'"; exit 1; }
 echo "ok: binary, man page and bash completion installed and working"

@@ -4,6 +4,7 @@
 #include <cstdint>
 #include <fhd/aov.hpp>
 #include <fhd/device.hpp>
+#include <fhd/error.hpp>
 #include <map>
 #include <memory>
 #include <optional>

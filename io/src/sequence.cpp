@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: Apache-2.0
 // Frame pattern expansion through OIIO::Filesystem.
-#include "sequence.hpp"
+#include <fhd/io/sequence.hpp>
 
 #include <OpenImageIO/filesystem.h>
 

@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: Apache-2.0
 // EXR reading and writing with OpenImageIO.
-#include "exr_io.hpp"
+#include <fhd/io/exr.hpp>
 
 #include <Imath/half.h>
 #include <OpenImageIO/filesystem.h>
@@ -16,6 +16,7 @@
 #include <cstdio>
 #include <cstring>
 #include <ctime>
+#include <fhd/denoiser.hpp>
 #include <fhd/error.hpp>
 #include <regex>
 
@@ -399,7 +400,7 @@ void writeDisplay(const std::vector<float>& rgb, const std::vector<float>* alpha
   OIIO::ImageSpec spec(width, height, nc, TypeDesc::UINT8);
   if (nc == 4) spec.alpha_channel = 3;
   spec.attribute("oiio:ColorSpace", "sRGB");
-  spec.attribute("Software", std::string("fhdenoise ") + FHD_VERSION);
+  spec.attribute("Software", "fhdenoise " + fhd::version());
   if (jpeg) spec.attribute("Compression", "jpeg:95");
   const std::size_t n = std::size_t(width) * height;
   std::vector<unsigned char> px(n * nc);

@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: Apache-2.0
 // Role detection from renderer channel names (docs/aov-layouts.md) and stack building.
-#include "layouts.hpp"
+#include <fhd/io/layouts.hpp>
 
 #include <Imath/ImathMatrix.h>
 
@@ -469,6 +469,15 @@ int headerSamples(const OIIO::ImageSpec& spec, const std::string& viewLayer, std
   }
   if (source && any) *source = anyName;
   return any;
+}
+
+Params paramsFor(const Params& base, const Binding& b) {
+  Params p = base;
+  auto n = b.roles.find(Role::Normal), x = b.roles.find(Role::Position);
+  if (p.vertex == Vertex::Auto && n != b.roles.end() && x != b.roles.end() &&
+      n->second.fromDenoisingPass && !x->second.fromDenoisingPass)
+    p.vertex = Vertex::Depth;
+  return p;
 }
 
 AovStack buildStack(const ExrFile& file, const Binding& b) {

@@ -3,11 +3,12 @@
 // stack built from them.
 #pragma once
 #include <fhd/aov.hpp>
+#include <fhd/denoiser.hpp>
 #include <map>
 #include <string>
 #include <vector>
 
-#include "exr_io.hpp"
+#include <fhd/io/exr.hpp>
 
 namespace fhd::io {
 
@@ -58,6 +59,11 @@ std::vector<std::string> viewLayers(const ExrFile& file, const std::string& layo
 Binding bindRoles(const ExrFile& file, const std::string& layout,
                   const std::map<std::string, std::string>& overrides, Guides guides,
                   const std::string& viewLayer = "");
+
+// The parameters for a binding: `base`, with the guide policy every caller shares. Blender's
+// denoising normal follows mirrors while Position stops at them: comparing the two would mix
+// vertices, so with Vertex::Auto the vertex test then compares the denoising depth alone.
+Params paramsFor(const Params& base, const Binding& binding);
 
 // The AOV stack of those roles, as floats. Throws Error(BadInput) when a part's size differs.
 AovStack buildStack(const ExrFile& file, const Binding& binding);
