@@ -56,6 +56,12 @@ struct Loaded {
   std::vector<std::string> denoisedBefore;
 };
 
+// The exit code of an error category (BSD sysexits.h, docs/cli.md).
+int exitCodeOf(ErrorCode code);
+// A library message with the options that set the parameters it names (Params::tauD is
+// --tau-d).
+std::string asOptions(std::string message);
+
 // "role=layer" pairs of --map. Throws Error(Usage).
 std::map<std::string, std::string> parseMaps(const std::vector<std::string>& maps);
 // Reads an EXR and finds the roles of each view layer with the options' layout, maps,

@@ -4,7 +4,9 @@
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
+#include <cctype>
 #include <chrono>
+#include <cstring>
 #include <cmath>
 #include <csignal>
 #include <cstdio>
@@ -27,12 +29,56 @@
 
 namespace fhd::cli {
 
+// The library's error categories as exit codes (BSD sysexits.h, docs/cli.md).
+int exitCodeOf(ErrorCode code) {
+  switch (code) {
+    case ErrorCode::InvalidArgument: return 64;
+    case ErrorCode::BadInput: return 65;
+    case ErrorCode::NoInput: return 66;
+    case ErrorCode::UnsupportedDevice: return 69;
+    case ErrorCode::KernelBuild: return 70;
+    case ErrorCode::Internal: return 70;
+    case ErrorCode::OutOfMemory: return 71;
+    case ErrorCode::CannotCreate: return 73;
+    case ErrorCode::Cancelled: return 130;
+  }
+  return 70;
+}
+
+// The library names parameters by their fields (Params::tauD); the command line by the
+// options that set them (--tau-d).
+std::string asOptions(std::string m) {
+  static const std::pair<const char*, const char*> names[] = {
+      {"Params::radius", "--radius"},         {"Params::kappa", "--kappa"},
+      {"Params::epsRel", "--eps-rel"},        {"Params::epsAbs", "--eps-abs"},
+      {"Params::tauD", "--tau-d"},            {"Params::tauN", "--tau-n"},
+      {"Params::tauX", "--tau-x"},            {"Params::kOut", "--k-out"},
+      {"Params::fovDegrees", "--fov"},        {"Params::tileRows", "--tile-rows"},
+      {"Params::coarseScale", "--coarse-scale"}, {"Params::samples", "--spp"},
+      {"Params::starved", "--starved"},       {"Params::pixelSigma", "--pixel-sigma"},
+      {"Params::kernels", "--kernels"},       {"Params::deviceMemoryMB", "--device-memory"},
+      {"Params::vertex", "--vertex"},         {"ProgressiveParams::alpha", "--alpha"},
+      {"ProgressiveParams::stopTauD", "--stop-tau-d"},
+      {"ProgressiveParams::blendTile", "--blend-tile"}};
+  for (const auto& [field, flag] : names)
+    for (auto at = m.find(field); at != std::string::npos; at = m.find(field, at)) {
+      const std::size_t end = at + std::strlen(field);
+      if (end < m.size() && std::isalnum((unsigned char)m[end])) {  // a longer field name
+        at = end;
+        continue;
+      }
+      m.replace(at, std::strlen(field), flag);
+    }
+  if (m.rfind("device ", 0) == 0) m = "--" + m + " (see fhdenoise devices)";
+  return m;
+}
+
 std::map<std::string, std::string> parseMaps(const std::vector<std::string>& maps) {
   std::map<std::string, std::string> out;
   for (const auto& m : maps) {
     auto eq = m.find('=');
     if (eq == std::string::npos || eq == 0 || eq + 1 == m.size())
-      throw Error(ErrorCode::Usage, "--map " + m + ": expected ROLE=LAYER");
+      throw Error(ErrorCode::InvalidArgument, "--map " + m + ": expected ROLE=LAYER");
     out[m.substr(0, eq)] = m.substr(eq + 1);
   }
   return out;

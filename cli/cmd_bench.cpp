@@ -113,7 +113,7 @@ constexpr double kAgreementFraction = 0.002;
 }  // namespace
 
 int runBench(const BenchOptions& b, Options& o) {
-  if (b.runs < 1) throw Error(ErrorCode::Usage, "--runs must be at least 1");
+  if (b.runs < 1) throw Error(ErrorCode::InvalidArgument, "--runs must be at least 1");
   Loaded l = load(b.input, o);
   View& view = l.views[0];  // the first view layer is timed
   AovStack stack = view.stack;
@@ -122,7 +122,7 @@ int runBench(const BenchOptions& b, Options& o) {
     char x = 0;
     std::istringstream in(b.size);
     if (!(in >> w >> x >> h) || (x != 'x' && x != 'X') || w < 8 || h < 8 || w > 16384 || h > 16384)
-      throw Error(ErrorCode::Usage, "--size " + b.size + ": expected WxH, e.g. 1280x720");
+      throw Error(ErrorCode::InvalidArgument, "--size " + b.size + ": expected WxH, e.g. 1280x720");
     stack = resample(view.stack, w, h);
     view.stack = AovStack{};  // the resampled copy is all that is needed from here on
   }

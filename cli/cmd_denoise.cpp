@@ -150,7 +150,7 @@ void checkViews(const Options& o, const Loaded& l) {
   if (l.views.size() > 1 && !o.passthrough) {
     std::string names;
     for (const View& v : l.views) names += (names.empty() ? "" : ", ") + v.name;
-    throw Error(ErrorCode::Usage, l.file.path +
+    throw Error(ErrorCode::InvalidArgument, l.file.path +
                                       ": --no-passthrough writes one beauty, and this file has "
                                       "view layers " +
                                       names + ": pick one with --view-layer");
@@ -362,7 +362,7 @@ void checkNotInput(const Options& o, const std::string& out, const std::vector<s
   if (o.inPlace) return;
   for (const std::string& in : ins)
     if (io::sameFile(in, out))
-      throw Error(ErrorCode::Usage, out + " is the input " + in +
+      throw Error(ErrorCode::InvalidArgument, out + " is the input " + in +
                                         ": refusing to overwrite it (--in-place replaces it)");
 }
 
@@ -375,11 +375,11 @@ void checkOutputFormat(const Options& o, const std::string& out) {
   if (ext == ".exr") return;
   const std::string what = ext.empty() ? std::string("file without extension") : ext;
   if (!io::isDisplayFormat(out))
-    throw Error(ErrorCode::Usage, out + ": fhdenoise writes EXR, or with --no-passthrough the "
+    throw Error(ErrorCode::InvalidArgument, out + ": fhdenoise writes EXR, or with --no-passthrough the "
                                         "beauty alone as PNG, JPEG or TIFF; not a " +
                                         what);
   if (o.passthrough || o.writeComponents)
-    throw Error(ErrorCode::Usage,
+    throw Error(ErrorCode::InvalidArgument,
                 out + ": a " + what +
                     " cannot hold the layers that pass through (or --write-components): add "
                     "--no-passthrough to write the beauty alone, 8-bit sRGB, or write EXR");
@@ -486,13 +486,13 @@ int runFrames(const Options& o, const std::vector<io::Frame>& frames,
       } catch (const Error& e) {
         if (single && o.jsonReport.empty()) throw;
         status = "failed";
-        error = e.what();
-        if (!firstCode) firstCode = int(e.code());
+        error = asOptions(e.what());
+        if (!firstCode) firstCode = exitCodeOf(e.code());
         failed.push_back(f.number);
         if (single)
-          std::fprintf(stderr, "fhdenoise: %s\n", e.what());
+          std::fprintf(stderr, "fhdenoise: %s\n", error.c_str());
         else
-          std::fprintf(stderr, "fhdenoise: frame %d: %s\n", f.number, e.what());
+          std::fprintf(stderr, "fhdenoise: frame %d: %s\n", f.number, error.c_str());
       }
     }
     const double ms = msSince(t0);
@@ -558,26 +558,26 @@ int runDenoise(Options& o) {
   std::signal(SIGINT, onSignal);
   std::signal(SIGTERM, onSignal);
   const std::vector<io::Frame> frames = io::expandFrames(o.inputs, o.frames);
-  if (frames.empty()) throw Error(ErrorCode::Usage, "no INPUT given");
+  if (frames.empty()) throw Error(ErrorCode::InvalidArgument, "no INPUT given");
   std::vector<std::string> files;
   for (const auto& f : frames) files.push_back(f.path);
-  if (std::isnan(o.maxError)) throw Error(ErrorCode::Usage, "--max-error must be a number >= 0");
+  if (std::isnan(o.maxError)) throw Error(ErrorCode::InvalidArgument, "--max-error must be a number >= 0");
   if (!(o.progressive.stopTauD >= 0.0f) || !std::isfinite(o.progressive.stopTauD))
-    throw Error(ErrorCode::Usage, "--stop-tau-d must be finite and >= 0");
+    throw Error(ErrorCode::InvalidArgument, "--stop-tau-d must be finite and >= 0");
   if (o.maxError >= 0 && o.refPath.empty())
-    throw Error(ErrorCode::Usage, "--max-error needs --ref");
+    throw Error(ErrorCode::InvalidArgument, "--max-error needs --ref");
   if (!o.refPath.empty()) loadBeauty(o.refPath, "", o);  // an unusable --ref fails before work
   const bool sequence = !o.useProgressive && (io::isFramePattern(o.output) ||
                                               (frames.size() > 1 && frames[0].number >= 0));
   if (sequence) {
-    if (!o.refPath.empty()) throw Error(ErrorCode::Usage, "--ref takes one INPUT, not a sequence");
+    if (!o.refPath.empty()) throw Error(ErrorCode::InvalidArgument, "--ref takes one INPUT, not a sequence");
     checkOutputFormat(o, o.output);
     const std::vector<std::string> outs = io::outputsFor(o.output, frames);
     io::checkWritable(outs[0]);
     return runFrames(o, frames, outs, false);
   }
   if (o.skipExisting || o.continueOnError)
-    throw Error(ErrorCode::Usage, "--skip-existing and --continue-on-error are for frame sequences");
+    throw Error(ErrorCode::InvalidArgument, "--skip-existing and --continue-on-error are for frame sequences");
   const std::string out = o.output.empty() ? defaultOutput(files[0]) : o.output;
   checkOutputFormat(o, out);
   if (!o.writeAccumulated.empty()) checkOutputFormat(o, o.writeAccumulated);
@@ -585,13 +585,13 @@ int runDenoise(Options& o) {
   checkNotInput(o, out, files);
   if (o.useProgressive) {
     if (!o.jsonReport.empty())
-      throw Error(ErrorCode::Usage, "--json reports frames denoised apart, not --progressive");
+      throw Error(ErrorCode::InvalidArgument, "--json reports frames denoised apart, not --progressive");
     return runProgressive(o, files, out);
   }
   if (!o.writeAccumulated.empty() || !o.writeDoublings.empty())
-    throw Error(ErrorCode::Usage, "--write-accumulated and --write-doublings need --progressive");
+    throw Error(ErrorCode::InvalidArgument, "--write-accumulated and --write-doublings need --progressive");
   if (files.size() != 1)
-    throw Error(ErrorCode::Usage, "expected one INPUT (got " + std::to_string(files.size()) +
+    throw Error(ErrorCode::InvalidArgument, "expected one INPUT (got " + std::to_string(files.size()) +
                                       "); several frames of one view need --progressive");
   return runFrames(o, {frames[0]}, {out}, true);
 }

@@ -4,10 +4,12 @@
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
+#include <cctype>
 #include <chrono>
 #include <cmath>
 #include <csignal>
 #include <cstdio>
+#include <cstring>
 #include <fhd/denoiser.hpp>
 #include <fhd/device.hpp>
 #include <fhd/error.hpp>
@@ -133,7 +135,7 @@ void addInputOptions(CLI::App& app, Options& o) {
       ->group(g);
 }
 
-int exitCode(const Error& e) { return int(e.code()); }
+int exitCode(const Error& e) { return exitCodeOf(e.code()); }
 
 // --version: this build and what it runs on.
 std::string versionText() {
@@ -349,7 +351,7 @@ int main(int argc, char** argv) {
                    "(in.####.exr)\n";
     return runDenoise(o);
   } catch (const fhd::Error& e) {
-    std::cerr << "fhdenoise: " << e.what() << "\n";
+    std::cerr << "fhdenoise: " << asOptions(e.what()) << "\n";
     if (!e.detail().empty()) std::cerr << e.detail() << "\n";
     return exitCode(e);
   } catch (const std::bad_alloc&) {

@@ -65,6 +65,7 @@ cli_test(map_beauty_xyz 65 "beauty layer ViewLayer.Normal has no R, G and B chan
 cli_test(bad_option 64 "--radius" ${CLI_DIR}/good.exr -o OUT --radius -3)
 cli_test(unknown_option 64 "--frobnicate" ${CLI_DIR}/good.exr -o OUT --frobnicate)
 cli_test(no_platform 69 "pocl-opencl-icd.*/etc/OpenCL/vendors" ${CLI_DIR}/good.exr -o OUT ENV:OCL_ICD_VENDORS=${CLI_DIR}/no-vendors)
+cli_test(device_huge_index 69 "--device 99999999999999999999: no such device index .there are [0-9]+. .see fhdenoise devices." ${CLI_DIR}/good.exr -o OUT --device 99999999999999999999)
 cli_test(bad_device 69 "--device nosuchdevice: no OpenCL device matches" ${CLI_DIR}/good.exr -o OUT --device nosuchdevice)
 cli_test(nonfinite_repaired 0 "3 non-finite input samples .beauty: 3. were excluded" ${CLI_DIR}/nonfinite.exr -o OUT EXPECT_OUTPUT)
 cli_test(good 0 "" ${CLI_DIR}/good.exr -o OUT EXPECT_OUTPUT)

@@ -46,7 +46,7 @@ TEST_CASE("A kernel build failure carries the build log", "[kernels]") {
     FAIL("a broken kernel must not build");
   } catch (const fhd::Error& e) {
     ::unsetenv("FHD_KERNEL_DIR");
-    CHECK(e.code() == ErrorCode::Internal);
+    CHECK(e.code() == ErrorCode::KernelBuild);
     CHECK(std::string(e.what()).find("filter.cl") != std::string::npos);
     CHECK(e.detail().find("undeclared_name") != std::string::npos);
   }
@@ -272,8 +272,8 @@ TEST_CASE("A memory budget too small for one band of rows is a clear error", "[k
     dn.execute(crop("room_1spp_s0.exr"));
     FAIL("a 1 MiB budget cannot hold a band of a 96-pixel-wide stack");
   } catch (const fhd::Error& e) {
-    CHECK(e.code() == ErrorCode::Usage);
-    CHECK(std::string(e.what()).find("--device-memory 1 is too small") != std::string::npos);
+    CHECK(e.code() == ErrorCode::InvalidArgument);
+    CHECK(std::string(e.what()).find("Params::deviceMemoryMB 1 is too small") != std::string::npos);
   }
 }
 
@@ -293,7 +293,7 @@ TEST_CASE("The kernel set follows the device type, the radius and the local memo
     chooseKernels(p, gpu);
     FAIL("a tile beyond the local memory must be refused");
   } catch (const Error& e) {
-    CHECK(e.code() == ErrorCode::Usage);
+    CHECK(e.code() == ErrorCode::InvalidArgument);
     CHECK(std::string(e.what()).find("49392 bytes") != std::string::npos);
     CHECK(std::string(e.what()).find("a GPU has 49152") != std::string::npos);
   }
@@ -327,5 +327,29 @@ TEST_CASE("One denoiser gives every frame of a sequence what a fresh one gives",
       INFO(nameOf(set) << " kernels, " << s->width << "x" << s->height);
       CHECK(maxDiff(got, want) == 0.0);
     }
+  }
+}
+
+TEST_CASE("Library errors name the Params field and say their category", "[kernels]") {
+  Params p;
+  p.radius = 65;
+  try {
+    validateParams(p);
+    FAIL("radius 65 is out of range");
+  } catch (const Error& e) {
+    CHECK(e.code() == ErrorCode::InvalidArgument);
+    CHECK(std::string(e.what()) == "Params::radius must be in 0..64");
+  }
+  p = Params{};
+  p.tauD = -1.0f;
+  CHECK_THROWS_WITH(validateParams(p), Catch::Contains("Params::tauD"));
+  CHECK(std::string(errorCodeName(ErrorCode::OutOfMemory)) == "out of memory");
+  CHECK(std::string(errorCodeName(ErrorCode::KernelBuild)) == "kernel build failed");
+  try {
+    selectDevice("99999999999999999999");
+    FAIL("no machine has that many devices");
+  } catch (const Error& e) {
+    CHECK(e.code() == ErrorCode::UnsupportedDevice);
+    CHECK(std::string(e.what()).find("device 99999999999999999999: no such device index") == 0);
   }
 }

@@ -165,7 +165,7 @@ TEST_CASE("A preset forced by --layout, and roles overridden by --map", "[layout
     bindFile("mapped_role", chans, "auto", {{"albedoo", "albedo"}});
     FAIL("an unknown role must be refused");
   } catch (const fhd::Error& e) {
-    CHECK(e.code() == ErrorCode::Usage);
+    CHECK(e.code() == ErrorCode::InvalidArgument);
   }
 }
 

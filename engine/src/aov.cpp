@@ -59,4 +59,19 @@ Plane& AovStack::set(Role r, int channels) {
   return p;
 }
 
+const char* errorCodeName(ErrorCode code) {
+  switch (code) {
+    case ErrorCode::InvalidArgument: return "invalid argument";
+    case ErrorCode::BadInput: return "bad input";
+    case ErrorCode::NoInput: return "cannot open input";
+    case ErrorCode::UnsupportedDevice: return "unsupported device";
+    case ErrorCode::OutOfMemory: return "out of memory";
+    case ErrorCode::Cancelled: return "cancelled";
+    case ErrorCode::KernelBuild: return "kernel build failed";
+    case ErrorCode::CannotCreate: return "cannot create output";
+    case ErrorCode::Internal: return "internal error";
+  }
+  return "error";
+}
+
 }  // namespace fhd

@@ -95,26 +95,26 @@ std::string Params::describe() const {
 }
 
 void validateParams(const Params& p) {
-  auto bad = [](const std::string& what) { throw Error(ErrorCode::Usage, what); };
-  if (p.radius < 0 || p.radius > 64) bad("--radius must be in 0..64");
+  auto bad = [](const std::string& what) { throw Error(ErrorCode::InvalidArgument, what); };
+  if (p.radius < 0 || p.radius > 64) bad("Params::radius must be in 0..64");
   auto nonneg = [&](float v, const char* name) {
     if (!(v >= 0.0f) || !std::isfinite(v)) bad(std::string(name) + " must be finite and >= 0");
   };
-  nonneg(p.kappa, "--kappa");
-  nonneg(p.epsRel, "--eps-rel");
-  nonneg(p.epsAbs, "--eps-abs");
-  nonneg(p.tauD, "--tau-d");
-  nonneg(p.tauN, "--tau-n");
-  nonneg(p.tauX, "--tau-x");
-  nonneg(p.kOut, "--k-out");
-  nonneg(p.fovDegrees, "--fov");
-  if (p.fovDegrees >= 180.0f) bad("--fov must be below 180 degrees");
-  if (p.tileRows < 0) bad("--tile-rows must be >= 0");
-  if (p.coarseScale < 1 || p.coarseScale > 16) bad("--coarse-scale must be in 1..16");
-  if (p.samples < 0 || p.samples > (1 << 24)) bad("--spp must be in 0..16777216");
-  if (!(p.starved >= 0.0f) || !std::isfinite(p.starved)) bad("--starved must be finite and >= 0");
+  nonneg(p.kappa, "Params::kappa");
+  nonneg(p.epsRel, "Params::epsRel");
+  nonneg(p.epsAbs, "Params::epsAbs");
+  nonneg(p.tauD, "Params::tauD");
+  nonneg(p.tauN, "Params::tauN");
+  nonneg(p.tauX, "Params::tauX");
+  nonneg(p.kOut, "Params::kOut");
+  nonneg(p.fovDegrees, "Params::fovDegrees");
+  if (p.fovDegrees >= 180.0f) bad("Params::fovDegrees must be below 180 degrees");
+  if (p.tileRows < 0) bad("Params::tileRows must be >= 0");
+  if (p.coarseScale < 1 || p.coarseScale > 16) bad("Params::coarseScale must be in 1..16");
+  if (p.samples < 0 || p.samples > (1 << 24)) bad("Params::samples must be in 0..16777216");
+  if (!(p.starved >= 0.0f) || !std::isfinite(p.starved)) bad("Params::starved must be finite and >= 0");
   if (!(p.pixelSigma > 0.0f) || !std::isfinite(p.pixelSigma))
-    bad("--pixel-sigma must be finite and > 0");
+    bad("Params::pixelSigma must be finite and > 0");
   if (!(p.scheduleScale > 0.0f) || !std::isfinite(p.scheduleScale))
     bad("the schedule scale must be > 0");
 }
@@ -277,12 +277,12 @@ KernelSet chooseKernels(const Params& P, const DeviceInfo& device) {
   // The fast kernels keep a mask per tap in private memory: 86 KB at radius 24, beyond
   // which the stack of a CPU work-item runs out.
   if (P.kernels == KernelSet::Fast && P.radius > kFastMaxRadius)
-    throw Error(ErrorCode::Usage, "--kernels fast takes --radius up to " +
+    throw Error(ErrorCode::InvalidArgument, "Params::kernels fast takes Params::radius up to " +
                                       std::to_string(kFastMaxRadius) +
-                                      "; --kernels naive (or auto) takes any");
+                                      "; Params::kernels naive (or auto) takes any");
   const bool tiledFits = tiledLocalBytes(P.radius) <= device.localMemory;
   if (P.kernels == KernelSet::Tiled && !tiledFits)
-    throw Error(ErrorCode::Usage, "--kernels tiled at --radius " + std::to_string(P.radius) +
+    throw Error(ErrorCode::InvalidArgument, "Params::kernels tiled at Params::radius " + std::to_string(P.radius) +
                                       " needs " + std::to_string(tiledLocalBytes(P.radius)) +
                                       " bytes of local memory; " + device.name + " has " +
                                       std::to_string(device.localMemory));
@@ -623,9 +623,9 @@ Result Denoiser::execute(const AovStack& stack) {
         const std::string what = "one band of " + std::to_string(W) + "-pixel rows needs " +
                                  std::to_string((need + mb - 1) / mb) + " MiB of device memory";
         if (P.deviceMemoryMB > 0)
-          throw Error(ErrorCode::Usage, "--device-memory " + std::to_string(P.deviceMemoryMB) +
+          throw Error(ErrorCode::InvalidArgument, "Params::deviceMemoryMB " + std::to_string(P.deviceMemoryMB) +
                                             " is too small: " + what);
-        throw Error(ErrorCode::Internal, "the device " + rt.info().name + " is too small: " + what);
+        throw Error(ErrorCode::OutOfMemory, "the device " + rt.info().name + " is too small: " + what);
       }
       const std::vector<float> means = detail::frameMeans(prep, P);
       if (bandRows >= H) {
@@ -674,11 +674,11 @@ Result Denoiser::execute(const AovStack& stack) {
   } catch (const cl::Error& e) {
     if (e.err() == CL_MEM_OBJECT_ALLOCATION_FAILURE || e.err() == CL_OUT_OF_RESOURCES ||
         e.err() == CL_INVALID_BUFFER_SIZE)
-      throw Error(ErrorCode::Internal, "the device " + rt.info().name +
-                                           " has too little memory for a " + std::to_string(W) +
-                                           "x" + std::to_string(H) + " stack (" +
-                                           cl_detail::clErrorName(e.err()) +
-                                           "); lower --device-memory to filter it in tiles");
+      throw Error(ErrorCode::OutOfMemory,
+                  "the device " + rt.info().name + " has too little memory for a " +
+                      std::to_string(W) + "x" + std::to_string(H) + " stack (" +
+                      cl_detail::clErrorName(e.err()) +
+                      "); lower Params::deviceMemoryMB to filter it in bands");
     cl_detail::rethrow(e, "running the filter on " + rt.info().name);
   }
   res.totalMs =

@@ -54,9 +54,9 @@ std::vector<DeviceInfo> listDevices() {
   try {
     cl::Platform::get(&platforms);
   } catch (const cl::Error&) {
-    throw Error(ErrorCode::NoDevice, kNoPlatform);
+    throw Error(ErrorCode::UnsupportedDevice, kNoPlatform);
   }
-  if (platforms.empty()) throw Error(ErrorCode::NoDevice, kNoPlatform);
+  if (platforms.empty()) throw Error(ErrorCode::UnsupportedDevice, kNoPlatform);
   std::vector<DeviceInfo> out;
   for (auto& pl : platforms) {
     std::vector<cl::Device> devs;
@@ -83,13 +83,13 @@ std::vector<DeviceInfo> listDevices() {
       out.push_back(info);
     }
   }
-  if (out.empty()) throw Error(ErrorCode::NoDevice, kNoPlatform);
+  if (out.empty()) throw Error(ErrorCode::UnsupportedDevice, kNoPlatform);
   return out;
 }
 
 DeviceInfo selectDevice(const std::string& specIn) {
   std::string spec = specIn;
-  std::string from = "--device";
+  std::string from = "device";
   if (spec.empty())
     if (const char* e = std::getenv("FHD_DEVICE"); e && *e) spec = e, from = "FHD_DEVICE";
   const auto devs = listDevices();
@@ -102,19 +102,20 @@ DeviceInfo selectDevice(const std::string& specIn) {
   }
   const std::string s = lower(spec);
   if (std::all_of(s.begin(), s.end(), [](unsigned char c) { return std::isdigit(c); })) {
-    std::size_t i = std::stoul(s);
+    // Digits alone are an index; one beyond any machine's device count is no device.
+    const std::size_t i = s.size() <= 9 ? std::size_t(std::stoul(s)) : devs.size();
     if (i < devs.size()) return devs[i];
-    throw Error(ErrorCode::NoDevice, from + " " + spec + ": no such device index (there are " +
-                                         std::to_string(devs.size()) +
-                                         "; see `fhdenoise devices`)");
+    throw Error(ErrorCode::UnsupportedDevice, from + " " + spec +
+                                                  ": no such device index (there are " +
+                                                  std::to_string(devs.size()) + ")");
   }
   for (const auto& d : devs)
     if ((s == "gpu" && d.gpu) || (s == "cpu" && d.cpu)) return d;
   if (s != "gpu" && s != "cpu")
     for (const auto& d : devs)
       if (lower(d.name).find(s) != std::string::npos) return d;
-  throw Error(ErrorCode::NoDevice,
-              from + " " + spec + ": no OpenCL device matches (see `fhdenoise devices`)");
+  throw Error(ErrorCode::UnsupportedDevice,
+              from + " " + spec + ": no OpenCL device matches");
 }
 
 }  // namespace fhd

@@ -211,7 +211,7 @@ Prepared prepare(const AovStack& stack, const Params& params, Prepared* reuse) {
   Vertex vx = params.vertex;
   if (vx == Vertex::Auto) vx = P && Z ? Vertex::Position : Vertex::Depth;
   if (vx == Vertex::Position && !(P && Z))
-    throw Error(ErrorCode::Usage, "--vertex position needs both a position and a depth plane");
+    throw Error(ErrorCode::InvalidArgument, "Params::vertex position needs both a position and a depth plane");
   if (vx == Vertex::Depth && !Z && P) vx = Vertex::Position;  // handled below without depth
   prep.hasNormal = N != nullptr;
   prep.hasVertex = Z != nullptr;

@@ -17,7 +17,7 @@ const std::vector<std::pair<std::string, ProgressiveMode>>& enumNames() {
 Progressive::Progressive(Denoiser& denoiser, const ProgressiveParams& params)
     : dn_(denoiser), base_(denoiser.params()), pp_(params) {
   if (!(pp_.alpha >= 0.0f) || !std::isfinite(pp_.alpha))
-    throw Error(ErrorCode::Usage, "--alpha must be finite and >= 0");
+    throw Error(ErrorCode::InvalidArgument, "ProgressiveParams::alpha must be finite and >= 0");
 }
 
 Progressive::~Progressive() {
@@ -106,7 +106,7 @@ void Progressive::add(const AovStack& frame) {
 }
 
 Result Progressive::result() {
-  if (n_ == 0) throw Error(ErrorCode::Usage, "no frames were added");
+  if (n_ == 0) throw Error(ErrorCode::InvalidArgument, "no frames were added");
   Result r;
   if (pp_.mode == ProgressiveMode::Mean) {
     AovStack mean = first_;

@@ -282,7 +282,7 @@ Binding bindRoles(const ExrFile& file, const std::string& layoutIn,
   if (!preset) {
     std::string names;
     for (const auto& n : layoutNames()) names += (names.empty() ? "" : ", ") + n;
-    throw Error(ErrorCode::Usage,
+    throw Error(ErrorCode::InvalidArgument,
                 "--layout " + layoutIn + ": unknown layout (one of " + names + ")");
   }
   const Preset& plain = all.back();
@@ -294,7 +294,7 @@ Binding bindRoles(const ExrFile& file, const std::string& layoutIn,
   for (const auto& kv : overrides)
     if (!roleFromName(kv.first))
       throw Error(
-          ErrorCode::Usage,
+          ErrorCode::InvalidArgument,
           "--map " + kv.first + "=" + kv.second +
               ": unknown role (beauty, albedo, normal, depth, position, diffuse_light, "
               "diffuse_indirect, diffuse_color, glossy_light, glossy_color, transmission_light, "

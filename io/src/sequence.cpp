@@ -42,7 +42,7 @@ std::vector<int> parseFrameList(const std::string& spec) {
   // number a plain integer; the count is known before anything is allocated.
   static const std::regex item(R"(^(-?[0-9]{1,10})(?:-(-?[0-9]{1,10})(?:x([0-9]{1,10}))?)?$)");
   auto bad = [&](const std::string& why) {
-    throw Error(ErrorCode::Usage, "--frames " + spec + ": " + why +
+    throw Error(ErrorCode::InvalidArgument, "--frames " + spec + ": " + why +
                                       " (expected a list like 1-100, 1-100x2 or 3,7,10-20)");
   };
   struct Range {
@@ -85,7 +85,7 @@ std::vector<Frame> expandFrames(const std::vector<std::string>& inputs, const st
     }
     std::string pattern, spec;
     if (!parsePattern(in, pattern, spec))
-      throw Error(ErrorCode::Usage, in + ": not a frame pattern OpenImageIO understands");
+      throw Error(ErrorCode::InvalidArgument, in + ": not a frame pattern OpenImageIO understands");
     if (!frames.empty()) spec = frames;
     std::vector<int> numbers;
     std::vector<std::string> files;
@@ -106,12 +106,12 @@ std::vector<std::string> outputsFor(const std::string& outPattern,
   std::string pattern, spec;
   if (!isFramePattern(outPattern) || !parsePattern(outPattern, pattern, spec))
     throw Error(
-        ErrorCode::Usage,
+        ErrorCode::InvalidArgument,
         "-o " + outPattern + ": several frames need an output pattern such as out.####.exr");
   std::vector<int> numbers;
   for (const Frame& f : frames) {
     if (f.number < 0)
-      throw Error(ErrorCode::Usage,
+      throw Error(ErrorCode::InvalidArgument,
                   f.path + ": a frame sequence takes an input pattern, not a list");
     numbers.push_back(f.number);
   }

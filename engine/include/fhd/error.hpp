@@ -1,20 +1,27 @@
 // SPDX-License-Identifier: Apache-2.0
-// fhd::Error: the one error type of fhdenoise, with a short closed list of codes.
+// fhd::Error: the one error type of fhdenoise, with a short closed list of categories. The
+// library throws it and nothing else (std::bad_alloc aside); the command line maps each
+// category to an exit code (docs/cli.md).
 #pragma once
 #include <stdexcept>
 #include <string>
 
 namespace fhd {
 
-// Codes follow BSD sysexits.h so that scripts can tell failures apart; main() maps them 1:1.
 enum class ErrorCode : int {
-  Usage = 64,         // bad option or argument
-  BadInput = 65,      // the input data is unusable (no beauty, sizes differ, non-finite, ...)
-  NoInput = 66,       // an input file cannot be opened or is not an image
-  NoDevice = 69,      // no OpenCL platform or no device matches
-  Internal = 70,      // internal or kernel error (a kernel build failure carries its log)
-  CannotCreate = 73,  // the output cannot be written
+  InvalidArgument,    // a parameter or argument out of range; the message names the field
+  BadInput,           // the input data is unusable (no beauty, sizes differ, non-finite, ...)
+  NoInput,            // an input file cannot be opened or is not an image (fhdenoise::io)
+  UnsupportedDevice,  // no OpenCL platform, no device matches, or it cannot run what is asked
+  OutOfMemory,        // the device (or host) has too little memory for the frame
+  Cancelled,          // the progress callback asked to stop
+  KernelBuild,        // an OpenCL kernel failed to build; detail() holds the build log
+  CannotCreate,       // an output cannot be written (fhdenoise::io)
+  Internal,           // anything else: a bug, or an OpenCL call failing unexpectedly
 };
+
+// "invalid argument", "out of memory", ...: for messages.
+const char* errorCodeName(ErrorCode code);
 
 class Error : public std::runtime_error {
  public:

@@ -57,7 +57,9 @@ void rethrow(const cl::Error& e, const std::string& what) {
   std::ostringstream m;
   m << what << ": " << e.what() << " failed with " << clErrorName(e.err()) << " (" << e.err()
     << ")";
-  throw Error(ErrorCode::Internal, m.str());
+  const bool memory = e.err() == CL_MEM_OBJECT_ALLOCATION_FAILURE ||
+                      e.err() == CL_OUT_OF_RESOURCES || e.err() == CL_OUT_OF_HOST_MEMORY;
+  throw Error(memory ? ErrorCode::OutOfMemory : ErrorCode::Internal, m.str());
 }
 
 cl::Device deviceAt(int index) {
@@ -74,7 +76,7 @@ cl::Device deviceAt(int index) {
     for (auto& d : devs)
       if (i++ == index) return d;
   }
-  throw Error(ErrorCode::NoDevice, "OpenCL device " + std::to_string(index) + " is gone");
+  throw Error(ErrorCode::UnsupportedDevice, "OpenCL device " + std::to_string(index) + " is gone");
 }
 
 std::vector<std::string> kernelFiles() {
@@ -128,7 +130,7 @@ cl::Program Runtime::program(const std::string& file, const std::string& options
   } catch (const cl::BuildError& e) {
     std::string log;
     for (const auto& kv : e.getBuildLog()) log += kv.second;
-    throw Error(ErrorCode::Internal, "kernel build failed: " + file + " on " + info_.name, log);
+    throw Error(ErrorCode::KernelBuild, "kernel build failed: " + file + " on " + info_.name, log);
   } catch (const cl::Error& e) {
     std::string log;
     try {
@@ -136,7 +138,7 @@ cl::Program Runtime::program(const std::string& file, const std::string& options
     } catch (const cl::Error&) {
     }
     if (e.err() == CL_BUILD_PROGRAM_FAILURE || !log.empty())
-      throw Error(ErrorCode::Internal, "kernel build failed: " + file + " on " + info_.name, log);
+      throw Error(ErrorCode::KernelBuild, "kernel build failed: " + file + " on " + info_.name, log);
     rethrow(e, "building " + file);
   }
   cache_.emplace(key, prog);
