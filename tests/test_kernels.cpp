@@ -8,6 +8,7 @@
 #include <fhd/denoiser.hpp>
 #include <fhd/error.hpp>
 #include <filesystem>
+#include <Imath/half.h>
 #include <fstream>
 
 #include "cl/runtime.hpp"
@@ -352,4 +353,51 @@ TEST_CASE("Library errors name the Params field and say their category", "[kerne
     CHECK(e.code() == ErrorCode::UnsupportedDevice);
     CHECK(std::string(e.what()).find("device 99999999999999999999: no such device index") == 0);
   }
+}
+
+TEST_CASE("Image views over caller memory (half, strided RGBA, padded rows) give the same result",
+          "[kernels][views]") {
+  // The crop's planes rounded to half, so that the half and float inputs hold equal values.
+  AovStack s = crop("room_1spp_s0.exr");
+  for (auto& [role, plane] : s.planes)
+    for (float& v : plane.data) v = float(Imath::half(v));
+  Denoiser dn(testDevice());
+  dn.setParams(Params{});
+  dn.commit();
+  const Result want = dn.execute(s);
+
+  const int W = s.width, H = s.height;
+  std::map<Role, std::vector<Imath::half>> halves;  // 4 channels a pixel, rows padded by 3 pixels
+  std::map<Role, std::vector<float>> floats;        // planar-interleaved as given, rows padded
+  StackView v;
+  v.width = W, v.height = H, v.samples = s.samples, v.fovDegrees = s.fovDegrees;
+  v.fovWidth = s.fovWidth;
+  bool useHalf = true;
+  for (const auto& [role, plane] : s.planes) {
+    const int nc = plane.channels;
+    ImageView iv;
+    if (useHalf) {
+      auto& buf = halves[role];
+      const int stride = W + 3;
+      buf.assign(std::size_t(stride) * H * 4, Imath::half(-7.0f));  // padding is never read
+      for (std::size_t i = 0; i < s.pixels(); ++i)
+        for (int c = 0; c < nc; ++c)
+          buf[((i / W) * stride + i % W) * 4 + c] = Imath::half(plane.data[i * nc + c]);
+      iv = {buf.data(), PixelType::Float16, 4, 8, std::ptrdiff_t(stride) * 8};
+    } else {
+      auto& buf = floats[role];
+      buf.assign(std::size_t(W + 1) * H * nc, -7.0f);
+      for (std::size_t i = 0; i < s.pixels(); ++i)
+        for (int c = 0; c < nc; ++c) buf[((i / W) * (W + 1) + i % W) * nc + c] = plane.data[i * nc + c];
+      iv = {buf.data(), PixelType::Float32, nc, 0, std::ptrdiff_t(W + 1) * nc * 4};
+    }
+    v.planes[role] = iv;
+    useHalf = !useHalf;  // half and float planes mixed in one stack
+  }
+  const Result got = dn.execute(v);
+  REQUIRE(got.beauty.data.size() == want.beauty.data.size());
+  CHECK(got.beauty.data == want.beauty.data);
+  ImageView bad;
+  v.planes[Role::Albedo] = bad;  // no data
+  CHECK_THROWS_WITH(dn.execute(v), Catch::Contains("albedo view needs data"));
 }

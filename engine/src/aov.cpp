@@ -1,6 +1,8 @@
 // SPDX-License-Identifier: Apache-2.0
 // Role names and AovStack helpers.
 #include <fhd/aov.hpp>
+
+#include <cstring>
 #include <fhd/error.hpp>
 
 namespace fhd {
@@ -57,6 +59,65 @@ Plane& AovStack::set(Role r, int channels) {
   p.channels = channels;
   p.data.assign(pixels() * std::size_t(channels), 0.0f);
   return p;
+}
+
+StackView AovStack::view() const {
+  StackView v;
+  v.width = width, v.height = height;
+  v.fovDegrees = fovDegrees, v.fovWidth = fovWidth, v.samples = samples;
+  for (const auto& [role, plane] : planes) {
+    if (plane.channels < 1 || plane.data.size() != pixels() * std::size_t(plane.channels))
+      throw Error(ErrorCode::BadInput,
+                  std::string("the ") + roleName(role) + " plane has the wrong size");
+    ImageView iv;
+    iv.data = plane.data.data();
+    iv.channels = plane.channels;
+    v.planes[role] = iv;
+  }
+  return v;
+}
+
+namespace detail {
+// IEEE 754 binary16 to float, subnormals, infinities and NaN included.
+float halfToFloat(std::uint16_t h) {
+  const std::uint32_t sign = std::uint32_t(h & 0x8000u) << 16;
+  std::uint32_t exp = (h >> 10) & 0x1fu, man = h & 0x3ffu, bits;
+  if (exp == 0x1f) {
+    bits = sign | 0x7f800000u | (man << 13);
+  } else if (exp != 0) {
+    bits = sign | ((exp + 112u) << 23) | (man << 13);
+  } else if (man == 0) {
+    bits = sign;
+  } else {  // subnormal: normalise
+    exp = 113;
+    while (!(man & 0x400u)) man <<= 1, --exp;
+    bits = sign | (exp << 23) | ((man & 0x3ffu) << 13);
+  }
+  float f;
+  std::memcpy(&f, &bits, 4);
+  return f;
+}
+}  // namespace detail
+
+float StackView::at(Role r, std::size_t i, int c) const {
+  auto it = planes.find(r);
+  if (it == planes.end())
+    throw Error(ErrorCode::BadInput, std::string("the AOV stack has no ") + roleName(r) + " plane");
+  const ImageView& v = it->second;
+  const std::size_t size = v.type == PixelType::Float16 ? 2 : 4;
+  const std::ptrdiff_t ps = v.pixelStride ? v.pixelStride : std::ptrdiff_t(v.channels * size);
+  const std::ptrdiff_t rs = v.rowStride ? v.rowStride : ps * width;
+  const std::size_t y = i / std::size_t(width), x = i - y * std::size_t(width);
+  const unsigned char* p = static_cast<const unsigned char*>(v.data) + std::ptrdiff_t(y) * rs +
+                           std::ptrdiff_t(x) * ps + std::ptrdiff_t(c * size);
+  if (v.type == PixelType::Float16) {
+    std::uint16_t h;
+    std::memcpy(&h, p, 2);
+    return detail::halfToFloat(h);
+  }
+  float f;
+  std::memcpy(&f, p, 4);
+  return f;
 }
 
 const char* errorCodeName(ErrorCode code) {

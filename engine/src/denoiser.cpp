@@ -562,7 +562,7 @@ void Denoiser::Impl::coarseLevel(detail::Prepared& prep, const std::string& defs
   events.insert(events.end(), ev.begin(), ev.end());
 }
 
-Result Denoiser::execute(const AovStack& stack) {
+Result Denoiser::execute(const StackView& stack) {
   if (!impl_->committed) throw Error(ErrorCode::Internal, "Denoiser::execute before commit");
   const auto t0 = std::chrono::steady_clock::now();
   const Params& P = impl_->params;

@@ -4,13 +4,19 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <fhd/error.hpp>
+#include <optional>
 #include <sstream>
 #include <thread>
 
 namespace fhd {
 
 ComponentPlan planComponents(const AovStack& stack, bool splitIndirect) {
+  return planComponents(stack.view(), splitIndirect);
+}
+
+ComponentPlan planComponents(const StackView& stack, bool splitIndirect) {
   ComponentPlan plan;
   // Lights that share one colour (direct and indirect diffuse), then the colour.
   auto addLights = [&](std::initializer_list<Role> lights, Role colour) {
@@ -68,11 +74,39 @@ long long Result::nonFiniteTotal() const {
 namespace detail {
 namespace {
 
+// Reads one plane of a StackView: channel c of pixel i, as float.
+struct Reader {
+  const unsigned char* base = nullptr;
+  std::ptrdiff_t ps = 0, rs = 0;
+  std::size_t width = 0;
+  bool half = false;
+  Reader(const StackView& s, Role r) {
+    const ImageView& v = s.planes.at(r);
+    const std::size_t size = v.type == PixelType::Float16 ? 2 : 4;
+    base = static_cast<const unsigned char*>(v.data);
+    ps = v.pixelStride ? v.pixelStride : std::ptrdiff_t(v.channels * size);
+    rs = v.rowStride ? v.rowStride : ps * s.width;
+    width = std::size_t(s.width);
+    half = v.type == PixelType::Float16;
+  }
+  float operator()(std::size_t i, int c) const {
+    const std::size_t y = i / width, x = i - y * width;
+    const unsigned char* p = base + std::ptrdiff_t(y) * rs + std::ptrdiff_t(x) * ps + c * (half ? 2 : 4);
+    if (half) {
+      std::uint16_t h;
+      std::memcpy(&h, p, 2);
+      return halfToFloat(h);
+    }
+    float f;
+    std::memcpy(&f, p, 4);
+    return f;
+  }
+};
+
 // A sample is usable when every channel is finite and none is negative.
-F4 sanitize(const float* v, int channels, InputStats& st) {
+F4 sanitize(float c[3], InputStats& st) {
   F4 out;
-  float c[3] = {v[0], channels > 1 ? v[1] : v[0], channels > 2 ? v[2] : v[0]};
-  bool finite = std::isfinite(c[0]) && std::isfinite(c[1]) && std::isfinite(c[2]);
+  const bool finite = std::isfinite(c[0]) && std::isfinite(c[1]) && std::isfinite(c[2]);
   if (!finite) {
     ++st.nonFinite;
     return out;
@@ -81,8 +115,8 @@ F4 sanitize(const float* v, int channels, InputStats& st) {
   // a negative sample: within 1e-6 of the sample's largest channel, or of 1.
   const float tol =
       -1e-6f * std::max(1.0f, std::max(std::fabs(c[0]), std::max(std::fabs(c[1]), std::fabs(c[2]))));
-  for (float& x : c)
-    if (x < 0.0f && x >= tol) x = 0.0f;
+  for (int k = 0; k < 3; ++k)
+    if (c[k] < 0.0f && c[k] >= tol) c[k] = 0.0f;
   if (c[0] < 0 || c[1] < 0 || c[2] < 0) {
     ++st.negative;
     return out;
@@ -91,19 +125,25 @@ F4 sanitize(const float* v, int channels, InputStats& st) {
   return out;
 }
 
-void uploadPlane(const AovStack& s, Role r, F4* dst, std::map<Role, InputStats>& stats) {
-  const Plane& p = s.at(r);
+void uploadPlane(const StackView& s, Role r, F4* dst, std::map<Role, InputStats>& stats) {
+  const Reader read(s, r);
+  const int nc = std::min(s.planes.at(r).channels, 3);
   std::vector<InputStats> part(hostThreads(s.pixels()));
   parallelRanges(s.pixels(), [&](std::size_t i0, std::size_t i1, unsigned t) {
-    for (std::size_t i = i0; i < i1; ++i)
-      dst[i] = sanitize(&p.data[i * std::size_t(p.channels)], p.channels, part[t]);
+    for (std::size_t i = i0; i < i1; ++i) {
+      float c[3];
+      c[0] = read(i, 0);
+      c[1] = nc > 1 ? read(i, 1) : c[0];
+      c[2] = nc > 2 ? read(i, 2) : c[0];
+      dst[i] = sanitize(c, part[t]);
+    }
   });
   InputStats& st = stats[r];
   for (const InputStats& q : part) st.nonFinite += q.nonFinite, st.negative += q.negative;
 }
 
 // Adds plane r to dst: a sum is usable where both terms are.
-void addPlane(const AovStack& s, Role r, F4* dst, std::map<Role, InputStats>& stats) {
+void addPlane(const StackView& s, Role r, F4* dst, std::map<Role, InputStats>& stats) {
   std::vector<F4> term(s.pixels());
   uploadPlane(s, r, term.data(), stats);
   parallelRanges(s.pixels(), [&](std::size_t i0, std::size_t i1, unsigned) {
@@ -118,7 +158,7 @@ bool isHitDepth(float z) { return std::isfinite(z) && z > 0.0f && z < 1e9f; }
 
 }  // namespace
 
-float estimatePixelAngle(const AovStack& stack, float fovDegrees) {
+float estimatePixelAngle(const StackView& stack, float fovDegrees) {
   const float kPi = 3.14159265358979f;
   int span = stack.width;  // --fov spans the image as given
   if (fovDegrees <= 0) {
@@ -130,17 +170,16 @@ float estimatePixelAngle(const AovStack& stack, float fovDegrees) {
   if (stack.has(Role::Position) && stack.has(Role::Depth)) {
     // Neighbours on a surface facing the camera are z * angle apart; tilted surfaces are
     // farther apart, so a low percentile of |x(p+1) - x(p)| / z is the pixel angle.
-    const Plane& P = stack.at(Role::Position);
-    const Plane& Z = stack.at(Role::Depth);
+    const Reader P(stack, Role::Position), Z(stack, Role::Depth);
     std::vector<float> ratios;
     for (int y = 0; y < stack.height; y += 2)
       for (int x = 0; x + 1 < stack.width; x += 2) {
         std::size_t i = std::size_t(y) * stack.width + x;
-        float z0 = Z.data[i], z1 = Z.data[i + 1];
+        float z0 = Z(i, 0), z1 = Z(i + 1, 0);
         if (!isHitDepth(z0) || !isHitDepth(z1) || std::fabs(z1 - z0) > 0.01f * z0) continue;
-        float dx = P.data[3 * (i + 1)] - P.data[3 * i];
-        float dy = P.data[3 * (i + 1) + 1] - P.data[3 * i + 1];
-        float dz = P.data[3 * (i + 1) + 2] - P.data[3 * i + 2];
+        float dx = P(i + 1, 0) - P(i, 0);
+        float dy = P(i + 1, 1) - P(i, 1);
+        float dz = P(i + 1, 2) - P(i, 2);
         float d = std::sqrt(dx * dx + dy * dy + dz * dz);
         if (d > 0 && std::isfinite(d)) ratios.push_back(d / z0);
       }
@@ -154,14 +193,21 @@ float estimatePixelAngle(const AovStack& stack, float fovDegrees) {
 }
 
 Prepared prepare(const AovStack& stack, const Params& params, Prepared* reuse) {
+  return prepare(stack.view(), params, reuse);
+}
+
+Prepared prepare(const StackView& stack, const Params& params, Prepared* reuse) {
   if (stack.width <= 0 || stack.height <= 0)
     throw Error(ErrorCode::BadInput, "the AOV stack is empty");
   if (!stack.has(Role::Beauty)) throw Error(ErrorCode::BadInput, "the AOV stack has no beauty");
-  for (const auto& kv : stack.planes)
-    if (kv.second.data.size() != stack.pixels() * std::size_t(kv.second.channels) ||
-        kv.second.channels < 1)
-      throw Error(ErrorCode::BadInput,
-                  std::string("the ") + roleName(kv.first) + " plane has the wrong size");
+  for (const auto& [role, v] : stack.planes) {
+    const std::ptrdiff_t size = v.type == PixelType::Float16 ? 2 : 4;
+    if (!v.data || v.channels < roleChannels(role) ||
+        (v.pixelStride != 0 && v.pixelStride < v.channels * size))
+      throw Error(ErrorCode::InvalidArgument,
+                  std::string("the ") + roleName(role) + " view needs data and at least " +
+                      std::to_string(roleChannels(role)) + " channel(s) per pixel");
+  }
 
   Prepared prep;
   if (reuse) {  // every element below is written, so the old contents do not matter
@@ -205,39 +251,41 @@ Prepared prepare(const AovStack& stack, const Params& params, Prepared* reuse) {
   // depth, when its position or normal is non-zero.
   prep.geo0.resize(n);
   prep.geo1.resize(n);
-  const Plane* N = stack.has(Role::Normal) ? &stack.at(Role::Normal) : nullptr;
-  const Plane* Z = stack.has(Role::Depth) ? &stack.at(Role::Depth) : nullptr;
-  const Plane* P = stack.has(Role::Position) ? &stack.at(Role::Position) : nullptr;
+  const std::optional<Reader> N = stack.has(Role::Normal) ? std::optional<Reader>(Reader(stack, Role::Normal)) : std::nullopt;
+  const std::optional<Reader> Z = stack.has(Role::Depth) ? std::optional<Reader>(Reader(stack, Role::Depth)) : std::nullopt;
+  const std::optional<Reader> P = stack.has(Role::Position) ? std::optional<Reader>(Reader(stack, Role::Position)) : std::nullopt;
   Vertex vx = params.vertex;
   if (vx == Vertex::Auto) vx = P && Z ? Vertex::Position : Vertex::Depth;
   if (vx == Vertex::Position && !(P && Z))
     throw Error(ErrorCode::InvalidArgument, "Params::vertex position needs both a position and a depth plane");
   if (vx == Vertex::Depth && !Z && P) vx = Vertex::Position;  // handled below without depth
-  prep.hasNormal = N != nullptr;
-  prep.hasVertex = Z != nullptr;
+  prep.hasNormal = N.has_value();
+  prep.hasVertex = Z.has_value();
   prep.vertexSource = !Z ? "none" : (vx == Vertex::Position ? "position" : "depth");
   prep.pixelAngle = estimatePixelAngle(stack, params.fovDegrees);
   parallelRanges(n, [&](std::size_t i0, std::size_t i1, unsigned) {
     for (std::size_t i = i0; i < i1; ++i) {
       F4 g0, g1;
       bool hit = true;
+      const float z = Z ? (*Z)(i, 0) : 0.0f;
+      float px = 0, py = 0, pz = 0, nx = 0, ny = 0, nz = 0;
+      if (P) px = (*P)(i, 0), py = (*P)(i, 1), pz = (*P)(i, 2);
+      if (N) nx = (*N)(i, 0), ny = (*N)(i, 1), nz = (*N)(i, 2);
       if (Z)
-        hit = isHitDepth(Z->data[i]);
+        hit = isHitDepth(z);
       else if (P)
-        hit = P->data[3 * i] != 0 || P->data[3 * i + 1] != 0 || P->data[3 * i + 2] != 0;
+        hit = px != 0 || py != 0 || pz != 0;
       else if (N)
-        hit = N->data[3 * i] != 0 || N->data[3 * i + 1] != 0 || N->data[3 * i + 2] != 0;
+        hit = nx != 0 || ny != 0 || nz != 0;
       if (N) {
-        float a = N->data[3 * i], b = N->data[3 * i + 1], c = N->data[3 * i + 2];
-        float len = std::sqrt(a * a + b * b + c * c);
-        if (std::isfinite(len) && len > 1e-6f) g0.x = a / len, g0.y = b / len, g0.z = c / len;
+        float len = std::sqrt(nx * nx + ny * ny + nz * nz);
+        if (std::isfinite(len) && len > 1e-6f) g0.x = nx / len, g0.y = ny / len, g0.z = nz / len;
       }
       g0.w = hit ? 1.0f : 0.0f;
       if (Z && hit) {
-        float z = Z->data[i];
         g1.w = prep.pixelAngle * z;  // world size of one pixel at this vertex
         if (vx == Vertex::Position) {
-          g1.x = P->data[3 * i], g1.y = P->data[3 * i + 1], g1.z = P->data[3 * i + 2];
+          g1.x = px, g1.y = py, g1.z = pz;
         } else {
           g1.x = z;
         }

@@ -3,12 +3,16 @@
 // validity flag, the guide buffers, the tolerance block. Both paths start from this.
 #pragma once
 #include <algorithm>
+#include <cstdint>
 #include <fhd/denoiser.hpp>
 #include <memory>
 #include <thread>
 #include <vector>
 
 namespace fhd::detail {
+
+// IEEE 754 binary16 to float (ImageView's Float16).
+float halfToFloat(std::uint16_t h);
 
 struct F4 {
   float x = 0, y = 0, z = 0, w = 0;
@@ -63,6 +67,7 @@ Params coarseParams(const Params& params);
 
 // `reuse`, when given, lends its planes' storage (it is left empty): a sequence of frames
 // of one size then allocates, and faults in, its host planes once.
+Prepared prepare(const StackView& stack, const Params& params, Prepared* reuse = nullptr);
 Prepared prepare(const AovStack& stack, const Params& params, Prepared* reuse = nullptr);
 
 // Host threads for a loop over n items: one per core (at most 8), one for small loops.
@@ -123,6 +128,6 @@ inline float luminance(const F4& v) { return 0.2126f * v.x + 0.7152f * v.y + 0.0
 
 // Pixel angle (radians per pixel) from the field of view, or estimated from position and
 // depth, or a 50 mm lens (39.6 degrees) when neither is known.
-float estimatePixelAngle(const AovStack& stack, float fovDegrees);
+float estimatePixelAngle(const StackView& stack, float fovDegrees);
 
 }  // namespace fhd::detail

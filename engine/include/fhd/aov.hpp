@@ -3,6 +3,7 @@
 #pragma once
 #include <array>
 #include <cstddef>
+#include <cstdint>
 #include <map>
 #include <optional>
 #include <string>
@@ -53,6 +54,39 @@ struct Plane {
   std::vector<float> data;
 };
 
+// The pixel types an ImageView reads.
+enum class PixelType { Float32, Float16 };
+
+// One plane over the caller's memory, read in place (no copy): channel c of pixel (x, y) is
+// the value of `type` at data + y * rowStride + x * pixelStride + c * (size of type). The
+// first roleChannels(role) channels of each pixel are read (an RGBA buffer serves as RGB).
+// The memory must stay valid while a call that reads the view runs.
+struct ImageView {
+  const void* data = nullptr;
+  PixelType type = PixelType::Float32;
+  int channels = 3;                // channels per pixel in the buffer (at least the role's)
+  std::ptrdiff_t pixelStride = 0;  // bytes from one pixel to the next; 0: channels * size
+  std::ptrdiff_t rowStride = 0;    // bytes from one row to the next; 0: width * pixelStride
+};
+
+struct AovStack;
+
+// An AOV stack over caller memory: what Denoiser::execute() reads. AovStack::view() gives
+// one over an AovStack's planes.
+struct StackView {
+  int width = 0;
+  int height = 0;
+  std::map<Role, ImageView> planes;
+  float fovDegrees = 0.0f;  // as AovStack's
+  int fovWidth = 0;
+  int samples = 0;
+
+  bool has(Role r) const { return planes.count(r) != 0; }
+  std::size_t pixels() const { return std::size_t(width) * std::size_t(height); }
+  // Channel c of pixel i (row-major) of plane r, as float. Throws Error(BadInput) when absent.
+  float at(Role r, std::size_t i, int c) const;
+};
+
 struct AovStack {
   int width = 0;
   int height = 0;
@@ -66,6 +100,7 @@ struct AovStack {
   const Plane& at(Role r) const;
   Plane& set(Role r, int channels);  // allocates a zeroed plane of this image's size
   std::size_t pixels() const { return std::size_t(width) * std::size_t(height); }
+  StackView view() const;  // views over these planes (valid while they are)
 };
 
 }  // namespace fhd

@@ -155,6 +155,7 @@ struct ComponentPlan {
 };
 // With splitIndirect false, a DiffuseIndirect plane is summed into the DiffuseLight entry.
 ComponentPlan planComponents(const AovStack& stack, bool splitIndirect = true);
+ComponentPlan planComponents(const StackView& stack, bool splitIndirect = true);
 
 class Denoiser {
  public:
@@ -167,8 +168,10 @@ class Denoiser {
   const Params& params() const;
   // Validates the parameters and builds the kernels (once per distinct build option set).
   void commit();
-  // Filters one stack; commit() must have been called. Throws Error.
-  Result execute(const AovStack& stack);
+  // Filters one stack; commit() must have been called. Throws Error. The view's memory is
+  // read in place (float or half, any strides) and only during the call.
+  Result execute(const StackView& stack);
+  Result execute(const AovStack& stack) { return execute(stack.view()); }
   const DeviceInfo& device() const;
 
  private:
