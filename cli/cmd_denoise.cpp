@@ -256,15 +256,12 @@ int runProgressive(const Options& o, const std::vector<std::string>& files,
   warnDenoisedBefore(files[0], first);
   const DeviceInfo dev = selectDevice(o.device);
   printVerboseSetup(o, dev, first);
-  Denoiser dn(dev);
   const std::size_t nv = first.views.size();
   std::vector<Params> params;
-  std::vector<std::unique_ptr<Progressive>> progs;
+  std::vector<std::unique_ptr<Progressive>> progs;  // one per view layer, each its own state
   for (const View& v : first.views) {
     params.push_back(effectiveParams(o, v.binding));
-    dn.setParams(params.back());
-    dn.commit();
-    progs.push_back(std::make_unique<Progressive>(dn, o.progressive));
+    progs.push_back(std::make_unique<Progressive>(dev, params.back(), o.progressive));
   }
   std::vector<Result> results(nv);
   std::vector<Plane> accumulated(nv);

@@ -401,3 +401,64 @@ TEST_CASE("Image views over caller memory (half, strided RGBA, padded rows) give
   v.planes[Role::Albedo] = bad;  // no data
   CHECK_THROWS_WITH(dn.execute(v), Catch::Contains("albedo view needs data"));
 }
+
+TEST_CASE("Progress is reported in order, a callback can cancel, the Denoiser stays usable",
+          "[kernels][api]") {
+  const AovStack s = crop("room_1spp_s0.exr");
+  Params p;
+  p.tileRows = 32;  // three bands: progress between them
+  Denoiser dn(testDevice());
+  dn.setParams(p);
+  dn.commit();
+  const Result want = dn.execute(s);
+  std::vector<double> seen;
+  dn.setProgress([&](double f) {
+    seen.push_back(f);
+    return true;
+  });
+  const Result r = dn.execute(s);
+  CHECK(r.beauty.data == want.beauty.data);
+  REQUIRE(seen.size() >= 4);  // after preparing, the coarse level, each band; then done
+  CHECK(std::is_sorted(seen.begin(), seen.end()));
+  CHECK(seen.back() == 1.0);
+  int calls = 0;
+  dn.setProgress([&](double) { return ++calls < 2; });  // stop at the second report
+  try {
+    dn.execute(s);
+    FAIL("the callback asked to stop");
+  } catch (const Error& e) {
+    CHECK(e.code() == ErrorCode::Cancelled);
+  }
+  CHECK(calls == 2);
+  dn.setProgress({});
+  CHECK(dn.execute(s).beauty.data == want.beauty.data);
+}
+
+TEST_CASE("A Denoiser adopts the caller's OpenCL context and queue", "[kernels][api]") {
+  const AovStack s = crop("room_1spp_s0.exr");
+  Denoiser own(testDevice());
+  own.setParams(Params{});
+  own.commit();
+  const Result want = own.execute(s);
+  const cl_device_id dev = cl_detail::deviceAt(testDevice().index)();
+  cl_int err = 0;
+  cl_context ctx = clCreateContext(nullptr, 1, &dev, nullptr, nullptr, &err);
+  REQUIRE(err == CL_SUCCESS);
+  for (cl_command_queue_properties props : {cl_command_queue_properties(CL_QUEUE_PROFILING_ENABLE),
+                                            cl_command_queue_properties(0)}) {
+    cl_command_queue q = clCreateCommandQueue(ctx, dev, props, &err);
+    REQUIRE(err == CL_SUCCESS);
+    {
+      Denoiser dn(ctx, q);
+      CHECK(dn.device().name == testDevice().name);
+      dn.setParams(Params{});
+      dn.commit();
+      const Result r = dn.execute(s);
+      CHECK(r.beauty.data == want.beauty.data);
+      CHECK(r.stageMs.empty() == (props == 0));  // stage times need a profiling queue
+    }
+    clReleaseCommandQueue(q);  // the Denoiser retained and released its own reference
+  }
+  clReleaseContext(ctx);
+  CHECK_THROWS_AS(Denoiser(nullptr, nullptr), Error);
+}

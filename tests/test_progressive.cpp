@@ -31,12 +31,9 @@ TEST_CASE("Progressive: relMSE falls at each doubling and stays below the runnin
           "[progressive]") {
   const std::vector<float> ref = load(dataDir() + "/crops/room_ref1024.exr").at(Role::Beauty).data;
   for (ProgressiveMode mode : {ProgressiveMode::Frames, ProgressiveMode::Mean}) {
-    Denoiser dn(testDevice());
-    dn.setParams(Params{});
-    dn.commit();
     ProgressiveParams pp;
     pp.mode = mode;
-    Progressive prog(dn, pp);
+    Progressive prog(testDevice(), Params{}, pp);
     double last = 1e30;
     for (int n = 1; n <= 8; ++n) {
       prog.add(load(dataDir() + "/frames/room_frame_s" + std::to_string(n - 1) + ".exr"));
@@ -56,14 +53,11 @@ TEST_CASE("Progressive: relMSE falls at each doubling and stays below the runnin
 
 TEST_CASE("Progressive: the schedule tightens as n^-alpha and switches filtering off",
           "[progressive]") {
-  Denoiser dn(testDevice());
   Params p;
   p.tauD = 0.1f;
-  dn.setParams(p);
-  dn.commit();
   ProgressiveParams pp;
   pp.alpha = 0.5f;
-  Progressive prog(dn, pp);
+  Progressive prog(testDevice(), p, pp);
   CHECK(prog.scale(4) == Approx(0.5f));
   CHECK(prog.filters(24));        // 0.1 / sqrt(24) = 0.0204
   CHECK_FALSE(prog.filters(26));  // 0.1 / sqrt(26) = 0.0196 < 0.02
@@ -76,10 +70,7 @@ TEST_CASE("Progressive: the schedule tightens as n^-alpha and switches filtering
 }
 
 TEST_CASE("Progressive: frames of another size or with fewer planes are refused", "[progressive]") {
-  Denoiser dn(testDevice());
-  dn.setParams(Params{});
-  dn.commit();
-  Progressive prog(dn, ProgressiveParams{});
+  Progressive prog(testDevice(), Params{}, ProgressiveParams{});
   AovStack f = load(dataDir() + "/frames/room_frame_s0.exr");
   prog.add(f);
   CHECK_THROWS_AS(prog.add(noisyFlat(32, 32, 1.0f, 0.1f)), fhd::Error);
@@ -93,14 +84,11 @@ TEST_CASE("Progressive: the blend is w F + (1 - w) A per tile, w from the measur
   std::vector<AovStack> frames;
   for (int k = 0; k < 3; ++k)
     frames.push_back(load(dataDir() + "/frames/room_frame_s" + std::to_string(k) + ".exr"));
-  Denoiser dn(testDevice());
-  dn.setParams(Params{});
-  dn.commit();
   ProgressiveParams plain;
   plain.blendTile = 0;
   ProgressiveParams blended;
   blended.blendTile = 16;
-  Progressive pf(dn, plain), pb(dn, blended);
+  Progressive pf(testDevice(), Params{}, plain), pb(testDevice(), Params{}, blended);
   for (std::size_t k = 0; k < frames.size(); ++k) {
     pf.add(frames[k]);
     pb.add(frames[k]);
@@ -138,10 +126,9 @@ TEST_CASE("Progressive: frames without noise converge to their mean, not to the 
           "[progressive]") {
   // The same frame twice: zero variance, so the filter's bias is all the error there is.
   const AovStack s = load(dataDir() + "/frames/room_frame_s0.exr");
-  Denoiser dn(testDevice());
-  dn.setParams(Params{});
-  dn.commit();
-  Progressive p(dn, ProgressiveParams{});
+  auto dn = std::make_unique<Denoiser>(testDevice());
+  dn->setParams(Params{});
+  Progressive p(std::move(dn), ProgressiveParams{});
   p.add(s);
   p.add(s);
   const Result r = p.result();

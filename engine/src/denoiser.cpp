@@ -173,7 +173,17 @@ struct Denoiser::Impl {
   // Host planes of the last whole-frame pass, prepared and downloaded, for the next one.
   detail::Prepared scratch;
   std::vector<F4> filt, resid, out;
+  ProgressFn progress;
   explicit Impl(const DeviceInfo& d) : rt(d) {}
+  Impl(cl_context c, cl_command_queue q) : rt(c, q) {}
+
+  // Reports progress; a callback that says stop cancels once the queued commands are done
+  // (the host memory they read stays alive until then).
+  void report(double fraction) {
+    if (!progress || progress(fraction)) return;
+    rt.queue().finish();
+    throw Error(ErrorCode::Cancelled, "cancelled by the progress callback");
+  }
 
   // Device buffers, kept from one execute() to the next while the shape is the same (a
   // frame sequence allocates once). The fast set uses the last four as well.
@@ -257,6 +267,9 @@ struct Denoiser::Impl {
 };
 
 Denoiser::Denoiser(const DeviceInfo& device) : impl_(std::make_unique<Impl>(device)) {}
+Denoiser::Denoiser(cl_context context, cl_command_queue queue)
+    : impl_(std::make_unique<Impl>(context, queue)) {}
+void Denoiser::setProgress(ProgressFn progress) { impl_->progress = std::move(progress); }
 Denoiser::~Denoiser() = default;
 void Denoiser::setParams(const Params& params) {
   impl_->params = params;
@@ -601,7 +614,11 @@ Result Denoiser::execute(const StackView& stack) {
     }
     res.buildMs =
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - b0).count();
-    if (coarse) impl_->coarseLevel(prep, defs, set, events);
+    impl_->report(0.05);
+    if (coarse) {
+      impl_->coarseLevel(prep, defs, set, events);
+      impl_->report(0.3);
+    }
     if (set != KernelSet::Fast) {
       impl_->runNaive(prep, P, defs, set == KernelSet::Tiled, filt, resid, out, events);
     } else {
@@ -643,6 +660,7 @@ Result Denoiser::execute(const StackView& stack) {
                           std::size_t(W) * (a1 - a0), std::size_t(W) * (y0 - a0));
           ++res.tiles;
           res.deviceBytes = std::max(res.deviceBytes, impl_->bufs[0].bytes);
+          impl_->report(0.3 + 0.65 * double(y1) / H);
         }
       }
     }
@@ -666,11 +684,12 @@ Result Denoiser::execute(const StackView& stack) {
     if (res.tiles <= 1 &&
         sizeof(F4) * (filt.size() + resid.size() + out.size()) <= (std::size_t(1) << 30))
       impl_->filt.swap(filt), impl_->resid.swap(resid), impl_->out.swap(out);
-    for (auto& [stage, e] : events) {
-      const double ns = double(e.getProfilingInfo<CL_PROFILING_COMMAND_END>() -
-                               e.getProfilingInfo<CL_PROFILING_COMMAND_START>());
-      res.stageMs[stage] += ns * 1e-6;
-    }
+    if (rt.profiling())
+      for (auto& [stage, e] : events) {
+        const double ns = double(e.getProfilingInfo<CL_PROFILING_COMMAND_END>() -
+                                 e.getProfilingInfo<CL_PROFILING_COMMAND_START>());
+        res.stageMs[stage] += ns * 1e-6;
+      }
   } catch (const cl::Error& e) {
     if (e.err() == CL_MEM_OBJECT_ALLOCATION_FAILURE || e.err() == CL_OUT_OF_RESOURCES ||
         e.err() == CL_INVALID_BUFFER_SIZE)
@@ -684,6 +703,7 @@ Result Denoiser::execute(const StackView& stack) {
   res.totalMs =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count() -
       res.buildMs;
+  if (impl_->progress) impl_->progress(1.0);  // done: nothing left to cancel
   return res;
 }
 

@@ -11,6 +11,8 @@
 #include <fhd/error.hpp>
 #include <string>
 
+#include "cl/runtime.hpp"
+
 namespace fhd {
 
 namespace {
@@ -49,6 +51,28 @@ void prepareOpenCLEnvironment() {
   ::setenv("POCL_CACHE_DIR", dir.c_str(), 0);
 }
 
+namespace cl_detail {
+DeviceInfo describeDevice(cl_device_id id, int index) {
+  const cl::Device d(id, true);
+  const cl::Platform pl(d.getInfo<CL_DEVICE_PLATFORM>(), true);
+  DeviceInfo info;
+  info.index = index;
+  info.platform = pl.getInfo<CL_PLATFORM_NAME>();
+  info.platformVersion = pl.getInfo<CL_PLATFORM_VERSION>();
+  info.name = d.getInfo<CL_DEVICE_NAME>();
+  info.vendor = d.getInfo<CL_DEVICE_VENDOR>();
+  info.version = d.getInfo<CL_DEVICE_VERSION>();
+  const cl_device_type t = d.getInfo<CL_DEVICE_TYPE>();
+  info.gpu = (t & CL_DEVICE_TYPE_GPU) != 0;
+  info.cpu = (t & CL_DEVICE_TYPE_CPU) != 0;
+  info.computeUnits = d.getInfo<CL_DEVICE_MAX_COMPUTE_UNITS>();
+  info.globalMemory = d.getInfo<CL_DEVICE_GLOBAL_MEM_SIZE>();
+  info.maxAlloc = d.getInfo<CL_DEVICE_MAX_MEM_ALLOC_SIZE>();
+  info.localMemory = d.getInfo<CL_DEVICE_LOCAL_MEM_SIZE>();
+  return info;
+}
+}  // namespace cl_detail
+
 std::vector<DeviceInfo> listDevices() {
   std::vector<cl::Platform> platforms;
   try {
@@ -66,20 +90,7 @@ std::vector<DeviceInfo> listDevices() {
       continue;  // a platform without devices
     }
     for (auto& d : devs) {
-      DeviceInfo info;
-      info.index = int(out.size());
-      info.platform = pl.getInfo<CL_PLATFORM_NAME>();
-      info.platformVersion = pl.getInfo<CL_PLATFORM_VERSION>();
-      info.name = d.getInfo<CL_DEVICE_NAME>();
-      info.vendor = d.getInfo<CL_DEVICE_VENDOR>();
-      info.version = d.getInfo<CL_DEVICE_VERSION>();
-      cl_device_type t = d.getInfo<CL_DEVICE_TYPE>();
-      info.gpu = (t & CL_DEVICE_TYPE_GPU) != 0;
-      info.cpu = (t & CL_DEVICE_TYPE_CPU) != 0;
-      info.computeUnits = d.getInfo<CL_DEVICE_MAX_COMPUTE_UNITS>();
-      info.globalMemory = d.getInfo<CL_DEVICE_GLOBAL_MEM_SIZE>();
-      info.maxAlloc = d.getInfo<CL_DEVICE_MAX_MEM_ALLOC_SIZE>();
-      info.localMemory = d.getInfo<CL_DEVICE_LOCAL_MEM_SIZE>();
+      DeviceInfo info = cl_detail::describeDevice(d.get(), int(out.size()));
       out.push_back(info);
     }
   }

@@ -14,19 +14,22 @@ const std::vector<std::pair<std::string, ProgressiveMode>>& enumNames() {
   return t;
 }
 
-Progressive::Progressive(Denoiser& denoiser, const ProgressiveParams& params)
-    : dn_(denoiser), base_(denoiser.params()), pp_(params) {
+Progressive::Progressive(const DeviceInfo& device, const Params& params,
+                         const ProgressiveParams& pp)
+    : Progressive(std::make_unique<Denoiser>(device), pp) {
+  base_ = params;
+  validateParams(base_);
+}
+
+Progressive::Progressive(std::unique_ptr<Denoiser> denoiser, const ProgressiveParams& pp)
+    : dn_(std::move(denoiser)), pp_(pp) {
+  if (!dn_) throw Error(ErrorCode::InvalidArgument, "Progressive: no Denoiser given");
+  base_ = dn_->params();
   if (!(pp_.alpha >= 0.0f) || !std::isfinite(pp_.alpha))
     throw Error(ErrorCode::InvalidArgument, "ProgressiveParams::alpha must be finite and >= 0");
 }
 
-Progressive::~Progressive() {
-  try {
-    dn_.setParams(base_);
-    dn_.commit();
-  } catch (...) {  // destructors never throw; the next commit() reports any problem
-  }
-}
+Progressive::~Progressive() = default;
 
 float Progressive::scale(int n) const { return std::pow(float(n), -pp_.alpha); }
 bool Progressive::filters(int n) const { return base_.tauD * scale(n) >= pp_.stopTauD; }
@@ -36,9 +39,9 @@ Result Progressive::filterWith(const AovStack& stack, int n) {
   p.scheduleScale = scale(n);
   p.scheduleGeometry = pp_.scheduleGeometry;
   if (!filters(n)) p.radius = 0;  // the identity: the estimator is the plain mean from here
-  dn_.setParams(p);
-  dn_.commit();
-  Result r = dn_.execute(stack);
+  dn_->setParams(p);
+  dn_->commit();
+  Result r = dn_->execute(stack);
   r.filtered = filters(n);
   return r;
 }

@@ -2,6 +2,7 @@
 // fhd::Denoiser: set parameters, commit (validate, build kernels), execute on AOV stacks.
 #pragma once
 #include <cstdint>
+#include <functional>
 #include <fhd/aov.hpp>
 #include <fhd/device.hpp>
 #include <fhd/error.hpp>
@@ -11,6 +12,10 @@
 #include <string>
 #include <utility>
 #include <vector>
+
+// OpenCL handles as the Khronos headers declare them, so that this header needs none.
+typedef struct _cl_context* cl_context;
+typedef struct _cl_command_queue* cl_command_queue;
 
 namespace fhd {
 
@@ -157,9 +162,18 @@ struct ComponentPlan {
 ComponentPlan planComponents(const AovStack& stack, bool splitIndirect = true);
 ComponentPlan planComponents(const StackView& stack, bool splitIndirect = true);
 
+// Progress of one execute(), from 0 to 1; return false to cancel it (execute() then throws
+// Error(Cancelled) once the commands already queued have finished). Called on the calling
+// thread, between stages and between bands.
+using ProgressFn = std::function<bool(double fraction)>;
+
 class Denoiser {
  public:
   explicit Denoiser(const DeviceInfo& device);
+  // Runs in the caller's OpenCL context, on its queue (both retained while the Denoiser
+  // lives): buffers and kernels live in that context, commands go to that queue in order.
+  // Stage times are measured when the queue has profiling enabled. Throws Error.
+  Denoiser(cl_context context, cl_command_queue queue);
   ~Denoiser();
   Denoiser(const Denoiser&) = delete;
   Denoiser& operator=(const Denoiser&) = delete;
@@ -173,6 +187,8 @@ class Denoiser {
   Result execute(const StackView& stack);
   Result execute(const AovStack& stack) { return execute(stack.view()); }
   const DeviceInfo& device() const;
+  // Called during execute(); an empty function (the default) is never called.
+  void setProgress(ProgressFn progress);
 
  private:
   struct Impl;

@@ -3,6 +3,7 @@
 // (ALGORITHM.md 6), so that the filtered estimate converges to the unfiltered mean.
 #pragma once
 #include <fhd/denoiser.hpp>
+#include <memory>
 
 namespace fhd {
 
@@ -27,9 +28,11 @@ struct ProgressiveParams {
 
 class Progressive {
  public:
-  // `denoiser` carries the frame-1 parameters; it is re-parameterised per frame (no rebuild:
-  // tolerances are kernel arguments) and restored when this object is destroyed.
-  Progressive(Denoiser& denoiser, const ProgressiveParams& params);
+  // Accumulates on its own Denoiser: on `device` with the frame-1 parameters `params`, or
+  // the one given (its parameters are frame 1's; it is re-parameterised per frame without a
+  // rebuild, tolerances being kernel arguments). Throws Error(InvalidArgument).
+  Progressive(const DeviceInfo& device, const Params& params, const ProgressiveParams& pp);
+  Progressive(std::unique_ptr<Denoiser> denoiser, const ProgressiveParams& pp);
   ~Progressive();
   Progressive(const Progressive&) = delete;
   Progressive& operator=(const Progressive&) = delete;
@@ -57,7 +60,7 @@ class Progressive {
   void blend(Result& r);
   std::vector<float> meanOf(Role role) const;
 
-  Denoiser& dn_;
+  std::unique_ptr<Denoiser> dn_;
   Params base_;
   ProgressiveParams pp_;
   int n_ = 0;

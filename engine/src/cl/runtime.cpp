@@ -116,6 +116,20 @@ Runtime::Runtime(const DeviceInfo& info) : info_(info) {
   }
 }
 
+Runtime::Runtime(cl_context context, cl_command_queue queue) {
+  if (!context || !queue)
+    throw Error(ErrorCode::InvalidArgument, "Denoiser: a null cl_context or cl_command_queue");
+  try {
+    context_ = cl::Context(context, true);  // retained
+    queue_ = cl::CommandQueue(queue, true);
+    device_ = queue_.getInfo<CL_QUEUE_DEVICE>();
+    profiling_ = (queue_.getInfo<CL_QUEUE_PROPERTIES>() & CL_QUEUE_PROFILING_ENABLE) != 0;
+    info_ = describeDevice(device_.get(), -1);
+  } catch (const cl::Error& e) {
+    rethrow(e, "adopting the caller's OpenCL context and queue");
+  }
+}
+
 cl::Program Runtime::program(const std::string& file, const std::string& options) {
   const std::string source = kernelSource(file);
   const std::string opts = "-cl-std=CL1.2" + options;

@@ -11,6 +11,9 @@
 
 namespace fhd::cl_detail {
 
+// The DeviceInfo of a device; `index` is its place in listDevices() (-1: not listed).
+DeviceInfo describeDevice(cl_device_id device, int index);
+
 // Finds an OpenCL device by its index in listDevices().
 cl::Device deviceAt(int index);
 
@@ -26,6 +29,8 @@ const char* clErrorName(cl_int code);
 class Runtime {
  public:
   explicit Runtime(const DeviceInfo& info);
+  // The caller's context and queue, retained.
+  Runtime(cl_context context, cl_command_queue queue);
   // Builds (or returns from the cache) kernels/<file> with `options` appended to
   // -cl-std=CL1.2. Throws Error(Internal) carrying the full build log on failure.
   cl::Program program(const std::string& file, const std::string& options);
@@ -34,12 +39,14 @@ class Runtime {
   cl::CommandQueue& queue() { return queue_; }
   const cl::Device& device() const { return device_; }
   const DeviceInfo& info() const { return info_; }
+  bool profiling() const { return profiling_; }  // the queue records event times
 
  private:
   DeviceInfo info_;
   cl::Device device_;
   cl::Context context_;
   cl::CommandQueue queue_;
+  bool profiling_ = true;
   std::mutex mutex_;
   std::map<std::string, cl::Program> cache_;
 };
