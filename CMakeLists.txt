@@ -86,7 +86,8 @@ if(FHD_BUILD_IO)
     list(FILTER _oiio_inc EXCLUDE REGEX "opencv4")
     set_target_properties(OpenImageIO::OpenImageIO PROPERTIES INTERFACE_INCLUDE_DIRECTORIES "${_oiio_inc}")
   endif()
-  add_library(fhd_io io/src/exr.cpp io/src/layouts.cpp io/src/metrics.cpp io/src/sequence.cpp)
+  add_library(fhd_io io/src/exr.cpp io/src/file.cpp io/src/layouts.cpp io/src/metrics.cpp
+                     io/src/sequence.cpp)
   add_library(fhdenoise::io ALIAS fhd_io)
   set_target_properties(fhd_io PROPERTIES OUTPUT_NAME fhdenoise_io EXPORT_NAME io)
   target_include_directories(fhd_io PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/io/include>

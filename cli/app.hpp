@@ -9,6 +9,7 @@
 #include <vector>
 
 #include <fhd/io/exr.hpp>
+#include <fhd/io/file.hpp>
 #include <fhd/io/layouts.hpp>
 #include <fhd/io/metrics.hpp>
 
@@ -42,19 +43,9 @@ struct Options {
   double maxError = -1;  // --max-error on relMSE; < 0 = no check
 };
 
-// One beauty with its own AOVs: a Blender view layer, or the file's only beauty.
-struct View {
-  std::string name;  // "ViewLayer"; "" for a file with one beauty
-  io::Binding binding;
-  AovStack stack;
-};
-
-struct Loaded {
-  io::ExrFile file;
-  std::vector<View> views;  // every view layer, or those --view-layer picks
-  // The layers an earlier fhdenoise run wrote (the header's fhdenoise:denoised).
-  std::vector<std::string> denoisedBefore;
-};
+using View = io::View;
+using Loaded = io::LoadedFile;
+using io::viewPrefix;
 
 // The exit code of an error category (BSD sysexits.h, docs/cli.md).
 int exitCodeOf(ErrorCode code);
@@ -65,10 +56,8 @@ std::string asOptions(std::string message);
 // "role=layer" pairs of --map. Throws Error(Usage).
 std::map<std::string, std::string> parseMaps(const std::vector<std::string>& maps);
 // Reads an EXR and finds the roles of each view layer with the options' layout, maps,
-// guides and --view-layer. Throws Error(BadInput) naming a view layer the file lacks.
+// guides and --view-layer (io::loadFile). Throws Error(BadInput) naming a view layer the file lacks.
 Loaded load(const std::string& path, const Options& o);
-// "ViewLayer: " for a named view layer, "" otherwise: a prefix for messages.
-std::string viewPrefix(const View& v);
 // The parameters for this file: the options', with the vertex test adapted to its guides.
 Params effectiveParams(const Options& o, const io::Binding& b);
 // The beauty (or `layer`) of an EXR file as RGB floats.

@@ -84,64 +84,13 @@ std::map<std::string, std::string> parseMaps(const std::vector<std::string>& map
   return out;
 }
 
-namespace {
-std::vector<std::string> splitList(const std::string& s, const std::string& sep) {
-  std::vector<std::string> out;
-  std::size_t at = 0;
-  while (!s.empty() && at <= s.size()) {
-    const std::size_t e = s.find(sep, at);
-    out.push_back(s.substr(at, e == std::string::npos ? std::string::npos : e - at));
-    if (e == std::string::npos) break;
-    at = e + sep.size();
-  }
-  return out;
-}
-
-std::string joined(const std::vector<std::string>& v) {
-  std::string s;
-  for (const auto& x : v) s += (s.empty() ? "" : ", ") + x;
-  return s;
-}
-}  // namespace
-
-std::string viewPrefix(const View& v) { return v.name.empty() ? "" : v.name + ": "; }
-
 Loaded load(const std::string& path, const Options& o) {
-  Loaded l;
-  l.file = io::readExr(path);
-  const auto maps = parseMaps(o.maps);
-  const io::Guides guides = o.guides == "primary" ? io::Guides::Primary : io::Guides::Denoising;
-  const std::vector<std::string> all = io::viewLayers(l.file, o.layout);
-  std::vector<std::string> names;
-  if (!o.viewLayers.empty()) {
-    for (const std::string& want : o.viewLayers) {
-      if (std::find(all.begin(), all.end(), want) == all.end() || want.empty())
-        throw Error(ErrorCode::BadInput,
-                    path + ": --view-layer " + want + ": no such view layer (" +
-                        (all.size() == 1 && all[0].empty()
-                             ? std::string("the file has none: it holds one beauty")
-                             : "view layers: " + joined(all)) +
-                        ")");
-      if (std::find(names.begin(), names.end(), want) == names.end()) names.push_back(want);
-    }
-  } else if (auto mb = maps.find("beauty"); mb != maps.end() && all.size() > 1) {
-    // A beauty named in full ("BG.Combined") picks its view layer.
-    for (const std::string& v : all)
-      if (mb->second.rfind(v + ".", 0) == 0 && l.file.findLayer(mb->second)) names = {v};
-    if (names.empty()) names = all;
-  } else {
-    names = all;
-  }
-  for (const std::string& name : names) {
-    View v;
-    v.name = name;
-    v.binding = io::bindRoles(l.file, o.layout, maps, guides, name);
-    v.stack = io::buildStack(l.file, v.binding);
-    l.views.push_back(std::move(v));
-  }
-  const auto& spec = l.file.parts[l.views[0].binding.outputPart].spec;
-  l.denoisedBefore = splitList(spec.get_string_attribute("fhdenoise:denoised"), "; ");
-  return l;
+  io::LoadOptions lo;
+  lo.layout = o.layout;
+  lo.maps = parseMaps(o.maps);
+  lo.guides = o.guides == "primary" ? io::Guides::Primary : io::Guides::Denoising;
+  lo.viewLayers = o.viewLayers;
+  return io::loadFile(path, lo);
 }
 
 Params effectiveParams(const Options& o, const io::Binding& b) {

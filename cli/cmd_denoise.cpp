@@ -71,63 +71,21 @@ int regressionCheck(const Options& o, const std::string& out, const Result& r) {
   return 0;
 }
 
-// One view's result, for writeOutput().
-struct Written {
-  const View* view = nullptr;
-  const Plane* beauty = nullptr;
-  const Result* result = nullptr;  // its components, for --write-components; may be null
-  std::string params;
-};
-
-std::string layerLabel(const std::string& name) { return name.empty() ? "R,G,B" : name; }
+using Written = io::ViewResult;
+using io::layerLabel;
 
 // Writes each view's beauty over its own channels (and, with --write-components, its
-// components beside them) into a copy of the loaded file.
+// components beside them) into a copy of the loaded file (io::writeDenoised).
 void writeOutput(const Loaded& l, const Options& o, const std::vector<Written>& views,
                  const DeviceInfo& dev, const std::string& out) {
-  io::WriteSpec ws;
-  ws.passthrough = o.passthrough;
-  std::vector<std::string> denoised = o.passthrough ? l.denoisedBefore : std::vector<std::string>{};
-  std::string params;
-  for (const Written& w : views) {
-    for (float v : w.beauty->data)
-      if (!std::isfinite(v))
-        throw Error(ErrorCode::Internal, "the filter produced a non-finite value; nothing written");
-    const io::Binding& b = w.view->binding;
-    ws.replace.push_back({b.outputPart, b.outputChannels, &w.beauty->data});
-    if (o.writeComponents && w.result) {
-      // Blender reads "ViewLayer.fhdenoise_diffuse_light.R" as a pass of that view layer.
-      const std::string pre = w.view->name.empty() ? "fhdenoise." : w.view->name + ".fhdenoise_";
-      for (const auto& [role, plane] : w.result->components)
-        ws.add.push_back({pre + roleName(role), &plane.data, OIIO::TypeDesc::FLOAT, b.outputPart});
-      ws.add.push_back({pre + "residual", &w.result->residual.data, OIIO::TypeDesc::FLOAT,
-                        b.outputPart});
-    }
-    const std::string label = o.passthrough ? layerLabel(b.outputLayer) : "R,G,B";
-    if (std::find(denoised.begin(), denoised.end(), label) == denoised.end())
-      denoised.push_back(label);
-    params += (params.empty() ? "" : "; ") + viewPrefix(*w.view) + w.params;
-  }
-  ws.alphaFrom = views[0].view->binding.outputAlpha;
-  if (io::isDisplayFormat(out)) {  // checkOutputFormat(): --no-passthrough, one view
-    const io::Binding& b = views[0].view->binding;
-    const io::Part& part = l.file.parts[b.outputPart];
-    std::vector<float> alpha;
-    if (b.outputAlpha >= 0) alpha = part.channelAsFloat(b.outputAlpha);
-    io::writeDisplay(views[0].beauty->data, alpha.empty() ? nullptr : &alpha, part.spec.width,
-                     part.spec.height, out);
-    if (!o.quiet)
-      std::printf("fhdenoise: %s holds the beauty alone, 8-bit sRGB (values clipped to 0..1)\n",
-                  out.c_str());
-    return;
-  }
-  std::string list;
-  for (const auto& d : denoised) list += (list.empty() ? "" : "; ") + d;
-  ws.attributes["fhdenoise:version"] = version();
-  ws.attributes["fhdenoise:params"] = params;
-  ws.attributes["fhdenoise:device"] = dev.name;
-  ws.attributes["fhdenoise:denoised"] = list;
-  io::writeExr(l.file, ws, out);
+  io::OutputOptions oo;
+  oo.passthrough = o.passthrough;
+  oo.components = o.writeComponents;
+  oo.device = dev.name;
+  io::writeDenoised(l, views, oo, out);
+  if (io::isDisplayFormat(out) && !o.quiet)
+    std::printf("fhdenoise: %s holds the beauty alone, 8-bit sRGB (values clipped to 0..1)\n",
+                out.c_str());
 }
 
 // A file written by fhdenoise may be denoised again (Blender's Noisy Image stays noisy in

@@ -1,0 +1,116 @@
+// SPDX-License-Identifier: Apache-2.0
+// Loading a file's view layers and writing the denoised result back (docs/aov-layouts.md).
+#include <algorithm>
+#include <cmath>
+#include <fhd/error.hpp>
+#include <fhd/io/file.hpp>
+
+namespace fhd::io {
+namespace {
+std::vector<std::string> splitList(const std::string& s, const std::string& sep) {
+  std::vector<std::string> out;
+  std::size_t at = 0;
+  while (!s.empty() && at <= s.size()) {
+    const std::size_t e = s.find(sep, at);
+    out.push_back(s.substr(at, e == std::string::npos ? std::string::npos : e - at));
+    if (e == std::string::npos) break;
+    at = e + sep.size();
+  }
+  return out;
+}
+
+std::string joined(const std::vector<std::string>& v) {
+  std::string s;
+  for (const auto& x : v) s += (s.empty() ? "" : ", ") + x;
+  return s;
+}
+}  // namespace
+
+std::string viewPrefix(const View& v) { return v.name.empty() ? "" : v.name + ": "; }
+std::string layerLabel(const std::string& name) { return name.empty() ? "R,G,B" : name; }
+
+LoadedFile loadFile(const std::string& path, const LoadOptions& o) {
+  LoadedFile l;
+  l.file = readExr(path);
+  const std::vector<std::string> all = viewLayers(l.file, o.layout);
+  std::vector<std::string> names;
+  if (!o.viewLayers.empty()) {
+    for (const std::string& want : o.viewLayers) {
+      if (std::find(all.begin(), all.end(), want) == all.end() || want.empty())
+        throw Error(ErrorCode::BadInput,
+                    path + ": --view-layer " + want + ": no such view layer (" +
+                        (all.size() == 1 && all[0].empty()
+                             ? std::string("the file has none: it holds one beauty")
+                             : "view layers: " + joined(all)) +
+                        ")");
+      if (std::find(names.begin(), names.end(), want) == names.end()) names.push_back(want);
+    }
+  } else if (auto mb = o.maps.find("beauty"); mb != o.maps.end() && all.size() > 1) {
+    // A beauty named in full ("BG.Combined") picks its view layer.
+    for (const std::string& v : all)
+      if (mb->second.rfind(v + ".", 0) == 0 && l.file.findLayer(mb->second)) names = {v};
+    if (names.empty()) names = all;
+  } else {
+    names = all;
+  }
+  for (const std::string& name : names) {
+    View v;
+    v.name = name;
+    v.binding = bindRoles(l.file, o.layout, o.maps, o.guides, name);
+    v.stack = buildStack(l.file, v.binding);
+    l.views.push_back(std::move(v));
+  }
+  const auto& spec = l.file.parts[l.views[0].binding.outputPart].spec;
+  l.denoisedBefore = splitList(spec.get_string_attribute("fhdenoise:denoised"), "; ");
+  return l;
+}
+
+void writeDenoised(const LoadedFile& l, const std::vector<ViewResult>& views,
+                   const OutputOptions& o, const std::string& out) {
+  if (views.empty()) throw Error(ErrorCode::InvalidArgument, out + ": no view to write");
+  if (views.size() > 1 && !o.passthrough)
+    throw Error(ErrorCode::InvalidArgument,
+                out + ": a plain file (no pass-through) holds one view layer's beauty");
+  WriteSpec ws;
+  ws.passthrough = o.passthrough;
+  std::vector<std::string> denoised = o.passthrough ? l.denoisedBefore : std::vector<std::string>{};
+  std::string params;
+  for (const ViewResult& w : views) {
+    for (float v : w.beauty->data)
+      if (!std::isfinite(v))
+        throw Error(ErrorCode::Internal, "the filter produced a non-finite value; nothing written");
+    const Binding& b = w.view->binding;
+    ws.replace.push_back({b.outputPart, b.outputChannels, &w.beauty->data});
+    if (o.components && w.result) {
+      // Blender reads "ViewLayer.fhdenoise_diffuse_light.R" as a pass of that view layer.
+      const std::string pre = w.view->name.empty() ? "fhdenoise." : w.view->name + ".fhdenoise_";
+      for (const auto& [role, plane] : w.result->components)
+        ws.add.push_back({pre + roleName(role), &plane.data, OIIO::TypeDesc::FLOAT, b.outputPart});
+      ws.add.push_back({pre + "residual", &w.result->residual.data, OIIO::TypeDesc::FLOAT,
+                        b.outputPart});
+    }
+    const std::string label = o.passthrough ? layerLabel(b.outputLayer) : "R,G,B";
+    if (std::find(denoised.begin(), denoised.end(), label) == denoised.end())
+      denoised.push_back(label);
+    params += (params.empty() ? "" : "; ") + viewPrefix(*w.view) + w.params;
+  }
+  ws.alphaFrom = views[0].view->binding.outputAlpha;
+  if (isDisplayFormat(out)) {
+    const Binding& b = views[0].view->binding;
+    const Part& part = l.file.parts[b.outputPart];
+    std::vector<float> alpha;
+    if (b.outputAlpha >= 0) alpha = part.channelAsFloat(b.outputAlpha);
+    writeDisplay(views[0].beauty->data, alpha.empty() ? nullptr : &alpha, part.spec.width,
+                 part.spec.height, out);
+    return;
+  }
+  std::string list;
+  for (const auto& d : denoised) list += (list.empty() ? "" : "; ") + d;
+  ws.attributes["fhdenoise:version"] = version();
+  ws.attributes["fhdenoise:params"] = params;
+  ws.attributes["fhdenoise:device"] = o.device;
+  ws.attributes["fhdenoise:denoised"] = list;
+  writeExr(l.file, ws, out);
+}
+
+}  // namespace fhd::io
