@@ -7,7 +7,8 @@ pkgs=(cmake g++ make pkg-config
       pocl-opencl-icd ocl-icd-opencl-dev opencl-headers clinfo
       libopenimageio-dev openimageio-tools libopenexr-dev libimath-dev
       libcli11-dev catch2
-      python3 python3-numpy python3-skimage python3-openimageio python3-venv)
+      python3 python3-dev python3-numpy python3-skimage python3-openimageio python3-venv
+      pybind11-dev)
 missing=()
 for p in "${pkgs[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

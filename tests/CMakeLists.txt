@@ -158,3 +158,10 @@ cli_test(device_memory_too_small 64 "--device-memory 1 is too small" ${PROJECT_S
 cli_test(fast_radius_too_large 64 "--kernels fast takes --radius up to 24" ${PROJECT_SOURCE_DIR}/data/crops/room_1spp_s0.exr -o OUT --kernels fast --radius 25)
 cli_test(large_radius_runs 0 "" ${PROJECT_SOURCE_DIR}/data/crops/room_1spp_s0.exr -o OUT --radius 64 EXPECT_OUTPUT)
 cli_test(bench_bad_size 64 "--size 12by5" bench ${PROJECT_SOURCE_DIR}/data/crops/room_1spp_s0.exr --size 12by5)
+
+# The Python module: the command line's result to the bit, from numpy arrays and from files.
+if(TARGET fhd_python)
+  add_test(NAME python.module COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/python/test_module.py
+           $<TARGET_FILE:fhdenoise> ${PROJECT_SOURCE_DIR}/data)
+  set_tests_properties(python.module PROPERTIES ENVIRONMENT "PYTHONPATH=$<TARGET_FILE_DIR:fhd_python>")
+endif()
