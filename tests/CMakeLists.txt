@@ -97,6 +97,10 @@ add_test(NAME cli.view_layers COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DI
          $<TARGET_FILE:fhdenoise> ${PROJECT_SOURCE_DIR}/data)
 # Blender's compositor reads the output's view layers as the denoised images; skipped (77)
 # where blender is not installed (CI does not install it).
+# The Blender add-on denoises each saved frame (through the module when built, and the CLI).
+add_test(NAME blender.addon COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/blender/addon.sh $<TARGET_FILE:fhdenoise>
+         $<$<TARGET_EXISTS:fhd_python>:$<TARGET_FILE_DIR:fhd_python>>)
+set_tests_properties(blender.addon PROPERTIES SKIP_RETURN_CODE 77)
 add_test(NAME blender.reads_output COMMAND bash ${PROJECT_SOURCE_DIR}/bench/blender_check.sh $<TARGET_FILE:fhdenoise>)
 set_tests_properties(blender.reads_output PROPERTIES SKIP_RETURN_CODE 77)
 add_test(NAME cli.output_is_input COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/same_file.sh
