@@ -28,6 +28,12 @@ flags=$(PKG_CONFIG_PATH=$(dirname "$pc") pkg-config --cflags --libs fhdenoise)
 g++ -std=c++17 "$src/tests/consumer/denoise_flat.cpp" -o "$d/flat_pc" $flags \
   || { echo "FAIL: pkg-config's flags ($flags) do not build a program"; exit 1; }
 "$d/flat_pc"
+# The C++ example of docs/api.md builds and runs as written.
+awk '/^## C\+\+: denoise an image/ {f=1} f && /^```cpp/ {c=1; next} c && /^```/ {exit} c' \
+  "$src/docs/api.md" > "$d/api_example.cpp"
+grep -q 'int main' "$d/api_example.cpp" || { echo "FAIL: no C++ example found in docs/api.md"; exit 1; }
+g++ -std=c++17 "$d/api_example.cpp" -o "$d/api_example" $flags
+FHD_DEVICE=cpu "$d/api_example" | grep -q "filtered in" || { echo "FAIL: docs/api.md's example"; exit 1; }
 cmake -S "$src/tests/consumer" -B "$d/sub" -DMODE=subdirectory -DFHD_SOURCE="$src" > /dev/null
 cmake --build "$d/sub" -j2 --target denoise_flat > /dev/null
 "$d/sub/denoise_flat"
