@@ -38,15 +38,17 @@ std::string defaultOutput(const std::string& input) {
   return stem + ".denoised.exr";
 }
 
-// Warnings about input samples the filter excluded, per pass.
+// Warnings about input samples the filter excluded or could not use, per pass.
 void reportExcluded(const std::string& what, const Result& r) {
-  std::ostringstream nf, ng;
-  long long total = 0, neg = 0;
+  std::ostringstream nf, ng, gd, zn;
+  long long total = 0, neg = 0, guides = 0, zero = 0;
   for (const auto& [role, st] : r.inputStats) {
-    if (st.nonFinite) nf << ", " << roleName(role) << ": " << st.nonFinite;
+    const bool guide = role == Role::Normal || role == Role::Depth || role == Role::Position;
+    if (st.nonFinite) (guide ? gd : nf) << ", " << roleName(role) << ": " << st.nonFinite;
     if (st.negative) ng << ", " << roleName(role) << ": " << st.negative;
-    total += st.nonFinite;
+    (guide ? guides : total) += st.nonFinite;
     neg += st.negative;
+    zero += st.zeroNormals;
   }
   if (total > 0)
     std::cerr << "fhdenoise: warning: " << what << ": " << total << " non-finite input samples ("
@@ -54,6 +56,14 @@ void reportExcluded(const std::string& what, const Result& r) {
   if (neg > 0)
     std::cerr << "fhdenoise: warning: " << what << ": " << neg << " negative input samples ("
               << ng.str().substr(2) << ") were excluded from every average\n";
+  if (guides > 0)
+    std::cerr << "fhdenoise: warning: " << what << ": " << guides
+              << " non-finite guide samples (" << gd.str().substr(2)
+              << "): those pixels are not guided by them\n";
+  if (zero > 0)
+    std::cerr << "fhdenoise: warning: " << what << ": " << zero
+              << " surface pixels have a zero-length normal: the normal test rejects their "
+                 "neighbours, so they stay unfiltered (check the normal pass, or --map normal=)\n";
 }
 
 // --ref/--max-error: exit 1 when the result is further from the reference than allowed.
@@ -522,8 +532,9 @@ int runDenoise(Options& o) {
   if (o.maxError >= 0 && o.refPath.empty())
     throw Error(ErrorCode::InvalidArgument, "--max-error needs --ref");
   if (!o.refPath.empty()) loadBeauty(o.refPath, "", o);  // an unusable --ref fails before work
-  const bool sequence = !o.useProgressive && (io::isFramePattern(o.output) ||
-                                              (frames.size() > 1 && frames[0].number >= 0));
+  // A sequence: frames expanded from a pattern. A file named outright writes the output
+  // named outright, '#' or '@' in its name or not.
+  const bool sequence = !o.useProgressive && frames[0].number >= 0;
   if (sequence) {
     if (!o.refPath.empty()) throw Error(ErrorCode::InvalidArgument, "--ref takes one INPUT, not a sequence");
     checkOutputFormat(o, o.output);

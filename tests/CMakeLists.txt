@@ -48,9 +48,16 @@ add_test(NAME cli.display_output COMMAND bash -c
 # --write-doublings makes its folder.
 add_test(NAME cli.doublings_folder_made COMMAND bash -c
   "d=$(mktemp -d) && $<TARGET_FILE:fhdenoise> ${PROJECT_SOURCE_DIR}/data/frames/room_frame_s0.exr ${PROJECT_SOURCE_DIR}/data/frames/room_frame_s1.exr --progressive -o $d/o.exr --write-doublings $d/new/sub > /dev/null && test -s $d/new/sub/progressive_2.exr && test -s $d/new/sub/accumulated_1.exr")
+# Names with '#' or '@' are plain files when they exist as such; a long name still works.
+add_test(NAME cli.hash_and_long_names COMMAND bash -c
+  "d=$(mktemp -d) && cp ${CLI_DIR}/good.exr \"$d/shot#1@v2.exr\" && $<TARGET_FILE:fhdenoise> \"$d/shot#1@v2.exr\" -o \"$d/out#1@v2.exr\" --radius 2 > /dev/null && test -s \"$d/out#1@v2.exr\" && n=$(printf 'x%.0s' $(seq 240)).exr && $<TARGET_FILE:fhdenoise> ${CLI_DIR}/good.exr -o $d/$n --radius 2 > /dev/null && test -s $d/$n && test $(ls -A $d | wc -l) -eq 3")
+set_tests_properties(cli.hash_and_long_names PROPERTIES FIXTURES_REQUIRED cli_inputs)
 add_test(NAME cli.stale_temporaries COMMAND bash -c
   "d=$(mktemp -d) && touch -d '2 days ago' $d/.a.exr.tmp-AbC123.exr $d/.b.exr.tmp-4242-0.exr && touch $d/.c.exr.tmp-XyZ789.exr &&    $<TARGET_FILE:fhdenoise> ${CLI_DIR}/good.exr -o $d/out.exr --radius 2 > /dev/null && test -s $d/out.exr &&    test ! -e $d/.a.exr.tmp-AbC123.exr && test ! -e $d/.b.exr.tmp-4242-0.exr && test -e $d/.c.exr.tmp-XyZ789.exr")
 set_tests_properties(cli.stale_temporaries PROPERTIES FIXTURES_REQUIRED cli_inputs)
+cli_test(case_clash 65 "layer albedo .albedo. has channels albedo.R and albedo.r, which differ only in case" ${CLI_DIR}/case_clash.exr -o OUT)
+cli_test(zero_normals 0 "192 surface pixels have a zero-length normal" ${CLI_DIR}/bad_normals.exr -o OUT EXPECT_OUTPUT)
+cli_test(nan_normals 0 "1 non-finite guide samples .normal: 1.: those pixels are not guided" ${CLI_DIR}/bad_normals.exr -o OUT EXPECT_OUTPUT)
 cli_test(nonfinite_strict 65 "non-finite samples in the input" ${CLI_DIR}/nonfinite.exr -o OUT --fail-on-nonfinite)
 cli_test(unwritable 73 "does not exist" ${CLI_DIR}/good.exr -o ${CLI_DIR}/no/such/folder/out.exr)
 cli_test(map_missing 65 "--map albedo=nosuch: no layer nosuch" ${CLI_DIR}/good.exr -o OUT --map albedo=nosuch)

@@ -263,7 +263,15 @@ Prepared prepare(const StackView& stack, const Params& params, Prepared* reuse) 
   prep.hasVertex = Z.has_value();
   prep.vertexSource = !Z ? "none" : (vx == Vertex::Position ? "position" : "depth");
   prep.pixelAngle = estimatePixelAngle(stack, params.fovDegrees);
-  parallelRanges(n, [&](std::size_t i0, std::size_t i1, unsigned) {
+  // Guide samples that cannot guide: counted (a non-finite normal, depth or position; a
+  // zero-length normal on a surface, which the normal test then rejects, leaving the pixel
+  // unfiltered), so that the caller can say so.
+  struct GuideCounts {
+    long long normal = 0, depth = 0, position = 0, zeroNormal = 0;
+  };
+  std::vector<GuideCounts> counts(hostThreads(n));
+  parallelRanges(n, [&](std::size_t i0, std::size_t i1, unsigned t) {
+    GuideCounts& gc = counts[t];
     for (std::size_t i = i0; i < i1; ++i) {
       F4 g0, g1;
       bool hit = true;
@@ -271,6 +279,9 @@ Prepared prepare(const StackView& stack, const Params& params, Prepared* reuse) 
       float px = 0, py = 0, pz = 0, nx = 0, ny = 0, nz = 0;
       if (P) px = (*P)(i, 0), py = (*P)(i, 1), pz = (*P)(i, 2);
       if (N) nx = (*N)(i, 0), ny = (*N)(i, 1), nz = (*N)(i, 2);
+      if (N && !std::isfinite(nx + ny + nz)) ++gc.normal;
+      if (P && !std::isfinite(px + py + pz)) ++gc.position;
+      if (Z && std::isnan(z)) ++gc.depth;  // +inf depth is the background, not an error
       if (Z)
         hit = isHitDepth(z);
       else if (P)
@@ -279,7 +290,10 @@ Prepared prepare(const StackView& stack, const Params& params, Prepared* reuse) 
         hit = nx != 0 || ny != 0 || nz != 0;
       if (N) {
         float len = std::sqrt(nx * nx + ny * ny + nz * nz);
-        if (std::isfinite(len) && len > 1e-6f) g0.x = nx / len, g0.y = ny / len, g0.z = nz / len;
+        if (std::isfinite(len) && len > 1e-6f)
+          g0.x = nx / len, g0.y = ny / len, g0.z = nz / len;
+        else if (hit && std::isfinite(len))
+          ++gc.zeroNormal;
       }
       g0.w = hit ? 1.0f : 0.0f;
       if (Z && hit) {
@@ -295,6 +309,12 @@ Prepared prepare(const StackView& stack, const Params& params, Prepared* reuse) 
       prep.geo1[i] = g1;
     }
   });
+  for (const GuideCounts& gc : counts) {
+    if (N) prep.stats[Role::Normal].nonFinite += gc.normal;
+    if (N) prep.stats[Role::Normal].zeroNormals += gc.zeroNormal;
+    if (Z) prep.stats[Role::Depth].nonFinite += gc.depth;
+    if (P) prep.stats[Role::Position].nonFinite += gc.position;
+  }
   return prep;
 }
 

@@ -100,6 +100,7 @@ void Progressive::add(const AovStack& frame) {
       for (const auto& [role, st] : r.inputStats) {
         filteredSum_.inputStats[role].nonFinite += st.nonFinite;
         filteredSum_.inputStats[role].negative += st.negative;
+        filteredSum_.inputStats[role].zeroNormals += st.zeroNormals;
       }
       for (const auto& [stage, ms] : r.stageMs) filteredSum_.stageMs[stage] += ms;
       filteredSum_.totalMs += r.totalMs;

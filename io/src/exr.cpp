@@ -71,10 +71,12 @@ static void groupLayers(ExrFile& f) {
       auto it = index.find(layer);
       if (it == index.end()) {
         index[layer] = int(f.layers.size());
-        f.layers.push_back(Layer{layer, pi, {}, {}});
+        f.layers.push_back(Layer{layer, pi, {}, {}, {}});
         it = index.find(layer);
       }
       Layer& L = f.layers[it->second];
+      if (auto same = L.suffix.find(lower(suffix)); same != L.suffix.end())
+        L.caseClashes.push_back(spec.channelnames[same->second] + " and " + spec.channelnames[c]);
       L.suffix[lower(suffix)] = c;
       L.channels.push_back(c);
     };

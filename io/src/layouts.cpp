@@ -480,6 +480,10 @@ Params paramsFor(const Params& base, const Binding& b) {
   return p;
 }
 
+namespace {
+std::string layerLabel(const std::string& n) { return n.empty() ? "R,G,B" : n; }
+}  // namespace
+
 AovStack buildStack(const ExrFile& file, const Binding& b) {
   const OIIO::ImageSpec& bs = file.parts[b.beautyPart].spec;
   AovStack s;
@@ -498,6 +502,11 @@ AovStack buildStack(const ExrFile& file, const Binding& b) {
   for (const auto& [role, src] : b.roles) {
     for (int li : src.layers) {
       const Layer* l = &file.layers[li];
+      if (!l->caseClashes.empty())
+        throw Error(ErrorCode::BadInput,
+                    file.path + ": layer " + layerLabel(l->name) + " (" + roleName(role) +
+                        ") has channels " + l->caseClashes[0] +
+                        ", which differ only in case: which one to read is ambiguous; rename one");
       const OIIO::ImageSpec& ps = file.parts[l->part].spec;
       if (ps.width != bs.width || ps.height != bs.height || ps.x != bs.x || ps.y != bs.y)
         throw Error(ErrorCode::BadInput,

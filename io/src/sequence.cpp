@@ -79,7 +79,9 @@ std::vector<int> parseFrameList(const std::string& spec) {
 std::vector<Frame> expandFrames(const std::vector<std::string>& inputs, const std::string& frames) {
   std::vector<Frame> out;
   for (const std::string& in : inputs) {
-    if (!isFramePattern(in)) {
+    // A file that exists under that very name is that file, '#' or '@' in it or not
+    // (unless --frames asks for a sequence).
+    if (!isFramePattern(in) || (frames.empty() && OIIO::Filesystem::is_regular(in))) {
       out.push_back({in, -1});
       continue;
     }

@@ -121,9 +121,12 @@ struct Params {
 };
 
 // Counts of input samples that were excluded from every average.
+// For the guides (normal, depth, position), non-finite samples, and zero-length normals on
+// surface pixels, which the normal test rejects: those pixels stay unfiltered.
 struct InputStats {
   long long nonFinite = 0;
   long long negative = 0;
+  long long zeroNormals = 0;
 };
 
 struct Result {

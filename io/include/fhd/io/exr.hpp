@@ -26,6 +26,9 @@ struct Layer {
   int part = 0;
   std::map<std::string, int> suffix;  // lower-case suffix ("r", "x", "z", "t") -> channel
   std::vector<int> channels;          // in file order
+  // Channel names that differ only in case ("Combined.R" and "Combined.r"): such a layer is
+  // refused when a role reads it.
+  std::vector<std::string> caseClashes;
 };
 
 struct ExrFile {

@@ -14,7 +14,8 @@ struct Frame {
   int number = -1;  // the frame number, -1 for a file named outright
 };
 
-// Expands each pattern (others pass through): the frames of `frames` ("1-100", "1-100x2",
+// Expands each pattern (others, and a file that exists under the pattern's very name when
+// `frames` is empty, pass through): the frames of `frames` ("1-100", "1-100x2",
 // "3,7,10-20") when given, else the frames found on disk. Throws Error(Usage) for a bad
 // frame list, Error(NoInput) for a pattern that matches no file.
 std::vector<Frame> expandFrames(const std::vector<std::string>& inputs, const std::string& frames);
