@@ -29,6 +29,13 @@ if((FHD_BUILD_CLI OR FHD_BUILD_PYTHON) AND NOT FHD_BUILD_IO)
   message(FATAL_ERROR "FHD_BUILD_CLI and FHD_BUILD_PYTHON need FHD_BUILD_IO")
 endif()
 
+option(FHD_SANITIZE "Build everything with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+if(FHD_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined
+                      -fno-omit-frame-pointer -g)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
 set(FHD_WARNINGS -Wall -Wextra)
 include(GNUInstallDirs)
 

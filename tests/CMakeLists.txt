@@ -3,14 +3,23 @@
 find_package(Catch2 REQUIRED)
 include(Catch)
 
-add_executable(fhd_tests test_main.cpp test_layouts.cpp test_roundtrip.cpp test_reference.cpp
-                         test_kernels.cpp test_progressive.cpp test_stages.cpp)
-target_include_directories(fhd_tests PRIVATE ${PROJECT_SOURCE_DIR}/engine/src)
-target_compile_definitions(fhd_tests PRIVATE
-  FHD_SOURCE_DIR="${PROJECT_SOURCE_DIR}" FHD_BINARY_DIR="${PROJECT_BINARY_DIR}"
-  CL_HPP_TARGET_OPENCL_VERSION=120 CL_HPP_MINIMUM_OPENCL_VERSION=120 CL_HPP_ENABLE_EXCEPTIONS)
-target_link_libraries(fhd_tests PRIVATE fhd_io Catch2::Catch2 OpenCL::OpenCL OpenCL::HeadersCpp)
-catch_discover_tests(fhd_tests)
+# Catch2's main, compiled once for both test programs.
+add_library(fhd_catch_main OBJECT test_main.cpp)
+target_link_libraries(fhd_catch_main PRIVATE Catch2::Catch2)
+function(fhd_test_program name label)
+  add_executable(${name} $<TARGET_OBJECTS:fhd_catch_main> ${ARGN})
+  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/engine/src)
+  target_compile_definitions(${name} PRIVATE
+    FHD_SOURCE_DIR="${PROJECT_SOURCE_DIR}" FHD_BINARY_DIR="${PROJECT_BINARY_DIR}"
+    CL_HPP_TARGET_OPENCL_VERSION=120 CL_HPP_MINIMUM_OPENCL_VERSION=120 CL_HPP_ENABLE_EXCEPTIONS)
+  target_link_libraries(${name} PRIVATE fhd_io Catch2::Catch2 OpenCL::OpenCL OpenCL::HeadersCpp)
+  catch_discover_tests(${name} PROPERTIES LABELS ${label})
+endfunction()
+# unit: layouts, round trips, the reference against exact answers, progressive accumulation.
+fhd_test_program(fhd_tests unit test_layouts.cpp test_roundtrip.cpp test_reference.cpp
+                 test_progressive.cpp)
+# kernels: every kernel set and stage against the scalar reference, the engine's API.
+fhd_test_program(fhd_kernel_tests kernels test_kernels.cpp test_stages.cpp)
 
 # Command-line behaviour: exit codes, messages, no output on failure.
 add_executable(fhd_make_inputs make_inputs.cpp)
@@ -176,3 +185,15 @@ if(TARGET fhd_python)
            $<TARGET_FILE:fhdenoise> ${PROJECT_SOURCE_DIR}/data)
   set_tests_properties(python.module PROPERTIES ENVIRONMENT "PYTHONPATH=$<TARGET_FILE_DIR:fhd_python>")
 endif()
+
+# Labels (ctest -L): unit and kernels (above), cli, farm, package, python, blender; slow for
+# the tests that build the project again or run a farm job.
+get_property(fhd_all_tests DIRECTORY PROPERTY TESTS)
+foreach(t ${fhd_all_tests})
+  string(REGEX REPLACE "\\..*" "" group "${t}")
+  if(group STREQUAL "readme")
+    set(group cli)
+  endif()
+  set_property(TEST ${t} APPEND PROPERTY LABELS ${group})
+endforeach()
+set_property(TEST readme.first_command farm.openjd package.consumer APPEND PROPERTY LABELS slow)

@@ -591,6 +591,14 @@ Result Denoiser::execute(const StackView& stack) {
   std::vector<F4> filt, resid, out;  // the downloaded planes of a whole-frame pass
   filt.swap(impl_->filt), resid.swap(impl_->resid), out.swap(impl_->out);
   int bandRows = H;
+  // Commands already queued read host memory of this call (the prepared planes, the coarse
+  // result): on any error they finish before that memory goes.
+  auto drain = [&rt] {
+    try {
+      rt.queue().finish();
+    } catch (...) {
+    }
+  };
   try {
     const auto b0 = std::chrono::steady_clock::now();
     rt.program("combine.cl", defs);
@@ -691,6 +699,7 @@ Result Denoiser::execute(const StackView& stack) {
         res.stageMs[stage] += ns * 1e-6;
       }
   } catch (const cl::Error& e) {
+    drain();
     if (e.err() == CL_MEM_OBJECT_ALLOCATION_FAILURE || e.err() == CL_OUT_OF_RESOURCES ||
         e.err() == CL_INVALID_BUFFER_SIZE)
       throw Error(ErrorCode::OutOfMemory,
@@ -699,6 +708,9 @@ Result Denoiser::execute(const StackView& stack) {
                       cl_detail::clErrorName(e.err()) +
                       "); lower Params::deviceMemoryMB to filter it in bands");
     cl_detail::rethrow(e, "running the filter on " + rt.info().name);
+  } catch (...) {
+    drain();
+    throw;
   }
   res.totalMs =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count() -
