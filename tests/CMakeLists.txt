@@ -47,6 +47,11 @@ add_test(NAME cli.uint_beauty COMMAND bash -c
   "d=$(mktemp -d) && $<TARGET_FILE:fhdenoise> ${CLI_DIR}/uint_beauty.exr -o $d/o.exr --radius 0 > /dev/null &&    /usr/bin/python3 -c \"import OpenImageIO as o; i=o.ImageInput.open('$d/o.exr'); s=i.spec(); p=i.read_image(o.FLOAT); assert s.channelformat(0)==o.FLOAT, s.channelformat(0); assert abs(float(p[3,4,0])-100.0)<1e-3, p[3,4]\"")
 set_tests_properties(cli.uint_beauty PROPERTIES FIXTURES_REQUIRED cli_inputs)
 cli_test(max_pixels 65 "declares 24x16 pixels, more than --max-pixels 100" ${CLI_DIR}/good.exr -o OUT --max-pixels 100)
+# Headers that declare more than the file holds are refused before OpenEXR allocates for them.
+set(REGRESSIONS ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/regressions)
+cli_test(header_attribute_size 65 "corrupt OpenEXR header: attribute .* declares 1664155648 bytes, more than the 3253-byte file holds" ${REGRESSIONS}/exr_attribute_size.exr -o OUT)
+cli_test(header_chunk_table 65 "declares 16000 chunks, whose offsets alone need more than the 1631-byte file" ${REGRESSIONS}/huge_data_window.exr -o OUT --max-pixels 1000000000)
+cli_test(header_max_pixels 65 "part 0 declares 16000x16000 pixels, more than --max-pixels 1000000" ${REGRESSIONS}/huge_data_window.exr -o OUT --max-pixels 1000000)
 cli_test(deep 65 "deep.exr: part 0 is a deep image" ${CLI_DIR}/deep.exr -o OUT)
 cli_test(output_not_exr 64 "out.jpg: a .jpg cannot hold the layers that pass through" ${CLI_DIR}/good.exr -o ${CLI_DIR}/out.jpg)
 cli_test(output_bmp 64 "out.bmp: fhdenoise writes EXR, or with --no-passthrough the beauty alone as PNG, JPEG or TIFF; not a .bmp" ${CLI_DIR}/good.exr -o ${CLI_DIR}/out.bmp --no-passthrough)

@@ -18,6 +18,7 @@
 #include <ctime>
 #include <fhd/denoiser.hpp>
 #include <fhd/error.hpp>
+#include <fstream>
 #include <regex>
 
 namespace fhd::io {
@@ -113,15 +114,135 @@ static void groupLayers(ExrFile& f) {
   }
 }
 
+ExrFile makeExrFile(const std::vector<std::string>& channels, int width, int height) {
+  ExrFile f;
+  f.path = "(memory)";
+  Part part;
+  part.spec = OIIO::ImageSpec(width, height, int(channels.size()), TypeDesc::FLOAT);
+  part.spec.channelnames = channels;
+  part.spec.channelformats.assign(channels.size(), TypeDesc::FLOAT);
+  part.native.assign(part.pixelBytes() * std::size_t(width) * height, 0);
+  f.parts.push_back(std::move(part));
+  groupLayers(f);
+  return f;
+}
+
 namespace {
 std::uint64_t g_maxPixels = kDefaultMaxPixels;
 }  // namespace
 void setMaxPixels(std::uint64_t n) { g_maxPixels = n; }
 
+namespace {
+// Walks the headers of an OpenEXR file before OpenEXR does, so that what a header declares
+// cannot make it allocate more than the file could hold: every attribute must fit in the
+// file, every part's data window must hold at most --max-pixels pixels, and its table of
+// chunk offsets (8 bytes a chunk, stored in the file) must fit in the file too. A file that
+// is not OpenEXR is left to OpenImageIO to name.
+void checkExrHeaders(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return;
+  in.seekg(0, std::ios::end);
+  const std::int64_t fileSize = std::int64_t(in.tellg());
+  in.seekg(0);
+  unsigned char head[8];
+  if (!in.read(reinterpret_cast<char*>(head), 8) || head[0] != 0x76 || head[1] != 0x2f ||
+      head[2] != 0x31 || head[3] != 0x01)
+    return;
+  const std::uint32_t flags = head[5] | (head[6] << 8) | (head[7] << 16);
+  const bool multipart = (flags & 0x1000) != 0, singleTiled = (flags & 0x200) != 0;
+  auto bad = [&](const std::string& why) {
+    throw Error(ErrorCode::BadInput, path + ": corrupt OpenEXR header: " + why);
+  };
+  auto readString = [&](std::string& out) {
+    out.clear();
+    for (int i = 0; i < 256; ++i) {
+      const int c = in.get();
+      if (c == EOF) bad("it ends inside an attribute name");
+      if (c == 0) return;
+      out += char(c);
+    }
+    bad("an attribute name longer than 255 characters");
+  };
+  auto le32 = [](const unsigned char* b) {
+    return std::int32_t(std::uint32_t(b[0]) | std::uint32_t(b[1]) << 8 |
+                        std::uint32_t(b[2]) << 16 | std::uint32_t(b[3]) << 24);
+  };
+  for (int part = 0;; ++part) {
+    if (part >= 100000) bad("more than 100000 parts");
+    std::int32_t box[4] = {0, 0, -1, -1};
+    bool haveBox = false, tiled = singleTiled && !multipart;
+    std::int64_t tileX = 0, tileY = 0, chunkCount = -1;
+    int linesPerChunk = 1;
+    std::string name, type;
+    int attributes = 0;
+    for (;; ++attributes) {
+      readString(name);
+      if (name.empty()) break;  // the end of this header
+      if (attributes >= 100000) bad("more than 100000 attributes in one header");
+      readString(type);
+      unsigned char sz[4];
+      if (!in.read(reinterpret_cast<char*>(sz), 4)) bad("it ends inside attribute " + name);
+      const std::int64_t size = le32(sz);
+      const std::int64_t at = std::int64_t(in.tellg());
+      for (char& c : name)  // the name goes into a message: printable characters only
+        if (c < 32 || c > 126) c = '?';
+      if (size < 0 || at + size > fileSize)
+        bad("attribute " + name + " declares " + std::to_string(size) + " bytes, more than the " +
+            std::to_string(fileSize) + "-byte file holds");
+      std::vector<unsigned char> v;
+      if ((name == "dataWindow" && size == 16) || (name == "tiles" && size == 9) ||
+          (name == "compression" && size == 1) || (name == "chunkCount" && size == 4) ||
+          (name == "type" && size <= 64)) {
+        v.resize(std::size_t(size));
+        in.read(reinterpret_cast<char*>(v.data()), size);
+      } else {
+        in.seekg(size, std::ios::cur);
+      }
+      if (!in) bad("it ends inside attribute " + name);
+      if (name == "dataWindow" && size == 16) {
+        for (int k = 0; k < 4; ++k) box[k] = le32(&v[4 * k]);
+        haveBox = true;
+      } else if (name == "tiles" && size == 9) {
+        tileX = std::uint32_t(le32(&v[0])), tileY = std::uint32_t(le32(&v[4]));
+      } else if (name == "compression" && size == 1) {
+        static const int lines[] = {1, 1, 1, 16, 32, 16, 32, 32, 32, 256};
+        linesPerChunk = v[0] < 10 ? lines[v[0]] : 1;
+      } else if (name == "chunkCount" && size == 4) {
+        chunkCount = le32(&v[0]);
+      } else if (name == "type" && size <= 64) {
+        const std::string t(v.begin(), v.end());
+        tiled = t.find("tile") != std::string::npos;
+      }
+    }
+    if (attributes == 0) {
+      if (multipart && part > 0) break;  // the empty header that ends a multi-part list
+      bad("an empty header");
+    }
+    if (!haveBox) bad("part " + std::to_string(part) + " has no dataWindow");
+    const std::int64_t w = std::int64_t(box[2]) - box[0] + 1, h = std::int64_t(box[3]) - box[1] + 1;
+    if (w <= 0 || h <= 0 || double(w) * double(h) > double(g_maxPixels))
+      throw Error(ErrorCode::BadInput,
+                  path + ": part " + std::to_string(part) + " declares " + std::to_string(w) +
+                      "x" + std::to_string(h) + " pixels, more than --max-pixels " +
+                      std::to_string(g_maxPixels));
+    std::int64_t chunks = chunkCount;
+    if (chunks < 0)
+      chunks = tiled && tileX > 0 && tileY > 0 ? ((w + tileX - 1) / tileX) * ((h + tileY - 1) / tileY)
+                                               : (h + linesPerChunk - 1) / linesPerChunk;
+    if (chunks < 0 || chunks > fileSize / 8)
+      bad("part " + std::to_string(part) + " declares " + std::to_string(chunks) +
+          " chunks, whose offsets alone need more than the " + std::to_string(fileSize) +
+          "-byte file");
+    if (!multipart) break;
+  }
+}
+}  // namespace
+
 ExrFile readExr(const std::string& path) {
   if (!OIIO::Filesystem::exists(path)) throw Error(ErrorCode::NoInput, path + ": no such file");
   if (OIIO::Filesystem::is_directory(path))
     throw Error(ErrorCode::NoInput, path + ": is a folder, not an EXR file");
+  checkExrHeaders(path);
   auto in = OIIO::ImageInput::open(path);
   if (!in) {
     std::string e = OIIO::geterror();

@@ -42,6 +42,10 @@ struct ExrFile {
 // its pixels cannot be read (a truncated file).
 ExrFile readExr(const std::string& path);
 
+// A one-part file in memory with these channels (float, zero), grouped into layers as
+// readExr() groups them: for tests and fuzzing of the role binding.
+ExrFile makeExrFile(const std::vector<std::string>& channels, int width, int height);
+
 // The largest data window readExr() reads, in pixels per part (--max-pixels): a header that
 // declares more is refused (Error(BadInput)) before any allocation. Default 2^28 (16384^2).
 inline constexpr std::uint64_t kDefaultMaxPixels = std::uint64_t(1) << 28;
