@@ -200,7 +200,6 @@ class Help : public CLI::Formatter {
 }  // namespace
 
 int main(int argc, char** argv) {
-  fhd::prepareOpenCLEnvironment();
   std::vector<std::string> args(argv + 1, argv + argc);
   if (!args.empty() && args[0] == "denoise") args.erase(args.begin());
   Options o;
@@ -331,6 +330,7 @@ int main(int argc, char** argv) {
     return 64;
   }
   try {
+    fhd::prepareOpenCLEnvironment();
     if (*info) return runInfo(infoPath, o);
     if (*devices) return runDevices(o.json);
     if (*benchCmd) return runBench(bench, o);

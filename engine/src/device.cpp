@@ -31,7 +31,29 @@ const char* kNoPlatform =
 
 void prepareOpenCLEnvironment() {
   const char* cur = std::getenv("POCL_CACHE_DIR");
-  if (cur && *cur) return;
+  if (cur && *cur) {
+    // The user's choice: it must be a folder PoCL can write (or create), else every kernel
+    // build would fail with a message that does not say why.
+    struct stat st {};
+    const std::string dir = cur;
+    const std::string why =
+        ::stat(cur, &st) == 0
+            ? (!S_ISDIR(st.st_mode) ? "is not a folder"
+                                    : (::access(cur, W_OK | X_OK) != 0 ? "is not writable" : ""))
+            : [&] {
+                const std::size_t slash = dir.find_last_of('/');
+                const std::string parent = slash == std::string::npos ? "." : slash == 0 ? "/" : dir.substr(0, slash);
+                return ::access(parent.c_str(), W_OK | X_OK) != 0
+                           ? std::string("does not exist and cannot be created")
+                           : std::string();
+              }();
+    if (!why.empty())
+      throw Error(ErrorCode::CannotCreate,
+                  "POCL_CACHE_DIR=" + dir + " " + why +
+                      ": PoCL keeps its compiled kernels there; point it at a writable folder, "
+                      "or unset it");
+    return;
+  }
   std::string base;
   if (const char* x = std::getenv("XDG_CACHE_HOME"); x && *x)
     base = x;

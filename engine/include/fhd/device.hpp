@@ -33,7 +33,9 @@ DeviceInfo selectDevice(const std::string& spec);
 // $HOME/.cache, then fhdenoise/pocl, mode 0700, owned by this user and writable by no one
 // else) when it is unset, so that repeated runs reuse PoCL's compiled kernels; without HOME,
 // or when the folder fails those checks, PoCL's own default stays. A process-wide setting:
-// the library never calls it; the command line does, before its first OpenCL call.
+// the library never calls it; the command line does, before its first OpenCL call. A
+// POCL_CACHE_DIR the user set that is not a writable (or creatable) folder is
+// Error(CannotCreate), said before a kernel build fails for it.
 void prepareOpenCLEnvironment();
 
 }  // namespace fhd
