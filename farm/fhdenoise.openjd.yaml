@@ -32,6 +32,10 @@ parameterDefinitions:
     type: STRING
     description: More fhdenoise options, e.g. --write-components --radius 8
     default: ""
+  - name: ReportFolder
+    type: STRING
+    description: When set, each task writes its JSON report (every frame, ok or skipped) to FOLDER/chunk_<first frame>.json.
+    default: ""
   - name: Fhdenoise
     type: STRING
     description: The fhdenoise executable (a path, or a name on the worker's PATH).
@@ -57,5 +61,7 @@ steps:
             end=$(( start + {{Param.ChunkSize}} - 1 ))
             if [ "$end" -gt {{Param.LastFrame}} ]; then end={{Param.LastFrame}}; fi
             device='{{Param.Device}}'
+            reports='{{Param.ReportFolder}}'
             exec '{{Param.Fhdenoise}}' '{{Param.InputPattern}}' -o '{{Param.OutputPattern}}' \
-              --frames "$start-$end" --skip-existing ${device:+--device "$device"} {{Param.ExtraArgs}}
+              --frames "$start-$end" --skip-existing ${device:+--device "$device"} \
+              ${reports:+--json "$reports/chunk_$start.json"} {{Param.ExtraArgs}}

@@ -171,6 +171,10 @@ add_test(NAME cli.interrupt COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/interru
 add_test(NAME farm.openjd COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/farm/openjd_test.sh
          ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR} $<TARGET_FILE:fhdenoise>)
 set_tests_properties(farm.openjd PROPERTIES TIMEOUT 900)
+# 1000 frames through the job template, a worker killed with SIGKILL, the job run again.
+add_test(NAME farm.killed_worker COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/farm/killed_worker.sh
+         ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR} $<TARGET_FILE:fhdenoise>)
+set_tests_properties(farm.killed_worker PROPERTIES TIMEOUT 900 RUN_SERIAL TRUE)
 
 add_test(NAME cli.bench_json COMMAND bash -c
   "cd ${PROJECT_SOURCE_DIR} && $<TARGET_FILE:fhdenoise> bench --size 64x48 --runs 3 --radius 3 --json - | tail -n 1 | /usr/bin/python3 -c \"import json,sys; d=json.load(sys.stdin); assert d['width']==64 and d['height']==48 and d['runs']==3, d; e=d['engine_ms']; assert 0 < e['min'] <= e['median'] <= e['max'], e; assert 'filter' in d['stages_ms'] and 'descriptor' in d['stages_ms'], d; print('ok')\"")
@@ -203,4 +207,5 @@ foreach(t ${fhd_all_tests})
   endif()
   set_property(TEST ${t} APPEND PROPERTY LABELS ${group})
 endforeach()
-set_property(TEST readme.first_command farm.openjd package.consumer APPEND PROPERTY LABELS slow)
+set_property(TEST readme.first_command farm.openjd farm.killed_worker package.consumer
+             APPEND PROPERTY LABELS slow)
