@@ -172,6 +172,7 @@ void checkExrHeaders(const std::string& path) {
     std::int32_t box[4] = {0, 0, -1, -1};
     bool haveBox = false, tiled = singleTiled && !multipart;
     std::int64_t tileX = 0, tileY = 0, chunkCount = -1;
+    double bytesPerPixel = 0;
     int linesPerChunk = 1;
     std::string name, type;
     int attributes = 0;
@@ -191,6 +192,7 @@ void checkExrHeaders(const std::string& path) {
             std::to_string(fileSize) + "-byte file holds");
       std::vector<unsigned char> v;
       if ((name == "dataWindow" && size == 16) || (name == "tiles" && size == 9) ||
+          (name == "channels" && size <= (1 << 20)) ||
           (name == "compression" && size == 1) || (name == "chunkCount" && size == 4) ||
           (name == "type" && size <= 64)) {
         v.resize(std::size_t(size));
@@ -207,6 +209,17 @@ void checkExrHeaders(const std::string& path) {
       } else if (name == "compression" && size == 1) {
         static const int lines[] = {1, 1, 1, 16, 32, 16, 32, 32, 32, 256};
         linesPerChunk = v[0] < 10 ? lines[v[0]] : 1;
+      } else if (name == "channels" && size <= (1 << 20)) {
+        // name\0, pixel type, pLinear + 3 reserved, x and y sampling; a \0 ends the list.
+        bytesPerPixel = 0;
+        std::size_t k = 0;
+        while (k < v.size() && v[k] != 0) {
+          while (k < v.size() && v[k] != 0) ++k;  // the name
+          if (k + 17 > v.size()) break;
+          const std::int32_t t = le32(&v[k + 1]), xs = le32(&v[k + 9]);
+          bytesPerPixel += double(t == 1 ? 2 : 4) / double(xs > 0 ? xs : 1);
+          k += 17;
+        }
       } else if (name == "chunkCount" && size == 4) {
         chunkCount = le32(&v[0]);
       } else if (name == "type" && size <= 64) {
@@ -229,6 +242,16 @@ void checkExrHeaders(const std::string& path) {
     if (chunks < 0)
       chunks = tiled && tileX > 0 && tileY > 0 ? ((w + tileX - 1) / tileX) * ((h + tileY - 1) / tileY)
                                                : (h + linesPerChunk - 1) / linesPerChunk;
+    // OpenEXR's buffer for one chunk: linesPerChunk whole rows (or one tile), even when the
+    // image has fewer rows. A legitimate file's is at most its own pixels' size; beyond that,
+    // and beyond 256 MiB, the header only claims an allocation.
+    const double chunkBytes = (tiled && tileX > 0 ? double(tileX) * double(tileY)
+                                                  : double(w) * double(linesPerChunk)) *
+                              bytesPerPixel;
+    if (chunkBytes > std::max(256.0 * (1 << 20), 2.0 * double(w) * double(h) * bytesPerPixel))
+      bad("part " + std::to_string(part) + " declares chunks of " +
+          std::to_string(std::int64_t(chunkBytes)) + " bytes for a " + std::to_string(w) + "x" +
+          std::to_string(h) + " image");
     if (chunks < 0 || chunks > fileSize / 8)
       bad("part " + std::to_string(part) + " declares " + std::to_string(chunks) +
           " chunks, whose offsets alone need more than the " + std::to_string(fileSize) +
