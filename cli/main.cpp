@@ -106,7 +106,7 @@ void addFilterOptions(CLI::App& app, Options& o) {
           "auto (fast on CPUs, tiled on GPUs), fast, tiled, or naive (the first correct kernels)",
           d);
   app.add_option("--tile-rows", p.tileRows,
-                 "filter in bands of N rows (fast kernels; 0 = only when over --device-memory)")
+                 "filter in bands of N rows (0 = only when over --device-memory or the device's largest allocation)")
       ->group(d);
   app.add_option("--device-memory", p.deviceMemoryMB,
                  "device memory budget in MiB; larger frames are filtered in bands (0 = 3/4 of "

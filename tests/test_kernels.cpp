@@ -462,3 +462,44 @@ TEST_CASE("A Denoiser adopts the caller's OpenCL context and queue", "[kernels][
   clReleaseContext(ctx);
   CHECK_THROWS_AS(Denoiser(nullptr, nullptr), Error);
 }
+
+TEST_CASE("Every kernel set is banded within the device's memory and largest allocation",
+          "[kernels][tiles]") {
+  const AovStack s = crop("room_1spp_s0.exr");
+  for (KernelSet set : {KernelSet::Naive, KernelSet::Tiled, KernelSet::Fast}) {
+    Params p;
+    p.kernels = set;
+    DeviceInfo real = testDevice();
+    Denoiser whole(real);
+    whole.setParams(p);
+    whole.commit();
+    const Result want = whole.execute(s);
+    REQUIRE(want.tiles == 1);
+    // The same device, said to allocate at most 1 MiB at once (the naive set's descriptor
+    // buffer for the crop is 2.9 MiB): the planner bands the frame.
+    DeviceInfo small = real;
+    small.maxAlloc = 1u << 20;
+    Denoiser banded(small);
+    banded.setParams(p);
+    banded.commit();
+    const Result got = banded.execute(s);
+    INFO("kernel set " << nameOf(set));
+    CHECK(got.tiles > 1);
+    REQUIRE(got.beauty.data.size() == want.beauty.data.size());
+    double worst = 0;
+    for (std::size_t i = 0; i < got.beauty.data.size(); ++i)
+      worst = std::max(worst, double(std::fabs(got.beauty.data[i] - want.beauty.data[i])));
+    CHECK(worst <= 1e-5);
+    // --tile-rows bands every set too.
+    p.tileRows = 40;
+    whole.setParams(p);
+    whole.commit();
+    CHECK(whole.execute(s).tiles == 3);
+  }
+  DeviceInfo tiny = testDevice();
+  tiny.maxAlloc = 1024;  // no band fits: a clear error, not a failed allocation
+  Denoiser dn(tiny);
+  dn.setParams(Params{});
+  dn.commit();
+  CHECK_THROWS_WITH(dn.execute(s), Catch::Contains("allocates at most 0 MiB at once"));
+}

@@ -250,9 +250,10 @@ struct Denoiser::Impl {
   void download(const detail::Prepared& prep, const Params& P, const std::string& defs, Buffers& B,
                 std::vector<F4>& filt, std::vector<F4>& resid, std::vector<F4>& out,
                 Events& events);
+  // `means`: the whole frame's plane means when `prep` is a band (else measured on the device).
   void runNaive(const detail::Prepared& prep, const Params& P, const std::string& defs, bool tiled,
-                std::vector<F4>& filt, std::vector<F4>& resid, std::vector<F4>& out,
-                Events& events);
+                const std::vector<float>* means, std::vector<F4>& filt, std::vector<F4>& resid,
+                std::vector<F4>& out, Events& events);
   void runFast(const detail::Prepared& prep, const Params& P, const std::string& defs,
                const std::vector<float>& means, std::vector<F4>& filt, std::vector<F4>& resid,
                std::vector<F4>& out, Events& events);
@@ -378,8 +379,9 @@ void Denoiser::Impl::download(const detail::Prepared& prep, const Params& P,
 // The first correct kernels: float4 planes, one work-item per pixel. With `tiled`, the
 // filter is tiled.cl's (the guides of each 16 x 16 tile in local memory), on the same data.
 void Denoiser::Impl::runNaive(const detail::Prepared& prep, const Params& P,
-                              const std::string& defs, bool tiled, std::vector<F4>& filt,
-                              std::vector<F4>& resid, std::vector<F4>& out, Events& events) {
+                              const std::string& defs, bool tiled, const std::vector<float>* means,
+                              std::vector<F4>& filt, std::vector<F4>& resid, std::vector<F4>& out,
+                              Events& events) {
   const int W = prep.width, H = prep.height;
   const std::size_t n = std::size_t(W) * H;
   const std::size_t np = prep.plan.entries.size();
@@ -398,16 +400,20 @@ void Denoiser::Impl::runNaive(const detail::Prepared& prep, const Params& P,
   if (photometric) {
     // Frame-mean luminance of every described plane, for eps_abs: one launch, one read.
     const cl::Buffer& src = shared ? B.beauty : B.planes;
-    cl::Kernel rows = kernel(pd, "row_sums", src, B.rowSums, cl_int(W), cl_int(H));
-    q.enqueueNDRangeKernel(rows, cl::NullRange, cl::NDRange(roundUp(H, kGroup), nd),
-                           cl::NDRange(kGroup, 1), nullptr, ev("descriptor"));
-    std::vector<float> sums(nd * H * 2);
-    q.enqueueReadBuffer(B.rowSums, CL_TRUE, 0, sums.size() * sizeof(float), sums.data(), nullptr,
-                        ev("descriptor"));
+    std::vector<float> sums;
+    if (!means) {
+      cl::Kernel rows = kernel(pd, "row_sums", src, B.rowSums, cl_int(W), cl_int(H));
+      q.enqueueNDRangeKernel(rows, cl::NullRange, cl::NDRange(roundUp(H, kGroup), nd),
+                             cl::NDRange(kGroup, 1), nullptr, ev("descriptor"));
+      sums.resize(nd * H * 2);
+      q.enqueueReadBuffer(B.rowSums, CL_TRUE, 0, sums.size() * sizeof(float), sums.data(),
+                          nullptr, ev("descriptor"));
+    }
     for (std::size_t c = 0; c < nd; ++c) {
       double s = 0, cnt = 0;
-      for (int y = 0; y < H; ++y) s += sums[2 * (c * H + y)], cnt += sums[2 * (c * H + y) + 1];
-      const float frameMean = cnt > 0 ? float(s / cnt) : 0.0f;
+      if (!means)
+        for (int y = 0; y < H; ++y) s += sums[2 * (c * H + y)], cnt += sums[2 * (c * H + y) + 1];
+      const float frameMean = means ? (*means)[c] : cnt > 0 ? float(s / cnt) : 0.0f;
       const float epsAbs = std::max(P.epsAbs * frameMean, 1e-8f);
       cl::Kernel kd = kernel(pd, "descriptor", src, cl_int(c * n), B.intv, B.desc, cl_int(c * n),
                              cl_int(W), cl_int(H), cl_float(epsAbs), B.tol);
@@ -555,7 +561,7 @@ void Denoiser::Impl::coarseLevel(detail::Prepared& prep, const std::string& defs
     if (set == KernelSet::Fast)
       runFast(low, lowP, lowDefs, detail::frameMeans(low, lowP), co->filt, lr, lo, inner);
     else
-      runNaive(low, lowP, lowDefs, set == KernelSet::Tiled, co->filt, lr, lo, inner);
+      runNaive(low, lowP, lowDefs, set == KernelSet::Tiled, nullptr, co->filt, lr, lo, inner);
   } catch (...) {
     cur = &bufs[0];
     throw;
@@ -627,43 +633,74 @@ Result Denoiser::execute(const StackView& stack) {
       impl_->coarseLevel(prep, defs, set, events);
       impl_->report(0.3);
     }
-    if (set != KernelSet::Fast) {
-      impl_->runNaive(prep, P, defs, set == KernelSet::Tiled, filt, resid, out, events);
-    } else {
-      // Horizontal bands within the memory budget, each with an apron of radius + 2 rows
-      // (the filter's window and the descriptor's 5x5 around it), so no band sees a seam.
+    {
+      // One band planner for every kernel set: horizontal bands within the memory budget and
+      // the device's largest single allocation, each with an apron of radius + 2 rows (the
+      // filter's window and the descriptor's 5x5 around it), so no band sees a seam.
+      const bool fastSet = set == KernelSet::Fast;
+      const std::size_t ndNaive = P.descriptorSource == DescriptorSource::Shared ? 1 : np;
+      struct Need {
+        std::uint64_t total, largest;
+      };
+      auto need = [&](int rows) -> Need {
+        const std::uint64_t px = std::uint64_t(W) * rows;
+        if (fastSet) {
+          const Layout L(W, rows, P.radius);
+          return {fastBytes(W, rows, P.radius, np, nd),
+                  std::max({std::uint64_t(16) * np * px, std::uint64_t(40) * nd * L.PN,
+                            std::uint64_t(12) * np * L.PN})};
+        }
+        return {std::uint64_t(16) * px * (5 + 2 * np + 3 * ndNaive) + 8 * ndNaive * rows,
+                std::max(std::uint64_t(16) * np * px, std::uint64_t(32) * ndNaive * px)};
+      };
       const std::uint64_t mb = 1024 * 1024;
       const std::uint64_t budget = impl_->memoryBudget();
+      const std::uint64_t maxAlloc = rt.info().maxAlloc > 0 ? rt.info().maxAlloc : ~std::uint64_t(0);
       const int apron = P.radius > 0 ? P.radius + 2 : 0;
+      auto fits = [&](int rows) {
+        const Need n = need(std::min(H, rows + 2 * apron));
+        return n.total <= budget && n.largest <= maxAlloc;
+      };
       if (P.tileRows > 0) {
         bandRows = std::min(H, P.tileRows);
       } else {
-        while (bandRows > 1 &&
-               fastBytes(W, std::min(H, bandRows + 2 * apron), P.radius, np, nd) > budget)
-          bandRows = (bandRows + 1) / 2;
+        while (bandRows > 1 && !fits(bandRows)) bandRows = (bandRows + 1) / 2;
       }
-      if (fastBytes(W, std::min(H, bandRows + 2 * apron), P.radius, np, nd) > budget &&
-          P.tileRows == 0) {
-        const std::uint64_t need = fastBytes(W, std::min(H, 1 + 2 * apron), P.radius, np, nd);
+      if (!fits(bandRows) && P.tileRows == 0) {
+        const Need n = need(std::min(H, 1 + 2 * apron));
         const std::string what = "one band of " + std::to_string(W) + "-pixel rows needs " +
-                                 std::to_string((need + mb - 1) / mb) + " MiB of device memory";
-        if (P.deviceMemoryMB > 0)
-          throw Error(ErrorCode::InvalidArgument, "Params::deviceMemoryMB " + std::to_string(P.deviceMemoryMB) +
-                                            " is too small: " + what);
-        throw Error(ErrorCode::OutOfMemory, "the device " + rt.info().name + " is too small: " + what);
+                                 std::to_string((n.total + mb - 1) / mb) +
+                                 " MiB of device memory, its largest buffer " +
+                                 std::to_string((n.largest + mb - 1) / mb) + " MiB";
+        if (P.deviceMemoryMB > 0 && n.total > budget)
+          throw Error(ErrorCode::InvalidArgument, "Params::deviceMemoryMB " +
+                                                      std::to_string(P.deviceMemoryMB) +
+                                                      " is too small: " + what);
+        throw Error(ErrorCode::OutOfMemory, "the device " + rt.info().name + " is too small: " +
+                                                what + " (it allocates at most " +
+                                                std::to_string(maxAlloc / mb) + " MiB at once)");
       }
-      const std::vector<float> means = detail::frameMeans(prep, P);
+      const bool tiledSet = set == KernelSet::Tiled;
       if (bandRows >= H) {
-        impl_->runFast(prep, P, defs, means, filt, resid, out, events);
+        if (fastSet)
+          impl_->runFast(prep, P, defs, detail::frameMeans(prep, P), filt, resid, out, events);
+        else
+          impl_->runNaive(prep, P, defs, tiledSet, nullptr, filt, resid, out, events);
       } else {
         // Each band's interior rows go straight into the result: no whole-frame host copy.
+        // The eps_abs floor takes the whole frame's means, so bands change nothing.
+        const std::vector<float> means = detail::frameMeans(prep, P);
         detail::beginResult(res, prep);
         std::vector<F4> bf, br, bo;
         res.tiles = 0;
         for (int y0 = 0; y0 < H; y0 += bandRows) {
           const int y1 = std::min(H, y0 + bandRows);
           const int a0 = std::max(0, y0 - apron), a1 = std::min(H, y1 + apron);
-          impl_->runFast(detail::rowsOf(prep, a0, a1), P, defs, means, bf, br, bo, events);
+          if (fastSet)
+            impl_->runFast(detail::rowsOf(prep, a0, a1), P, defs, means, bf, br, bo, events);
+          else
+            impl_->runNaive(detail::rowsOf(prep, a0, a1), P, defs, tiledSet, &means, bf, br, bo,
+                            events);
           detail::putRows(res, prep, y0, y1 - y0, bf.data(), br.data(), bo.data(),
                           std::size_t(W) * (a1 - a0), std::size_t(W) * (y0 - a0));
           ++res.tiles;
