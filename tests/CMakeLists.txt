@@ -51,6 +51,7 @@ cli_test(max_pixels 65 "declares 24x16 pixels, more than --max-pixels 100" ${CLI
 set(REGRESSIONS ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/regressions)
 cli_test(header_attribute_size 65 "corrupt OpenEXR header: attribute .* declares 1664155648 bytes, more than the 3253-byte file holds" ${REGRESSIONS}/exr_attribute_size.exr -o OUT)
 cli_test(header_chunk_buffer 65 "declares chunks of 1497386112 bytes for a 458758x4 image" ${REGRESSIONS}/exr_chunk_buffer.exr -o OUT)
+cli_test(header_chlist 65 "attribute channels is a channel list of the wrong size" ${REGRESSIONS}/exr_chlist_size.exr -o OUT)
 cli_test(header_chunk_table 65 "declares 16000 chunks, whose offsets alone need more than the 1631-byte file" ${REGRESSIONS}/huge_data_window.exr -o OUT --max-pixels 1000000000)
 cli_test(header_max_pixels 65 "part 0 declares 16000x16000 pixels, more than --max-pixels 1000000" ${REGRESSIONS}/huge_data_window.exr -o OUT --max-pixels 1000000)
 cli_test(deep 65 "deep.exr: part 0 is a deep image" ${CLI_DIR}/deep.exr -o OUT)

@@ -19,6 +19,7 @@
 #include <fhd/denoiser.hpp>
 #include <fhd/error.hpp>
 #include <fstream>
+#include <map>
 #include <regex>
 
 namespace fhd::io {
@@ -148,7 +149,10 @@ void checkExrHeaders(const std::string& path) {
   if (!in.read(reinterpret_cast<char*>(head), 8) || head[0] != 0x76 || head[1] != 0x2f ||
       head[2] != 0x31 || head[3] != 0x01)
     return;
-  const std::uint32_t flags = head[5] | (head[6] << 8) | (head[7] << 16);
+  // The version field: the version in its low byte, flags above (0x200 tiled, 0x400 long
+  // names, 0x800 deep, 0x1000 multi-part).
+  const std::uint32_t flags = std::uint32_t(head[4]) | std::uint32_t(head[5]) << 8 |
+                              std::uint32_t(head[6]) << 16 | std::uint32_t(head[7]) << 24;
   const bool multipart = (flags & 0x1000) != 0, singleTiled = (flags & 0x200) != 0;
   auto bad = [&](const std::string& why) {
     throw Error(ErrorCode::BadInput, path + ": corrupt OpenEXR header: " + why);
@@ -190,9 +194,22 @@ void checkExrHeaders(const std::string& path) {
       if (size < 0 || at + size > fileSize)
         bad("attribute " + name + " declares " + std::to_string(size) + " bytes, more than the " +
             std::to_string(fileSize) + "-byte file holds");
+      // OpenEXR reads the value of a type it knows by the type, not by the declared size: the
+      // two must agree, or its reading and this walk part ways (and it allocates what the
+      // misread bytes say).
+      static const std::map<std::string, std::int64_t> fixed = {
+          {"box2i", 16}, {"box2f", 16}, {"chromaticities", 32}, {"compression", 1},
+          {"double", 8}, {"envmap", 1}, {"deepImageState", 1}, {"float", 4}, {"int", 4},
+          {"keycode", 28}, {"lineOrder", 1}, {"m33f", 36}, {"m33d", 72}, {"m44f", 64},
+          {"m44d", 128}, {"rational", 8}, {"tiledesc", 9}, {"timecode", 8}, {"v2i", 8},
+          {"v2f", 8}, {"v2d", 16}, {"v3i", 12}, {"v3f", 12}, {"v3d", 24}};
+      if (auto ft = fixed.find(type); ft != fixed.end() && ft->second != size)
+        bad("attribute " + name + " of type " + type + " declares " + std::to_string(size) +
+            " bytes; the type has " + std::to_string(ft->second));
+      const bool structured = type == "chlist" || type == "preview";
+      if (structured && size > (1 << 24)) bad("attribute " + name + " is over 16 MiB");
       std::vector<unsigned char> v;
-      if ((name == "dataWindow" && size == 16) || (name == "tiles" && size == 9) ||
-          (name == "channels" && size <= (1 << 20)) ||
+      if (structured || (name == "dataWindow" && size == 16) || (name == "tiles" && size == 9) ||
           (name == "compression" && size == 1) || (name == "chunkCount" && size == 4) ||
           (name == "type" && size <= 64)) {
         v.resize(std::size_t(size));
@@ -201,6 +218,20 @@ void checkExrHeaders(const std::string& path) {
         in.seekg(size, std::ios::cur);
       }
       if (!in) bad("it ends inside attribute " + name);
+      if (type == "chlist") {  // entries until an empty name, which must end the value
+        std::size_t k = 0;
+        while (k < v.size() && v[k] != 0) {
+          std::size_t e = k;
+          while (e < v.size() && v[e] != 0) ++e;
+          if (e - k > 255 || e + 17 > v.size()) bad("attribute " + name + " is a broken channel list");
+          k = e + 17;
+        }
+        if (k + 1 != v.size()) bad("attribute " + name + " is a channel list of the wrong size");
+      } else if (type == "preview") {  // width, height, then 4 bytes a pixel
+        if (v.size() < 8 ||
+            std::uint64_t(std::uint32_t(le32(&v[0]))) * std::uint32_t(le32(&v[4])) * 4 + 8 != v.size())
+          bad("attribute " + name + " is a preview of the wrong size");
+      }
       if (name == "dataWindow" && size == 16) {
         for (int k = 0; k < 4; ++k) box[k] = le32(&v[4 * k]);
         haveBox = true;
@@ -209,7 +240,7 @@ void checkExrHeaders(const std::string& path) {
       } else if (name == "compression" && size == 1) {
         static const int lines[] = {1, 1, 1, 16, 32, 16, 32, 32, 32, 256};
         linesPerChunk = v[0] < 10 ? lines[v[0]] : 1;
-      } else if (name == "channels" && size <= (1 << 20)) {
+      } else if (name == "channels" && type == "chlist") {
         // name\0, pixel type, pLinear + 3 reserved, x and y sampling; a \0 ends the list.
         bytesPerPixel = 0;
         std::size_t k = 0;
