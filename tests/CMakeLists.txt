@@ -91,6 +91,11 @@ cli_test(no_platform 69 "pocl-opencl-icd.*/etc/OpenCL/vendors" ${CLI_DIR}/good.e
 cli_test(device_huge_index 69 "--device 99999999999999999999: no such device index .there are [0-9]+. .see fhdenoise devices." ${CLI_DIR}/good.exr -o OUT --device 99999999999999999999)
 cli_test(cache_is_a_file 73 "POCL_CACHE_DIR=.*good.exr is not a folder: PoCL keeps its compiled kernels there" ${CLI_DIR}/good.exr -o OUT ENV:POCL_CACHE_DIR=${CLI_DIR}/good.exr)
 cli_test(cache_cannot_be_made 73 "POCL_CACHE_DIR=.*/good.exr/sub does not exist and cannot be created" ${CLI_DIR}/good.exr -o OUT ENV:POCL_CACHE_DIR=${CLI_DIR}/good.exr/sub)
+# Without a usable HOME, PoCL gets a private temporary cache (removed at exit), not a failure
+# reported as "no OpenCL platform".
+add_test(NAME cli.unusable_home COMMAND bash -c
+  "d=$(mktemp -d) && touch $d/home && env -u XDG_CACHE_HOME HOME=$d/home TMPDIR=$d $<TARGET_FILE:fhdenoise> ${CLI_DIR}/good.exr -o $d/out.exr --radius 2 > /dev/null && test -s $d/out.exr && test $(ls -A $d | wc -l) -eq 2 && env -u XDG_CACHE_HOME -u HOME TMPDIR=$d $<TARGET_FILE:fhdenoise> ${CLI_DIR}/good.exr -o $d/out2.exr --radius 2 > /dev/null && test $(ls -A $d | wc -l) -eq 3")
+set_tests_properties(cli.unusable_home PROPERTIES FIXTURES_REQUIRED cli_inputs)
 cli_test(bad_device 69 "--device nosuchdevice: no OpenCL device matches" ${CLI_DIR}/good.exr -o OUT --device nosuchdevice)
 cli_test(nonfinite_repaired 0 "3 non-finite input samples .beauty: 3. were excluded" ${CLI_DIR}/nonfinite.exr -o OUT EXPECT_OUTPUT)
 cli_test(good 0 "" ${CLI_DIR}/good.exr -o OUT EXPECT_OUTPUT)

@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: Apache-2.0
 // Device listing and selection: --device, $FHD_DEVICE, default GPU-then-CPU.
+#include <ftw.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -10,6 +11,7 @@
 #include <fhd/device.hpp>
 #include <fhd/error.hpp>
 #include <string>
+#include <vector>
 
 #include "cl/runtime.hpp"
 
@@ -59,18 +61,36 @@ void prepareOpenCLEnvironment() {
     base = x;
   else if (const char* h = std::getenv("HOME"); h && *h)
     base = std::string(h) + "/.cache";
-  else
-    return;  // no private folder to use: PoCL's own default
-  const std::string dir = base + "/fhdenoise/pocl";
-  mkdirs(dir);
-  ::chmod(dir.c_str(), 0700);
-  // PoCL loads the compiled kernels it finds there: only a folder of this user's that no one
-  // else can write is used.
-  struct stat st {};
-  if (::lstat(dir.c_str(), &st) != 0 || !S_ISDIR(st.st_mode) || st.st_uid != ::getuid() ||
-      (st.st_mode & 022) != 0)
-    return;
-  ::setenv("POCL_CACHE_DIR", dir.c_str(), 0);
+  if (!base.empty()) {
+    const std::string dir = base + "/fhdenoise/pocl";
+    mkdirs(dir);
+    ::chmod(dir.c_str(), 0700);
+    // PoCL loads the compiled kernels it finds there: only a folder of this user's that no
+    // one else can write is used.
+    struct stat st {};
+    if (::lstat(dir.c_str(), &st) == 0 && S_ISDIR(st.st_mode) && st.st_uid == ::getuid() &&
+        (st.st_mode & 022) == 0) {
+      ::setenv("POCL_CACHE_DIR", dir.c_str(), 0);
+      return;
+    }
+  }
+  // No usable private folder (no HOME, or one that cannot hold it): a fresh folder of this
+  // process's own, created exclusively (mode 0700) under $TMPDIR, removed at exit. Kernels
+  // are then built afresh each run, but PoCL neither fails for want of a cache nor falls
+  // back to a shared one.
+  const char* t = std::getenv("TMPDIR");
+  static std::string temp = std::string(t && *t ? t : "/tmp") + "/fhdenoise-pocl-XXXXXX";
+  std::vector<char> buf(temp.begin(), temp.end());
+  buf.push_back('\0');
+  if (!::mkdtemp(buf.data())) return;
+  temp = buf.data();
+  ::setenv("POCL_CACHE_DIR", temp.c_str(), 1);
+  std::atexit([] {
+    ::nftw(
+        temp.c_str(),
+        [](const char* path, const struct stat*, int, struct FTW*) { return ::remove(path); },
+        16, FTW_DEPTH | FTW_PHYS);
+  });
 }
 
 namespace cl_detail {

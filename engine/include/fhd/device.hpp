@@ -32,7 +32,8 @@ DeviceInfo selectDevice(const std::string& spec);
 // Points POCL_CACHE_DIR at a private per-user cache folder ($XDG_CACHE_HOME or
 // $HOME/.cache, then fhdenoise/pocl, mode 0700, owned by this user and writable by no one
 // else) when it is unset, so that repeated runs reuse PoCL's compiled kernels; without HOME,
-// or when the folder fails those checks, PoCL's own default stays. A process-wide setting:
+// or when that folder fails those checks, at a fresh private folder under $TMPDIR (mkdtemp,
+// 0700) that is removed at exit. A process-wide setting:
 // the library never calls it; the command line does, before its first OpenCL call. A
 // POCL_CACHE_DIR the user set that is not a writable (or creatable) folder is
 // Error(CannotCreate), said before a kernel build fails for it.
