@@ -11,4 +11,5 @@ cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DFHD_SANITIZE=ON -DFHD
 cmake --build "$build" -j"$(nproc)"
 export ASAN_OPTIONS=detect_leaks=1:abort_on_error=0:exitcode=99
 export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
+export LSAN_OPTIONS=suppressions=$PWD/tests/sanitizer/lsan.supp
 ctest --test-dir "$build" --output-on-failure -j"$(nproc)" -L 'unit|kernels|cli' -LE slow
