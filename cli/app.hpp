@@ -3,15 +3,14 @@
 // AOV stack with its roles, and the commands main() dispatches to.
 #pragma once
 #include <fhd/denoiser.hpp>
-#include <fhd/progressive.hpp>
-#include <map>
-#include <string>
-#include <vector>
-
 #include <fhd/io/exr.hpp>
 #include <fhd/io/file.hpp>
 #include <fhd/io/layouts.hpp>
 #include <fhd/io/metrics.hpp>
+#include <fhd/progressive.hpp>
+#include <map>
+#include <string>
+#include <vector>
 
 namespace fhd::cli {
 
@@ -56,7 +55,8 @@ std::string asOptions(std::string message);
 // "role=layer" pairs of --map. Throws Error(Usage).
 std::map<std::string, std::string> parseMaps(const std::vector<std::string>& maps);
 // Reads an EXR and finds the roles of each view layer with the options' layout, maps,
-// guides and --view-layer (io::loadFile). Throws Error(BadInput) naming a view layer the file lacks.
+// guides and --view-layer (io::loadFile). Throws Error(BadInput) naming a view layer the file
+// lacks.
 Loaded load(const std::string& path, const Options& o);
 // The parameters for this file: the options', with the vertex test adapted to its guides.
 Params effectiveParams(const Options& o, const io::Binding& b);

@@ -4,43 +4,52 @@
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
+#include <algorithm>
 #include <cctype>
 #include <chrono>
-#include <cstring>
 #include <cmath>
 #include <csignal>
 #include <cstdio>
+#include <cstring>
 #include <fhd/denoiser.hpp>
 #include <fhd/device.hpp>
 #include <fhd/error.hpp>
+#include <fhd/io/exr.hpp>
+#include <fhd/io/layouts.hpp>
+#include <fhd/io/metrics.hpp>
+#include <fhd/io/sequence.hpp>
 #include <fhd/progressive.hpp>
-#include <algorithm>
 #include <fstream>
 #include <iostream>
 #include <map>
 #include <sstream>
 
 #include "app.hpp"
-#include <fhd/io/exr.hpp>
 #include "json.hpp"
-#include <fhd/io/layouts.hpp>
-#include <fhd/io/metrics.hpp>
-#include <fhd/io/sequence.hpp>
 
 namespace fhd::cli {
 
 // The library's error categories as exit codes (BSD sysexits.h, docs/cli.md).
 int exitCodeOf(ErrorCode code) {
   switch (code) {
-    case ErrorCode::InvalidArgument: return 64;
-    case ErrorCode::BadInput: return 65;
-    case ErrorCode::NoInput: return 66;
-    case ErrorCode::UnsupportedDevice: return 69;
-    case ErrorCode::KernelBuild: return 70;
-    case ErrorCode::Internal: return 70;
-    case ErrorCode::OutOfMemory: return 71;
-    case ErrorCode::CannotCreate: return 73;
-    case ErrorCode::Cancelled: return 130;
+    case ErrorCode::InvalidArgument:
+      return 64;
+    case ErrorCode::BadInput:
+      return 65;
+    case ErrorCode::NoInput:
+      return 66;
+    case ErrorCode::UnsupportedDevice:
+      return 69;
+    case ErrorCode::KernelBuild:
+      return 70;
+    case ErrorCode::Internal:
+      return 70;
+    case ErrorCode::OutOfMemory:
+      return 71;
+    case ErrorCode::CannotCreate:
+      return 73;
+    case ErrorCode::Cancelled:
+      return 130;
   }
   return 70;
 }
@@ -49,15 +58,24 @@ int exitCodeOf(ErrorCode code) {
 // options that set them (--tau-d).
 std::string asOptions(std::string m) {
   static const std::pair<const char*, const char*> names[] = {
-      {"Params::radius", "--radius"},         {"Params::kappa", "--kappa"},
-      {"Params::epsRel", "--eps-rel"},        {"Params::epsAbs", "--eps-abs"},
-      {"Params::tauD", "--tau-d"},            {"Params::tauN", "--tau-n"},
-      {"Params::tauX", "--tau-x"},            {"Params::kOut", "--k-out"},
-      {"Params::fovDegrees", "--fov"},        {"Params::tileRows", "--tile-rows"},
-      {"Params::coarseScale", "--coarse-scale"}, {"Params::samples", "--spp"},
-      {"Params::starved", "--starved"},       {"Params::pixelSigma", "--pixel-sigma"},
-      {"Params::kernels", "--kernels"},       {"Params::deviceMemoryMB", "--device-memory"},
-      {"Params::vertex", "--vertex"},         {"ProgressiveParams::alpha", "--alpha"},
+      {"Params::radius", "--radius"},
+      {"Params::kappa", "--kappa"},
+      {"Params::epsRel", "--eps-rel"},
+      {"Params::epsAbs", "--eps-abs"},
+      {"Params::tauD", "--tau-d"},
+      {"Params::tauN", "--tau-n"},
+      {"Params::tauX", "--tau-x"},
+      {"Params::kOut", "--k-out"},
+      {"Params::fovDegrees", "--fov"},
+      {"Params::tileRows", "--tile-rows"},
+      {"Params::coarseScale", "--coarse-scale"},
+      {"Params::samples", "--spp"},
+      {"Params::starved", "--starved"},
+      {"Params::pixelSigma", "--pixel-sigma"},
+      {"Params::kernels", "--kernels"},
+      {"Params::deviceMemoryMB", "--device-memory"},
+      {"Params::vertex", "--vertex"},
+      {"ProgressiveParams::alpha", "--alpha"},
       {"ProgressiveParams::stopTauD", "--stop-tau-d"},
       {"ProgressiveParams::blendTile", "--blend-tile"}};
   for (const auto& [field, flag] : names)

@@ -13,6 +13,10 @@
 #include <fhd/denoiser.hpp>
 #include <fhd/device.hpp>
 #include <fhd/error.hpp>
+#include <fhd/io/exr.hpp>
+#include <fhd/io/layouts.hpp>
+#include <fhd/io/metrics.hpp>
+#include <fhd/io/sequence.hpp>
 #include <fhd/progressive.hpp>
 #include <filesystem>
 #include <fstream>
@@ -22,11 +26,7 @@
 #include <sstream>
 
 #include "app.hpp"
-#include <fhd/io/exr.hpp>
 #include "json.hpp"
-#include <fhd/io/layouts.hpp>
-#include <fhd/io/metrics.hpp>
-#include <fhd/io/sequence.hpp>
 
 namespace fhd::cli {
 
@@ -57,9 +57,8 @@ void reportExcluded(const std::string& what, const Result& r) {
     std::cerr << "fhdenoise: warning: " << what << ": " << neg << " negative input samples ("
               << ng.str().substr(2) << ") were excluded from every average\n";
   if (guides > 0)
-    std::cerr << "fhdenoise: warning: " << what << ": " << guides
-              << " non-finite guide samples (" << gd.str().substr(2)
-              << "): those pixels are not guided by them\n";
+    std::cerr << "fhdenoise: warning: " << what << ": " << guides << " non-finite guide samples ("
+              << gd.str().substr(2) << "): those pixels are not guided by them\n";
   if (zero > 0)
     std::cerr << "fhdenoise: warning: " << what << ": " << zero
               << " surface pixels have a zero-length normal: the normal test rejects their "
@@ -71,8 +70,8 @@ int regressionCheck(const Options& o, const std::string& out, const Result& r) {
   if (o.refPath.empty()) return 0;
   const io::Metrics m = compareFiles(out, r.beauty.data, r.width, r.height, o.refPath, "", o);
   if (!o.quiet)
-    std::printf("fhdenoise: against %s: SSIM %.4f  PSNR %.2f dB  relMSE %.5g\n",
-                o.refPath.c_str(), m.ssim, m.psnr, m.relmse);
+    std::printf("fhdenoise: against %s: SSIM %.4f  PSNR %.2f dB  relMSE %.5g\n", o.refPath.c_str(),
+                m.ssim, m.psnr, m.relmse);
   if (o.maxError >= 0 && !(m.relmse <= o.maxError)) {
     std::fprintf(stderr, "fhdenoise: %s: relMSE %.5g against %s exceeds --max-error %g\n",
                  out.c_str(), m.relmse, o.refPath.c_str(), o.maxError);
@@ -118,10 +117,11 @@ void checkViews(const Options& o, const Loaded& l) {
   if (l.views.size() > 1 && !o.passthrough) {
     std::string names;
     for (const View& v : l.views) names += (names.empty() ? "" : ", ") + v.name;
-    throw Error(ErrorCode::InvalidArgument, l.file.path +
-                                      ": --no-passthrough writes one beauty, and this file has "
-                                      "view layers " +
-                                      names + ": pick one with --view-layer");
+    throw Error(ErrorCode::InvalidArgument,
+                l.file.path +
+                    ": --no-passthrough writes one beauty, and this file has "
+                    "view layers " +
+                    names + ": pick one with --view-layer");
   }
 }
 
@@ -260,8 +260,8 @@ int runProgressive(const Options& o, const std::vector<std::string>& files,
     }
     for (View& v : first.views) v.stack = AovStack{};  // accumulated: no longer needed
     if (o.verbose)
-      std::fprintf(stderr, "fhdenoise: frame %d %s: tolerance scale %.4f%s\n", n,
-                   files[i].c_str(), progs[0]->scale(n), progs[0]->filters(n) ? "" : " (not filtered)");
+      std::fprintf(stderr, "fhdenoise: frame %d %s: tolerance scale %.4f%s\n", n, files[i].c_str(),
+                   progs[0]->scale(n), progs[0]->filters(n) ? "" : " (not filtered)");
     if (!o.writeDoublings.empty() && (n & (n - 1)) == 0) {  // n = 1, 2, 4, ...
       const std::string tag = std::to_string(n);
       std::vector<const Plane*> snap, acc;
@@ -296,9 +296,10 @@ int runProgressive(const Options& o, const std::vector<std::string>& files,
     std::printf("fhdenoise: wrote %s (%zu frames, %dx%d, %.0f ms on %s)\n", out.c_str(),
                 files.size(), results[0].width, results[0].height, ms, dev.name.c_str());
   if (!o.writeAccumulated.empty()) {
-    writeOutput(first, o,
-                written(acc, false, " accumulated, unfiltered, frames=" + std::to_string(files.size())),
-                dev, o.writeAccumulated);
+    writeOutput(
+        first, o,
+        written(acc, false, " accumulated, unfiltered, frames=" + std::to_string(files.size())),
+        dev, o.writeAccumulated);
     if (!o.quiet)
       std::printf("fhdenoise: wrote %s (the unfiltered mean of %zu frames)\n",
                   o.writeAccumulated.c_str(), files.size());
@@ -327,8 +328,9 @@ void checkNotInput(const Options& o, const std::string& out, const std::vector<s
   if (o.inPlace) return;
   for (const std::string& in : ins)
     if (io::sameFile(in, out))
-      throw Error(ErrorCode::InvalidArgument, out + " is the input " + in +
-                                        ": refusing to overwrite it (--in-place replaces it)");
+      throw Error(
+          ErrorCode::InvalidArgument,
+          out + " is the input " + in + ": refusing to overwrite it (--in-place replaces it)");
 }
 
 // Outputs are multilayer EXR files. A PNG, JPEG or TIFF holds the beauty alone, for display
@@ -340,9 +342,11 @@ void checkOutputFormat(const Options& o, const std::string& out) {
   if (ext == ".exr") return;
   const std::string what = ext.empty() ? std::string("file without extension") : ext;
   if (!io::isDisplayFormat(out))
-    throw Error(ErrorCode::InvalidArgument, out + ": fhdenoise writes EXR, or with --no-passthrough the "
-                                        "beauty alone as PNG, JPEG or TIFF; not a " +
-                                        what);
+    throw Error(ErrorCode::InvalidArgument,
+                out +
+                    ": fhdenoise writes EXR, or with --no-passthrough the "
+                    "beauty alone as PNG, JPEG or TIFF; not a " +
+                    what);
   if (o.passthrough || o.writeComponents)
     throw Error(ErrorCode::InvalidArgument,
                 out + ": a " + what +
@@ -439,13 +443,12 @@ int runFrames(const Options& o, const std::vector<io::Frame>& frames,
         if (single) {
           if (!o.quiet)
             std::printf("fhdenoise: wrote %s (%dx%d%s, %.0f ms on %s)\n", out.c_str(),
-                      results[0].width, results[0].height,
-                      l.views.size() > 1
-                          ? (", " + std::to_string(l.views.size()) + " view layers").c_str()
-                          : "",
-                      engine, dev.name.c_str());
-          for (std::size_t k = 0; k < l.views.size(); ++k)
-            printStages(o, l.views[k], results[k]);
+                        results[0].width, results[0].height,
+                        l.views.size() > 1
+                            ? (", " + std::to_string(l.views.size()) + " view layers").c_str()
+                            : "",
+                        engine, dev.name.c_str());
+          for (std::size_t k = 0; k < l.views.size(); ++k) printStages(o, l.views[k], results[k]);
           regression = regressionCheck(o, out, results[0]);
         }
       } catch (const Error& e) {
@@ -526,7 +529,8 @@ int runDenoise(Options& o) {
   if (frames.empty()) throw Error(ErrorCode::InvalidArgument, "no INPUT given");
   std::vector<std::string> files;
   for (const auto& f : frames) files.push_back(f.path);
-  if (std::isnan(o.maxError)) throw Error(ErrorCode::InvalidArgument, "--max-error must be a number >= 0");
+  if (std::isnan(o.maxError))
+    throw Error(ErrorCode::InvalidArgument, "--max-error must be a number >= 0");
   if (!(o.progressive.stopTauD >= 0.0f) || !std::isfinite(o.progressive.stopTauD))
     throw Error(ErrorCode::InvalidArgument, "--stop-tau-d must be finite and >= 0");
   if (o.maxError >= 0 && o.refPath.empty())
@@ -536,14 +540,16 @@ int runDenoise(Options& o) {
   // named outright, '#' or '@' in its name or not.
   const bool sequence = !o.useProgressive && frames[0].number >= 0;
   if (sequence) {
-    if (!o.refPath.empty()) throw Error(ErrorCode::InvalidArgument, "--ref takes one INPUT, not a sequence");
+    if (!o.refPath.empty())
+      throw Error(ErrorCode::InvalidArgument, "--ref takes one INPUT, not a sequence");
     checkOutputFormat(o, o.output);
     const std::vector<std::string> outs = io::outputsFor(o.output, frames);
     io::checkWritable(outs[0]);
     return runFrames(o, frames, outs, false);
   }
   if (o.skipExisting || o.continueOnError)
-    throw Error(ErrorCode::InvalidArgument, "--skip-existing and --continue-on-error are for frame sequences");
+    throw Error(ErrorCode::InvalidArgument,
+                "--skip-existing and --continue-on-error are for frame sequences");
   const std::string out = o.output.empty() ? defaultOutput(files[0]) : o.output;
   checkOutputFormat(o, out);
   if (!o.writeAccumulated.empty()) checkOutputFormat(o, o.writeAccumulated);
@@ -551,14 +557,17 @@ int runDenoise(Options& o) {
   checkNotInput(o, out, files);
   if (o.useProgressive) {
     if (!o.jsonReport.empty())
-      throw Error(ErrorCode::InvalidArgument, "--json reports frames denoised apart, not --progressive");
+      throw Error(ErrorCode::InvalidArgument,
+                  "--json reports frames denoised apart, not --progressive");
     return runProgressive(o, files, out);
   }
   if (!o.writeAccumulated.empty() || !o.writeDoublings.empty())
-    throw Error(ErrorCode::InvalidArgument, "--write-accumulated and --write-doublings need --progressive");
+    throw Error(ErrorCode::InvalidArgument,
+                "--write-accumulated and --write-doublings need --progressive");
   if (files.size() != 1)
-    throw Error(ErrorCode::InvalidArgument, "expected one INPUT (got " + std::to_string(files.size()) +
-                                      "); several frames of one view need --progressive");
+    throw Error(ErrorCode::InvalidArgument, "expected one INPUT (got " +
+                                                std::to_string(files.size()) +
+                                                "); several frames of one view need --progressive");
   return runFrames(o, {frames[0]}, {out}, true);
 }
 

@@ -11,6 +11,10 @@
 #include <fhd/denoiser.hpp>
 #include <fhd/device.hpp>
 #include <fhd/error.hpp>
+#include <fhd/io/exr.hpp>
+#include <fhd/io/layouts.hpp>
+#include <fhd/io/metrics.hpp>
+#include <fhd/io/sequence.hpp>
 #include <fhd/progressive.hpp>
 #include <fstream>
 #include <iostream>
@@ -18,11 +22,7 @@
 #include <sstream>
 
 #include "app.hpp"
-#include <fhd/io/exr.hpp>
 #include "json.hpp"
-#include <fhd/io/layouts.hpp>
-#include <fhd/io/metrics.hpp>
-#include <fhd/io/sequence.hpp>
 
 namespace fhd::cli {
 
@@ -89,8 +89,8 @@ int runInfo(const std::string& path, Options& o) {
   if (o.json) {
     std::ostringstream j;
     j << "{\"file\": " << io::jsonString(path) << ", \"width\": " << v0.stack.width
-      << ", \"height\": " << v0.stack.height << ", \"layout\": " << io::jsonString(v0.binding.layout)
-      << ", \"parts\": [";
+      << ", \"height\": " << v0.stack.height
+      << ", \"layout\": " << io::jsonString(v0.binding.layout) << ", \"parts\": [";
     for (std::size_t i = 0; i < f.parts.size(); ++i) {
       const auto& s = f.parts[i].spec;
       j << (i ? ", " : "") << "{\"name\": " << io::jsonString(f.parts[i].name)

@@ -1,9 +1,11 @@
 // SPDX-License-Identifier: Apache-2.0
 // fhdenoise command line: an options struct filled by CLI11, library calls, an exit code.
+#include <OpenEXR/OpenEXRConfig.h>
 #include <OpenImageIO/filesystem.h>
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
+#include <algorithm>
 #include <cctype>
 #include <chrono>
 #include <cmath>
@@ -13,24 +15,21 @@
 #include <fhd/denoiser.hpp>
 #include <fhd/device.hpp>
 #include <fhd/error.hpp>
-#include <fhd/progressive.hpp>
-#include <algorithm>
-#include <filesystem>
-#include <memory>
-#include <fstream>
-#include <iostream>
-#include <map>
-#include <sstream>
-
-#include <OpenEXR/OpenEXRConfig.h>
-
-#include "app.hpp"
-#include "fhd_commit.hpp"
 #include <fhd/io/exr.hpp>
-#include "json.hpp"
 #include <fhd/io/layouts.hpp>
 #include <fhd/io/metrics.hpp>
 #include <fhd/io/sequence.hpp>
+#include <fhd/progressive.hpp>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <memory>
+#include <sstream>
+
+#include "app.hpp"
+#include "fhd_commit.hpp"
+#include "json.hpp"
 
 namespace {
 using namespace fhd;
@@ -63,7 +62,8 @@ void addFilterOptions(CLI::App& app, Options& o) {
       ->group(g);
   app.add_option("--tau-d", p.tauD, "descriptor distance tolerance, >= 0")->group(g);
   app.add_option("--tau-n", p.tauN, "normal divergence tolerance, sqrt(1 - n.n'), >= 0")->group(g);
-  app.add_option("--tau-x", p.tauX, "vertex distance tolerance in pixel footprints, >= 0")->group(g);
+  app.add_option("--tau-x", p.tauX, "vertex distance tolerance in pixel footprints, >= 0")
+      ->group(g);
   app.add_option("--kappa", p.kappa, "interval floor kappa*IQR/2; 0 = the literal |median-mean|")
       ->group(g);
   app.add_option("--eps-rel", p.epsRel, "interval floor relative to |median|")->group(g);
@@ -106,7 +106,8 @@ void addFilterOptions(CLI::App& app, Options& o) {
           "auto (fast on CPUs, tiled on GPUs), fast, tiled, or naive (the first correct kernels)",
           d);
   app.add_option("--tile-rows", p.tileRows,
-                 "filter in bands of N rows (0 = only when over --device-memory or the device's largest allocation)")
+                 "filter in bands of N rows (0 = only when over --device-memory or the device's "
+                 "largest allocation)")
       ->group(d);
   app.add_option("--device-memory", p.deviceMemoryMB,
                  "device memory budget in MiB; larger frames are filtered in bands (0 = 3/4 of "
@@ -221,7 +222,8 @@ int main(int argc, char** argv) {
       ->option_text("DEVICE");
   app.add_flag("!--no-passthrough", o.passthrough, "write only the filtered beauty (and A)");
   app.add_flag("--write-components", o.writeComponents,
-               "also write the filtered components and the residual: layers fhdenoise.<role>, or <view layer>.fhdenoise_<role> in a Blender file");
+               "also write the filtered components and the residual: layers fhdenoise.<role>, or "
+               "<view layer>.fhdenoise_<role> in a Blender file");
   app.add_flag("--fail-on-nonfinite", o.failOnNonFinite,
                "exit 65 instead of repairing non-finite input samples");
   app.add_flag("-v,--verbose", o.verbose,
@@ -299,7 +301,9 @@ int main(int argc, char** argv) {
   // an installed binary holds no path into the tree it was built from.
   bench.input = "data/bench/room_1280x720.exr";
   auto* benchCmd = app.add_subcommand("bench", "time the engine pass and each kernel");
-  benchCmd->add_option("input", bench.input, "AOV stack to time (default: data/bench/room_1280x720.exr, from the source tree's root)");
+  benchCmd->add_option(
+      "input", bench.input,
+      "AOV stack to time (default: data/bench/room_1280x720.exr, from the source tree's root)");
   benchCmd->add_option("--size", bench.size, "resample the stack to WxH first (e.g. 1280x720)");
   benchCmd->add_option("--runs", bench.runs, "timed runs after one warm-up");
   benchCmd->add_option("--json", bench.json,

@@ -2,6 +2,7 @@
 // The Python module: fhdenoise.devices(), fhdenoise.Denoiser(...).denoise(numpy arrays) and
 // fhdenoise.denoise_file(path, out, ...). Arrays are read in place (float32 or float16, any
 // strides); errors become Python exceptions with the library's message.
+#include <fhd/version.h>
 #include <pybind11/functional.h>
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
@@ -10,7 +11,6 @@
 #include <fhd/denoiser.hpp>
 #include <fhd/error.hpp>
 #include <fhd/io/file.hpp>
-#include <fhd/version.h>
 #include <map>
 #include <string>
 
@@ -30,41 +30,85 @@ E enumArg(const std::string& key, const py::handle& v) {
 }
 
 const std::vector<std::string>& paramNames() {
-  static const std::vector<std::string> n = {
-      "radius", "tau_d", "tau_n", "tau_x", "kappa", "eps_rel", "eps_abs", "k_out",
-      "similarity", "descriptor", "weights", "outliers", "color_filter", "pixel_sigma", "spp",
-      "coarse_scale", "indirect", "starved", "descriptor_source", "vertex", "fov", "kernels",
-      "tile_rows", "device_memory"};
+  static const std::vector<std::string> n = {"radius",
+                                             "tau_d",
+                                             "tau_n",
+                                             "tau_x",
+                                             "kappa",
+                                             "eps_rel",
+                                             "eps_abs",
+                                             "k_out",
+                                             "similarity",
+                                             "descriptor",
+                                             "weights",
+                                             "outliers",
+                                             "color_filter",
+                                             "pixel_sigma",
+                                             "spp",
+                                             "coarse_scale",
+                                             "indirect",
+                                             "starved",
+                                             "descriptor_source",
+                                             "vertex",
+                                             "fov",
+                                             "kernels",
+                                             "tile_rows",
+                                             "device_memory"};
   return n;
 }
 
 // Sets one parameter; false when `key` is not one.
 bool setParam(Params& p, const std::string& key, const py::handle& v) {
-  if (key == "radius") p.radius = py::cast<int>(v);
-  else if (key == "tau_d") p.tauD = py::cast<float>(v);
-  else if (key == "tau_n") p.tauN = py::cast<float>(v);
-  else if (key == "tau_x") p.tauX = py::cast<float>(v);
-  else if (key == "kappa") p.kappa = py::cast<float>(v);
-  else if (key == "eps_rel") p.epsRel = py::cast<float>(v);
-  else if (key == "eps_abs") p.epsAbs = py::cast<float>(v);
-  else if (key == "k_out") p.kOut = py::cast<float>(v);
-  else if (key == "similarity") p.similarity = enumArg<Similarity>(key, v);
-  else if (key == "descriptor") p.descriptor = enumArg<DescriptorVariant>(key, v);
-  else if (key == "weights") p.weights = enumArg<Weights>(key, v);
-  else if (key == "outliers") p.outliers = enumArg<Outliers>(key, v);
-  else if (key == "color_filter") p.colorFilter = enumArg<ColorFilter>(key, v);
-  else if (key == "pixel_sigma") p.pixelSigma = py::cast<float>(v);
-  else if (key == "spp") p.samples = py::cast<int>(v);
-  else if (key == "coarse_scale") p.coarseScale = py::cast<int>(v);
-  else if (key == "indirect") p.indirect = enumArg<Indirect>(key, v);
-  else if (key == "starved") p.starved = py::cast<float>(v);
-  else if (key == "descriptor_source") p.descriptorSource = enumArg<DescriptorSource>(key, v);
-  else if (key == "vertex") p.vertex = enumArg<Vertex>(key, v);
-  else if (key == "fov") p.fovDegrees = py::cast<float>(v);
-  else if (key == "kernels") p.kernels = enumArg<KernelSet>(key, v);
-  else if (key == "tile_rows") p.tileRows = py::cast<int>(v);
-  else if (key == "device_memory") p.deviceMemoryMB = py::cast<std::uint64_t>(v);
-  else return false;
+  if (key == "radius")
+    p.radius = py::cast<int>(v);
+  else if (key == "tau_d")
+    p.tauD = py::cast<float>(v);
+  else if (key == "tau_n")
+    p.tauN = py::cast<float>(v);
+  else if (key == "tau_x")
+    p.tauX = py::cast<float>(v);
+  else if (key == "kappa")
+    p.kappa = py::cast<float>(v);
+  else if (key == "eps_rel")
+    p.epsRel = py::cast<float>(v);
+  else if (key == "eps_abs")
+    p.epsAbs = py::cast<float>(v);
+  else if (key == "k_out")
+    p.kOut = py::cast<float>(v);
+  else if (key == "similarity")
+    p.similarity = enumArg<Similarity>(key, v);
+  else if (key == "descriptor")
+    p.descriptor = enumArg<DescriptorVariant>(key, v);
+  else if (key == "weights")
+    p.weights = enumArg<Weights>(key, v);
+  else if (key == "outliers")
+    p.outliers = enumArg<Outliers>(key, v);
+  else if (key == "color_filter")
+    p.colorFilter = enumArg<ColorFilter>(key, v);
+  else if (key == "pixel_sigma")
+    p.pixelSigma = py::cast<float>(v);
+  else if (key == "spp")
+    p.samples = py::cast<int>(v);
+  else if (key == "coarse_scale")
+    p.coarseScale = py::cast<int>(v);
+  else if (key == "indirect")
+    p.indirect = enumArg<Indirect>(key, v);
+  else if (key == "starved")
+    p.starved = py::cast<float>(v);
+  else if (key == "descriptor_source")
+    p.descriptorSource = enumArg<DescriptorSource>(key, v);
+  else if (key == "vertex")
+    p.vertex = enumArg<Vertex>(key, v);
+  else if (key == "fov")
+    p.fovDegrees = py::cast<float>(v);
+  else if (key == "kernels")
+    p.kernels = enumArg<KernelSet>(key, v);
+  else if (key == "tile_rows")
+    p.tileRows = py::cast<int>(v);
+  else if (key == "device_memory")
+    p.deviceMemoryMB = py::cast<std::uint64_t>(v);
+  else
+    return false;
   return true;
 }
 
@@ -78,13 +122,22 @@ bool setParam(Params& p, const std::string& key, const py::handle& v) {
 // The Python spelling of a Params field in a library message (Params::tauD -> tau_d).
 std::string pythonNames(std::string m) {
   static const std::pair<const char*, const char*> names[] = {
-      {"Params::radius", "radius"}, {"Params::tauD", "tau_d"}, {"Params::tauN", "tau_n"},
-      {"Params::tauX", "tau_x"}, {"Params::kappa", "kappa"}, {"Params::epsRel", "eps_rel"},
-      {"Params::epsAbs", "eps_abs"}, {"Params::kOut", "k_out"},
-      {"Params::pixelSigma", "pixel_sigma"}, {"Params::samples", "spp"},
-      {"Params::coarseScale", "coarse_scale"}, {"Params::starved", "starved"},
-      {"Params::fovDegrees", "fov"}, {"Params::tileRows", "tile_rows"},
-      {"Params::deviceMemoryMB", "device_memory"}, {"Params::kernels", "kernels"},
+      {"Params::radius", "radius"},
+      {"Params::tauD", "tau_d"},
+      {"Params::tauN", "tau_n"},
+      {"Params::tauX", "tau_x"},
+      {"Params::kappa", "kappa"},
+      {"Params::epsRel", "eps_rel"},
+      {"Params::epsAbs", "eps_abs"},
+      {"Params::kOut", "k_out"},
+      {"Params::pixelSigma", "pixel_sigma"},
+      {"Params::samples", "spp"},
+      {"Params::coarseScale", "coarse_scale"},
+      {"Params::starved", "starved"},
+      {"Params::fovDegrees", "fov"},
+      {"Params::tileRows", "tile_rows"},
+      {"Params::deviceMemoryMB", "device_memory"},
+      {"Params::kernels", "kernels"},
       {"Params::vertex", "vertex"}};
   for (const auto& [field, key] : names)
     for (auto at = m.find(field); at != std::string::npos; at = m.find(field, at))
@@ -94,7 +147,8 @@ std::string pythonNames(std::string m) {
 
 // An array as a plane view: (H, W, C) or (H, W) for one channel, float32 or float16, read in
 // place; any other dtype is converted to float32 first (kept alive in `keep`).
-ImageView viewOf(const std::string& role, py::handle obj, int& h, int& w, std::vector<py::array>& keep) {
+ImageView viewOf(const std::string& role, py::handle obj, int& h, int& w,
+                 std::vector<py::array>& keep) {
   py::array a = py::reinterpret_borrow<py::array>(py::array::ensure(obj));
   if (!a) throw py::type_error(role + ": expected a numpy array");
   const bool f16 = a.dtype().is(py::dtype("float16"));
@@ -107,8 +161,9 @@ ImageView viewOf(const std::string& role, py::handle obj, int& h, int& w, std::v
   const int channels = a.ndim() == 3 ? int(a.shape(2)) : 1;
   const std::ptrdiff_t item = a.itemsize();
   if (a.ndim() == 3 && channels > 1 && a.strides(2) != item)
-    throw py::value_error(role + ": the channels of a pixel must be adjacent (numpy's last "
-                                 "axis contiguous); use numpy.ascontiguousarray");
+    throw py::value_error(role +
+                          ": the channels of a pixel must be adjacent (numpy's last "
+                          "axis contiguous); use numpy.ascontiguousarray");
   if (h == 0 && w == 0) h = int(a.shape(0)), w = int(a.shape(1));
   if (a.shape(0) != h || a.shape(1) != w)
     throw py::value_error(role + ": " + std::to_string(a.shape(0)) + "x" +
@@ -158,15 +213,25 @@ PYBIND11_MODULE(fhdenoise, m) {
     try {
       if (p) std::rethrow_exception(p);
     } catch (const Error& e) {
-      const std::string msg = pythonNames(e.what()) +
-                              (e.detail().empty() ? std::string() : "\n" + e.detail());
+      const std::string msg =
+          pythonNames(e.what()) + (e.detail().empty() ? std::string() : "\n" + e.detail());
       switch (e.code()) {
         case ErrorCode::InvalidArgument:
-        case ErrorCode::BadInput: PyErr_SetString(PyExc_ValueError, msg.c_str()); return;
-        case ErrorCode::NoInput: PyErr_SetString(PyExc_FileNotFoundError, msg.c_str()); return;
-        case ErrorCode::CannotCreate: PyErr_SetString(PyExc_OSError, msg.c_str()); return;
-        case ErrorCode::OutOfMemory: PyErr_SetString(PyExc_MemoryError, msg.c_str()); return;
-        default: pyError((std::string(errorCodeName(e.code())) + ": " + msg).c_str()); return;
+        case ErrorCode::BadInput:
+          PyErr_SetString(PyExc_ValueError, msg.c_str());
+          return;
+        case ErrorCode::NoInput:
+          PyErr_SetString(PyExc_FileNotFoundError, msg.c_str());
+          return;
+        case ErrorCode::CannotCreate:
+          PyErr_SetString(PyExc_OSError, msg.c_str());
+          return;
+        case ErrorCode::OutOfMemory:
+          PyErr_SetString(PyExc_MemoryError, msg.c_str());
+          return;
+        default:
+          pyError((std::string(errorCodeName(e.code())) + ": " + msg).c_str());
+          return;
       }
     }
   });
@@ -267,8 +332,7 @@ params: radius=10, tau_d=2, tau_n=0.3, tau_x=2, kappa=1, eps_rel=0.01, eps_abs=1
           },
           py::arg("beauty"), py::arg("albedo") = py::none(), py::arg("normal") = py::none(),
           py::arg("position") = py::none(), py::arg("depth") = py::none(),
-          py::arg("components") = py::none(), py::arg("progress") = py::none(),
-          py::arg("spp") = 0,
+          py::arg("components") = py::none(), py::arg("progress") = py::none(), py::arg("spp") = 0,
           R"(Denoises one image; returns the beauty as an (H, W, 3) float32 array.
 
 beauty: (H, W, 3 or 4) float32 or float16, read in place (any strides; other dtypes are
@@ -290,27 +354,34 @@ spp: samples per pixel of the input (0: the Denoiser's spp, else 1).)");
         for (auto [k, v] : kw) {
           const std::string key = py::cast<std::string>(k);
           if (setParam(params, key, v)) continue;
-          if (key == "device") device = py::str(v).cast<std::string>();
-          else if (key == "layout") lo.layout = py::cast<std::string>(v);
+          if (key == "device")
+            device = py::str(v).cast<std::string>();
+          else if (key == "layout")
+            lo.layout = py::cast<std::string>(v);
           else if (key == "guides")
             lo.guides = py::cast<std::string>(v) == "denoising" ? io::Guides::Denoising
                                                                 : io::Guides::Primary;
-          else if (key == "maps") lo.maps = py::cast<std::map<std::string, std::string>>(v);
+          else if (key == "maps")
+            lo.maps = py::cast<std::map<std::string, std::string>>(v);
           else if (key == "view_layer")
             lo.viewLayers = py::isinstance<py::str>(v)
                                 ? std::vector<std::string>{py::cast<std::string>(v)}
                                 : py::cast<std::vector<std::string>>(v);
-          else if (key == "passthrough") oo.passthrough = py::cast<bool>(v);
-          else if (key == "write_components") oo.components = py::cast<bool>(v);
-          else if (key == "in_place") inPlace = py::cast<bool>(v);
-          else unknownKeyword(key, {"device", "layout", "guides", "maps", "view_layer",
-                                    "passthrough", "write_components", "in_place"});
+          else if (key == "passthrough")
+            oo.passthrough = py::cast<bool>(v);
+          else if (key == "write_components")
+            oo.components = py::cast<bool>(v);
+          else if (key == "in_place")
+            inPlace = py::cast<bool>(v);
+          else
+            unknownKeyword(key, {"device", "layout", "guides", "maps", "view_layer", "passthrough",
+                                 "write_components", "in_place"});
         }
         validateParams(params);
         if (!inPlace && io::sameFile(path, out))
-          throw Error(ErrorCode::InvalidArgument,
-                      out + " is the input " + path + ": refusing to overwrite it (in_place=True "
-                      "replaces it)");
+          throw Error(ErrorCode::InvalidArgument, out + " is the input " + path +
+                                                      ": refusing to overwrite it (in_place=True "
+                                                      "replaces it)");
         io::checkWritable(out);
         py::gil_scoped_release nogil;
         const io::LoadedFile l = io::loadFile(path, lo);

@@ -32,11 +32,12 @@ int main(int argc, char** argv) {
   writeTestExr(d + "/case_clash.exr",
                concat({layer("", "R,G,B"), layer("albedo", "R,G,B"), {"albedo.r"}}), 8, 8);
   // Normals that are zero on half the image and NaN on a few pixels.
-  writeTestExr(d + "/bad_normals.exr", plain, 24, 16, OIIO::TypeDesc::FLOAT, [](int c, int x, int y) {
-    if (c >= 7 && c <= 9 && x < 12) return 0.0f;
-    if (c == 8 && y == 5 && x == 20) return std::nanf("");
-    return pattern(c, x, y);
-  });
+  writeTestExr(d + "/bad_normals.exr", plain, 24, 16, OIIO::TypeDesc::FLOAT,
+               [](int c, int x, int y) {
+                 if (c >= 7 && c <= 9 && x < 12) return 0.0f;
+                 if (c == 8 && y == 5 && x == 20) return std::nanf("");
+                 return pattern(c, x, y);
+               });
   // A beauty of unsigned integers (100 everywhere): written back as float, never as bits.
   {
     OIIO::ImageSpec spec(12, 8, 3, OIIO::TypeDesc::UINT);

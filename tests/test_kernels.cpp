@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: Apache-2.0
 // Kernels against the scalar reference, and every kernel file built on the test device.
+#include <Imath/half.h>
 #include <OpenImageIO/filesystem.h>
 
 #include <catch2/catch.hpp>
@@ -7,13 +8,12 @@
 #include <cstdlib>
 #include <fhd/denoiser.hpp>
 #include <fhd/error.hpp>
+#include <fhd/io/layouts.hpp>
 #include <filesystem>
-#include <Imath/half.h>
 #include <fstream>
 
 #include "cl/runtime.hpp"
 #include "helpers.hpp"
-#include <fhd/io/layouts.hpp>
 #include "synthetic.hpp"
 
 using namespace fhd;
@@ -388,7 +388,8 @@ TEST_CASE("Image views over caller memory (half, strided RGBA, padded rows) give
       auto& buf = floats[role];
       buf.assign(std::size_t(W + 1) * H * nc, -7.0f);
       for (std::size_t i = 0; i < s.pixels(); ++i)
-        for (int c = 0; c < nc; ++c) buf[((i / W) * (W + 1) + i % W) * nc + c] = plane.data[i * nc + c];
+        for (int c = 0; c < nc; ++c)
+          buf[((i / W) * (W + 1) + i % W) * nc + c] = plane.data[i * nc + c];
       iv = {buf.data(), PixelType::Float32, nc, 0, std::ptrdiff_t(W + 1) * nc * 4};
     }
     v.planes[role] = iv;
@@ -444,8 +445,8 @@ TEST_CASE("A Denoiser adopts the caller's OpenCL context and queue", "[kernels][
   cl_int err = 0;
   cl_context ctx = clCreateContext(nullptr, 1, &dev, nullptr, nullptr, &err);
   REQUIRE(err == CL_SUCCESS);
-  for (cl_command_queue_properties props : {cl_command_queue_properties(CL_QUEUE_PROFILING_ENABLE),
-                                            cl_command_queue_properties(0)}) {
+  for (cl_command_queue_properties props :
+       {cl_command_queue_properties(CL_QUEUE_PROFILING_ENABLE), cl_command_queue_properties(0)}) {
     cl_command_queue q = clCreateCommandQueue(ctx, dev, props, &err);
     REQUIRE(err == CL_SUCCESS);
     {

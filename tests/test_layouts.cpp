@@ -7,9 +7,9 @@
 #include <cmath>
 #include <fhd/denoiser.hpp>
 #include <fhd/error.hpp>
+#include <fhd/io/layouts.hpp>
 
 #include "helpers.hpp"
-#include <fhd/io/layouts.hpp>
 #include "synthetic.hpp"
 
 using namespace fhd;

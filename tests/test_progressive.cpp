@@ -4,10 +4,10 @@
 #include <catch2/catch.hpp>
 #include <cmath>
 #include <fhd/error.hpp>
+#include <fhd/io/layouts.hpp>
 #include <fhd/progressive.hpp>
 
 #include "helpers.hpp"
-#include <fhd/io/layouts.hpp>
 #include "synthetic.hpp"
 
 using namespace fhd;

@@ -7,9 +7,9 @@
 #include <cmath>
 #include <cstring>
 #include <fhd/denoiser.hpp>
+#include <fhd/io/layouts.hpp>
 
 #include "helpers.hpp"
-#include <fhd/io/layouts.hpp>
 
 using namespace fhd;
 using namespace fhd::test;

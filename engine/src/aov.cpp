@@ -1,8 +1,7 @@
 // SPDX-License-Identifier: Apache-2.0
 // Role names and AovStack helpers.
-#include <fhd/aov.hpp>
-
 #include <cstring>
+#include <fhd/aov.hpp>
 #include <fhd/error.hpp>
 
 namespace fhd {
@@ -122,15 +121,24 @@ float StackView::at(Role r, std::size_t i, int c) const {
 
 const char* errorCodeName(ErrorCode code) {
   switch (code) {
-    case ErrorCode::InvalidArgument: return "invalid argument";
-    case ErrorCode::BadInput: return "bad input";
-    case ErrorCode::NoInput: return "cannot open input";
-    case ErrorCode::UnsupportedDevice: return "unsupported device";
-    case ErrorCode::OutOfMemory: return "out of memory";
-    case ErrorCode::Cancelled: return "cancelled";
-    case ErrorCode::KernelBuild: return "kernel build failed";
-    case ErrorCode::CannotCreate: return "cannot create output";
-    case ErrorCode::Internal: return "internal error";
+    case ErrorCode::InvalidArgument:
+      return "invalid argument";
+    case ErrorCode::BadInput:
+      return "bad input";
+    case ErrorCode::NoInput:
+      return "cannot open input";
+    case ErrorCode::UnsupportedDevice:
+      return "unsupported device";
+    case ErrorCode::OutOfMemory:
+      return "out of memory";
+    case ErrorCode::Cancelled:
+      return "cancelled";
+    case ErrorCode::KernelBuild:
+      return "kernel build failed";
+    case ErrorCode::CannotCreate:
+      return "cannot create output";
+    case ErrorCode::Internal:
+      return "internal error";
   }
   return "error";
 }

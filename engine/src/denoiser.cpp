@@ -1,10 +1,11 @@
 // SPDX-License-Identifier: Apache-2.0
 // The engine pass on the device: upload, demodulate, descriptors, filter, recombine, download.
+#include <fhd/version.h>
+
 #include <chrono>
 #include <cmath>
 #include <fhd/denoiser.hpp>
 #include <fhd/error.hpp>
-#include <fhd/version.h>
 #include <sstream>
 
 #include "cl/runtime.hpp"
@@ -112,7 +113,8 @@ void validateParams(const Params& p) {
   if (p.tileRows < 0) bad("Params::tileRows must be >= 0");
   if (p.coarseScale < 1 || p.coarseScale > 16) bad("Params::coarseScale must be in 1..16");
   if (p.samples < 0 || p.samples > (1 << 24)) bad("Params::samples must be in 0..16777216");
-  if (!(p.starved >= 0.0f) || !std::isfinite(p.starved)) bad("Params::starved must be finite and >= 0");
+  if (!(p.starved >= 0.0f) || !std::isfinite(p.starved))
+    bad("Params::starved must be finite and >= 0");
   if (!(p.pixelSigma > 0.0f) || !std::isfinite(p.pixelSigma))
     bad("Params::pixelSigma must be finite and > 0");
   if (!(p.scheduleScale > 0.0f) || !std::isfinite(p.scheduleScale))
@@ -292,14 +294,14 @@ KernelSet chooseKernels(const Params& P, const DeviceInfo& device) {
   // which the stack of a CPU work-item runs out.
   if (P.kernels == KernelSet::Fast && P.radius > kFastMaxRadius)
     throw Error(ErrorCode::InvalidArgument, "Params::kernels fast takes Params::radius up to " +
-                                      std::to_string(kFastMaxRadius) +
-                                      "; Params::kernels naive (or auto) takes any");
+                                                std::to_string(kFastMaxRadius) +
+                                                "; Params::kernels naive (or auto) takes any");
   const bool tiledFits = tiledLocalBytes(P.radius) <= device.localMemory;
   if (P.kernels == KernelSet::Tiled && !tiledFits)
-    throw Error(ErrorCode::InvalidArgument, "Params::kernels tiled at Params::radius " + std::to_string(P.radius) +
-                                      " needs " + std::to_string(tiledLocalBytes(P.radius)) +
-                                      " bytes of local memory; " + device.name + " has " +
-                                      std::to_string(device.localMemory));
+    throw Error(ErrorCode::InvalidArgument,
+                "Params::kernels tiled at Params::radius " + std::to_string(P.radius) + " needs " +
+                    std::to_string(tiledLocalBytes(P.radius)) + " bytes of local memory; " +
+                    device.name + " has " + std::to_string(device.localMemory));
   if (P.kernels != KernelSet::Auto) return P.kernels;
   if (device.gpu) return tiledFits ? KernelSet::Tiled : KernelSet::Naive;
   return P.radius > kFastMaxRadius ? KernelSet::Naive : KernelSet::Fast;
@@ -406,8 +408,8 @@ void Denoiser::Impl::runNaive(const detail::Prepared& prep, const Params& P,
       q.enqueueNDRangeKernel(rows, cl::NullRange, cl::NDRange(roundUp(H, kGroup), nd),
                              cl::NDRange(kGroup, 1), nullptr, ev("descriptor"));
       sums.resize(nd * H * 2);
-      q.enqueueReadBuffer(B.rowSums, CL_TRUE, 0, sums.size() * sizeof(float), sums.data(),
-                          nullptr, ev("descriptor"));
+      q.enqueueReadBuffer(B.rowSums, CL_TRUE, 0, sums.size() * sizeof(float), sums.data(), nullptr,
+                          ev("descriptor"));
     }
     for (std::size_t c = 0; c < nd; ++c) {
       double s = 0, cnt = 0;
@@ -655,7 +657,8 @@ Result Denoiser::execute(const StackView& stack) {
       };
       const std::uint64_t mb = 1024 * 1024;
       const std::uint64_t budget = impl_->memoryBudget();
-      const std::uint64_t maxAlloc = rt.info().maxAlloc > 0 ? rt.info().maxAlloc : ~std::uint64_t(0);
+      const std::uint64_t maxAlloc =
+          rt.info().maxAlloc > 0 ? rt.info().maxAlloc : ~std::uint64_t(0);
       const int apron = P.radius > 0 ? P.radius + 2 : 0;
       auto fits = [&](int rows) {
         const Need n = need(std::min(H, rows + 2 * apron));

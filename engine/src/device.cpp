@@ -44,7 +44,9 @@ void prepareOpenCLEnvironment() {
                                     : (::access(cur, W_OK | X_OK) != 0 ? "is not writable" : ""))
             : [&] {
                 const std::size_t slash = dir.find_last_of('/');
-                const std::string parent = slash == std::string::npos ? "." : slash == 0 ? "/" : dir.substr(0, slash);
+                const std::string parent = slash == std::string::npos ? "."
+                                           : slash == 0               ? "/"
+                                                                      : dir.substr(0, slash);
                 return ::access(parent.c_str(), W_OK | X_OK) != 0
                            ? std::string("does not exist and cannot be created")
                            : std::string();
@@ -88,8 +90,8 @@ void prepareOpenCLEnvironment() {
   std::atexit([] {
     ::nftw(
         temp.c_str(),
-        [](const char* path, const struct stat*, int, struct FTW*) { return ::remove(path); },
-        16, FTW_DEPTH | FTW_PHYS);
+        [](const char* path, const struct stat*, int, struct FTW*) { return ::remove(path); }, 16,
+        FTW_DEPTH | FTW_PHYS);
   });
 }
 
@@ -167,8 +169,7 @@ DeviceInfo selectDevice(const std::string& specIn) {
   if (s != "gpu" && s != "cpu")
     for (const auto& d : devs)
       if (lower(d.name).find(s) != std::string::npos) return d;
-  throw Error(ErrorCode::UnsupportedDevice,
-              from + " " + spec + ": no OpenCL device matches");
+  throw Error(ErrorCode::UnsupportedDevice, from + " " + spec + ": no OpenCL device matches");
 }
 
 }  // namespace fhd

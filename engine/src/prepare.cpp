@@ -91,7 +91,8 @@ struct Reader {
   }
   float operator()(std::size_t i, int c) const {
     const std::size_t y = i / width, x = i - y * width;
-    const unsigned char* p = base + std::ptrdiff_t(y) * rs + std::ptrdiff_t(x) * ps + c * (half ? 2 : 4);
+    const unsigned char* p =
+        base + std::ptrdiff_t(y) * rs + std::ptrdiff_t(x) * ps + c * (half ? 2 : 4);
     if (half) {
       std::uint16_t h;
       std::memcpy(&h, p, 2);
@@ -113,8 +114,8 @@ F4 sanitize(float c[3], InputStats& st) {
   }
   // Round-off below zero (a pass written as a difference of two others: -3e-9) is zero, not
   // a negative sample: within 1e-6 of the sample's largest channel, or of 1.
-  const float tol =
-      -1e-6f * std::max(1.0f, std::max(std::fabs(c[0]), std::max(std::fabs(c[1]), std::fabs(c[2]))));
+  const float tol = -1e-6f * std::max(1.0f, std::max(std::fabs(c[0]),
+                                                     std::max(std::fabs(c[1]), std::fabs(c[2]))));
   for (int k = 0; k < 3; ++k)
     if (c[k] < 0.0f && c[k] >= tol) c[k] = 0.0f;
   if (c[0] < 0 || c[1] < 0 || c[2] < 0) {
@@ -251,13 +252,18 @@ Prepared prepare(const StackView& stack, const Params& params, Prepared* reuse) 
   // depth, when its position or normal is non-zero.
   prep.geo0.resize(n);
   prep.geo1.resize(n);
-  const std::optional<Reader> N = stack.has(Role::Normal) ? std::optional<Reader>(Reader(stack, Role::Normal)) : std::nullopt;
-  const std::optional<Reader> Z = stack.has(Role::Depth) ? std::optional<Reader>(Reader(stack, Role::Depth)) : std::nullopt;
-  const std::optional<Reader> P = stack.has(Role::Position) ? std::optional<Reader>(Reader(stack, Role::Position)) : std::nullopt;
+  const std::optional<Reader> N =
+      stack.has(Role::Normal) ? std::optional<Reader>(Reader(stack, Role::Normal)) : std::nullopt;
+  const std::optional<Reader> Z =
+      stack.has(Role::Depth) ? std::optional<Reader>(Reader(stack, Role::Depth)) : std::nullopt;
+  const std::optional<Reader> P = stack.has(Role::Position)
+                                      ? std::optional<Reader>(Reader(stack, Role::Position))
+                                      : std::nullopt;
   Vertex vx = params.vertex;
   if (vx == Vertex::Auto) vx = P && Z ? Vertex::Position : Vertex::Depth;
   if (vx == Vertex::Position && !(P && Z))
-    throw Error(ErrorCode::InvalidArgument, "Params::vertex position needs both a position and a depth plane");
+    throw Error(ErrorCode::InvalidArgument,
+                "Params::vertex position needs both a position and a depth plane");
   if (vx == Vertex::Depth && !Z && P) vx = Vertex::Position;  // handled below without depth
   prep.hasNormal = N.has_value();
   prep.hasVertex = Z.has_value();

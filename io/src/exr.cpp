@@ -1,7 +1,5 @@
 // SPDX-License-Identifier: Apache-2.0
 // EXR reading and writing with OpenImageIO.
-#include <fhd/io/exr.hpp>
-
 #include <Imath/half.h>
 #include <OpenImageIO/filesystem.h>
 #include <dirent.h>
@@ -9,15 +7,16 @@
 #include <unistd.h>
 
 #include <algorithm>
-#include <cmath>
 #include <cctype>
 #include <cerrno>
+#include <cmath>
 #include <csignal>
 #include <cstdio>
 #include <cstring>
 #include <ctime>
 #include <fhd/denoiser.hpp>
 #include <fhd/error.hpp>
+#include <fhd/io/exr.hpp>
 #include <fstream>
 #include <map>
 #include <regex>
@@ -168,8 +167,8 @@ void checkExrHeaders(const std::string& path) {
     bad("an attribute name longer than 255 characters");
   };
   auto le32 = [](const unsigned char* b) {
-    return std::int32_t(std::uint32_t(b[0]) | std::uint32_t(b[1]) << 8 |
-                        std::uint32_t(b[2]) << 16 | std::uint32_t(b[3]) << 24);
+    return std::int32_t(std::uint32_t(b[0]) | std::uint32_t(b[1]) << 8 | std::uint32_t(b[2]) << 16 |
+                        std::uint32_t(b[3]) << 24);
   };
   for (int part = 0;; ++part) {
     if (part >= 100000) bad("more than 100000 parts");
@@ -197,12 +196,30 @@ void checkExrHeaders(const std::string& path) {
       // OpenEXR reads the value of a type it knows by the type, not by the declared size: the
       // two must agree, or its reading and this walk part ways (and it allocates what the
       // misread bytes say).
-      static const std::map<std::string, std::int64_t> fixed = {
-          {"box2i", 16}, {"box2f", 16}, {"chromaticities", 32}, {"compression", 1},
-          {"double", 8}, {"envmap", 1}, {"deepImageState", 1}, {"float", 4}, {"int", 4},
-          {"keycode", 28}, {"lineOrder", 1}, {"m33f", 36}, {"m33d", 72}, {"m44f", 64},
-          {"m44d", 128}, {"rational", 8}, {"tiledesc", 9}, {"timecode", 8}, {"v2i", 8},
-          {"v2f", 8}, {"v2d", 16}, {"v3i", 12}, {"v3f", 12}, {"v3d", 24}};
+      static const std::map<std::string, std::int64_t> fixed = {{"box2i", 16},
+                                                                {"box2f", 16},
+                                                                {"chromaticities", 32},
+                                                                {"compression", 1},
+                                                                {"double", 8},
+                                                                {"envmap", 1},
+                                                                {"deepImageState", 1},
+                                                                {"float", 4},
+                                                                {"int", 4},
+                                                                {"keycode", 28},
+                                                                {"lineOrder", 1},
+                                                                {"m33f", 36},
+                                                                {"m33d", 72},
+                                                                {"m44f", 64},
+                                                                {"m44d", 128},
+                                                                {"rational", 8},
+                                                                {"tiledesc", 9},
+                                                                {"timecode", 8},
+                                                                {"v2i", 8},
+                                                                {"v2f", 8},
+                                                                {"v2d", 16},
+                                                                {"v3i", 12},
+                                                                {"v3f", 12},
+                                                                {"v3d", 24}};
       if (auto ft = fixed.find(type); ft != fixed.end() && ft->second != size)
         bad("attribute " + name + " of type " + type + " declares " + std::to_string(size) +
             " bytes; the type has " + std::to_string(ft->second));
@@ -223,13 +240,15 @@ void checkExrHeaders(const std::string& path) {
         while (k < v.size() && v[k] != 0) {
           std::size_t e = k;
           while (e < v.size() && v[e] != 0) ++e;
-          if (e - k > 255 || e + 17 > v.size()) bad("attribute " + name + " is a broken channel list");
+          if (e - k > 255 || e + 17 > v.size())
+            bad("attribute " + name + " is a broken channel list");
           k = e + 17;
         }
         if (k + 1 != v.size()) bad("attribute " + name + " is a channel list of the wrong size");
       } else if (type == "preview") {  // width, height, then 4 bytes a pixel
         if (v.size() < 8 ||
-            std::uint64_t(std::uint32_t(le32(&v[0]))) * std::uint32_t(le32(&v[4])) * 4 + 8 != v.size())
+            std::uint64_t(std::uint32_t(le32(&v[0]))) * std::uint32_t(le32(&v[4])) * 4 + 8 !=
+                v.size())
           bad("attribute " + name + " is a preview of the wrong size");
       }
       if (name == "dataWindow" && size == 16) {
@@ -265,20 +284,21 @@ void checkExrHeaders(const std::string& path) {
     if (!haveBox) bad("part " + std::to_string(part) + " has no dataWindow");
     const std::int64_t w = std::int64_t(box[2]) - box[0] + 1, h = std::int64_t(box[3]) - box[1] + 1;
     if (w <= 0 || h <= 0 || double(w) * double(h) > double(g_maxPixels))
-      throw Error(ErrorCode::BadInput,
-                  path + ": part " + std::to_string(part) + " declares " + std::to_string(w) +
-                      "x" + std::to_string(h) + " pixels, more than --max-pixels " +
-                      std::to_string(g_maxPixels));
+      throw Error(ErrorCode::BadInput, path + ": part " + std::to_string(part) + " declares " +
+                                           std::to_string(w) + "x" + std::to_string(h) +
+                                           " pixels, more than --max-pixels " +
+                                           std::to_string(g_maxPixels));
     std::int64_t chunks = chunkCount;
     if (chunks < 0)
-      chunks = tiled && tileX > 0 && tileY > 0 ? ((w + tileX - 1) / tileX) * ((h + tileY - 1) / tileY)
-                                               : (h + linesPerChunk - 1) / linesPerChunk;
+      chunks = tiled && tileX > 0 && tileY > 0
+                   ? ((w + tileX - 1) / tileX) * ((h + tileY - 1) / tileY)
+                   : (h + linesPerChunk - 1) / linesPerChunk;
     // OpenEXR's buffer for one chunk: linesPerChunk whole rows (or one tile), even when the
     // image has fewer rows. A legitimate file's is at most its own pixels' size; beyond that,
     // and beyond 256 MiB, the header only claims an allocation.
-    const double chunkBytes = (tiled && tileX > 0 ? double(tileX) * double(tileY)
-                                                  : double(w) * double(linesPerChunk)) *
-                              bytesPerPixel;
+    const double chunkBytes =
+        (tiled && tileX > 0 ? double(tileX) * double(tileY) : double(w) * double(linesPerChunk)) *
+        bytesPerPixel;
     if (chunkBytes > std::max(256.0 * (1 << 20), 2.0 * double(w) * double(h) * bytesPerPixel))
       bad("part " + std::to_string(part) + " declares chunks of " +
           std::to_string(std::int64_t(chunkBytes)) + " bytes for a " + std::to_string(w) + "x" +
@@ -468,7 +488,8 @@ void writeExr(const ExrFile& in, const WriteSpec& ws, const std::string& outPath
     } else {
       for (int c = 0; c < src.spec.nchannels; ++c) {
         Col col;
-        if (!replaced(c, col)) col = {c, nullptr, 0, src.spec.channelnames[c], src.spec.channelformat(c)};
+        if (!replaced(c, col))
+          col = {c, nullptr, 0, src.spec.channelnames[c], src.spec.channelformat(c)};
         cols.push_back(col);
       }
     }
@@ -478,7 +499,8 @@ void writeExr(const ExrFile& in, const WriteSpec& ws, const std::string& outPath
         const std::string nm = (nl.name.empty() ? "" : nl.name + ".") + std::string(1, "RGB"[k]);
         // A channel of that name (an earlier run's component) is replaced, not doubled.
         const Col col{-1, nl.rgb, k, nm, nl.type};
-        auto same = std::find_if(cols.begin(), cols.end(), [&](const Col& x) { return x.name == nm; });
+        auto same =
+            std::find_if(cols.begin(), cols.end(), [&](const Col& x) { return x.name == nm; });
         if (same != cols.end())
           *same = col;
         else

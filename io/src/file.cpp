@@ -86,8 +86,8 @@ void writeDenoised(const LoadedFile& l, const std::vector<ViewResult>& views,
       const std::string pre = w.view->name.empty() ? "fhdenoise." : w.view->name + ".fhdenoise_";
       for (const auto& [role, plane] : w.result->components)
         ws.add.push_back({pre + roleName(role), &plane.data, OIIO::TypeDesc::FLOAT, b.outputPart});
-      ws.add.push_back({pre + "residual", &w.result->residual.data, OIIO::TypeDesc::FLOAT,
-                        b.outputPart});
+      ws.add.push_back(
+          {pre + "residual", &w.result->residual.data, OIIO::TypeDesc::FLOAT, b.outputPart});
     }
     const std::string label = o.passthrough ? layerLabel(b.outputLayer) : "R,G,B";
     if (std::find(denoised.begin(), denoised.end(), label) == denoised.end())

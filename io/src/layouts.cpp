@@ -1,13 +1,12 @@
 // SPDX-License-Identifier: Apache-2.0
 // Role detection from renderer channel names (docs/aov-layouts.md) and stack building.
-#include <fhd/io/layouts.hpp>
-
 #include <Imath/ImathMatrix.h>
 
 #include <algorithm>
 #include <cctype>
 #include <cmath>
 #include <fhd/error.hpp>
+#include <fhd/io/layouts.hpp>
 #include <sstream>
 
 namespace fhd::io {
@@ -212,8 +211,8 @@ bool blenderBeauty(const std::string& name, std::string* viewLayer) {
       if (viewLayer) *viewLayer = "";
       return true;
     }
-    if (name.size() > s.size() + 1 && name.compare(name.size() - s.size() - 1, std::string::npos,
-                                                   "." + s) == 0) {
+    if (name.size() > s.size() + 1 &&
+        name.compare(name.size() - s.size() - 1, std::string::npos, "." + s) == 0) {
       if (viewLayer) *viewLayer = name.substr(0, name.size() - s.size() - 1);
       return true;
     }
@@ -309,16 +308,17 @@ Binding bindRoles(const ExrFile& file, const std::string& layoutIn,
       const std::string what = file.path + ": --map " + ov->first + "=" + ov->second + ": ";
       const std::string in = viewLayer.empty() ? "" : " in view layer " + viewLayer;
       if (!missing.empty())
-        throw Error(ErrorCode::BadInput, what + "no layer " + missing[0] + in +
-                                             " (layers: " + layerList(file) + ")");
+        throw Error(ErrorCode::BadInput,
+                    what + "no layer " + missing[0] + in + " (layers: " + layerList(file) + ")");
       if (!wrong.empty() || !found) {
-        const std::string need = roleChannels(r) == 1 ? "one channel (Z, T, R or Y)"
-                                                      : "R,G,B or X,Y,Z channels";
+        const std::string need =
+            roleChannels(r) == 1 ? "one channel (Z, T, R or Y)" : "R,G,B or X,Y,Z channels";
         const Layer* w = wrong.empty() ? nullptr : wrong[0];
         throw Error(ErrorCode::BadInput,
-                    what + (w ? "the layer " + (w->name.empty() ? "(bare)" : w->name) +
-                                    " has channels " + channelList(file, *w)
-                              : std::string("no usable layer")) +
+                    what +
+                        (w ? "the layer " + (w->name.empty() ? "(bare)" : w->name) +
+                                 " has channels " + channelList(file, *w)
+                           : std::string("no usable layer")) +
                         "; a " + roleName(r) + " needs " + need);
       }
     } else {

@@ -1,10 +1,9 @@
 // SPDX-License-Identifier: Apache-2.0
 // SSIM (Gaussian 11x11, sigma 1.5, population covariance, as scikit-image computes it:
 // scipy "reflect" borders, 5-pixel border cropped before the mean), PSNR, relMSE, SMAPE.
-#include <fhd/io/metrics.hpp>
-
 #include <algorithm>
 #include <cmath>
+#include <fhd/io/metrics.hpp>
 
 namespace fhd::io {
 namespace {

@@ -1,10 +1,9 @@
 // SPDX-License-Identifier: Apache-2.0
 // Frame pattern expansion through OIIO::Filesystem.
-#include <fhd/io/sequence.hpp>
-
 #include <OpenImageIO/filesystem.h>
 
 #include <fhd/error.hpp>
+#include <fhd/io/sequence.hpp>
 #include <regex>
 #include <sstream>
 
@@ -42,8 +41,9 @@ std::vector<int> parseFrameList(const std::string& spec) {
   // number a plain integer; the count is known before anything is allocated.
   static const std::regex item(R"(^(-?[0-9]{1,10})(?:-(-?[0-9]{1,10})(?:x([0-9]{1,10}))?)?$)");
   auto bad = [&](const std::string& why) {
-    throw Error(ErrorCode::InvalidArgument, "--frames " + spec + ": " + why +
-                                      " (expected a list like 1-100, 1-100x2 or 3,7,10-20)");
+    throw Error(
+        ErrorCode::InvalidArgument,
+        "--frames " + spec + ": " + why + " (expected a list like 1-100, 1-100x2 or 3,7,10-20)");
   };
   struct Range {
     long long a, b, step;

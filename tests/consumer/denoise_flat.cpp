@@ -1,10 +1,11 @@
 // SPDX-License-Identifier: Apache-2.0
 // Links fhdenoise::engine: denoises a noisy flat image on the first OpenCL device and checks
 // that the noise went down. Exit 0 when it did.
+#include <fhd/version.h>
+
 #include <cmath>
 #include <cstdio>
 #include <fhd/denoiser.hpp>
-#include <fhd/version.h>
 #include <random>
 
 int main() {

@@ -2,10 +2,10 @@
 // fhd::Denoiser: set parameters, commit (validate, build kernels), execute on AOV stacks.
 #pragma once
 #include <cstdint>
-#include <functional>
 #include <fhd/aov.hpp>
 #include <fhd/device.hpp>
 #include <fhd/error.hpp>
+#include <functional>
 #include <map>
 #include <memory>
 #include <optional>

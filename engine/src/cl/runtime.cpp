@@ -152,7 +152,8 @@ cl::Program Runtime::program(const std::string& file, const std::string& options
     } catch (const cl::Error&) {
     }
     if (e.err() == CL_BUILD_PROGRAM_FAILURE || !log.empty())
-      throw Error(ErrorCode::KernelBuild, "kernel build failed: " + file + " on " + info_.name, log);
+      throw Error(ErrorCode::KernelBuild, "kernel build failed: " + file + " on " + info_.name,
+                  log);
     rethrow(e, "building " + file);
   }
   cache_.emplace(key, prog);

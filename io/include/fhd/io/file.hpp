@@ -13,10 +13,10 @@
 namespace fhd::io {
 
 struct LoadOptions {
-  std::string layout = "auto";               // or a preset (layoutNames())
-  std::map<std::string, std::string> maps;   // role name -> layer (--map)
-  Guides guides = Guides::Primary;           // Blender: first-hit or denoising guides
-  std::vector<std::string> viewLayers;       // these only; empty: every one
+  std::string layout = "auto";              // or a preset (layoutNames())
+  std::map<std::string, std::string> maps;  // role name -> layer (--map)
+  Guides guides = Guides::Primary;          // Blender: first-hit or denoising guides
+  std::vector<std::string> viewLayers;      // these only; empty: every one
 };
 
 // One beauty with its own AOVs: a Blender view layer, or the file's only beauty.

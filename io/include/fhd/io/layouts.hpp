@@ -4,11 +4,10 @@
 #pragma once
 #include <fhd/aov.hpp>
 #include <fhd/denoiser.hpp>
+#include <fhd/io/exr.hpp>
 #include <map>
 #include <string>
 #include <vector>
-
-#include <fhd/io/exr.hpp>
 
 namespace fhd::io {
 
@@ -38,7 +37,7 @@ struct Binding {
   std::vector<int> outputChannels;  // R, G, B
   int outputAlpha = -1;             // that layer's A, or the beauty's
   std::string outputLayer;          // its name, "" for bare R,G,B
-  std::vector<std::string> notes;  // what is missing and what the filter does instead
+  std::vector<std::string> notes;   // what is missing and what the filter does instead
 };
 
 // The names of the presets --layout accepts.
