@@ -203,6 +203,10 @@ if(TARGET fhd_python)
            $<TARGET_FILE:fhdenoise> ${PROJECT_SOURCE_DIR}/data)
   set_tests_properties(python.module PROPERTIES ENVIRONMENT "PYTHONPATH=$<TARGET_FILE_DIR:fhd_python>")
 endif()
+# The wheel a user gets from `pip install .` (builds the libraries again: slow).
+add_test(NAME python.pip_install COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/python/pip_install.sh
+         ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR})
+set_tests_properties(python.pip_install PROPERTIES TIMEOUT 1200 LABELS "python;slow")
 
 # Labels (ctest -L): unit and kernels (above), cli, farm, package, python, blender; slow for
 # the tests that build the project again or run a farm job.
