@@ -57,36 +57,7 @@ int exitCodeOf(ErrorCode code) {
 // The library names parameters by their fields (Params::tauD); the command line by the
 // options that set them (--tau-d).
 std::string asOptions(std::string m) {
-  static const std::pair<const char*, const char*> names[] = {
-      {"Params::radius", "--radius"},
-      {"Params::kappa", "--kappa"},
-      {"Params::epsRel", "--eps-rel"},
-      {"Params::epsAbs", "--eps-abs"},
-      {"Params::tauD", "--tau-d"},
-      {"Params::tauN", "--tau-n"},
-      {"Params::tauX", "--tau-x"},
-      {"Params::kOut", "--k-out"},
-      {"Params::fovDegrees", "--fov"},
-      {"Params::tileRows", "--tile-rows"},
-      {"Params::coarseScale", "--coarse-scale"},
-      {"Params::samples", "--spp"},
-      {"Params::starved", "--starved"},
-      {"Params::pixelSigma", "--pixel-sigma"},
-      {"Params::kernels", "--kernels"},
-      {"Params::deviceMemoryMB", "--device-memory"},
-      {"Params::vertex", "--vertex"},
-      {"ProgressiveParams::alpha", "--alpha"},
-      {"ProgressiveParams::stopTauD", "--stop-tau-d"},
-      {"ProgressiveParams::blendTile", "--blend-tile"}};
-  for (const auto& [field, flag] : names)
-    for (auto at = m.find(field); at != std::string::npos; at = m.find(field, at)) {
-      const std::size_t end = at + std::strlen(field);
-      if (end < m.size() && std::isalnum((unsigned char)m[end])) {  // a longer field name
-        at = end;
-        continue;
-      }
-      m.replace(at, std::strlen(field), flag);
-    }
+  m = io::withOptionNames(m, "--", '-');
   if (m.rfind("device ", 0) == 0) m = "--" + m + " (see fhdenoise devices)";
   return m;
 }

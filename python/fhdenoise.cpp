@@ -120,30 +120,7 @@ bool setParam(Params& p, const std::string& key, const py::handle& v) {
 }
 
 // The Python spelling of a Params field in a library message (Params::tauD -> tau_d).
-std::string pythonNames(std::string m) {
-  static const std::pair<const char*, const char*> names[] = {
-      {"Params::radius", "radius"},
-      {"Params::tauD", "tau_d"},
-      {"Params::tauN", "tau_n"},
-      {"Params::tauX", "tau_x"},
-      {"Params::kappa", "kappa"},
-      {"Params::epsRel", "eps_rel"},
-      {"Params::epsAbs", "eps_abs"},
-      {"Params::kOut", "k_out"},
-      {"Params::pixelSigma", "pixel_sigma"},
-      {"Params::samples", "spp"},
-      {"Params::coarseScale", "coarse_scale"},
-      {"Params::starved", "starved"},
-      {"Params::fovDegrees", "fov"},
-      {"Params::tileRows", "tile_rows"},
-      {"Params::deviceMemoryMB", "device_memory"},
-      {"Params::kernels", "kernels"},
-      {"Params::vertex", "vertex"}};
-  for (const auto& [field, key] : names)
-    for (auto at = m.find(field); at != std::string::npos; at = m.find(field, at))
-      m.replace(at, std::string(field).size(), key);
-  return m;
-}
+std::string pythonNames(const std::string& m) { return io::withOptionNames(m, "", '_'); }
 
 // An array as a plane view: (H, W, C) or (H, W) for one channel, float32 or float16, read in
 // place; any other dtype is converted to float32 first (kept alive in `keep`).

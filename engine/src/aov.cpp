@@ -98,27 +98,6 @@ float halfToFloat(std::uint16_t h) {
 }
 }  // namespace detail
 
-float StackView::at(Role r, std::size_t i, int c) const {
-  auto it = planes.find(r);
-  if (it == planes.end())
-    throw Error(ErrorCode::BadInput, std::string("the AOV stack has no ") + roleName(r) + " plane");
-  const ImageView& v = it->second;
-  const std::size_t size = v.type == PixelType::Float16 ? 2 : 4;
-  const std::ptrdiff_t ps = v.pixelStride ? v.pixelStride : std::ptrdiff_t(v.channels * size);
-  const std::ptrdiff_t rs = v.rowStride ? v.rowStride : ps * width;
-  const std::size_t y = i / std::size_t(width), x = i - y * std::size_t(width);
-  const unsigned char* p = static_cast<const unsigned char*>(v.data) + std::ptrdiff_t(y) * rs +
-                           std::ptrdiff_t(x) * ps + std::ptrdiff_t(c * size);
-  if (v.type == PixelType::Float16) {
-    std::uint16_t h;
-    std::memcpy(&h, p, 2);
-    return detail::halfToFloat(h);
-  }
-  float f;
-  std::memcpy(&f, p, 4);
-  return f;
-}
-
 const char* errorCodeName(ErrorCode code) {
   switch (code) {
     case ErrorCode::InvalidArgument:

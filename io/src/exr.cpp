@@ -18,6 +18,7 @@
 #include <fhd/error.hpp>
 #include <fhd/io/exr.hpp>
 #include <fstream>
+#include <functional>
 #include <map>
 #include <regex>
 
@@ -422,6 +423,23 @@ std::string createTemporaryFor(const std::string& path) {
   return std::string(buf.data());
 }
 
+namespace {
+// Writes `outPath` atomically: `write` fills a new temporary file beside it and returns ""
+// or what went wrong; the temporary is then renamed over the output, or removed.
+void writeAtomically(const std::string& outPath,
+                     const std::function<std::string(const std::string& tmp)>& write) {
+  const std::string tmp = createTemporaryFor(outPath);
+  ActiveTemporary active(tmp);
+  std::string why = write(tmp);
+  if (why.empty() && !OIIO::Filesystem::rename(tmp, outPath, why) && why.empty())
+    why = "cannot rename " + tmp;
+  if (!why.empty()) {
+    OIIO::Filesystem::remove(tmp);
+    throw Error(ErrorCode::CannotCreate, outPath + ": cannot write (" + why + ")");
+  }
+}
+}  // namespace
+
 bool sameFile(const std::string& a, const std::string& b) {
   struct stat sa {
   }, sb{};
@@ -548,30 +566,22 @@ void writeExr(const ExrFile& in, const WriteSpec& ws, const std::string& outPath
     parts.push_back(std::move(op));
   }
 
-  const std::string tmp = createTemporaryFor(outPath);
-  ActiveTemporary active(tmp);
-  auto fail = [&](const std::string& why) {
-    OIIO::Filesystem::remove(tmp);
-    throw Error(ErrorCode::CannotCreate, outPath + ": cannot write (" + why + ")");
-  };
-  {
+  writeAtomically(outPath, [&](const std::string& tmp) -> std::string {
     auto out = OIIO::ImageOutput::create(tmp);
-    if (!out) fail("no EXR writer: " + OIIO::geterror());
+    if (!out) return "no EXR writer: " + OIIO::geterror();
     std::vector<OIIO::ImageSpec> specs;
     for (const auto& p : parts) specs.push_back(p.spec);
     const bool multi = specs.size() > 1;
-    if (multi && !out->supports("multiimage")) fail("the format has no multi-part support");
+    if (multi && !out->supports("multiimage")) return "the format has no multi-part support";
     if (!(multi ? out->open(tmp, int(specs.size()), specs.data()) : out->open(tmp, specs[0])))
-      fail(out->geterror());
+      return out->geterror();
     for (std::size_t i = 0; i < parts.size(); ++i) {
       if (i > 0 && !out->open(tmp, parts[i].spec, OIIO::ImageOutput::AppendSubimage))
-        fail(out->geterror());
-      if (!out->write_image(TypeDesc::UNKNOWN, parts[i].pixels.data())) fail(out->geterror());
+        return out->geterror();
+      if (!out->write_image(TypeDesc::UNKNOWN, parts[i].pixels.data())) return out->geterror();
     }
-    if (!out->close()) fail(out->geterror());
-  }
-  std::string err;
-  if (!OIIO::Filesystem::rename(tmp, outPath, err)) fail(err);
+    return out->close() ? "" : out->geterror();
+  });
 }
 
 bool isDisplayFormat(const std::string& path) {
@@ -611,21 +621,13 @@ void writeDisplay(const std::vector<float>& rgb, const std::vector<float>* alpha
       px[i * nc + 3] = (unsigned char)std::lround(255.0f * (a > 0.0f ? std::min(a, 1.0f) : 0.0f));
     }
   }
-  const std::string tmp = createTemporaryFor(outPath);
-  ActiveTemporary active(tmp);
-  auto fail = [&](const std::string& why) {
-    OIIO::Filesystem::remove(tmp);
-    throw Error(ErrorCode::CannotCreate, outPath + ": cannot write (" + why + ")");
-  };
-  {
+  writeAtomically(outPath, [&](const std::string& tmp) -> std::string {
     auto out = OIIO::ImageOutput::create(tmp);
-    if (!out) fail("no writer for " + ext + ": " + OIIO::geterror());
-    if (!out->open(tmp, spec)) fail(out->geterror());
-    if (!out->write_image(TypeDesc::UINT8, px.data())) fail(out->geterror());
-    if (!out->close()) fail(out->geterror());
-  }
-  std::string err;
-  if (!OIIO::Filesystem::rename(tmp, outPath, err)) fail(err);
+    if (!out) return "no writer for " + ext + ": " + OIIO::geterror();
+    if (!out->open(tmp, spec) || !out->write_image(TypeDesc::UINT8, px.data()) || !out->close())
+      return out->geterror();
+    return "";
+  });
 }
 
 }  // namespace fhd::io

@@ -1,7 +1,9 @@
 // SPDX-License-Identifier: Apache-2.0
 // Loading a file's view layers and writing the denoised result back (docs/aov-layouts.md).
 #include <algorithm>
+#include <cctype>
 #include <cmath>
+#include <cstring>
 #include <fhd/error.hpp>
 #include <fhd/io/file.hpp>
 
@@ -25,6 +27,44 @@ std::string joined(const std::vector<std::string>& v) {
   return s;
 }
 }  // namespace
+
+std::string withOptionNames(std::string m, const std::string& prefix, char separator) {
+  static const std::pair<const char*, const char*> names[] = {
+      {"Params::radius", "radius"},
+      {"Params::kappa", "kappa"},
+      {"Params::epsRel", "eps-rel"},
+      {"Params::epsAbs", "eps-abs"},
+      {"Params::tauD", "tau-d"},
+      {"Params::tauN", "tau-n"},
+      {"Params::tauX", "tau-x"},
+      {"Params::kOut", "k-out"},
+      {"Params::fovDegrees", "fov"},
+      {"Params::tileRows", "tile-rows"},
+      {"Params::coarseScale", "coarse-scale"},
+      {"Params::samples", "spp"},
+      {"Params::starved", "starved"},
+      {"Params::pixelSigma", "pixel-sigma"},
+      {"Params::kernels", "kernels"},
+      {"Params::deviceMemoryMB", "device-memory"},
+      {"Params::vertex", "vertex"},
+      {"ProgressiveParams::alpha", "alpha"},
+      {"ProgressiveParams::stopTauD", "stop-tau-d"},
+      {"ProgressiveParams::blendTile", "blend-tile"}};
+  for (const auto& [field, option] : names) {
+    std::string name = prefix + option;
+    std::replace(name.begin() + std::ptrdiff_t(prefix.size()), name.end(), '-', separator);
+    const std::size_t len = std::strlen(field);
+    for (auto at = m.find(field); at != std::string::npos; at = m.find(field, at)) {
+      if (at + len < m.size() && std::isalnum((unsigned char)m[at + len])) {  // a longer name
+        at += len;
+        continue;
+      }
+      m.replace(at, len, name);
+      at += name.size();
+    }
+  }
+  return m;
+}
 
 std::string viewPrefix(const View& v) { return v.name.empty() ? "" : v.name + ": "; }
 std::string layerLabel(const std::string& name) { return name.empty() ? "R,G,B" : name; }

@@ -83,8 +83,6 @@ struct StackView {
 
   bool has(Role r) const { return planes.count(r) != 0; }
   std::size_t pixels() const { return std::size_t(width) * std::size_t(height); }
-  // Channel c of pixel i (row-major) of plane r, as float. Throws Error(BadInput) when absent.
-  float at(Role r, std::size_t i, int c) const;
 };
 
 struct AovStack {

@@ -43,6 +43,11 @@ std::string viewPrefix(const View& v);
 // A layer's name for messages and headers: "R,G,B" for the bare layer.
 std::string layerLabel(const std::string& name);
 
+// A library message with its Params fields named as the front ends name the options that set
+// them: withOptionNames("Params::tauD ...", "--", '-') is "--tau-d ..." (the command line),
+// with "" and '_' "tau_d ..." (Python's keywords). ProgressiveParams fields too.
+std::string withOptionNames(std::string message, const std::string& prefix, char separator);
+
 // One view's result.
 struct ViewResult {
   const View* view = nullptr;
