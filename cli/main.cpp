@@ -99,6 +99,10 @@ void addFilterOptions(CLI::App& app, Options& o) {
   addEnum(app, "--descriptor-source", p.descriptorSource,
           "component (one descriptor per component) or shared (beauty luminance)", g);
   addEnum(app, "--vertex", p.vertex, "vertex test: auto, position or depth", g);
+  addEnum(app, "--escaped", p.escaped,
+          "pixels that see the sky or a lamp through a mirror or glass (zero denoising normal): "
+          "split (averaged only with each other) or ignore",
+          g);
   app.add_option("--fov", p.fovDegrees, "horizontal field of view in degrees; 0 = estimate")
       ->group(g);
   const std::string d = "Device";

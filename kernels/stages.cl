@@ -85,7 +85,7 @@ __kernel void coarse_down(__global const float4* planes, __global const float4* 
   if (x >= cwidth || y * F >= height || cy0 + y >= cheight) return;
   const int cpix = cwidth * cheight, p = (cy0 + y) * cwidth + x;
   const int x0 = x * F, y0 = y * F, x1 = min(x0 + F, width), y1 = min(y0 + F, height);
-  int hits = 0, total = 0;
+  int hits = 0, escaped = 0, total = 0;
   float4 ns = (float4)(0.0f), xs = (float4)(0.0f);
   for (int yy = y0; yy < y1; ++yy)
     for (int xx = x0; xx < x1; ++xx) {
@@ -94,6 +94,7 @@ __kernel void coarse_down(__global const float4* planes, __global const float4* 
       ++total;
       if (g0.w == 0.0f) continue;
       ++hits;
+      escaped += g0.w == 2.0f;
       ns += g0;
       xs += geo1[q];
     }
@@ -101,7 +102,7 @@ __kernel void coarse_down(__global const float4* planes, __global const float4* 
   if (hits > 0 && 2 * hits >= total) {
     const float len = sqrt(ns.x * ns.x + ns.y * ns.y + ns.z * ns.z);
     if (len > 1e-6f) c0 = (float4)(ns.x / len, ns.y / len, ns.z / len, 0.0f);
-    c0.w = 1.0f;
+    c0.w = 2 * escaped > hits ? 2.0f : 1.0f;  // the kind of most hits (prepare.cpp)
     const float inv = 1.0f / (float)hits;
     c1 = (float4)(xs.x * inv, xs.y * inv, xs.z * inv, xs.w * inv * (float)F);
   }

@@ -50,6 +50,7 @@ const std::vector<std::string>& paramNames() {
                                              "starved",
                                              "descriptor_source",
                                              "vertex",
+                                             "escaped",
                                              "fov",
                                              "kernels",
                                              "tile_rows",
@@ -99,6 +100,8 @@ bool setParam(Params& p, const std::string& key, const py::handle& v) {
     p.descriptorSource = enumArg<DescriptorSource>(key, v);
   else if (key == "vertex")
     p.vertex = enumArg<Vertex>(key, v);
+  else if (key == "escaped")
+    p.escaped = enumArg<Escaped>(key, v);
   else if (key == "fov")
     p.fovDegrees = py::cast<float>(v);
   else if (key == "kernels")

@@ -123,6 +123,15 @@ TEST_CASE("Kernels match the reference on synthetic stacks", "[kernels]") {
                        : lights.at(Role::Beauty).data[i] * (r == Role::DiffuseLight ? 0.3f : 0.7f);
   }
   agree(lights, Params{}, "direct and indirect diffuse light, 37 x 29");
+  // Escaped paths: a third kind of pixel in every geometric test, the coarse grid's included.
+  AovStack mirror = planeStack(
+      45, 38, [](int x, int y, int) { return x == 20 || (x + y) % 11 == 0 ? 0.0f : 30.0f; },
+      [](int x, int) { return 2.0f + 0.01f * float(x); });
+  Plane& e = mirror.set(Role::DenoisingNormal, 3);
+  for (int y = 0; y < 38; ++y)
+    for (int x = 0; x < 45; ++x)
+      if (x == 20 || (x + y) % 11 == 0 || y > 30) e.data[3 * (std::size_t(y) * 45 + x) + 1] = 1.0f;
+  agree(mirror, Params{}, "escaped paths");
 }
 
 TEST_CASE("Kernels match the reference on suite crops, every variant", "[kernels]") {

@@ -166,3 +166,45 @@ TEST_CASE("A flat noisy region: variance drops 10x at radius 10, mean kept", "[r
   CHECK(vout * 10.0 <= vin);
   CHECK(std::fabs(mout - min) <= 0.01 * min);
 }
+
+// A mirror showing a window: the sky (escaped paths, zero denoising normal) at 30 and the
+// reflected frame, a line one pixel wide at x = 20, at 0; one lone non-escaped pixel at
+// (35, 10), also 0, as a coin-toss escape flag on a rough plate would leave. The guides see
+// one flat surface.
+static AovStack mirrorStack() {
+  AovStack s = planeStack(
+      48, 40, [](int x, int y, int) { return x == 20 || (x == 35 && y == 10) ? 0.0f : 30.0f; },
+      [](int, int) { return 2.0f; });
+  Plane& e = s.set(Role::DenoisingNormal, 3);
+  for (int y = 0; y < 40; ++y)
+    for (int x = 0; x < 48; ++x)
+      if (x == 20 || (x == 35 && y == 10)) e.data[3 * (std::size_t(y) * 48 + x) + 2] = 1.0f;
+  return s;
+}
+
+TEST_CASE("A frame reflected in a mirror is kept apart from the sky it crosses", "[reference]") {
+  const AovStack s = mirrorStack();
+  for (auto escaped : {Escaped::Split, Escaped::Ignore}) {
+    Params p;
+    p.escaped = escaped;
+    const Result r = referenceDenoise(s, p);
+    float lineMax = 0, skyMin = 1e30f;
+    for (int y = 0; y < 40; ++y)
+      for (int x = 0; x < 48; ++x) {
+        const float o = r.beauty.data[3 * (std::size_t(y) * 48 + x)];
+        if (x == 20) lineMax = std::max(lineMax, o);
+        if (x != 20 && (std::abs(x - 35) > 10 || std::abs(y - 10) > 10))  // not the lone one's
+          skyMin = std::min(skyMin, o);
+      }
+    const float lone = r.beauty.data[3 * (10 * 48 + 35)];
+    INFO("escaped " << nameOf(escaped) << ": line at most " << lineMax << ", sky at least "
+                    << skyMin << ", lone pixel " << lone);
+    if (escaped == Escaped::Split) {
+      CHECK(lineMax == 0.0f);  // the frame averages only with itself
+      CHECK(skyMin == 30.0f);  // the sky only with the sky (away from the lone pixel)
+      CHECK(lone > 20.0f);     // a lone flag is noise: filtered with the sky around it
+    } else {
+      CHECK(lineMax > 10.0f);  // one flat surface to the guides: the frame is averaged away
+    }
+  }
+}

@@ -34,6 +34,8 @@ const char* roleName(Role role) {
       return "transmission_color";
     case Role::Emission:
       return "emission";
+    case Role::DenoisingNormal:
+      return "denoising_normal";
   }
   return "?";
 }

@@ -70,6 +70,13 @@ const std::vector<std::pair<std::string, Indirect>>& enumNames() {
 }
 
 template <>
+const std::vector<std::pair<std::string, Escaped>>& enumNames() {
+  static const std::vector<std::pair<std::string, Escaped>> t = {{"split", Escaped::Split},
+                                                                 {"ignore", Escaped::Ignore}};
+  return t;
+}
+
+template <>
 const std::vector<std::pair<std::string, KernelSet>>& enumNames() {
   static const std::vector<std::pair<std::string, KernelSet>> t = {{"auto", KernelSet::Auto},
                                                                    {"fast", KernelSet::Fast},
@@ -85,8 +92,9 @@ std::string Params::describe() const {
     << " similarity=" << nameOf(similarity) << " descriptor=" << nameOf(descriptor)
     << " weights=" << nameOf(weights) << " outliers=" << nameOf(outliers)
     << " color_filter=" << nameOf(colorFilter) << " descriptor_source=" << nameOf(descriptorSource)
-    << " vertex=" << nameOf(vertex) << " coarse_scale=" << coarseScale
-    << " indirect=" << nameOf(indirect) << " starved=" << starved;
+    << " vertex=" << nameOf(vertex) << " escaped=" << nameOf(escaped)
+    << " coarse_scale=" << coarseScale << " indirect=" << nameOf(indirect)
+    << " starved=" << starved;
   if (samples > 0) s << " spp=" << samples;
   if (colorFilter == ColorFilter::Pixel) s << " pixel_sigma=" << pixelSigma;
   if (fovDegrees > 0) s << " fov=" << fovDegrees;

@@ -197,6 +197,35 @@ Prepared prepare(const AovStack& stack, const Params& params, Prepared* reuse) {
   return prepare(stack.view(), params, reuse);
 }
 
+namespace {
+// The escaped kind (2) where it draws an image, not where it is noise. On a mirror it is
+// clean: the sky or a lamp in one region, a window frame's reflection a line through it. On a
+// rough plate at one sample per pixel whether a path escaped is a coin toss per pixel, and
+// splitting there leaves each pixel too few neighbours. A surface pixel whose kind agrees with
+// both neighbours in its row or both in its column (the image's edge agreeing with any) keeps
+// it; any other takes the kind of most of its four neighbours (its own on a tie). Background
+// pixels are left alone.
+void settleEscaped(Prepared& prep) {
+  const int W = prep.width, H = prep.height;
+  std::vector<float> kind(prep.geo0.size());
+  for (std::size_t i = 0; i < kind.size(); ++i) kind[i] = prep.geo0[i].w;
+  auto at = [&](int x, int y) {
+    return x < 0 || y < 0 || x >= W || y >= H ? -1.0f : kind[std::size_t(y) * W + x];
+  };
+  for (int y = 0; y < H; ++y)
+    for (int x = 0; x < W; ++x) {
+      const float k = at(x, y);
+      if (k == 0.0f) continue;
+      const float l = at(x - 1, y), r = at(x + 1, y), u = at(x, y - 1), d = at(x, y + 1);
+      auto same = [k](float v) { return v == k || v < 0.0f; };
+      if ((same(l) && same(r)) || (same(u) && same(d))) continue;
+      int esc = 0, hit = 0;
+      for (float v : {l, r, u, d}) esc += v == 2.0f, hit += v == 1.0f;
+      prep.geo0[std::size_t(y) * W + x].w = esc > hit ? 2.0f : hit > esc ? 1.0f : k;
+    }
+}
+}  // namespace
+
 Prepared prepare(const StackView& stack, const Params& params, Prepared* reuse) {
   if (stack.width <= 0 || stack.height <= 0)
     throw Error(ErrorCode::BadInput, "the AOV stack is empty");
@@ -256,6 +285,12 @@ Prepared prepare(const StackView& stack, const Params& params, Prepared* reuse) 
       stack.has(Role::Normal) ? std::optional<Reader>(Reader(stack, Role::Normal)) : std::nullopt;
   const std::optional<Reader> Z =
       stack.has(Role::Depth) ? std::optional<Reader>(Reader(stack, Role::Depth)) : std::nullopt;
+  // A zero denoising normal on a surface pixel: the path left the scene after mirror or
+  // glass bounces. Such pixels are a kind of their own (2) for every geometric test.
+  const std::optional<Reader> E =
+      stack.has(Role::DenoisingNormal) && params.escaped == Escaped::Split
+          ? std::optional<Reader>(Reader(stack, Role::DenoisingNormal))
+          : std::nullopt;
   const std::optional<Reader> P = stack.has(Role::Position)
                                       ? std::optional<Reader>(Reader(stack, Role::Position))
                                       : std::nullopt;
@@ -302,6 +337,7 @@ Prepared prepare(const StackView& stack, const Params& params, Prepared* reuse) 
           ++gc.zeroNormal;
       }
       g0.w = hit ? 1.0f : 0.0f;
+      if (hit && E && (*E)(i, 0) == 0.0f && (*E)(i, 1) == 0.0f && (*E)(i, 2) == 0.0f) g0.w = 2.0f;
       if (Z && hit) {
         g1.w = prep.pixelAngle * z;  // world size of one pixel at this vertex
         if (vx == Vertex::Position) {
@@ -315,6 +351,7 @@ Prepared prepare(const StackView& stack, const Params& params, Prepared* reuse) 
       prep.geo1[i] = g1;
     }
   });
+  if (E) settleEscaped(prep);
   for (const GuideCounts& gc : counts) {
     if (N) prep.stats[Role::Normal].nonFinite += gc.normal;
     if (N) prep.stats[Role::Normal].zeroNormals += gc.zeroNormal;

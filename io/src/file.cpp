@@ -47,6 +47,7 @@ std::string withOptionNames(std::string m, const std::string& prefix, char separ
       {"Params::kernels", "kernels"},
       {"Params::deviceMemoryMB", "device-memory"},
       {"Params::vertex", "vertex"},
+      {"Params::escaped", "escaped"},
       {"ProgressiveParams::alpha", "alpha"},
       {"ProgressiveParams::stopTauD", "stop-tau-d"},
       {"ProgressiveParams::blendTile", "blend-tile"}};

@@ -38,6 +38,7 @@ std::vector<Preset> presets(Guides g) {
         {Role::Normal, bNormal},
         {Role::Depth, bDepth},
         {Role::Position, {"VL:Position"}},
+        {Role::DenoisingNormal, den ? Candidates{} : Candidates{"VL:Denoising Normal"}},
         {Role::DiffuseLight, {"VL:DiffDir", "VL:Diffuse Direct"}},
         {Role::DiffuseIndirect, {"VL:DiffInd", "VL:Diffuse Indirect"}},
         {Role::DiffuseColor, {"VL:DiffCol", "VL:Diffuse Color"}},
@@ -297,7 +298,7 @@ Binding bindRoles(const ExrFile& file, const std::string& layoutIn,
           "--map " + kv.first + "=" + kv.second +
               ": unknown role (beauty, albedo, normal, depth, position, diffuse_light, "
               "diffuse_indirect, diffuse_color, glossy_light, glossy_color, transmission_light, "
-              "transmission_color, emission)");
+              "transmission_color, emission, denoising_normal)");
   for (Role r : kAllRoles) {
     RoleSource rs;
     auto ov = overrides.find(roleName(r));

@@ -27,8 +27,13 @@ enum class Role {
   TransmissionLight,
   TransmissionColor,
   Emission,
+  // The normal at the first non-specular vertex of the path (Blender's Denoising Normal).
+  // Only its zero-ness is read: zero on a surface pixel means the path left the scene after
+  // mirror or glass bounces (a mirror showing the sky or a lamp), and such pixels are
+  // averaged only with each other (Params::escaped).
+  DenoisingNormal,
 };
-inline constexpr std::array<Role, 13> kAllRoles = {Role::Beauty,
+inline constexpr std::array<Role, 14> kAllRoles = {Role::Beauty,
                                                    Role::Albedo,
                                                    Role::Normal,
                                                    Role::Depth,
@@ -40,7 +45,8 @@ inline constexpr std::array<Role, 13> kAllRoles = {Role::Beauty,
                                                    Role::GlossyColor,
                                                    Role::TransmissionLight,
                                                    Role::TransmissionColor,
-                                                   Role::Emission};
+                                                   Role::Emission,
+                                                   Role::DenoisingNormal};
 
 // "beauty", "diffuse_light", ...: the names used by --map and in reports.
 const char* roleName(Role role);

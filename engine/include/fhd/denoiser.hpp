@@ -37,6 +37,10 @@ enum class DescriptorSource { PerComponent, Shared };
 enum class Indirect { Auto, Coarse, Fine, Summed };
 inline constexpr int kAutoCoarseSamples = 4;
 enum class Vertex { Auto, Position, Depth };  // what the vertex-distance test compares
+// Surface pixels whose path left the scene after mirror or glass bounces (their
+// Role::DenoisingNormal is zero: a mirror showing the sky or a lamp): a kind of pixel of
+// their own for the geometric test (Split), or like any surface (Ignore).
+enum class Escaped { Split, Ignore };
 // Which kernels run the filter: fast (8-pixel SIMD lanes, for CPUs), tiled (one pixel per
 // work-item, the guides of each 16 x 16 tile in local memory, for GPUs), or naive (the first
 // correct kernels, the baseline). Auto: fast on CPU devices (naive for radii above 24, which
@@ -62,6 +66,8 @@ template <>
 const std::vector<std::pair<std::string, Vertex>>& enumNames();
 template <>
 const std::vector<std::pair<std::string, Indirect>>& enumNames();
+template <>
+const std::vector<std::pair<std::string, Escaped>>& enumNames();
 template <>
 const std::vector<std::pair<std::string, KernelSet>>& enumNames();
 
@@ -94,6 +100,7 @@ struct Params {
   ColorFilter colorFilter = ColorFilter::Pixel;
   DescriptorSource descriptorSource = DescriptorSource::PerComponent;
   Vertex vertex = Vertex::Auto;
+  Escaped escaped = Escaped::Split;
   float pixelSigma = 0.6f;  // ColorFilter::Pixel: standard deviation in pixels, 3x3 support
   // Samples per pixel of the input; 0: the stack's (AovStack::samples), else 1. The pixel
   // filter narrows as 1/sqrt(samples), and Indirect::Auto takes the coarse level up to

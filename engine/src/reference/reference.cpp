@@ -319,7 +319,7 @@ detail::Prepared downsample(const detail::Prepared& prep, int F) {
     for (int x = 0; x < low.width; ++x) {
       const std::size_t p = std::size_t(y) * low.width + x;
       const int x0 = x * F, y0 = y * F, x1 = std::min(x0 + F, W), y1 = std::min(y0 + F, H);
-      int hits = 0, total = 0;
+      int hits = 0, escaped = 0, total = 0;
       F4 ns, xs;
       for (int yy = y0; yy < y1; ++yy)
         for (int xx = x0; xx < x1; ++xx) {
@@ -327,6 +327,7 @@ detail::Prepared downsample(const detail::Prepared& prep, int F) {
           ++total;
           if (prep.geo0[q].w == 0.0f) continue;
           ++hits;
+          escaped += prep.geo0[q].w == 2.0f;
           const F4 &a = prep.geo0[q], &b = prep.geo1[q];
           ns.x += a.x, ns.y += a.y, ns.z += a.z;
           xs.x += b.x, xs.y += b.y, xs.z += b.z, xs.w += b.w;
@@ -335,7 +336,7 @@ detail::Prepared downsample(const detail::Prepared& prep, int F) {
       if (hits > 0 && 2 * hits >= total) {
         const float len = std::sqrt(ns.x * ns.x + ns.y * ns.y + ns.z * ns.z);
         if (len > 1e-6f) c0 = F4{ns.x / len, ns.y / len, ns.z / len, 0.0f};
-        c0.w = 1.0f;
+        c0.w = 2 * escaped > hits ? 2.0f : 1.0f;  // the kind of most hits (prepare.cpp)
         const float inv = 1.0f / float(hits);
         c1 = F4{xs.x * inv, xs.y * inv, xs.z * inv, xs.w * inv * float(F)};
       }
