@@ -244,7 +244,8 @@ device: None (the first GPU, else the first CPU, or $FHD_DEVICE), an index from
 params: radius=10, tau_d=2, tau_n=0.3, tau_x=2, kappa=1, eps_rel=0.01, eps_abs=1e-4,
     k_out=8, similarity="full"|"geometry", descriptor, weights, outliers, color_filter,
     pixel_sigma=0.6, spp=0 (samples per pixel; 0: 1), coarse_scale=4, indirect, starved=16,
-    descriptor_source, vertex, fov=0, kernels="auto", tile_rows=0, device_memory=0 (MiB):
+    descriptor_source, vertex, escaped="split"|"ignore", fov=0, kernels="auto", tile_rows=0,
+    device_memory=0 (MiB):
     the command line's options of the same names (docs/cli.md).)")
       .def(py::init([](py::object device, py::kwargs kw) {
              auto d = std::make_unique<PyDenoiser>();
