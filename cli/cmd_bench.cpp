@@ -148,6 +148,7 @@ int runBench(const BenchOptions& b, Options& o) {
       baseParams.indirect = Indirect::Summed;
       baseParams.coarseScale = 1;
       baseParams.colorFilter = ColorFilter::None;
+      baseParams.escaped = Escaped::Ignore;
     } else {
       baseParams.similarity = Similarity::Geometry;
     }
