@@ -10,12 +10,12 @@ import OpenImageIO as oiio
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from quality import SCENES, find_ref, metrics, read_rgb, srgb
 
-PREVIOUS = "--indirect summed --coarse-scale 1 --color-filter none --escaped ignore"  # the defaults before the coarse level
+PREVIOUS = "--indirect summed --coarse-scale 1 --color-filter none --escaped ignore --refine-radius 0"  # the defaults before the coarse level
 VARIANTS = [  # (column, fhdenoise options, what it changes)
     ("fhdenoise", "", "defaults"),
     ("geometry-only", "--similarity geometry", "the classical edge-avoiding baseline"),
     ("previous", PREVIOUS, "the earlier defaults: no coarse level, the indirect light summed with "
-     "the direct, colour planes unfiltered, no escaped kind of pixel"),
+     "the direct, colour planes unfiltered, no escaped kind of pixel, no second pass"),
     ("no coarse level", "--coarse-scale 1", "the indirect light apart at full resolution, no "
      "fallback for starved windows"),
     ("indirect fine", "--indirect fine", "the indirect light at full resolution, starved "
@@ -23,6 +23,7 @@ VARIANTS = [  # (column, fhdenoise options, what it changes)
     ("indirect summed", "--indirect summed", "the indirect light summed with the direct, "
      "the coarse level as the starved windows' fallback alone"),
     ("starved 0", "--starved 0", "the coarse level for the indirect light alone"),
+    ("no second pass", "--refine-radius 0", "no second pass over the diffuse light"),
     ("escaped ignore", "--escaped ignore", "pixels that see the sky or a lamp through a mirror "
      "treated like any surface (the kind of pixel of their own off)"),
     ("colour unfiltered", "--color-filter none", "no pixel filter on the colour planes"),
@@ -40,7 +41,8 @@ CROPS = {"room": (300, 150, 200, 150), "room-dof": (300, 150, 200, 150),
          "room-motion": (300, 150, 200, 150), "cornell-box": (156, 200, 200, 150),
          "veach-mis": (220, 60, 200, 150), "dining-room": (40, 60, 200, 150),
          "bathroom": (380, 20, 200, 150), "living-room-2": (220, 120, 200, 150)}
-SYSTEMS_16 = [("fhdenoise", ""), ("previous", PREVIOUS), ("escaped ignore", "--escaped ignore"),
+SYSTEMS_16 = [("fhdenoise", ""), ("previous", PREVIOUS), ("no second pass", "--refine-radius 0"),
+              ("escaped ignore", "--escaped ignore"),
               ("geometry-only", "--similarity geometry")]
 
 def luminance_ratio(x, r):

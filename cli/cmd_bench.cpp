@@ -149,6 +149,7 @@ int runBench(const BenchOptions& b, Options& o) {
       baseParams.coarseScale = 1;
       baseParams.colorFilter = ColorFilter::None;
       baseParams.escaped = Escaped::Ignore;
+      baseParams.refineRadius = 0;
     } else {
       baseParams.similarity = Similarity::Geometry;
     }

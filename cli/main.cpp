@@ -96,6 +96,10 @@ void addFilterOptions(CLI::App& app, Options& o) {
                  "windows accepting fewer samples than this blend towards the coarse level (0 = "
                  "never)")
       ->group(g);
+  app.add_option("--refine-radius", p.refineRadius,
+                 "up to 2 spp, a second pass over the diffuse light on the first pass's result "
+                 "(the geometric tests alone), with this radius, 0..16 (0 = none)")
+      ->group(g);
   addEnum(app, "--descriptor-source", p.descriptorSource,
           "component (one descriptor per component) or shared (beauty luminance)", g);
   addEnum(app, "--vertex", p.vertex, "vertex test: auto, position or depth", g);

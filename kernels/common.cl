@@ -41,6 +41,9 @@
 #ifndef HAS_VERTEX
 #define HAS_VERTEX 1
 #endif
+#ifndef KEEP_INACTIVE
+#define KEEP_INACTIVE 0  // 1: the second pass, which leaves the planes it does not filter alone
+#endif
 
 // The tolerance block (engine/src/prepare.cpp toleranceBlock), a __constant float buffer.
 #define P_TAU_D 0

@@ -63,6 +63,19 @@ __kernel void pack(__global const float4* planes, __global const float4* beauty,
   const int p = inside ? y * W + x : 0;
   const float4 g0 = inside ? geo0[p] : (float4)(0.0f, 0.0f, 0.0f, -1.0f);
   const float4 g1 = inside ? geo1[p] : (float4)(0.0f);
+#if KEEP_INACTIVE
+  // The second pass: the guides are the first's, and only its planes are read.
+  for (int c = 0; c < NPLANES; ++c) {
+    if (!plane_active[c]) continue;
+    const float4 v = inside ? planes[c * npix + p] : (float4)(0.0f);
+    const int ok = v.w != 0.0f;
+    ARR(V, 3 * c)[o] = ok ? v.x : -1.0f;
+    ARR(V, 3 * c + 1)[o] = ok ? v.y : -1.0f;
+    ARR(V, 3 * c + 2)[o] = ok ? v.z : -1.0f;
+    if (desc_slot[c] >= 0) ARR(L, desc_slot[c])[o] = ok ? lum(v) : INFINITY;
+  }
+  return;
+#endif
   ARR(G, 0)[o] = g0.w;
   ARR(G, 1)[o] = g0.x;
   ARR(G, 2)[o] = g0.y;
@@ -490,6 +503,9 @@ __kernel void filter8(__global const float* G, __global const float* V, __global
   }
 
   for (int c = 0; c < NPLANES; ++c) {
+#if KEEP_INACTIVE
+    if (!plane_active[c]) continue;  // the first pass's result stays in out
+#endif
     __global const float* vr = ARR(V, 3 * c);
     __global const float* vg = ARR(V, 3 * c + 1);
     __global const float* vb = ARR(V, 3 * c + 2);
@@ -595,7 +611,7 @@ __kernel void filter8(__global const float* G, __global const float* V, __global
         }
       }
     }
-#if WEIGHTS_SMOOTH
+#if !SIM_GEOMETRY && WEIGHTS_SMOOTH  // the geometric tests alone weigh every sample 1
     const float8 rr = br + ar / wsum, rg = bg + ag / wsum, rb = bb + ab / wsum;
 #else
     // ar, ag, ab are sums of the accepted samples: (base + sum) / (1 + count).

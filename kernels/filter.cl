@@ -71,6 +71,7 @@ __kernel void filter(__global const float4* planes, __global const float4* intv,
     }
   }
   for (int c = 0; c < NPLANES; ++c) {
+    if (KEEP_INACTIVE && !plane_active[c]) continue;  // the first pass's result stays in out
     float4 r = wsum[c] > 0.0f ? base[c] + acc[c] / wsum[c] : (float4)(0.0f);
     r.w = wsum[c];  // the weight accepted (stages.cl coarse_merge reads it); 0: unusable
     out[c * npix + p] = r;

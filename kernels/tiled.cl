@@ -46,6 +46,7 @@ __kernel __attribute__((reqd_work_group_size(TILE, TILE, 1))) void filter_tiled(
   const int c0 = (ly + RADIUS) * SPAN + lx + RADIUS;  // p in the local arrays
 
   for (int c = 0; c < NPLANES; ++c) {
+    if (KEEP_INACTIVE && !plane_active[c]) continue;  // the first pass's result stays in out
     const float4 vp = planes[c * npix + p];
     const float4 base = vp.w != 0.0f ? vp : (float4)(0.0f);
     float4 acc = (float4)(0.0f);  // sum of (v_q - v_p), as filter.cl

@@ -143,6 +143,8 @@ TEST_CASE("Kernels match the reference on suite crops, every variant", "[kernels
     Params v;
     v.similarity = Similarity::Geometry;
     variants.push_back({"geometry", v});
+    v.weights = Weights::Smooth;  // no photometric weights to smooth: every sample weighs 1
+    variants.push_back({"geometry, smooth weights", v});
     v = Params{};
     v.descriptor = DescriptorVariant::Literal;
     v.kappa = 0.0f;
@@ -262,12 +264,12 @@ TEST_CASE("A pass filtered in bands equals the whole-frame pass", "[kernels][til
     }
     // A memory budget below the whole frame's needs bands on its own.
     p.tileRows = 0;
-    p.deviceMemoryMB = 3;
+    p.deviceMemoryMB = 4;
     dn.setParams(p);
     dn.commit();
     const Result budget = dn.execute(s);
     CHECK(budget.tiles > 1);
-    CHECK(budget.deviceBytes <= 3u * 1024 * 1024);
+    CHECK(budget.deviceBytes <= 4u * 1024 * 1024);
     CHECK(maxDiff(budget, whole) <= 1e-6);
   }
 }
@@ -485,10 +487,10 @@ TEST_CASE("Every kernel set is banded within the device's memory and largest all
     whole.commit();
     const Result want = whole.execute(s);
     REQUIRE(want.tiles == 1);
-    // The same device, said to allocate at most 1 MiB at once (the naive set's descriptor
+    // The same device, said to allocate at most 1.5 MiB at once (the naive set's descriptor
     // buffer for the crop is 2.9 MiB): the planner bands the frame.
     DeviceInfo small = real;
-    small.maxAlloc = 1u << 20;
+    small.maxAlloc = 3u << 19;
     Denoiser banded(small);
     banded.setParams(p);
     banded.commit();

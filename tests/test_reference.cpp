@@ -59,8 +59,10 @@ TEST_CASE("All tolerances zero is the identity", "[reference]") {
   Params p;
   p.tauD = p.tauN = p.tauX = 0.0f;
   // A window left with the pixel alone is starved and would take the coarse level's value
-  // (docs/algorithm.md, "Coarse level"): the identity is the filter's without that rule.
+  // (docs/algorithm.md, "Coarse level"), and the second pass's geometric tests at zero
+  // tolerance still accept pixels of equal depth: the identity is the filter's without them.
   p.starved = 0.0f;
+  p.refineRadius = 0;
   const Result r = referenceDenoise(s, p);
   const auto& in = s.at(Role::Beauty).data;
   for (std::size_t i = 0; i < in.size(); ++i)
@@ -193,7 +195,8 @@ TEST_CASE("A frame reflected in a mirror is kept apart from the sky it crosses",
       for (int x = 0; x < 48; ++x) {
         const float o = r.beauty.data[3 * (std::size_t(y) * 48 + x)];
         if (x == 20) lineMax = std::max(lineMax, o);
-        if (x != 20 && (std::abs(x - 35) > 10 || std::abs(y - 10) > 10))  // not the lone one's
+        // Away from the lone pixel's reach (the window's radius and the second pass's):
+        if (x != 20 && (std::abs(x - 35) > 16 || std::abs(y - 10) > 16))
           skyMin = std::min(skyMin, o);
       }
     const float lone = r.beauty.data[3 * (10 * 48 + 35)];
@@ -207,4 +210,40 @@ TEST_CASE("A frame reflected in a mirror is kept apart from the sky it crosses",
       CHECK(lineMax > 10.0f);  // one flat surface to the guides: the frame is averaged away
     }
   }
+}
+
+TEST_CASE("The second pass evens out the first's result within a surface, up to 2 spp",
+          "[reference]") {
+  // Light that the first pass leaves blotchy: blocks of 6 x 6 pixels at 0.5 and 1.5, which
+  // its photometric tests keep apart, on one flat surface; a depth step at x = 30.
+  AovStack s = planeStack(
+      60, 48,
+      [](int x, int y, int) {
+        const float base = x < 30 ? 1.0f : 10.0f;
+        return base * ((x / 6 + y / 6) % 2 ? 0.5f : 1.5f);
+      },
+      [](int x, int) { return x < 30 ? 2.0f : 3.0f; });
+  Params off;
+  off.refineRadius = 0;
+  Params on;  // the default radius, 3
+  const Result a = referenceDenoise(s, off), b = referenceDenoise(s, on);
+  auto at = [](const Result& r, int x, int y) { return r.beauty.data[3 * (y * 60 + x)]; };
+  // A box of radius 3 over the first pass's blocks: a block's corner pixel, (5, 5), sees
+  // 4 x 4 of its own block's 1.5 and the rest at 0.5 and 1.5 around it.
+  float spreadA = 0, spreadB = 0, leak = 0;
+  for (int y = 3; y < 45; ++y)
+    for (int x = 3; x < 27; ++x) {
+      spreadA = std::max(spreadA, std::fabs(at(a, x, y) - 1.0f));
+      spreadB = std::max(spreadB, std::fabs(at(b, x, y) - 1.0f));
+    }
+  for (int y = 0; y < 48; ++y) leak = std::max(leak, at(b, 29, y));  // the near side's edge
+  INFO("largest distance from the mean 1: " << spreadA << " without, " << spreadB
+                                            << " with the second pass; near edge at most " << leak);
+  CHECK(spreadA >= 0.45f);           // the first pass keeps the blocks
+  CHECK(spreadB <= 0.8f * spreadA);  // the second evens them out
+  CHECK(leak <= 1.5f);               // and never crosses the depth step to the 5..15 side
+  // Above 2 samples per pixel there is no second pass.
+  s.samples = 16;
+  const Result c = referenceDenoise(s, off), d = referenceDenoise(s, on);
+  CHECK(c.beauty.data == d.beauty.data);
 }

@@ -93,8 +93,8 @@ std::string Params::describe() const {
     << " weights=" << nameOf(weights) << " outliers=" << nameOf(outliers)
     << " color_filter=" << nameOf(colorFilter) << " descriptor_source=" << nameOf(descriptorSource)
     << " vertex=" << nameOf(vertex) << " escaped=" << nameOf(escaped)
-    << " coarse_scale=" << coarseScale << " indirect=" << nameOf(indirect)
-    << " starved=" << starved;
+    << " coarse_scale=" << coarseScale << " indirect=" << nameOf(indirect) << " starved=" << starved
+    << " refine_radius=" << refineRadius;
   if (samples > 0) s << " spp=" << samples;
   if (colorFilter == ColorFilter::Pixel) s << " pixel_sigma=" << pixelSigma;
   if (fovDegrees > 0) s << " fov=" << fovDegrees;
@@ -123,6 +123,7 @@ void validateParams(const Params& p) {
   if (p.samples < 0 || p.samples > (1 << 24)) bad("Params::samples must be in 0..16777216");
   if (!(p.starved >= 0.0f) || !std::isfinite(p.starved))
     bad("Params::starved must be finite and >= 0");
+  if (p.refineRadius < 0 || p.refineRadius > 16) bad("Params::refineRadius must be in 0..16");
   if (!(p.pixelSigma > 0.0f) || !std::isfinite(p.pixelSigma))
     bad("Params::pixelSigma must be finite and > 0");
   if (!(p.scheduleScale > 0.0f) || !std::isfinite(p.scheduleScale))
@@ -257,16 +258,19 @@ struct Denoiser::Impl {
   using Events = std::vector<std::pair<std::string, cl::Event>>;
   void upload(const detail::Prepared& prep, const std::string& defs, const std::vector<float>& tol,
               Buffers& B, Events& events);
+  // `refine`: the second pass over the diffuse light, run after the coarse merge.
   void download(const detail::Prepared& prep, const Params& P, const std::string& defs, Buffers& B,
+                std::vector<F4>& filt, std::vector<F4>& resid, std::vector<F4>& out, Events& events,
+                const std::function<void()>& refine);
+  // `means`: the whole frame's plane means when `prep` is a band (else measured on the device);
+  // `means2`: the whole frame's plane means for the second pass (detail::refineMeans).
+  void runNaive(const detail::Prepared& prep, const Params& P, const std::string& defs, bool tiled,
+                const std::vector<float>* means, const std::vector<float>& means2,
                 std::vector<F4>& filt, std::vector<F4>& resid, std::vector<F4>& out,
                 Events& events);
-  // `means`: the whole frame's plane means when `prep` is a band (else measured on the device).
-  void runNaive(const detail::Prepared& prep, const Params& P, const std::string& defs, bool tiled,
-                const std::vector<float>* means, std::vector<F4>& filt, std::vector<F4>& resid,
-                std::vector<F4>& out, Events& events);
   void runFast(const detail::Prepared& prep, const Params& P, const std::string& defs,
-               const std::vector<float>& means, std::vector<F4>& filt, std::vector<F4>& resid,
-               std::vector<F4>& out, Events& events);
+               const std::vector<float>& means, const std::vector<float>& means2,
+               std::vector<F4>& filt, std::vector<F4>& resid, std::vector<F4>& out, Events& events);
   void coarseLevel(detail::Prepared& prep, const std::string& defs, KernelSet set, Events& events);
   // Device memory a pass may use: --device-memory, else 3/4 of the device, at most 4 GiB.
   std::uint64_t memoryBudget() const {
@@ -350,7 +354,8 @@ void Denoiser::Impl::upload(const detail::Prepared& prep, const std::string& def
 // recombination, and the results down.
 void Denoiser::Impl::download(const detail::Prepared& prep, const Params& P,
                               const std::string& defs, Buffers& B, std::vector<F4>& filt,
-                              std::vector<F4>& resid, std::vector<F4>& out, Events& events) {
+                              std::vector<F4>& resid, std::vector<F4>& out, Events& events,
+                              const std::function<void()>& refine) {
   auto& q = rt.queue();
   auto ev = [&](const char* stage) { return stageEvent(events, stage); };
   const std::size_t n = std::size_t(prep.width) * prep.height, f4 = sizeof(F4);
@@ -376,6 +381,7 @@ void Denoiser::Impl::download(const detail::Prepared& prep, const Params& P,
                            cl::NDRange(roundUp(std::size_t(prep.width), kGroup), prep.height),
                            cl::NDRange(kGroup, 1), nullptr, ev("merge"));
   }
+  if (refine) refine();
   cl::Kernel k = kernel(pc, "combine", B.filt, B.res, B.out, cl_int(n));
   q.enqueueNDRangeKernel(k, cl::NullRange, cl::NDRange(roundUp(n, kGroup)), cl::NDRange(kGroup),
                          nullptr, ev("combine"));
@@ -390,14 +396,15 @@ void Denoiser::Impl::download(const detail::Prepared& prep, const Params& P,
 // filter is tiled.cl's (the guides of each 16 x 16 tile in local memory), on the same data.
 void Denoiser::Impl::runNaive(const detail::Prepared& prep, const Params& P,
                               const std::string& defs, bool tiled, const std::vector<float>* means,
-                              std::vector<F4>& filt, std::vector<F4>& resid, std::vector<F4>& out,
-                              Events& events) {
+                              const std::vector<float>& means2, std::vector<F4>& filt,
+                              std::vector<F4>& resid, std::vector<F4>& out, Events& events) {
   const int W = prep.width, H = prep.height;
   const std::size_t n = std::size_t(W) * H;
   const std::size_t np = prep.plan.entries.size();
   const bool shared = P.descriptorSource == DescriptorSource::Shared;
   const bool photometric = P.similarity == Similarity::Full && P.radius > 0;
-  const std::size_t nd = shared ? 1 : np;
+  const bool refine = detail::refinePass(P, prep);
+  const std::size_t nd = shared && !refine ? 1 : np;  // the second pass describes per plane
   auto& q = rt.queue();
   cl::Program pd = rt.program("descriptor.cl", defs);
   cl::Program pf = rt.program(tiled ? "tiled.cl" : "filter.cl", defs);
@@ -441,13 +448,39 @@ void Denoiser::Impl::runNaive(const detail::Prepared& prep, const Params& P,
   } else {
     q.enqueueCopyBuffer(B.planes, B.filt, 0, 0, n * np * f4, nullptr, ev("filter"));
   }
-  download(prep, P, defs, B, filt, resid, out, events);
+  // The second pass: the first pass's result becomes the planes it filters (the input
+  // planes are not read again), described and filtered by the level-2 programs.
+  auto second = [&] {
+    const Params P2 = detail::refineParams(P);
+    const detail::Prepared s2 = detail::shapeOf(prep, 2);
+    const std::string defs2 = detail::kernelDefines(P2, s2);
+    cl::Program pd2 = rt.program("descriptor.cl", defs2);
+    cl::Program pf2 = rt.program(tiled ? "tiled.cl" : "filter.cl", defs2);
+    q.enqueueCopyBuffer(B.filt, B.planes, 0, 0, n * np * f4, nullptr, ev("second pass"));
+    for (std::size_t c = 0; c < np && P2.similarity == Similarity::Full; ++c) {
+      if (!detail::planeActive(P2, s2, c)) continue;
+      const float epsAbs = std::max(P2.epsAbs * means2[c], 1e-8f);
+      cl::Kernel kd = kernel(pd2, "descriptor", B.planes, cl_int(c * n), B.intv, B.desc,
+                             cl_int(c * n), cl_int(W), cl_int(H), cl_float(epsAbs), B.tol);
+      q.enqueueNDRangeKernel(kd, cl::NullRange, g2, l2, nullptr, ev("second pass"));
+    }
+    cl::Kernel k = kernel(pf2, tiled ? "filter_tiled" : "filter", B.planes, B.intv, B.desc, B.geo0,
+                          B.geo1, B.filt, cl_int(W), cl_int(H), B.tol);
+    if (tiled)
+      q.enqueueNDRangeKernel(k, cl::NullRange, cl::NDRange(roundUp(W, kTile), roundUp(H, kTile)),
+                             cl::NDRange(kTile, kTile), nullptr, ev("second pass"));
+    else
+      q.enqueueNDRangeKernel(k, cl::NullRange, g2, l2, nullptr, ev("second pass"));
+  };
+  download(prep, P, defs, B, filt, resid, out, events,
+           refine ? std::function<void()>(second) : std::function<void()>());
 }
 
 // The optimised kernels (kernels/fast.cl) on one band; `means` are the whole frame's.
 void Denoiser::Impl::runFast(const detail::Prepared& prep, const Params& P, const std::string& defs,
-                             const std::vector<float>& means, std::vector<F4>& filt,
-                             std::vector<F4>& resid, std::vector<F4>& out, Events& events) {
+                             const std::vector<float>& means, const std::vector<float>& means2,
+                             std::vector<F4>& filt, std::vector<F4>& resid, std::vector<F4>& out,
+                             Events& events) {
   const int W = prep.width, H = prep.height;
   const std::size_t n = std::size_t(W) * H;
   const std::size_t np = prep.plan.entries.size();
@@ -457,6 +490,12 @@ void Denoiser::Impl::runFast(const detail::Prepared& prep, const Params& P, cons
   const std::vector<int> slot = detail::descriptorSlots(P, prep);
   std::size_t nd = 0;
   for (int s : slot) nd = std::max<std::size_t>(nd, std::size_t(s + 1));
+  const bool refine = detail::refinePass(P, prep);
+  const Params P2 = detail::refineParams(P);
+  const detail::Prepared s2 = detail::shapeOf(prep, 2);
+  const std::vector<int> slot2 = detail::descriptorSlots(P2, s2);
+  if (refine)
+    for (int s : slot2) nd = std::max<std::size_t>(nd, std::size_t(s + 1));
   const Layout L(W, H, P.radius);
   auto& q = rt.queue();
   cl::Program pk = rt.program("fast.cl", defs);
@@ -491,7 +530,29 @@ void Denoiser::Impl::runFast(const detail::Prepared& prep, const Params& P, cons
   } else {
     q.enqueueCopyBuffer(B.planes, B.filt, 0, 0, n * np * f4, nullptr, ev("filter"));
   }
-  download(prep, P, defs, B, filt, resid, out, events);
+  // The second pass: the first pass's result packed into the same padded arrays (their
+  // margin, the first pass's radius, covers the smaller one), described and filtered by the
+  // level-2 programs back into the result.
+  auto second = [&] {
+    cl::Program pk2 = rt.program("fast.cl", detail::kernelDefines(P2, s2));
+    cl::Kernel kp =
+        kernel(pk2, "pack", B.filt, B.beauty, B.geo0, B.geo1, B.G, B.V, B.L, cl_int(L.W),
+               cl_int(L.H), cl_int(L.M), cl_int(L.PW), cl_int(L.PH), cl_ulong(L.PN));
+    q.enqueueNDRangeKernel(kp, cl::NullRange, cl::NDRange(roundUp(L.PW, kGroup), L.PH),
+                           cl::NDRange(kGroup, 1), nullptr, ev("second pass"));
+    for (std::size_t c = 0; c < np; ++c) {
+      if (slot2[c] < 0) continue;
+      cl::Kernel kd = kernel(pk2, "descriptor8", B.L, B.D, cl_int(slot2[c]), cl_int(L.W),
+                             cl_int(L.H), cl_int(L.M), cl_int(L.PW), cl_ulong(L.PN),
+                             cl_float(std::max(P2.epsAbs * means2[c], 1e-8f)), B.tol);
+      q.enqueueNDRangeKernel(kd, cl::NullRange, g8, l8, nullptr, ev("second pass"));
+    }
+    cl::Kernel kf = kernel(pk2, "filter8", B.G, B.V, B.D, B.filt, cl_int(L.W), cl_int(L.H),
+                           cl_int(L.M), cl_int(L.PW), cl_ulong(L.PN), B.tol);
+    q.enqueueNDRangeKernel(kf, cl::NullRange, g8, l8, nullptr, ev("second pass"));
+  };
+  download(prep, P, defs, B, filt, resid, out, events,
+           refine ? std::function<void()>(second) : std::function<void()>());
 }
 
 // The coarse level (docs/algorithm.md): the light planes box-averaged by coarseScale on the
@@ -569,9 +630,9 @@ void Denoiser::Impl::coarseLevel(detail::Prepared& prep, const std::string& defs
   cur = &bufs[1];
   try {
     if (set == KernelSet::Fast)
-      runFast(low, lowP, lowDefs, detail::frameMeans(low, lowP), co->filt, lr, lo, inner);
+      runFast(low, lowP, lowDefs, detail::frameMeans(low, lowP), {}, co->filt, lr, lo, inner);
     else
-      runNaive(low, lowP, lowDefs, set == KernelSet::Tiled, nullptr, co->filt, lr, lo, inner);
+      runNaive(low, lowP, lowDefs, set == KernelSet::Tiled, nullptr, {}, co->filt, lr, lo, inner);
   } catch (...) {
     cur = &bufs[0];
     throw;
@@ -636,8 +697,23 @@ Result Denoiser::execute(const StackView& stack) {
       rt.program(filterFile, low);
       if (set != KernelSet::Fast) rt.program("descriptor.cl", low);
     }
+    const bool refine = detail::refinePass(P, prep);
+    std::vector<float> means2;  // the second pass's eps_abs: the input planes' frame means
+    if (refine) {
+      const Params P2 = detail::refineParams(P);
+      const detail::Prepared s2 = detail::shapeOf(prep, 2);
+      const std::string defs2 = detail::kernelDefines(P2, s2);
+      rt.program(filterFile, defs2);
+      if (set != KernelSet::Fast) rt.program("descriptor.cl", defs2);
+      for (int s : detail::descriptorSlots(P2, s2))
+        nd = std::max<std::size_t>(nd, std::size_t(s + 1));
+    }
     res.buildMs =
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - b0).count();
+    if (refine)
+      means2 = detail::frameMeans(
+          prep, detail::refineParams(P),
+          detail::descriptorSlots(detail::refineParams(P), detail::shapeOf(prep, 2)));
     impl_->report(0.05);
     if (coarse) {
       impl_->coarseLevel(prep, defs, set, events);
@@ -648,7 +724,8 @@ Result Denoiser::execute(const StackView& stack) {
       // the device's largest single allocation, each with an apron of radius + 2 rows (the
       // filter's window and the descriptor's 5x5 around it), so no band sees a seam.
       const bool fastSet = set == KernelSet::Fast;
-      const std::size_t ndNaive = P.descriptorSource == DescriptorSource::Shared ? 1 : np;
+      const std::size_t ndNaive =
+          P.descriptorSource == DescriptorSource::Shared && !refine ? 1 : np;
       struct Need {
         std::uint64_t total, largest;
       };
@@ -667,7 +744,11 @@ Result Denoiser::execute(const StackView& stack) {
       const std::uint64_t budget = impl_->memoryBudget();
       const std::uint64_t maxAlloc =
           rt.info().maxAlloc > 0 ? rt.info().maxAlloc : ~std::uint64_t(0);
-      const int apron = P.radius > 0 ? P.radius + 2 : 0;
+      // The second pass reads the first's result within its own radius (+ 2 rows for its
+      // descriptors, when it has photometric tests).
+      const Params P2 = detail::refineParams(P);
+      const int apron = (P.radius > 0 ? P.radius + 2 : 0) +
+                        (refine ? P2.radius + (P2.similarity == Similarity::Full ? 2 : 0) : 0);
       auto fits = [&](int rows) {
         const Need n = need(std::min(H, rows + 2 * apron));
         return n.total <= budget && n.largest <= maxAlloc;
@@ -694,9 +775,10 @@ Result Denoiser::execute(const StackView& stack) {
       const bool tiledSet = set == KernelSet::Tiled;
       if (bandRows >= H) {
         if (fastSet)
-          impl_->runFast(prep, P, defs, detail::frameMeans(prep, P), filt, resid, out, events);
+          impl_->runFast(prep, P, defs, detail::frameMeans(prep, P), means2, filt, resid, out,
+                         events);
         else
-          impl_->runNaive(prep, P, defs, tiledSet, nullptr, filt, resid, out, events);
+          impl_->runNaive(prep, P, defs, tiledSet, nullptr, means2, filt, resid, out, events);
       } else {
         // Each band's interior rows go straight into the result: no whole-frame host copy.
         // The eps_abs floor takes the whole frame's means, so bands change nothing.
@@ -708,10 +790,11 @@ Result Denoiser::execute(const StackView& stack) {
           const int y1 = std::min(H, y0 + bandRows);
           const int a0 = std::max(0, y0 - apron), a1 = std::min(H, y1 + apron);
           if (fastSet)
-            impl_->runFast(detail::rowsOf(prep, a0, a1), P, defs, means, bf, br, bo, events);
+            impl_->runFast(detail::rowsOf(prep, a0, a1), P, defs, means, means2, bf, br, bo,
+                           events);
           else
-            impl_->runNaive(detail::rowsOf(prep, a0, a1), P, defs, tiledSet, &means, bf, br, bo,
-                            events);
+            impl_->runNaive(detail::rowsOf(prep, a0, a1), P, defs, tiledSet, &means, means2, bf, br,
+                            bo, events);
           detail::putRows(res, prep, y0, y1 - y0, bf.data(), br.data(), bo.data(),
                           std::size_t(W) * (a1 - a0), std::size_t(W) * (y0 - a0));
           ++res.tiles;

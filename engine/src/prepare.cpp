@@ -405,13 +405,17 @@ void fillResult(Result& r, const Prepared& prep, const std::vector<F4>& filtered
 }
 
 std::vector<float> frameMeans(const Prepared& prep, const Params& params) {
+  return frameMeans(prep, params, descriptorSlots(params, prep));
+}
+
+std::vector<float> frameMeans(const Prepared& prep, const Params& params,
+                              const std::vector<int>& slot) {
   const int W = prep.width, H = prep.height;
   const std::size_t n = std::size_t(W) * H;
   const bool shared = params.descriptorSource == DescriptorSource::Shared;
   const std::size_t nd = shared ? 1 : prep.plan.entries.size();
   std::vector<float> means(nd, 0.0f);
   // Only planes whose descriptors the filter reads need a mean (none when geometry-only).
-  const std::vector<int> slot = descriptorSlots(params, prep);
   if (std::none_of(slot.begin(), slot.end(), [](int k) { return k >= 0; })) return means;
   for (std::size_t c = 0; c < nd; ++c) {
     if (!shared && slot[c] < 0) continue;
@@ -480,6 +484,9 @@ std::vector<float> toleranceBlock(const Params& p, const Prepared& prep) {
 bool planeActive(const Params& p, const Prepared& prep, std::size_t c) {
   const auto& e = prep.plan.entries[c];
   if (prep.level == 1) return !e.isColour && e.level != 2;
+  if (prep.level == 2)
+    return !e.isColour && (e.role == Role::DiffuseLight || e.role == Role::DiffuseIndirect ||
+                           e.role == Role::Beauty);
   if (e.level == 1) return false;
   if (e.isColour)
     return p.colorFilter == ColorFilter::Descriptor && p.similarity == Similarity::Full;
@@ -496,6 +503,40 @@ bool coarseLevel(const Params& p, const Prepared& prep) {
 
 bool pixelFilter(const Params& p) {
   return p.colorFilter == ColorFilter::Pixel && p.radius > 0 && p.similarity == Similarity::Full;
+}
+
+bool refinePass(const Params& p, const Prepared& prep) {
+  // Above kRefineSamples samples per pixel the first pass is smooth already, and the second
+  // one blurs (dining-room at 16 spp: 0.844 to 0.812 SSIM, docs/quality.md).
+  if (p.refineRadius == 0 || p.radius == 0 || p.similarity != Similarity::Full || prep.level != 0 ||
+      prep.samples > kRefineSamples)
+    return false;
+  const Prepared s = shapeOf(prep, 2);
+  for (std::size_t c = 0; c < prep.plan.entries.size(); ++c)
+    if (planeActive(p, s, c)) return true;
+  return false;
+}
+
+Params refineParams(const Params& p) {
+  Params r = p;
+  r.radius = p.refineRadius;
+  // The geometric tests alone: on the first pass's result they scored higher than its
+  // photometric tests again, at a fraction of the cost (docs/quality.md).
+  r.similarity = Similarity::Geometry;
+  r.weights = Weights::Binary;  // (the geometric tests weigh every sample 1 either way)
+  r.descriptorSource = DescriptorSource::PerComponent;
+  r.outliers = Outliers::None;
+  r.colorFilter = ColorFilter::None;
+  return r;
+}
+
+Prepared shapeOf(const Prepared& prep, int level) {
+  Prepared s;
+  s.width = prep.width, s.height = prep.height;
+  s.plan = prep.plan, s.level = level;
+  s.hasNormal = prep.hasNormal, s.hasVertex = prep.hasVertex;
+  s.samples = prep.samples;
+  return s;
 }
 
 Params coarseParams(const Params& p) {
@@ -527,7 +568,10 @@ std::string kernelDefines(const Params& p, const Prepared& prep) {
     << " -DOUTLIERS=" << int(p.outliers)
     << " -DSHARED_DESC=" << (p.descriptorSource == DescriptorSource::Shared ? 1 : 0)
     << " -DDEMODULATE=" << (prep.plan.demodulateBeauty ? 1 : 0)
-    << " -DHAS_NORMAL=" << (prep.hasNormal ? 1 : 0) << " -DHAS_VERTEX=" << (prep.hasVertex ? 1 : 0);
+    << " -DHAS_NORMAL=" << (prep.hasNormal ? 1 : 0) << " -DHAS_VERTEX="
+    << (prep.hasVertex ? 1 : 0)
+    // The second pass writes its planes alone: the others already hold the first's result.
+    << " -DKEEP_INACTIVE=" << (prep.level == 2 ? 1 : 0);
   // Per-plane tables as initialiser lists, e.g. -DPLANE_IS_COLOUR={0,1}.
   d << " -DPLANE_IS_COLOUR={";
   for (std::size_t i = 0; i < e.size(); ++i) d << (i ? "," : "") << (e[i].isColour ? 1 : 0);

@@ -35,7 +35,8 @@ struct Prepared {
   float pixelAngle = 0.0f;
   std::string vertexSource = "none";
   std::map<Role, InputStats> stats;
-  // The level this pass filters: 0 the full-resolution pass, 1 the coarse level's.
+  // The level this pass filters: 0 the full-resolution pass, 1 the coarse level's, 2 the
+  // second pass over the diffuse light (on the first pass's result).
   int level = 0;
   int samples = 1;    // samples per pixel (Params::samples, else the stack's, else 1)
   int rowOffset = 0;  // the first row of this band in the whole frame
@@ -64,6 +65,14 @@ bool pixelFilter(const Params& params);
 // The parameters of the coarse level's pass: no outlier rule (the box average has already
 // spread the rare bright samples, and a clamp would drop their energy), no pixel filter.
 Params coarseParams(const Params& params);
+// Whether the full-resolution pass is followed by the second pass over the diffuse light
+// (Params::refineRadius), and that pass's parameters: its radius, the geometric tests alone,
+// no outlier rule, no pixel filter. Its planes: the diffuse lights (planeActive at level 2).
+bool refinePass(const Params& params, const Prepared& prep);
+Params refineParams(const Params& params);
+// A Prepared with prep's plan and guide flags and no planes, at `level`: what kernelDefines
+// and descriptorSlots read.
+Prepared shapeOf(const Prepared& prep, int level);
 
 // `reuse`, when given, lends its planes' storage (it is left empty): a sequence of frames
 // of one size then allocates, and faults in, its host planes once.
@@ -109,6 +118,9 @@ void fillResult(Result& r, const Prepared& prep, const std::vector<F4>& filtered
 // eps_abs floor of a tile must come from the whole frame. 0 for a plane without a descriptor
 // slot (descriptorSlots), which needs none.
 std::vector<float> frameMeans(const Prepared& prep, const Params& params);
+// The same for the planes `slot` describes (descriptorSlots of another level's pass).
+std::vector<float> frameMeans(const Prepared& prep, const Params& params,
+                              const std::vector<int>& slot);
 
 // Rows [y0, y1) of a prepared stack: the tile a band of the fast pass filters.
 Prepared rowsOf(const Prepared& prep, int y0, int y1);

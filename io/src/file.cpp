@@ -43,6 +43,7 @@ std::string withOptionNames(std::string m, const std::string& prefix, char separ
       {"Params::coarseScale", "coarse-scale"},
       {"Params::samples", "spp"},
       {"Params::starved", "starved"},
+      {"Params::refineRadius", "refine-radius"},
       {"Params::pixelSigma", "pixel-sigma"},
       {"Params::kernels", "kernels"},
       {"Params::deviceMemoryMB", "device-memory"},

@@ -36,6 +36,7 @@ enum class DescriptorSource { PerComponent, Shared };
 // resolution above (where the coarse level's blur costs more than it saves).
 enum class Indirect { Auto, Coarse, Fine, Summed };
 inline constexpr int kAutoCoarseSamples = 4;
+inline constexpr int kRefineSamples = 2;      // Params::refineRadius: the second pass up to here
 enum class Vertex { Auto, Position, Depth };  // what the vertex-distance test compares
 // Surface pixels whose path left the scene after mirror or glass bounces (their
 // Role::DenoisingNormal is zero: a mirror showing the sky or a lamp): a kind of pixel of
@@ -114,6 +115,13 @@ struct Params {
   // A full-resolution window that accepts fewer than this many samples is blended towards
   // the coarse level, by accepted / starved (0: never): lone fireflies and starved windows.
   float starved = 16.0f;
+  // A second pass over the diffuse light (direct and indirect, or a beauty's light): the
+  // geometric tests alone on the first pass's result, with this radius (0: no second pass).
+  // At 1 sample per pixel the first pass leaves its light blotchy where neighbouring windows
+  // accepted unlike sets of samples; the second pass evens that out within each surface.
+  // Only up to kRefineSamples samples per pixel: at 1 and 2 it gains on every scene of the
+  // suite, at 16 it blurs.
+  int refineRadius = 3;
   float fovDegrees = 0.0f;  // horizontal field of view; 0: from the stack, else estimated
   // Progressive schedule: tau_d (and tau_n, tau_x when scheduleGeometry) are scaled by
   // scheduleScale, n^-alpha for frame n.

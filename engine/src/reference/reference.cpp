@@ -79,8 +79,8 @@ float frameMean(const F4* plane, int W, int H) {
 }
 
 void descriptors(const F4* plane, int W, int H, const Params& P, std::vector<Interval>& intv,
-                 std::vector<Descriptor>& desc) {
-  const float epsAbs = std::max(P.epsAbs * frameMean(plane, W, H), 1e-8f);
+                 std::vector<Descriptor>& desc, const F4* meanOf) {
+  const float epsAbs = std::max(P.epsAbs * frameMean(meanOf ? meanOf : plane, W, H), 1e-8f);
   const std::size_t n = std::size_t(W) * H;
   intv.assign(n, Interval{});
   desc.assign(n, Descriptor{});
@@ -462,6 +462,25 @@ PassOut referencePass(detail::Prepared& prep, const Params& P) {
       if (prep.plan.entries[c].isColour) std::copy_n(pf.begin() + c * n, n, o.filt.begin() + c * n);
   }
   if (prep.coarse) reference::merge(prep, P, o.filt);
+  if (detail::refinePass(P, prep)) {  // the diffuse light again, on the first pass's result
+    const Params P2 = detail::refineParams(P);
+    detail::Prepared p2 = detail::shapeOf(prep, 2);
+    p2.planes = o.filt, p2.geo0 = prep.geo0, p2.geo1 = prep.geo1;
+    const std::size_t np = prep.plan.entries.size();
+    std::vector<reference::Interval> intv(n * np);
+    std::vector<reference::Descriptor> desc(n * np);
+    for (std::size_t c = 0; c < np && P2.similarity == Similarity::Full; ++c) {
+      if (!detail::planeActive(P2, p2, c)) continue;
+      std::vector<reference::Interval> i1;
+      std::vector<reference::Descriptor> d1;
+      // eps_abs from the input plane's frame mean, as the first pass's.
+      reference::descriptors(o.filt.data() + c * n, prep.width, prep.height, P2, i1, d1,
+                             prep.planes.data() + c * n);
+      std::copy(i1.begin(), i1.end(), intv.begin() + c * n);
+      std::copy(d1.begin(), d1.end(), desc.begin() + c * n);
+    }
+    o.filt = reference::filter(p2, P2, intv, desc);
+  }
   o.out = reference::combine(prep, o.filt, o.res);
   return o;
 }

@@ -22,8 +22,10 @@ void describe(const float* values, int n, const Params& params, float epsAbs, In
 float frameMean(const detail::F4* plane, int width, int height);
 
 // descriptor.cl: intervals and descriptors of one plane.
+// eps_abs is relative to the frame-mean luminance of `meanOf` (the plane itself when null).
 void descriptors(const detail::F4* plane, int width, int height, const Params& params,
-                 std::vector<Interval>& intv, std::vector<Descriptor>& desc);
+                 std::vector<Interval>& intv, std::vector<Descriptor>& desc,
+                 const detail::F4* meanOf = nullptr);
 
 // combine.cl demodulate, in place on prep.planes.
 void demodulate(detail::Prepared& prep);
