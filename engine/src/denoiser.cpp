@@ -404,13 +404,15 @@ void Denoiser::Impl::runNaive(const detail::Prepared& prep, const Params& P,
   const bool shared = P.descriptorSource == DescriptorSource::Shared;
   const bool photometric = P.similarity == Similarity::Full && P.radius > 0;
   const bool refine = detail::refinePass(P, prep);
-  const std::size_t nd = shared && !refine ? 1 : np;  // the second pass describes per plane
+  const std::size_t nd = shared ? 1 : np;  // the first pass's descriptor planes
+  // The descriptor buffers: per plane when a second pass may describe its planes.
+  const std::size_t ndBuf = refine ? np : nd;
   auto& q = rt.queue();
   cl::Program pd = rt.program("descriptor.cl", defs);
   cl::Program pf = rt.program(tiled ? "tiled.cl" : "filter.cl", defs);
   const std::size_t f4 = sizeof(F4);
   const std::vector<float> tol = detail::toleranceBlock(P, prep);
-  auto& B = naiveBuffers(n, np, nd, nd * H, tol.size());
+  auto& B = naiveBuffers(n, np, ndBuf, nd * H, tol.size());
   auto ev = [&](const char* stage) { return stageEvent(events, stage); };
   upload(prep, defs, tol, B, events);
   const cl::NDRange g2(roundUp(W, kGroup), H), l2(kGroup, 1);
