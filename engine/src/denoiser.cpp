@@ -439,14 +439,18 @@ void Denoiser::Impl::runNaive(const detail::Prepared& prep, const Params& P,
       q.enqueueNDRangeKernel(kd, cl::NullRange, g2, l2, nullptr, ev("descriptor"));
     }
   }
-  if (P.radius > 0) {
-    cl::Kernel k = kernel(pf, tiled ? "filter_tiled" : "filter", B.planes, B.intv, B.desc, B.geo0,
-                          B.geo1, B.filt, cl_int(W), cl_int(H), B.tol);
+  // The filter of either pass: planes, descriptors and guides into the filtered planes.
+  auto filter = [&](const cl::Program& program, const char* stage) {
+    cl::Kernel k = kernel(program, tiled ? "filter_tiled" : "filter", B.planes, B.intv, B.desc,
+                          B.geo0, B.geo1, B.filt, cl_int(W), cl_int(H), B.tol);
     if (tiled)
       q.enqueueNDRangeKernel(k, cl::NullRange, cl::NDRange(roundUp(W, kTile), roundUp(H, kTile)),
-                             cl::NDRange(kTile, kTile), nullptr, ev("filter"));
+                             cl::NDRange(kTile, kTile), nullptr, ev(stage));
     else
-      q.enqueueNDRangeKernel(k, cl::NullRange, g2, l2, nullptr, ev("filter"));
+      q.enqueueNDRangeKernel(k, cl::NullRange, g2, l2, nullptr, ev(stage));
+  };
+  if (P.radius > 0) {
+    filter(pf, "filter");
   } else {
     q.enqueueCopyBuffer(B.planes, B.filt, 0, 0, n * np * f4, nullptr, ev("filter"));
   }
@@ -466,13 +470,7 @@ void Denoiser::Impl::runNaive(const detail::Prepared& prep, const Params& P,
                              cl_int(c * n), cl_int(W), cl_int(H), cl_float(epsAbs), B.tol);
       q.enqueueNDRangeKernel(kd, cl::NullRange, g2, l2, nullptr, ev("second pass"));
     }
-    cl::Kernel k = kernel(pf2, tiled ? "filter_tiled" : "filter", B.planes, B.intv, B.desc, B.geo0,
-                          B.geo1, B.filt, cl_int(W), cl_int(H), B.tol);
-    if (tiled)
-      q.enqueueNDRangeKernel(k, cl::NullRange, cl::NDRange(roundUp(W, kTile), roundUp(H, kTile)),
-                             cl::NDRange(kTile, kTile), nullptr, ev("second pass"));
-    else
-      q.enqueueNDRangeKernel(k, cl::NullRange, g2, l2, nullptr, ev("second pass"));
+    filter(pf2, "second pass");
   };
   download(prep, P, defs, B, filt, resid, out, events,
            refine ? std::function<void()>(second) : std::function<void()>());
@@ -700,10 +698,10 @@ Result Denoiser::execute(const StackView& stack) {
       if (set != KernelSet::Fast) rt.program("descriptor.cl", low);
     }
     const bool refine = detail::refinePass(P, prep);
+    const Params P2 = detail::refineParams(P);
+    const detail::Prepared s2 = detail::shapeOf(prep, 2);
     std::vector<float> means2;  // the second pass's eps_abs: the input planes' frame means
     if (refine) {
-      const Params P2 = detail::refineParams(P);
-      const detail::Prepared s2 = detail::shapeOf(prep, 2);
       const std::string defs2 = detail::kernelDefines(P2, s2);
       rt.program(filterFile, defs2);
       if (set != KernelSet::Fast) rt.program("descriptor.cl", defs2);
@@ -712,10 +710,7 @@ Result Denoiser::execute(const StackView& stack) {
     }
     res.buildMs =
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - b0).count();
-    if (refine)
-      means2 = detail::frameMeans(
-          prep, detail::refineParams(P),
-          detail::descriptorSlots(detail::refineParams(P), detail::shapeOf(prep, 2)));
+    if (refine) means2 = detail::frameMeans(prep, P2, detail::descriptorSlots(P2, s2));
     impl_->report(0.05);
     if (coarse) {
       impl_->coarseLevel(prep, defs, set, events);
@@ -748,7 +743,6 @@ Result Denoiser::execute(const StackView& stack) {
           rt.info().maxAlloc > 0 ? rt.info().maxAlloc : ~std::uint64_t(0);
       // The second pass reads the first's result within its own radius (+ 2 rows for its
       // descriptors, when it has photometric tests).
-      const Params P2 = detail::refineParams(P);
       const int apron = (P.radius > 0 ? P.radius + 2 : 0) +
                         (refine ? P2.radius + (P2.similarity == Similarity::Full ? 2 : 0) : 0);
       auto fits = [&](int rows) {
