@@ -206,8 +206,8 @@ struct Committer {
   }
 };
 
-// Several one-sample frames of one view: the progressive schedule (ALGORITHM.md 6). Each
-// view layer accumulates apart, on one device.
+// Several one-sample frames of one view: the progressive schedule (docs/algorithm.md,
+// Progressive accumulation). Each view layer accumulates apart, on one device.
 int runProgressive(const Options& o, const std::vector<std::string>& files,
                    const std::string& out) {
   if (!o.writeAccumulated.empty()) io::checkWritable(o.writeAccumulated);

@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: Apache-2.0
-// combine.cl: demodulation before the filter, recombination after it (ALGORITHM.md 5).
+// combine.cl: demodulation before the filter, recombination after it (docs/algorithm.md,
+// Components).
 // Planes are float4 with w = 1 for a usable sample, 0 for one excluded from every average.
 
 // Beauty-and-albedo stacks: plane 0 holds the beauty, plane 1 the albedo; rewrites them in

@@ -80,8 +80,8 @@ __constant int plane_level[NPLANES] = PLANE_LEVEL;
 inline float lum(float4 v) { return 0.2126f * v.x + 0.7152f * v.y + 0.0722f * v.z; }
 
 // The photometric tests of sample v at q for a pixel with interval ip and descriptor dp
-// (ALGORITHM.md 3), as the naive and tiled filters apply them: the weight of v, 0 when it is
-// rejected; v is scaled down by the outlier clamp.
+// (docs/algorithm.md, Similarity), as the naive and tiled filters apply them: the weight of
+// v, 0 when it is rejected; v is scaled down by the outlier clamp.
 inline float desc_dist2(float8 a, float8 b) {
   float8 d = a - b;
   d *= d;

@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: Apache-2.0
 // descriptor.cl: per plane and pixel, the 5x5 radiance interval and the Fourier histogram
-// descriptor (ALGORITHM.md 2). One work-item per pixel.
+// descriptor (docs/algorithm.md, Descriptor). One work-item per pixel.
 
 // Per row y of plane c (global ids 0 and 1): sum and count of the usable luminances, for
 // the frame mean behind eps_abs. out[c * height + y].
@@ -21,7 +21,7 @@ __kernel void row_sums(__global const float4* planes, __global float2* out, int 
 }
 
 // intv: (lo, hi, luminance at p, 1) or all 0 when the window has no usable sample.
-// desc: D_0..D_6 (ALGORITHM.md 2.8), s7 unused.
+// desc: D_0..D_6 (docs/algorithm.md, Descriptor), s7 unused.
 // planes + src is the plane to describe; intv + dst and desc + dst receive the result.
 __kernel void descriptor(__global const float4* planes, int src, __global float4* intv,
                          __global float8* desc, int dst, int width, int height, float eps_abs,

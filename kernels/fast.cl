@@ -273,7 +273,8 @@ inline void expi8(float8 theta, float8* re, float8* im) {
   *im = 2.0f * s * c;
 }
 
-// Descriptor plane k of 8 pixels (ALGORITHM.md 2), as descriptor() in descriptor.cl.
+// Descriptor plane k of 8 pixels (docs/algorithm.md, Descriptor), as descriptor() in
+// descriptor.cl.
 __kernel void descriptor8(__global const float* L, __global float* D, int k, int W, int H, int M,
                           int PW, ulong PN, float eps_abs, __constant float* P) {
   const int x0 = get_global_id(0) * 8, y = get_global_id(1);
@@ -410,9 +411,9 @@ inline int zero_window(__global const float* vr, __global const float* vg, __glo
 // geometric ones, once per tap (below).
 #define FUSED (SHARED_DESC && !SIM_GEOMETRY && !WEIGHTS_SMOOTH)
 
-// The filter of 8 pixels (ALGORITHM.md 3 and 4), as filter() in filter.cl: per plane, the
-// average of the usable samples of the window that pass the tests: (base + sum(v)) / n with
-// binary weights, base + sum(w (v - base)) / sum(w) with smooth ones.
+// The filter of 8 pixels (docs/algorithm.md, Similarity), as filter() in filter.cl: per
+// plane, the average of the usable samples of the window that pass the tests,
+// base + sum(w (v - base)) / sum(w), summed in the reference's order.
 __kernel void filter8(__global const float* G, __global const float* V, __global const float* D,
                       __global float4* out, int W, int H, int M, int PW, ulong PN,
                       __constant float* P) {
@@ -518,8 +519,7 @@ __kernel void filter8(__global const float* G, __global const float* V, __global
     float8 ar = 0.0f, ag = 0.0f, ab = 0.0f;
     const int active = plane_active[c];
 #if FUSED
-    // Per plane only the sample's own usability and the weighted sums remain. ar, ag, ab
-    // hold sum(w v) here, not sum(v - base): the result is (base + ar) / wsum.
+    // Per plane only the sample's own usability and the weighted sums remain.
     if (active && !zero_window(vr, vg, vb, o, PW, usable, lane, W)) {
       for (int t = 0; t < NTAPS; ++t) {
         if (!gany[t]) continue;
@@ -527,16 +527,16 @@ __kernel void filter8(__global const float* G, __global const float* V, __global
             o + (long)(t / (2 * RADIUS + 1) - RADIUS) * PW + t % (2 * RADIUS + 1) - RADIUS;
         const float8 qr = LD8(vr + q), qg = LD8(vg + q), qb = LD8(vb + q);
         const int8 m = (gw[t] >= 0.0f) & (qr >= 0.0f);
-        const float8 a = select(zero, gw[t], m);
-        ar = mad(a, qr, ar);
-        ag = mad(a, qg, ag);
-        ab = mad(a, qb, ab);
+        // As the reference: the value scaled by the clamp's factor, less the pixel's own.
+        ar += select(zero, gw[t] * qr - br, m);
+        ag += select(zero, gw[t] * qg - bg, m);
+        ab += select(zero, gw[t] * qb - bb, m);
         wsum += select(zero, (float8)(1.0f), m);
       }
     }
     const int8 some = wsum > 0.0f;
-    store_lanes(out + c * npix, p, count, select(zero, (br + ar) / wsum, some),
-                select(zero, (bg + ag) / wsum, some), select(zero, (bb + ab) / wsum, some),
+    store_lanes(out + c * npix, p, count, select(zero, br + ar / wsum, some),
+                select(zero, bg + ag / wsum, some), select(zero, bb + ab / wsum, some),
                 select(zero, wsum, some));
   }
 }
@@ -602,21 +602,16 @@ __kernel void filter8(__global const float* G, __global const float* V, __global
             ab += select(zero, wt * (qb - bb), m);
             wsum += select(zero, wt, m);
 #else
-            ar += select(zero, qr, m);
-            ag += select(zero, qg, m);
-            ab += select(zero, qb, m);
+            ar += select(zero, qr - br, m);
+            ag += select(zero, qg - bg, m);
+            ab += select(zero, qb - bb, m);
             wsum += select(zero, (float8)(1.0f), m);
 #endif
           }
         }
       }
     }
-#if !SIM_GEOMETRY && WEIGHTS_SMOOTH  // the geometric tests alone weigh every sample 1
     const float8 rr = br + ar / wsum, rg = bg + ag / wsum, rb = bb + ab / wsum;
-#else
-    // ar, ag, ab are sums of the accepted samples: (base + sum) / (1 + count).
-    const float8 rr = (br + ar) / wsum, rg = (bg + ag) / wsum, rb = (bb + ab) / wsum;
-#endif
     const int8 some = wsum > 0.0f;
     store_lanes(out + c * npix, p, count, select(zero, rr, some), select(zero, rg, some),
                 select(zero, rb, some), select(zero, wsum, some));  // w: the weight accepted

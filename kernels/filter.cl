@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: Apache-2.0
-// filter.cl: the path-space similarity filter (ALGORITHM.md 3 and 4). One work-item per
+// filter.cl: the path-space similarity filter (docs/algorithm.md, Similarity). One work-item per
 // pixel p averages, per plane, the usable samples q of its window that pass the tests.
 
 __kernel void filter(__global const float4* planes, __global const float4* intv,

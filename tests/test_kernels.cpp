@@ -3,6 +3,7 @@
 #include <Imath/half.h>
 #include <OpenImageIO/filesystem.h>
 
+#include <algorithm>
 #include <catch2/catch.hpp>
 #include <cmath>
 #include <cstdlib>
@@ -14,6 +15,7 @@
 
 #include "cl/runtime.hpp"
 #include "helpers.hpp"
+#include "reference/reference.hpp"
 #include "synthetic.hpp"
 
 using namespace fhd;
@@ -54,27 +56,40 @@ TEST_CASE("A kernel build failure carries the build log", "[kernels]") {
 }
 
 namespace {
+// How far a kernel's result is from the reference's outside the pixels the reference flags
+// (reference::Flags: a decision there sat within 1e-6 of its threshold and may go either way
+// with the last bits of a sincos or a fused multiply-add).
 struct Diff {
-  double maxAbs = 0;
-  double fracOver = 0;  // fraction of values off by more than 1e-4 relative
+  double worst = 0;         // the largest error outside flagged pixels, over max(|ref|, 1)
+  std::size_t worstAt = 0;  // its pixel
+  std::size_t over = 0;     // values outside flagged pixels off by more than kAgree
 };
-Diff compare(const std::vector<float>& a, const std::vector<float>& b) {
-  Diff d;
-  std::size_t over = 0;
-  for (std::size_t i = 0; i < a.size(); ++i) {
-    const double e = std::fabs(double(a[i]) - b[i]);
-    d.maxAbs = std::max(d.maxAbs, e);
-    if (e > 1e-4 * std::max(1e-3, std::fabs(double(b[i])))) ++over;
+constexpr double kAgree = 1e-5;
+void compare(const std::vector<float>& k, const std::vector<float>& r, int channels,
+             const reference::Flags& flags, Diff& d) {
+  REQUIRE(k.size() == r.size());
+  for (std::size_t i = 0; i < k.size(); ++i) {
+    const std::size_t px = i / std::size_t(channels);
+    if (flags[px]) continue;
+    const double e = std::fabs(double(k[i]) - r[i]) / std::max(1.0, std::fabs(double(r[i])));
+    if (e > d.worst) d.worst = e, d.worstAt = px;
+    d.over += e > kAgree;
   }
-  d.fracOver = double(over) / double(a.size());
-  return d;
 }
 
-// Kernel and reference agree to 1e-4 relative on all but 0.2% of the values: a sample whose
-// distance sits at a tolerance can flip between accepted and rejected with the last bit of
-// a sincos, and then that pixel's average moves.
-void agree(const AovStack& s, const Params& params, const std::string& what) {
-  const Result r = referenceDenoise(s, params);
+// Every kernel set agrees with the reference to kAgree (absolute up to 1, relative above) on
+// every value of every pixel the reference does not flag, and it flags few (at most
+// maxFlagged of the pixels; the suite crops flag up to 1.2%). Binary weights give equal
+// results to the bit: the same tests, and sums, in the same order; smooth ones differ by the
+// last bits of exp.
+void agree(const AovStack& s, const Params& params, const std::string& what,
+           double maxFlagged = 0.015) {
+  reference::Flags flags;
+  const Result r = reference::denoise(s, params, &flags);
+  REQUIRE(flags.size() == s.pixels());
+  const auto nflagged = std::count(flags.begin(), flags.end(), 1);
+  INFO(what << ": the reference flags " << nflagged << " of " << flags.size() << " pixels");
+  CHECK(double(nflagged) <= maxFlagged * double(flags.size()));
   for (KernelSet set : {KernelSet::Fast, KernelSet::Tiled, KernelSet::Naive}) {
     Params p = params;
     p.kernels = set;
@@ -82,15 +97,14 @@ void agree(const AovStack& s, const Params& params, const std::string& what) {
     dn.setParams(p);
     dn.commit();
     const Result k = dn.execute(s);
-    const Diff db = compare(k.beauty.data, r.beauty.data);
-    INFO(what << ", " << nameOf(set) << " kernels: beauty max abs diff " << db.maxAbs
-              << ", fraction over tolerance " << db.fracOver);
-    CHECK(db.fracOver <= 0.002);
-    for (const auto& [role, plane] : r.components) {
-      const Diff dc = compare(k.components.at(role).data, plane.data);
-      INFO(roleName(role) << ": fraction over " << dc.fracOver);
-      CHECK(dc.fracOver <= 0.002);
-    }
+    Diff d;
+    compare(k.beauty.data, r.beauty.data, r.beauty.channels, flags, d);
+    for (const auto& [role, plane] : r.components)
+      compare(k.components.at(role).data, plane.data, plane.channels, flags, d);
+    INFO(nameOf(set) << " kernels: worst error " << d.worst << " at pixel ("
+                     << d.worstAt % std::size_t(s.width) << ", " << d.worstAt / std::size_t(s.width)
+                     << "), " << d.over << " values over " << kAgree);
+    CHECK(d.over == 0);
     for (float v : k.beauty.data) REQUIRE(std::isfinite(v));
   }
 }

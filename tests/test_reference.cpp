@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: Apache-2.0
-// Exact answers of the scalar reference (ALGORITHM.md 2 to 4).
+// Exact answers of the scalar reference (docs/algorithm.md, Descriptor and Similarity).
 #include <algorithm>
 #include <catch2/catch.hpp>
 #include <cmath>

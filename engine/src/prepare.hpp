@@ -133,7 +133,8 @@ std::vector<int> descriptorSlots(const Params& params, const Prepared& prep);
 // Build-time switches for the kernels (-D...), from the parameters and the plan.
 std::string kernelDefines(const Params& params, const Prepared& prep);
 
-// ALGORITHM.md 5: below this a colour channel does not demodulate (the light keeps it).
+// Below this a colour channel does not demodulate: the light keeps it (docs/algorithm.md,
+// Components).
 inline constexpr float kMinColour = 1e-3f;
 
 inline float luminance(const F4& v) { return 0.2126f * v.x + 0.7152f * v.y + 0.0722f * v.z; }

@@ -22,9 +22,9 @@ namespace fhd {
 std::string version();
 
 enum class Similarity { Full, Geometry };        // Geometry: the classical baseline
-enum class DescriptorVariant { Mass, Literal };  // ALGORITHM.md 2.8
-enum class Weights { Binary, Smooth };           // ALGORITHM.md 4
-enum class Outliers { None, Reject, Clamp };     // ALGORITHM.md 4, the k_out rule
+enum class DescriptorVariant { Mass, Literal };  // docs/algorithm.md, Descriptor
+enum class Weights { Binary, Smooth };           // docs/algorithm.md, Similarity
+enum class Outliers { None, Reject, Clamp };     // docs/algorithm.md, the k_out rule
 // Colour planes: their own photometric tests, unfiltered, or a small Gaussian over the
 // neighbours that pass the geometric test (the renderer's pixel filter, which 1 spp lacks).
 enum class ColorFilter { Descriptor, None, Pixel };

@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: Apache-2.0
 // fhd::Progressive: one-sample frames of one view accumulated with tightening tolerances
-// (ALGORITHM.md 6), so that the filtered estimate converges to the unfiltered mean.
+// (docs/algorithm.md, Progressive accumulation), so that the filtered estimate converges to
+// the unfiltered mean.
 #pragma once
 #include <fhd/denoiser.hpp>
 #include <memory>

@@ -13,7 +13,7 @@ using detail::luminance;
 using cf = std::complex<float>;
 
 void describe(const float* values, int n, const Params& P, float epsAbs, Interval& iv,
-              Descriptor& d) {
+              Descriptor& d, bool* nearThreshold) {
   std::vector<float> s(values, values + n);
   std::sort(s.begin(), s.end());
   float sum = 0;
@@ -42,6 +42,7 @@ void describe(const float* values, int n, const Params& P, float epsAbs, Interva
   }
   for (int k = 1; k <= 4; ++k) c[k] *= 1.0f / float(m);
   const float mag = std::abs(c[1]);
+  if (nearThreshold && near(mag, 1e-3f)) *nearThreshold = true;
   const cf u = mag < 1e-3f ? cf(1, 0) : cf(c[1].real() / mag, -c[1].imag() / mag);
   const cf u2 = u * u;
   c[2] *= u2;
@@ -79,24 +80,29 @@ float frameMean(const F4* plane, int W, int H) {
 }
 
 void descriptors(const F4* plane, int W, int H, const Params& P, std::vector<Interval>& intv,
-                 std::vector<Descriptor>& desc, const F4* meanOf) {
+                 std::vector<Descriptor>& desc, const F4* meanOf, const unsigned char* in,
+                 Flags* out) {
   const float epsAbs = std::max(P.epsAbs * frameMean(meanOf ? meanOf : plane, W, H), 1e-8f);
   const std::size_t n = std::size_t(W) * H;
   intv.assign(n, Interval{});
   desc.assign(n, Descriptor{});
+  if (out) out->assign(n, 0);
   float vals[25];
   for (int y = 0; y < H; ++y)
     for (int x = 0; x < W; ++x) {
       int m = 0;
+      bool flagged = false;
       for (int t = 0; t < 25; ++t) {
         int xx = x + t % 5 - 2, yy = y + t / 5 - 2;
         if (xx < 0 || xx >= W || yy < 0 || yy >= H) continue;
-        const F4& s = plane[std::size_t(yy) * W + xx];
-        if (s.w != 0.0f) vals[m++] = luminance(s);
+        const std::size_t q = std::size_t(yy) * W + xx;
+        const F4& s = plane[q];
+        if (s.w != 0.0f) vals[m++] = luminance(s), flagged |= in && in[q];
       }
       const std::size_t p = std::size_t(y) * W + x;
       if (m == 0) continue;
-      describe(vals, m, P, epsAbs, intv[p], desc[p]);
+      describe(vals, m, P, epsAbs, intv[p], desc[p], &flagged);
+      if (out) (*out)[p] = flagged;
       const F4& c = plane[p];
       intv[p].centre = c.w != 0.0f ? luminance(c) : 0.0f;
     }
@@ -145,10 +151,13 @@ std::vector<F4> residual(const detail::Prepared& prep) {
 }
 
 std::vector<F4> combine(const detail::Prepared& prep, const std::vector<F4>& f,
-                        const std::vector<F4>& res) {
+                        const std::vector<F4>& res, const Flags* in, Flags* pixels) {
   const std::size_t n = std::size_t(prep.width) * prep.height;
   std::vector<F4> out(n);
+  if (pixels) pixels->assign(n, 0);
   for (std::size_t i = 0; i < n; ++i) {
+    if (pixels && in)
+      for (std::size_t c = 0; c < prep.plan.entries.size(); ++c) (*pixels)[i] |= (*in)[c * n + i];
     bool ok;
     const F4 s = sumComponents(prep, f, i, ok);
     out[i] = F4{std::max(s.x + res[i].x, 0.0f), std::max(s.y + res[i].y, 0.0f),
@@ -158,7 +167,8 @@ std::vector<F4> combine(const detail::Prepared& prep, const std::vector<F4>& f,
 }
 
 std::vector<F4> filter(const detail::Prepared& prep, const Params& P,
-                       const std::vector<Interval>& intv, const std::vector<Descriptor>& desc) {
+                       const std::vector<Interval>& intv, const std::vector<Descriptor>& desc,
+                       const Flags* in, const Flags* descIn, Flags* out) {
   const int W = prep.width, H = prep.height, R = P.radius;
   const std::size_t n = std::size_t(W) * H;
   const std::size_t np = prep.plan.entries.size();
@@ -166,10 +176,13 @@ std::vector<F4> filter(const detail::Prepared& prep, const Params& P,
   const bool shared = P.descriptorSource == DescriptorSource::Shared;
   const float s = P.scheduleScale, g = P.scheduleGeometry ? s : 1.0f;
   const float tauD2 = (P.tauD * s) * (P.tauD * s), tauN = P.tauN * g, tauX = P.tauX * g;
-  std::vector<F4> out(n * np);
-  std::vector<F4> acc(np), base(np);  // sums of (v_q - v_p), as filter.cl
+  std::vector<F4> res(n * np);
+  if (out) out->assign(n * np, 0);
+  std::vector<F4> acc(np), base(np);  // sums of w (v_q - v_p), as every kernel set
   std::vector<float> wsum(np);
-  std::vector<char> active(np);
+  std::vector<char> active(np), flag(np);
+  const bool track = out != nullptr;
+  auto flagged = [](const Flags* f, std::size_t i) { return f && (*f)[i]; };
   for (int y = 0; y < H; ++y)
     for (int x = 0; x < W; ++x) {
       const std::size_t p = std::size_t(y) * W + x;
@@ -182,7 +195,9 @@ std::vector<F4> filter(const detail::Prepared& prep, const Params& P,
         active[c] = detail::planeActive(P, prep, c);
         const std::size_t k = shared ? 0 : c;
         if (!geomOnly && intv[k * n + p].valid == 0.0f) active[c] = 0;
+        flag[c] = flagged(in, c * n + p);
       }
+      bool geoNear = false;  // a geometric test near: every active plane's value
       if (R > 0)
         for (int yy = std::max(y - R, 0); yy <= std::min(y + R, H - 1); ++yy)
           for (int xx = std::max(x - R, 0); xx <= std::min(x + R, W - 1); ++xx) {
@@ -193,33 +208,40 @@ std::vector<F4> filter(const detail::Prepared& prep, const Params& P,
             if (g0p.w != 0.0f) {
               if (prep.hasNormal) {
                 float dot = g0p.x * g0q.x + g0p.y * g0q.y + g0p.z * g0q.z;
-                if (std::sqrt(std::max(0.0f, 1.0f - dot)) > tauN) continue;
+                const float dn = std::sqrt(std::max(0.0f, 1.0f - dot));
+                geoNear |= track && near(dn, tauN);
+                if (dn > tauN) continue;
               }
               if (prep.hasVertex) {
                 const F4 g1q = prep.geo1[q];
                 float dx = float(xx - x), dy = float(yy - y);
                 float bound = tauX * g1p.w * (1.0f + std::sqrt(dx * dx + dy * dy));
                 float ex = g1q.x - g1p.x, ey = g1q.y - g1p.y, ez = g1q.z - g1p.z;
-                if (std::sqrt(ex * ex + ey * ey + ez * ez) > bound) continue;
+                const float dist = std::sqrt(ex * ex + ey * ey + ez * ez);
+                geoNear |= track && near(dist, bound);
+                if (dist > bound) continue;
               }
             }
             for (std::size_t c = 0; c < np; ++c) {
               if (!active[c]) continue;
               F4 v = prep.planes[c * n + q];
               if (v.w == 0.0f) continue;
+              flag[c] |= flagged(in, c * n + q);
               float wt = 1.0f;
               if (!geomOnly) {
                 const std::size_t k = shared ? 0 : c;
                 const Interval& ip = intv[k * n + p];
                 const Interval& iq = intv[k * n + q];
-                if (iq.valid == 0.0f || ip.lo > iq.hi || iq.lo > ip.hi) continue;
+                if (iq.valid == 0.0f) continue;
+                flag[c] |= flagged(descIn, k * n + p) || flagged(descIn, k * n + q);
+                if (ip.lo > iq.hi || iq.lo > ip.hi) continue;
                 const Descriptor& dp = desc[k * n + p];
                 const Descriptor& dq = desc[k * n + q];
                 float d2 = 0;
                 for (int i = 0; i < 7; ++i) d2 += (dp[i] - dq[i]) * (dp[i] - dq[i]);
                 if (P.weights == Weights::Smooth)
                   wt = std::exp(-d2 / tauD2);
-                else if (d2 > tauD2)
+                else if (flag[c] |= track && near(d2, tauD2), d2 > tauD2)
                   continue;
                 if (P.outliers != Outliers::None) {
                   const float bound = ip.hi + P.kOut * (ip.hi - ip.lo);
@@ -241,38 +263,48 @@ std::vector<F4> filter(const detail::Prepared& prep, const Params& P,
         if (wsum[c] > 0.0f)
           r = F4{base[c].x + acc[c].x / wsum[c], base[c].y + acc[c].y / wsum[c],
                  base[c].z + acc[c].z / wsum[c], wsum[c]};
-        out[c * n + p] = r;
+        res[c * n + p] = r;
+        if (out) (*out)[c * n + p] = flag[c] || (geoNear && active[c]);
       }
     }
-  return out;
+  return res;
 }
 
 namespace {
 // stages.cl geometry_agrees.
+// *nearThreshold (when given) is set if a test it made is near.
 bool geometryAgrees(const detail::Prepared& prep, const F4& g0p, const F4& g1p, const F4& g0q,
-                    const F4& g1q, float dist, float tauN, float tauX) {
+                    const F4& g1q, float dist, float tauN, float tauX,
+                    bool* nearThreshold = nullptr) {
   if (g0q.w != g0p.w) return false;
   if (g0p.w == 0.0f) return true;
-  if (prep.hasNormal && 1.0f - (g0p.x * g0q.x + g0p.y * g0q.y + g0p.z * g0q.z) > tauN * tauN)
-    return false;
+  if (prep.hasNormal) {
+    const float dn = 1.0f - (g0p.x * g0q.x + g0p.y * g0q.y + g0p.z * g0q.z);
+    if (nearThreshold && near(dn, tauN * tauN)) *nearThreshold = true;
+    if (dn > tauN * tauN) return false;
+  }
   if (prep.hasVertex) {
     const float ex = g1q.x - g1p.x, ey = g1q.y - g1p.y, ez = g1q.z - g1p.z;
     const float bound = tauX * g1p.w * (1.0f + dist);
-    if (ex * ex + ey * ey + ez * ez > bound * bound) return false;
+    const float d2 = ex * ex + ey * ey + ez * ez;
+    if (nearThreshold && near(d2, bound * bound)) *nearThreshold = true;
+    if (d2 > bound * bound) return false;
   }
   return true;
 }
 }  // namespace
 
-std::vector<F4> pixelFilter(const detail::Prepared& prep, const Params& P) {
+std::vector<F4> pixelFilter(const detail::Prepared& prep, const Params& P, Flags* flags) {
   const int W = prep.width, H = prep.height;
   const std::size_t n = std::size_t(W) * H;
   const std::vector<float> tb = detail::toleranceBlock(P, prep);
   const float tauN = tb[1], tauX = tb[2], w1 = tb[7], w2 = tb[8];
   std::vector<F4> out = prep.planes;
+  if (flags) flags->assign(out.size(), 0);
   for (int y = 0; y < H; ++y)
     for (int x = 0; x < W; ++x) {
       const std::size_t p = std::size_t(y) * W + x;
+      bool nearTest = false;
       float wt[9];
       for (int t = 0; t < 9; ++t) {
         const int dx = t % 3 - 1, dy = t / 3 - 1, xx = x + dx, yy = y + dy;
@@ -283,7 +315,8 @@ std::vector<F4> pixelFilter(const detail::Prepared& prep, const Params& P) {
         if (q == p)
           wt[t] = 1.0f;
         else if (geometryAgrees(prep, prep.geo0[p], prep.geo1[p], prep.geo0[q], prep.geo1[q],
-                                diagonal ? float(M_SQRT2) : 1.0f, tauN, tauX))
+                                diagonal ? float(M_SQRT2) : 1.0f, tauN, tauX,
+                                flags ? &nearTest : nullptr))
           wt[t] = diagonal ? w2 : w1;
       }
       for (std::size_t c = 0; c < prep.plan.entries.size(); ++c) {
@@ -298,12 +331,13 @@ std::vector<F4> pixelFilter(const detail::Prepared& prep, const Params& P) {
           wsum += wt[t];
         }
         out[c * n + p] = wsum > 0.0f ? F4{acc.x / wsum, acc.y / wsum, acc.z / wsum, 1.0f} : F4{};
+        if (flags) (*flags)[c * n + p] = nearTest;
       }
     }
   return out;
 }
 
-detail::Prepared downsample(const detail::Prepared& prep, int F) {
+detail::Prepared downsample(const detail::Prepared& prep, int F, Flags* flags) {
   const int W = prep.width, H = prep.height;
   detail::Prepared low;
   low.width = (W + F - 1) / F, low.height = (H + F - 1) / F;
@@ -315,6 +349,7 @@ detail::Prepared downsample(const detail::Prepared& prep, int F) {
   const std::size_t n = std::size_t(W) * H, m = std::size_t(low.width) * low.height;
   const std::size_t np = prep.plan.entries.size();
   low.planes.resize(m * np), low.beauty.resize(m), low.geo0.resize(m), low.geo1.resize(m);
+  if (flags) flags->assign(m * np, 0);
   for (int y = 0; y < low.height; ++y)
     for (int x = 0; x < low.width; ++x) {
       const std::size_t p = std::size_t(y) * low.width + x;
@@ -335,6 +370,8 @@ detail::Prepared downsample(const detail::Prepared& prep, int F) {
       F4 c0, c1;
       if (hits > 0 && 2 * hits >= total) {
         const float len = std::sqrt(ns.x * ns.x + ns.y * ns.y + ns.z * ns.z);
+        if (flags && near(len, 1e-6f))
+          for (std::size_t c = 0; c < np; ++c) (*flags)[c * m + p] = 1;
         if (len > 1e-6f) c0 = F4{ns.x / len, ns.y / len, ns.z / len, 0.0f};
         c0.w = 2 * escaped > hits ? 2.0f : 1.0f;  // the kind of most hits (prepare.cpp)
         const float inv = 1.0f / float(hits);
@@ -364,7 +401,8 @@ detail::Prepared downsample(const detail::Prepared& prep, int F) {
   return low;
 }
 
-void merge(const detail::Prepared& fine, const Params& P, std::vector<F4>& filt) {
+void merge(const detail::Prepared& fine, const Params& P, std::vector<F4>& filt, Flags* flags,
+           const Flags* coarseIn) {
   const detail::Coarse& co = *fine.coarse;
   const int W = fine.width, H = fine.height, w = co.width, h = co.height, F = co.factor;
   const std::size_t n = std::size_t(W) * H, m = std::size_t(w) * h;
@@ -379,6 +417,7 @@ void merge(const detail::Prepared& fine, const Params& P, std::vector<F4>& filt)
       float wt[4];
       bool ok[4];
       std::size_t idx[4];
+      bool nearTest = false;
       for (int t = 0; t < 4; ++t) {
         const int qx = ix + (t & 1), qy = iy + (t >> 1);
         wt[t] = 0.0f, ok[t] = false, idx[t] = 0;
@@ -388,7 +427,8 @@ void merge(const detail::Prepared& fine, const Params& P, std::vector<F4>& filt)
         idx[t] = q;
         wt[t] = (1.0f - ex) * (1.0f - ey);
         ok[t] = geometryAgrees(fine, fine.geo0[p], fine.geo1[p], co.geo0[q], co.geo1[q],
-                               float(F) * std::sqrt(ex * ex + ey * ey), tauN, tauX);
+                               float(F) * std::sqrt(ex * ex + ey * ey), tauN, tauX,
+                               flags ? &nearTest : nullptr);
       }
       for (std::size_t c = 0; c < fine.plan.entries.size(); ++c) {
         const auto& e = fine.plan.entries[c];
@@ -398,10 +438,12 @@ void merge(const detail::Prepared& fine, const Params& P, std::vector<F4>& filt)
         if (e.level != 1 && f.w != 0.0f && !blend) continue;  // kept as it is
         F4 ag, aa;
         float wg = 0.0f, wa = 0.0f;
+        bool flag = nearTest;
         for (int t = 0; t < 4; ++t) {
           if (wt[t] == 0.0f) continue;
           const F4& v = co.filt[c * m + idx[t]];
           if (v.w == 0.0f) continue;
+          flag |= coarseIn && (*coarseIn)[c * m + idx[t]];
           aa.x += wt[t] * v.x, aa.y += wt[t] * v.y, aa.z += wt[t] * v.z, wa += wt[t];
           if (!ok[t]) continue;
           ag.x += wt[t] * v.x, ag.y += wt[t] * v.y, ag.z += wt[t] * v.z, wg += wt[t];
@@ -416,6 +458,7 @@ void merge(const detail::Prepared& fine, const Params& P, std::vector<F4>& filt)
         }
         r.w = 1.0f;
         f = r;
+        if (flags) (*flags)[c * n + p] |= flag;
       }
     }
 }
@@ -425,82 +468,121 @@ void merge(const detail::Prepared& fine, const Params& P, std::vector<F4>& filt)
 namespace {
 struct PassOut {
   std::vector<detail::F4> filt, res, out;
+  reference::Flags flags;       // per plane and pixel of filt (when tracked)
+  reference::Flags pixelFlags;  // per pixel of out
 };
 
 // One pass of the reference on one level, as the engine runs it: demodulation, the
 // residual, descriptors, filter, the pixel filter of the colour planes, the coarse level's
-// result merged in, recombination.
-PassOut referencePass(detail::Prepared& prep, const Params& P) {
+// result merged in, recombination. With `track`, the values near decisions set are flagged;
+// `in` flags the input planes and `coarseIn` the coarse level's result (either may be null).
+PassOut referencePass(detail::Prepared& prep, const Params& P, bool track,
+                      const reference::Flags* in = nullptr,
+                      const reference::Flags* coarseIn = nullptr) {
+  using reference::Flags;
   if (prep.plan.demodulateBeauty) reference::demodulate(prep);
   PassOut o;
   o.res = reference::residual(prep);
   const std::size_t n = std::size_t(prep.width) * prep.height;
-  std::vector<reference::Interval> intv;
-  std::vector<reference::Descriptor> desc;
-  if (P.similarity == Similarity::Full && P.radius > 0) {
-    const bool shared = P.descriptorSource == DescriptorSource::Shared;
-    const std::size_t nd = shared ? 1 : prep.plan.entries.size();
+  const std::size_t np = prep.plan.entries.size();
+  // Descriptors of `planes` (or of `shared`), with their flags when tracked.
+  auto describeAll = [&](const Params& Q, const detail::Prepared& pr,
+                         const std::vector<detail::F4>& planes, const Flags* fin,
+                         std::vector<reference::Interval>& intv,
+                         std::vector<reference::Descriptor>& desc, Flags& dflags,
+                         const std::vector<detail::F4>* meanOf) {
+    const bool shared = Q.descriptorSource == DescriptorSource::Shared;
+    const std::size_t nd = shared ? 1 : np;
     intv.resize(n * nd);
     desc.resize(n * nd);
+    if (track) dflags.assign(n * nd, 0);
     for (std::size_t c = 0; c < nd; ++c) {
-      if (!shared && !detail::planeActive(P, prep, c)) continue;  // never read
+      if (!shared && !detail::planeActive(Q, pr, c)) continue;  // never read
       std::vector<reference::Interval> i1;
       std::vector<reference::Descriptor> d1;
-      const detail::F4* src = shared ? prep.beauty.data() : prep.planes.data() + c * n;
-      reference::descriptors(src, prep.width, prep.height, P, i1, d1);
+      Flags f1;
+      const detail::F4* src = shared ? prep.beauty.data() : planes.data() + c * n;
+      const detail::F4* mean = meanOf && !shared ? meanOf->data() + c * n : nullptr;
+      const unsigned char* fi = fin && !shared ? fin->data() + c * n : nullptr;
+      reference::descriptors(src, prep.width, prep.height, Q, i1, d1, mean, fi,
+                             track ? &f1 : nullptr);
       std::copy(i1.begin(), i1.end(), intv.begin() + c * n);
       std::copy(d1.begin(), d1.end(), desc.begin() + c * n);
+      if (track) std::copy(f1.begin(), f1.end(), dflags.begin() + c * n);
     }
-  }
-  o.filt = P.radius > 0 ? reference::filter(prep, P, intv, desc) : prep.planes;
-  if (P.radius == 0)  // the device copies the planes; keep the same validity semantics
+  };
+  std::vector<reference::Interval> intv;
+  std::vector<reference::Descriptor> desc;
+  Flags dflags;
+  if (P.similarity == Similarity::Full && P.radius > 0)
+    describeAll(P, prep, prep.planes, in, intv, desc, dflags, nullptr);
+  if (P.radius > 0) {
+    o.filt = reference::filter(prep, P, intv, desc, in, track ? &dflags : nullptr,
+                               track ? &o.flags : nullptr);
+  } else {  // the device copies the planes; keep the same validity semantics
+    o.filt = prep.planes;
     for (auto& v : o.filt)
       if (v.w == 0.0f) v = detail::F4{};
-  if (detail::pixelFilter(P)) {  // the colour planes, copied through
-    const std::vector<detail::F4> pf = reference::pixelFilter(prep, P);
-    for (std::size_t c = 0; c < prep.plan.entries.size(); ++c)
-      if (prep.plan.entries[c].isColour) std::copy_n(pf.begin() + c * n, n, o.filt.begin() + c * n);
+    if (track) o.flags = in ? *in : Flags(n * np, 0);
   }
-  if (prep.coarse) reference::merge(prep, P, o.filt);
+  if (detail::pixelFilter(P)) {  // the colour planes, copied through
+    Flags pflags;
+    const std::vector<detail::F4> pf = reference::pixelFilter(prep, P, track ? &pflags : nullptr);
+    for (std::size_t c = 0; c < np; ++c)
+      if (prep.plan.entries[c].isColour) {
+        std::copy_n(pf.begin() + c * n, n, o.filt.begin() + c * n);
+        if (track) std::copy_n(pflags.begin() + c * n, n, o.flags.begin() + c * n);
+      }
+  }
+  if (prep.coarse) reference::merge(prep, P, o.filt, track ? &o.flags : nullptr, coarseIn);
   if (detail::refinePass(P, prep)) {  // the diffuse light again, on the first pass's result
     const Params P2 = detail::refineParams(P);
     detail::Prepared p2 = detail::shapeOf(prep, 2);
     p2.planes = o.filt, p2.geo0 = prep.geo0, p2.geo1 = prep.geo1;
-    const std::size_t np = prep.plan.entries.size();
-    std::vector<reference::Interval> intv(n * np);
-    std::vector<reference::Descriptor> desc(n * np);
-    for (std::size_t c = 0; c < np && P2.similarity == Similarity::Full; ++c) {
-      if (!detail::planeActive(P2, p2, c)) continue;
-      std::vector<reference::Interval> i1;
-      std::vector<reference::Descriptor> d1;
-      // eps_abs from the input plane's frame mean, as the first pass's.
-      reference::descriptors(o.filt.data() + c * n, prep.width, prep.height, P2, i1, d1,
-                             prep.planes.data() + c * n);
-      std::copy(i1.begin(), i1.end(), intv.begin() + c * n);
-      std::copy(d1.begin(), d1.end(), desc.begin() + c * n);
-    }
-    o.filt = reference::filter(p2, P2, intv, desc);
+    std::vector<reference::Interval> intv2(n * np);
+    std::vector<reference::Descriptor> desc2(n * np);
+    Flags dflags2;
+    // eps_abs from the input plane's frame mean, as the first pass's.
+    if (P2.similarity == Similarity::Full)
+      describeAll(P2, p2, o.filt, track ? &o.flags : nullptr, intv2, desc2, dflags2, &prep.planes);
+    Flags f2;
+    o.filt =
+        reference::filter(p2, P2, intv2, desc2, track ? &o.flags : nullptr,
+                          track && !dflags2.empty() ? &dflags2 : nullptr, track ? &f2 : nullptr);
+    if (track) o.flags = std::move(f2);
   }
-  o.out = reference::combine(prep, o.filt, o.res);
+  o.out = reference::combine(prep, o.filt, o.res, track ? &o.flags : nullptr,
+                             track ? &o.pixelFlags : nullptr);
   return o;
 }
 }  // namespace
 
-Result referenceDenoise(const AovStack& stack, const Params& P) {
+namespace reference {
+Result denoise(const AovStack& stack, const Params& P, Flags* pixels) {
   validateParams(P);
+  const bool track = pixels != nullptr;
   detail::Prepared prep = detail::prepare(stack, P);
+  Flags coarseFlags;
   if (detail::coarseLevel(P, prep)) {
-    detail::Prepared low = reference::downsample(prep, P.coarseScale);
-    const PassOut lo = referencePass(low, detail::coarseParams(P));
+    Flags lowIn;
+    detail::Prepared low = downsample(prep, P.coarseScale, track ? &lowIn : nullptr);
+    const PassOut lo = referencePass(low, detail::coarseParams(P), track, track ? &lowIn : nullptr);
     auto co = std::make_shared<detail::Coarse>();
     co->width = low.width, co->height = low.height, co->factor = P.coarseScale;
     co->filt = lo.filt, co->geo0 = low.geo0, co->geo1 = low.geo1;
     prep.coarse = co;
+    coarseFlags = lo.flags;
   }
-  const PassOut o = referencePass(prep, P);
+  PassOut o = referencePass(prep, P, track, nullptr, track && prep.coarse ? &coarseFlags : nullptr);
   Result r;
   detail::fillResult(r, prep, o.filt, o.res, o.out);
+  if (pixels) *pixels = std::move(o.pixelFlags);
   return r;
+}
+}  // namespace reference
+
+Result referenceDenoise(const AovStack& stack, const Params& P) {
+  return reference::denoise(stack, P, nullptr);
 }
 
 }  // namespace fhd

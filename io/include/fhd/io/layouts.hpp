@@ -12,7 +12,7 @@
 namespace fhd::io {
 
 // Which vertex the guides describe when a file has both (Blender): the first non-specular
-// hit (the denoising passes, ALGORITHM.md 6b) or the first hit.
+// hit (the denoising passes, docs/aov-layouts.md) or the first hit.
 enum class Guides { Denoising, Primary };
 
 struct RoleSource {
