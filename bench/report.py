@@ -24,8 +24,10 @@ VARIANTS = [  # (column, fhdenoise options, what it changes)
      "the coarse level as the starved windows' fallback alone"),
     ("starved 0", "--starved 0", "the coarse level for the indirect light alone"),
     ("no second pass", "--refine-radius 0", "no second pass over the diffuse light"),
-    ("escaped ignore", "--escaped ignore", "pixels that see the sky or a lamp through a mirror "
-     "treated like any surface (the kind of pixel of their own off)"),
+    ("escaped ignore", "--escaped ignore", "pixels that see the sky or a lamp through a mirror, "
+     "or a light directly, treated like any surface (the kinds of pixel of their own off)"),
+    ("emission window", "--emission-sigma 0", "the emission through the window filter like the "
+     "light planes, not through its own pixel filter"),
     ("colour unfiltered", "--color-filter none", "no pixel filter on the colour planes"),
     ("guides denoising", "--guides denoising", "Blender's first-non-specular-hit guides"),
     ("colour descriptor", "--color-filter descriptor", "colour planes filtered with their own tests"),
@@ -34,15 +36,15 @@ VARIANTS = [  # (column, fhdenoise options, what it changes)
     ("literal", "--descriptor literal --kappa 0", "the talk's literal interval and descriptor"),
     ("smooth", "--weights smooth", "smooth weights exp(-(d/tau_d)^2)"),
     ("shared", "--descriptor-source shared", "one descriptor on the beauty's luminance"),
-    ("naive kernels", "--kernels naive", "the first correct kernels: the same filter, exact "
-     "where the fast kernels round differently"),
+    ("naive kernels", "--kernels naive", "the first correct kernels, one pixel per work-item: "
+     "the same filter and the same sums"),
 ]
 CROPS = {"room": (300, 150, 200, 150), "room-dof": (300, 150, 200, 150),
          "room-motion": (300, 150, 200, 150), "cornell-box": (156, 200, 200, 150),
          "veach-mis": (220, 60, 200, 150), "dining-room": (40, 60, 200, 150),
          "bathroom": (380, 20, 200, 150), "living-room-2": (220, 120, 200, 150)}
 SYSTEMS_16 = [("fhdenoise", ""), ("previous", PREVIOUS), ("no second pass", "--refine-radius 0"),
-              ("escaped ignore", "--escaped ignore"),
+              ("escaped ignore", "--escaped ignore"), ("emission window", "--emission-sigma 0"),
               ("geometry-only", "--similarity geometry")]
 
 def luminance_ratio(x, r):

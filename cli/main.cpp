@@ -81,6 +81,10 @@ void addFilterOptions(CLI::App& app, Options& o) {
   app.add_option("--pixel-sigma", p.pixelSigma,
                  "with --color-filter pixel: the Gaussian's standard deviation in pixels")
       ->group(g);
+  app.add_option("--emission-sigma", p.emissionSigma,
+                 "with --color-filter pixel: the emission's own 3x3 Gaussian, across edges; 0 = "
+                 "the window filter, as the light planes")
+      ->group(g);
   app.add_option("--spp", p.samples,
                  "samples per pixel of the input; 0 = from the header (Blender's "
                  "cycles.<layer>.samples, spp), else 1")

@@ -58,6 +58,9 @@
 #define P_PIXEL_W2 8
 // Windows accepting fewer samples blend towards the coarse level (Params::starved).
 #define P_STARVED 9
+// The emission's own pixel filter (Params::emissionSigma), as P_PIXEL_W1 and W2.
+#define P_EMIT_W1 10
+#define P_EMIT_W2 11
 
 // Below this a colour channel does not demodulate (engine/src/prepare.hpp kMinColour).
 #define MIN_COLOUR 1e-3f
@@ -70,7 +73,8 @@ __constant int plane_colour_of[NPLANES] = PLANE_COLOUR_OF;
 // or the coarse grid). An inactive plane is copied through.
 __constant int plane_active[NPLANES] = PLANE_ACTIVE;
 // 0: the plane is filtered at full resolution and starved windows fall back to the coarse
-// level; 1: on the coarse level alone; 2: at full resolution alone (stages.cl).
+// level; 1: on the coarse level alone; 2: at full resolution alone; 3: by the pixel filter
+// alone, without the geometric tests (the emission, stages.cl pixel_filter).
 __constant int plane_level[NPLANES] = PLANE_LEVEL;
 
 // The reference computes in plain float; contraction into fma would round differently.

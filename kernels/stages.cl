@@ -25,7 +25,9 @@ inline int geometry_agrees(float4 g0p, float4 g1p, float4 g0q, float4 g1q, float
 // The colour planes through a 3x3 Gaussian (Params::pixelSigma; weights P_PIXEL_W1, W2) over the
 // neighbours that pass the geometric test: at 1 spp a colour plane is a point sample per
 // pixel, where the reference averages the pixel's footprint. After the filter, which copies
-// them through: reads the unfiltered `planes`, writes the colour planes of `out`.
+// them through: reads the unfiltered `planes`, writes the colour planes of `out`. The
+// emission (plane level 3) through its own 3x3 Gaussian (Params::emissionSigma; P_EMIT_W1,
+// W2) over every neighbour: a light's edge at 1 spp is which pixels' samples hit the light.
 __kernel void pixel_filter(__global const float4* planes, __global const float4* geo0,
                            __global const float4* geo1, __global float4* out, int width, int height,
                            __constant float* P) {
@@ -33,11 +35,11 @@ __kernel void pixel_filter(__global const float4* planes, __global const float4*
   if (x >= width || y >= height) return;
   const int npix = width * height, p = y * width + x;
   const float tau_n = P[P_TAU_N], tau_x = P[P_TAU_X];
-  const float w1 = P[P_PIXEL_W1], w2 = P[P_PIXEL_W2];
+  const float w1 = P[P_PIXEL_W1], w2 = P[P_PIXEL_W2], e1 = P[P_EMIT_W1], e2 = P[P_EMIT_W2];
   const float4 g0p = geo0[p], g1p = geo1[p];
   // Without branches, so that the work-items of a row run as vector lanes: taps outside the
   // image read a clamped address with weight 0.
-  float wt[9];
+  float wt[9], wa[9];  // wa: the emission's weights, without the geometric tests
   int tap[9];
   for (int t = 0; t < 9; ++t) {
     const int dx = t % 3 - 1, dy = t / 3 - 1;
@@ -48,14 +50,16 @@ __kernel void pixel_filter(__global const float4* planes, __global const float4*
     const int agree = geometry_agrees(g0p, g1p, geo0[tap[t]], geo1[tap[t]],
                                       diagonal ? M_SQRT2_F : 1.0f, tau_n, tau_x);
     wt[t] = t == 4 ? 1.0f : (inside && agree ? (diagonal ? w2 : w1) : 0.0f);
+    wa[t] = t == 4 ? 1.0f : (inside ? (diagonal ? e2 : e1) : 0.0f);
   }
   for (int c = 0; c < NPLANES; ++c) {
-    if (!plane_is_colour[c]) continue;
+    if (!plane_is_colour[c] && plane_level[c] != 3) continue;
+    const int alone = plane_level[c] == 3;
     float4 acc = (float4)(0.0f);
     float wsum = 0.0f;
     for (int t = 0; t < 9; ++t) {
       const float4 v = planes[c * npix + tap[t]];
-      const float w = v.w != 0.0f ? wt[t] : 0.0f;
+      const float w = v.w != 0.0f ? (alone ? wa[t] : wt[t]) : 0.0f;
       acc += w * v;
       wsum += w;
     }
@@ -85,7 +89,7 @@ __kernel void coarse_down(__global const float4* planes, __global const float4* 
   if (x >= cwidth || y * F >= height || cy0 + y >= cheight) return;
   const int cpix = cwidth * cheight, p = (cy0 + y) * cwidth + x;
   const int x0 = x * F, y0 = y * F, x1 = min(x0 + F, width), y1 = min(y0 + F, height);
-  int hits = 0, escaped = 0, total = 0;
+  int hits = 0, escaped = 0, lights = 0, total = 0;
   float4 ns = (float4)(0.0f), xs = (float4)(0.0f);
   for (int yy = y0; yy < y1; ++yy)
     for (int xx = x0; xx < x1; ++xx) {
@@ -95,6 +99,7 @@ __kernel void coarse_down(__global const float4* planes, __global const float4* 
       if (g0.w == 0.0f) continue;
       ++hits;
       escaped += g0.w == 2.0f;
+      lights += g0.w == 3.0f;
       ns += g0;
       xs += geo1[q];
     }
@@ -102,7 +107,10 @@ __kernel void coarse_down(__global const float4* planes, __global const float4* 
   if (hits > 0 && 2 * hits >= total) {
     const float len = sqrt(ns.x * ns.x + ns.y * ns.y + ns.z * ns.z);
     if (len > 1e-6f) c0 = (float4)(ns.x / len, ns.y / len, ns.z / len, 0.0f);
-    c0.w = 2 * escaped > hits ? 2.0f : 1.0f;  // the kind of most hits (prepare.cpp)
+    // The kind of most hits (prepare.cpp), the lower one on a tie.
+    const int surfaces = hits - escaped - lights;
+    c0.w = escaped > surfaces ? 2.0f : 1.0f;
+    if (lights > max(surfaces, escaped)) c0.w = 3.0f;
     const float inv = 1.0f / (float)hits;
     c1 = (float4)(xs.x * inv, xs.y * inv, xs.z * inv, xs.w * inv * (float)F);
   }
@@ -111,9 +119,9 @@ __kernel void coarse_down(__global const float4* planes, __global const float4* 
   int k = 0;
   for (int c = 0; c <= NPLANES; ++c) {  // the planes, then the beauty
 #if DEMODULATE
-    const int skip = c < NPLANES && plane_level[c] == 2;  // the albedo goes down too
+    const int skip = c < NPLANES && plane_level[c] >= 2;  // the albedo goes down too
 #else
-    const int skip = c < NPLANES && (plane_is_colour[c] || plane_level[c] == 2);
+    const int skip = c < NPLANES && (plane_is_colour[c] || plane_level[c] >= 2);
 #endif
     if (skip) {
       cplanes[c * cpix + p] = (float4)(0.0f);
@@ -164,7 +172,7 @@ __kernel void coarse_merge(__global float4* filt, __global const float4* cfilt,
   // Most windows are well supported: the coarse value is read only where a plane needs it.
   int need = 0;
   for (int c = 0; c < NPLANES; ++c) {
-    if (plane_is_colour[c] || plane_level[c] == 2) continue;
+    if (plane_is_colour[c] || plane_level[c] >= 2) continue;
     const float4 f = filt[c * npix + p];
     need |= plane_level[c] == 1 || f.w == 0.0f ||
             (f.w < starved && (f.x != 0.0f || f.y != 0.0f || f.z != 0.0f));
@@ -185,7 +193,7 @@ __kernel void coarse_merge(__global float4* filt, __global const float4* cfilt,
                             tau_x);
   }
   for (int c = 0; c < NPLANES; ++c) {
-    if (plane_is_colour[c] || plane_level[c] == 2) continue;
+    if (plane_is_colour[c] || plane_level[c] >= 2) continue;
     const float4 f = filt[c * npix + p];
     const int blend = f.w < starved && (f.x != 0.0f || f.y != 0.0f || f.z != 0.0f);
     if (plane_level[c] != 1 && f.w != 0.0f && !blend) continue;  // kept as it is

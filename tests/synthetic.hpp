@@ -38,4 +38,24 @@ inline AovStack noisyFlat(int w, int h, float mean, float sigma, unsigned seed =
       [](int, int) { return 2.0f; });
 }
 
+// A light seen directly beside a lit surface, one flat plane to the guides: for x < 15 a
+// light (emission 10, no diffuse light, zero denoising normal), to its right a surface
+// (diffuse light 1, no emission) with one pixel, (30, 15), whose sample hit the light.
+inline AovStack lightSilhouetteStack() {
+  auto light = [](int x, int y) { return x < 15 || (x == 30 && y == 15); };
+  AovStack s = planeStack(
+      40, 30, [&](int x, int y, int) { return light(x, y) ? 10.0f : 1.0f; },
+      [](int, int) { return 2.0f; });
+  Plane& e = s.set(Role::Emission, 3);
+  Plane& d = s.set(Role::DiffuseLight, 3);
+  Plane& n = s.set(Role::DenoisingNormal, 3);
+  for (int y = 0; y < 30; ++y)
+    for (int x = 0; x < 40; ++x) {
+      const std::size_t i = 3 * (std::size_t(y) * 40 + x);
+      for (int c = 0; c < 3; ++c) (light(x, y) ? e : d).data[i + c] = light(x, y) ? 10.0f : 1.0f;
+      if (!light(x, y)) n.data[i + 2] = 1.0f;
+    }
+  return s;
+}
+
 }  // namespace fhd::test

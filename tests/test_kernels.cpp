@@ -146,6 +146,12 @@ TEST_CASE("Kernels match the reference on synthetic stacks", "[kernels]") {
     for (int x = 0; x < 45; ++x)
       if (x == 20 || (x + y) % 11 == 0 || y > 30) e.data[3 * (std::size_t(y) * 45 + x) + 1] = 1.0f;
   agree(mirror, Params{}, "escaped paths");
+  // Lights seen directly: the emission through its own pixel filter, or the window filter.
+  const AovStack lights2 = lightSilhouetteStack();
+  agree(lights2, Params{}, "a light's silhouette");
+  Params wf;
+  wf.emissionSigma = 0.0f;
+  agree(lights2, wf, "a light's silhouette, emission through the window filter");
 }
 
 TEST_CASE("Kernels match the reference on suite crops, every variant", "[kernels]") {

@@ -212,6 +212,37 @@ TEST_CASE("A frame reflected in a mirror is kept apart from the sky it crosses",
   }
 }
 
+TEST_CASE("A light seen directly is a kind of its own, its edge through the emission's filter",
+          "[reference]") {
+  const AovStack s = lightSilhouetteStack();
+  Params p;
+  const detail::Prepared prep = detail::prepare(s, p);
+  auto kind = [&](int x, int y) { return prep.geo0[std::size_t(y) * 40 + x].w; };
+  CHECK(kind(5, 5) == 3.0f);    // the light
+  CHECK(kind(14, 5) == 3.0f);   // its edge: its column agrees
+  CHECK(kind(20, 5) == 1.0f);   // the surface
+  CHECK(kind(30, 15) == 1.0f);  // a lone light sample on the surface: settled to the surface
+  const Result r = referenceDenoise(s, p);
+  auto at = [&](Role role, int x, int y) {
+    return r.components.at(role).data[3 * (std::size_t(y) * 40 + x)];
+  };
+  // The emission through the 3x3 Gaussian of sigma 0.4 at 1 spp, over every neighbour.
+  const double e1 = std::exp(-1 / (2 * 0.16)), e2 = std::exp(-2 / (2 * 0.16));
+  const double norm = 1 + 4 * e1 + 4 * e2;
+  CHECK(at(Role::Emission, 15, 10) == Approx(10 * (e1 + 2 * e2) / norm).epsilon(1e-5));
+  CHECK(at(Role::Emission, 16, 10) == 0.0f);
+  CHECK(at(Role::Emission, 5, 5) == Approx(10.0).epsilon(1e-6));
+  CHECK(at(Role::Emission, 30, 15) == Approx(10 / norm).epsilon(1e-5));
+  // The light planes never average the light's pixels (no diffuse light) into the surface.
+  CHECK(at(Role::DiffuseLight, 15, 10) == 1.0f);
+  CHECK(at(Role::DiffuseLight, 14, 10) == 0.0f);
+  // emission sigma 0: the window filter, and the kinds keep the light's edge sharp.
+  p.emissionSigma = 0.0f;
+  const Result w = referenceDenoise(s, p);
+  CHECK(w.components.at(Role::Emission).data[3 * (10 * 40 + 15)] == 0.0f);
+  CHECK(w.components.at(Role::Emission).data[3 * (10 * 40 + 14)] == 10.0f);
+}
+
 TEST_CASE("The second pass evens out the first's result within a surface, up to 2 spp",
           "[reference]") {
   // Light that the first pass leaves blotchy: blocks of 6 x 6 pixels at 0.5 and 1.5, which

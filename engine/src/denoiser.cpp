@@ -96,7 +96,8 @@ std::string Params::describe() const {
     << " coarse_scale=" << coarseScale << " indirect=" << nameOf(indirect) << " starved=" << starved
     << " refine_radius=" << refineRadius;
   if (samples > 0) s << " spp=" << samples;
-  if (colorFilter == ColorFilter::Pixel) s << " pixel_sigma=" << pixelSigma;
+  if (colorFilter == ColorFilter::Pixel)
+    s << " pixel_sigma=" << pixelSigma << " emission_sigma=" << emissionSigma;
   if (fovDegrees > 0) s << " fov=" << fovDegrees;
   if (scheduleScale != 1.0f)
     s << " schedule_scale=" << scheduleScale << (scheduleGeometry ? "" : " (tau_d only)");
@@ -126,6 +127,8 @@ void validateParams(const Params& p) {
   if (p.refineRadius < 0 || p.refineRadius > 16) bad("Params::refineRadius must be in 0..16");
   if (!(p.pixelSigma > 0.0f) || !std::isfinite(p.pixelSigma))
     bad("Params::pixelSigma must be finite and > 0");
+  if (!(p.emissionSigma >= 0.0f) || !std::isfinite(p.emissionSigma))
+    bad("Params::emissionSigma must be finite and >= 0");
   if (!(p.scheduleScale > 0.0f) || !std::isfinite(p.scheduleScale))
     bad("the schedule scale must be > 0");
 }
@@ -567,7 +570,7 @@ void Denoiser::Impl::coarseLevel(detail::Prepared& prep, const std::string& defs
   const std::size_t np = prep.plan.entries.size();
   std::size_t nl = 0;                                   // the planes coarse_down reads
   auto goesDown = [&](const ComponentPlan::Entry& e) {  // as coarse_down skips them
-    return (!e.isColour || prep.plan.demodulateBeauty) && e.level != 2;
+    return (!e.isColour || prep.plan.demodulateBeauty) && e.level < 2;
   };
   for (const auto& e : prep.plan.entries) nl += goesDown(e);
   auto& q = rt.queue();

@@ -204,7 +204,9 @@ namespace {
 // splitting there leaves each pixel too few neighbours. A surface pixel whose kind agrees with
 // both neighbours in its row or both in its column (the image's edge agreeing with any) keeps
 // it; any other takes the kind of most of its four neighbours (its own on a tie). Background
-// pixels are left alone.
+// pixels and lights seen directly (kind 3) are left alone, and count as neither kind: at a
+// light's silhouette a pixel's kind is whether its one sample hit the light, and the light is
+// brighter than anything around it.
 void settleEscaped(Prepared& prep) {
   const int W = prep.width, H = prep.height;
   std::vector<float> kind(prep.geo0.size());
@@ -221,6 +223,11 @@ void settleEscaped(Prepared& prep) {
       if ((same(l) && same(r)) || (same(u) && same(d))) continue;
       int esc = 0, hit = 0;
       for (float v : {l, r, u, d}) esc += v == 2.0f, hit += v == 1.0f;
+      if (k == 3.0f) {  // a light only where no neighbour is one (the image's edge aside)
+        if (esc + hit == 4 - (l < 0) - (r < 0) - (u < 0) - (d < 0))
+          prep.geo0[std::size_t(y) * W + x].w = esc > hit ? 2.0f : 1.0f;
+        continue;
+      }
       prep.geo0[std::size_t(y) * W + x].w = esc > hit ? 2.0f : hit > esc ? 1.0f : k;
     }
 }
@@ -252,7 +259,10 @@ Prepared prepare(const StackView& stack, const Params& params, Prepared* reuse) 
                       (params.indirect == Indirect::Auto && prep.samples <= kAutoCoarseSamples);
   for (auto& e : prep.plan.entries) {
     // Emission is sharp and deterministic (a lamp seen directly): never the coarse level's.
-    if (e.role == Role::Emission) e.level = 2;
+    // Its only noise is where the pixel's samples hit a light's silhouette, which is what the
+    // pixel filter stands in for (level 3, without the geometric tests).
+    if (e.role == Role::Emission)
+      e.level = pixelFilter(params) && params.emissionSigma > 0.0f ? 3 : 2;
     if (e.role == Role::DiffuseIndirect && coarse && params.coarseScale >= 2 && params.radius > 0 &&
         params.similarity == Similarity::Full)
       e.level = 1;
@@ -286,11 +296,15 @@ Prepared prepare(const StackView& stack, const Params& params, Prepared* reuse) 
   const std::optional<Reader> Z =
       stack.has(Role::Depth) ? std::optional<Reader>(Reader(stack, Role::Depth)) : std::nullopt;
   // A zero denoising normal on a surface pixel: the path left the scene after mirror or
-  // glass bounces. Such pixels are a kind of their own (2) for every geometric test.
+  // glass bounces (kind 2), or it ended on a light seen directly, which emits there (kind 3).
+  // Each is a kind of its own for every geometric test.
   const std::optional<Reader> E =
       stack.has(Role::DenoisingNormal) && params.escaped == Escaped::Split
           ? std::optional<Reader>(Reader(stack, Role::DenoisingNormal))
           : std::nullopt;
+  const std::optional<Reader> L = E && stack.has(Role::Emission)
+                                      ? std::optional<Reader>(Reader(stack, Role::Emission))
+                                      : std::nullopt;
   const std::optional<Reader> P = stack.has(Role::Position)
                                       ? std::optional<Reader>(Reader(stack, Role::Position))
                                       : std::nullopt;
@@ -337,7 +351,10 @@ Prepared prepare(const StackView& stack, const Params& params, Prepared* reuse) 
           ++gc.zeroNormal;
       }
       g0.w = hit ? 1.0f : 0.0f;
-      if (hit && E && (*E)(i, 0) == 0.0f && (*E)(i, 1) == 0.0f && (*E)(i, 2) == 0.0f) g0.w = 2.0f;
+      if (hit && E && (*E)(i, 0) == 0.0f && (*E)(i, 1) == 0.0f && (*E)(i, 2) == 0.0f) {
+        const bool light = L && (*L)(i, 0) + (*L)(i, 1) + (*L)(i, 2) > 0.0f;
+        g0.w = light ? 3.0f : 2.0f;
+      }
       if (Z && hit) {
         g1.w = prep.pixelAngle * z;  // world size of one pixel at this vertex
         if (vx == Vertex::Position) {
@@ -475,19 +492,21 @@ std::vector<float> toleranceBlock(const Params& p, const Prepared& prep) {
   const float s = p.scheduleScale, g = p.scheduleGeometry ? s : 1.0f;
   // At n samples per pixel the colour is already the mean of n samples over the pixel.
   const float inv = float(std::max(prep.samples, 1)) / (2.0f * p.pixelSigma * p.pixelSigma);
-  return {p.tauD * s, p.tauN * g,     p.tauX * g,
-          p.kOut,     p.kappa,        p.epsRel,
-          p.epsAbs,   std::exp(-inv), std::exp(-2.0f * inv),
-          p.starved};
+  const float es = std::max(p.emissionSigma, 1e-3f);
+  const float einv = float(std::max(prep.samples, 1)) / (2.0f * es * es);
+  return {p.tauD * s, p.tauN * g,      p.tauX * g,
+          p.kOut,     p.kappa,         p.epsRel,
+          p.epsAbs,   std::exp(-inv),  std::exp(-2.0f * inv),
+          p.starved,  std::exp(-einv), std::exp(-2.0f * einv)};
 }
 
 bool planeActive(const Params& p, const Prepared& prep, std::size_t c) {
   const auto& e = prep.plan.entries[c];
-  if (prep.level == 1) return !e.isColour && e.level != 2;
+  if (prep.level == 1) return !e.isColour && e.level < 2;
   if (prep.level == 2)
     return !e.isColour && (e.role == Role::DiffuseLight || e.role == Role::DiffuseIndirect ||
                            e.role == Role::Beauty);
-  if (e.level == 1) return false;
+  if (e.level == 1 || e.level == 3) return false;
   if (e.isColour)
     return p.colorFilter == ColorFilter::Descriptor && p.similarity == Similarity::Full;
   return true;
@@ -497,7 +516,7 @@ bool coarseLevel(const Params& p, const Prepared& prep) {
   if (p.coarseScale < 2 || p.radius == 0 || p.similarity != Similarity::Full) return false;
   bool light = false, alone = false;
   for (const auto& e : prep.plan.entries)
-    light |= !e.isColour && e.level != 2, alone |= e.level == 1;
+    light |= !e.isColour && e.level < 2, alone |= e.level == 1;
   return light && (alone || p.starved > 0.0f);
 }
 

@@ -28,7 +28,8 @@ struct Prepared {
   // plan.entries.size() planes of width*height, plane-major. With plan.demodulateBeauty,
   // planes 0 and 1 hold the raw beauty and albedo until demodulation rewrites them.
   std::vector<F4> planes;
-  std::vector<F4> geo0;  // normal xyz (unit or 0), w = 1 for a hit, 0 for background
+  std::vector<F4> geo0;  // normal xyz (unit or 0), w: the kind (0 background, 1 surface, 2
+                         // escaped, 3 a light seen directly)
   std::vector<F4> geo1;  // vertex: position xyz or (depth, 0, 0); w = footprint s_p
   bool hasNormal = false;
   bool hasVertex = false;

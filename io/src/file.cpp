@@ -45,6 +45,7 @@ std::string withOptionNames(std::string m, const std::string& prefix, char separ
       {"Params::starved", "starved"},
       {"Params::refineRadius", "refine-radius"},
       {"Params::pixelSigma", "pixel-sigma"},
+      {"Params::emissionSigma", "emission-sigma"},
       {"Params::kernels", "kernels"},
       {"Params::deviceMemoryMB", "device-memory"},
       {"Params::vertex", "vertex"},

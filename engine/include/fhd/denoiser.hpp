@@ -103,6 +103,10 @@ struct Params {
   Vertex vertex = Vertex::Auto;
   Escaped escaped = Escaped::Split;
   float pixelSigma = 0.6f;  // ColorFilter::Pixel: standard deviation in pixels, 3x3 support
+  // ColorFilter::Pixel: the emission (lights seen directly) through a 3x3 Gaussian of this
+  // standard deviation alone, across every edge: its only noise is which of a light's
+  // silhouette the pixel's samples hit. 0: through the window filter like the light planes.
+  float emissionSigma = 0.4f;
   // Samples per pixel of the input; 0: the stack's (AovStack::samples), else 1. The pixel
   // filter narrows as 1/sqrt(samples), and Indirect::Auto takes the coarse level up to
   // kAutoCoarseSamples samples per pixel.

@@ -298,20 +298,21 @@ std::vector<F4> pixelFilter(const detail::Prepared& prep, const Params& P, Flags
   const int W = prep.width, H = prep.height;
   const std::size_t n = std::size_t(W) * H;
   const std::vector<float> tb = detail::toleranceBlock(P, prep);
-  const float tauN = tb[1], tauX = tb[2], w1 = tb[7], w2 = tb[8];
+  const float tauN = tb[1], tauX = tb[2], w1 = tb[7], w2 = tb[8], e1 = tb[10], e2 = tb[11];
   std::vector<F4> out = prep.planes;
   if (flags) flags->assign(out.size(), 0);
   for (int y = 0; y < H; ++y)
     for (int x = 0; x < W; ++x) {
       const std::size_t p = std::size_t(y) * W + x;
       bool nearTest = false;
-      float wt[9];
+      float wt[9], wa[9];  // wa: the emission's weights, without the geometric tests
       for (int t = 0; t < 9; ++t) {
         const int dx = t % 3 - 1, dy = t / 3 - 1, xx = x + dx, yy = y + dy;
-        wt[t] = 0.0f;
+        wt[t] = wa[t] = 0.0f;
         if (xx < 0 || xx >= W || yy < 0 || yy >= H) continue;
         const std::size_t q = std::size_t(yy) * W + xx;
         const bool diagonal = dx != 0 && dy != 0;
+        wa[t] = q == p ? 1.0f : diagonal ? e2 : e1;
         if (q == p)
           wt[t] = 1.0f;
         else if (geometryAgrees(prep, prep.geo0[p], prep.geo1[p], prep.geo0[q], prep.geo1[q],
@@ -320,18 +321,20 @@ std::vector<F4> pixelFilter(const detail::Prepared& prep, const Params& P, Flags
           wt[t] = diagonal ? w2 : w1;
       }
       for (std::size_t c = 0; c < prep.plan.entries.size(); ++c) {
-        if (!prep.plan.entries[c].isColour) continue;
+        const auto& e = prep.plan.entries[c];
+        if (!e.isColour && e.level != 3) continue;
+        const float* w = e.level == 3 ? wa : wt;
         F4 acc;
         float wsum = 0.0f;
         for (int t = 0; t < 9; ++t) {
-          if (wt[t] == 0.0f) continue;
+          if (w[t] == 0.0f) continue;
           const F4& v = prep.planes[c * n + std::size_t(y + t / 3 - 1) * W + x + t % 3 - 1];
           if (v.w == 0.0f) continue;
-          acc.x += wt[t] * v.x, acc.y += wt[t] * v.y, acc.z += wt[t] * v.z;
-          wsum += wt[t];
+          acc.x += w[t] * v.x, acc.y += w[t] * v.y, acc.z += w[t] * v.z;
+          wsum += w[t];
         }
         out[c * n + p] = wsum > 0.0f ? F4{acc.x / wsum, acc.y / wsum, acc.z / wsum, 1.0f} : F4{};
-        if (flags) (*flags)[c * n + p] = nearTest;
+        if (flags) (*flags)[c * n + p] = nearTest && e.level != 3;
       }
     }
   return out;
@@ -354,7 +357,7 @@ detail::Prepared downsample(const detail::Prepared& prep, int F, Flags* flags) {
     for (int x = 0; x < low.width; ++x) {
       const std::size_t p = std::size_t(y) * low.width + x;
       const int x0 = x * F, y0 = y * F, x1 = std::min(x0 + F, W), y1 = std::min(y0 + F, H);
-      int hits = 0, escaped = 0, total = 0;
+      int hits = 0, escaped = 0, lights = 0, total = 0;
       F4 ns, xs;
       for (int yy = y0; yy < y1; ++yy)
         for (int xx = x0; xx < x1; ++xx) {
@@ -363,6 +366,7 @@ detail::Prepared downsample(const detail::Prepared& prep, int F, Flags* flags) {
           if (prep.geo0[q].w == 0.0f) continue;
           ++hits;
           escaped += prep.geo0[q].w == 2.0f;
+          lights += prep.geo0[q].w == 3.0f;
           const F4 &a = prep.geo0[q], &b = prep.geo1[q];
           ns.x += a.x, ns.y += a.y, ns.z += a.z;
           xs.x += b.x, xs.y += b.y, xs.z += b.z, xs.w += b.w;
@@ -373,7 +377,10 @@ detail::Prepared downsample(const detail::Prepared& prep, int F, Flags* flags) {
         if (flags && near(len, 1e-6f))
           for (std::size_t c = 0; c < np; ++c) (*flags)[c * m + p] = 1;
         if (len > 1e-6f) c0 = F4{ns.x / len, ns.y / len, ns.z / len, 0.0f};
-        c0.w = 2 * escaped > hits ? 2.0f : 1.0f;  // the kind of most hits (prepare.cpp)
+        // The kind of most hits (prepare.cpp), the lower one on a tie.
+        const int surfaces = hits - escaped - lights;
+        c0.w = escaped > surfaces ? 2.0f : 1.0f;
+        if (lights > std::max(surfaces, escaped)) c0.w = 3.0f;
         const float inv = 1.0f / float(hits);
         c1 = F4{xs.x * inv, xs.y * inv, xs.z * inv, xs.w * inv * float(F)};
       }
@@ -382,7 +389,7 @@ detail::Prepared downsample(const detail::Prepared& prep, int F, Flags* flags) {
         // Colour planes are left unusable (that pass skips them), but for the albedo that
         // the coarse pass demodulates the beauty by.
         if (c < np && ((prep.plan.entries[c].isColour && !prep.plan.demodulateBeauty) ||
-                       prep.plan.entries[c].level == 2))
+                       prep.plan.entries[c].level >= 2))
           continue;
         const F4* src = c < np ? prep.planes.data() + c * n : prep.beauty.data();
         F4 acc;
@@ -432,7 +439,7 @@ void merge(const detail::Prepared& fine, const Params& P, std::vector<F4>& filt,
       }
       for (std::size_t c = 0; c < fine.plan.entries.size(); ++c) {
         const auto& e = fine.plan.entries[c];
-        if (e.isColour || e.level == 2) continue;
+        if (e.isColour || e.level >= 2) continue;
         F4& f = filt[c * n + p];
         const bool blend = f.w < starved && (f.x != 0.0f || f.y != 0.0f || f.z != 0.0f);
         if (e.level != 1 && f.w != 0.0f && !blend) continue;  // kept as it is
@@ -529,7 +536,7 @@ PassOut referencePass(detail::Prepared& prep, const Params& P, bool track,
     Flags pflags;
     const std::vector<detail::F4> pf = reference::pixelFilter(prep, P, track ? &pflags : nullptr);
     for (std::size_t c = 0; c < np; ++c)
-      if (prep.plan.entries[c].isColour) {
+      if (prep.plan.entries[c].isColour || prep.plan.entries[c].level == 3) {
         std::copy_n(pf.begin() + c * n, n, o.filt.begin() + c * n);
         if (track) std::copy_n(pflags.begin() + c * n, n, o.flags.begin() + c * n);
       }
