@@ -221,11 +221,10 @@ void settleEscaped(Prepared& prep) {
       const float l = at(x - 1, y), r = at(x + 1, y), u = at(x, y - 1), d = at(x, y + 1);
       auto same = [k](float v) { return v == k || v < 0.0f; };
       if ((same(l) && same(r)) || (same(u) && same(d))) continue;
-      int esc = 0, hit = 0;
-      for (float v : {l, r, u, d}) esc += v == 2.0f, hit += v == 1.0f;
-      if (k == 3.0f) {  // a light only where no neighbour is one (the image's edge aside)
-        if (esc + hit == 4 - (l < 0) - (r < 0) - (u < 0) - (d < 0))
-          prep.geo0[std::size_t(y) * W + x].w = esc > hit ? 2.0f : 1.0f;
+      int esc = 0, hit = 0, other = 0;  // other: background or light neighbours
+      for (float v : {l, r, u, d}) esc += v == 2.0f, hit += v == 1.0f, other += v == 0 || v == 3;
+      if (k == 3.0f) {  // a light only where every neighbour is a surface or escaped
+        if (other == 0) prep.geo0[std::size_t(y) * W + x].w = esc > hit ? 2.0f : 1.0f;
         continue;
       }
       prep.geo0[std::size_t(y) * W + x].w = esc > hit ? 2.0f : hit > esc ? 1.0f : k;

@@ -239,10 +239,12 @@ std::vector<F4> filter(const detail::Prepared& prep, const Params& P,
                 const Descriptor& dq = desc[k * n + q];
                 float d2 = 0;
                 for (int i = 0; i < 7; ++i) d2 += (dp[i] - dq[i]) * (dp[i] - dq[i]);
-                if (P.weights == Weights::Smooth)
+                if (P.weights == Weights::Smooth) {
                   wt = std::exp(-d2 / tauD2);
-                else if (flag[c] |= track && near(d2, tauD2), d2 > tauD2)
-                  continue;
+                } else {
+                  flag[c] |= track && near(d2, tauD2);
+                  if (d2 > tauD2) continue;
+                }
                 if (P.outliers != Outliers::None) {
                   const float bound = ip.hi + P.kOut * (ip.hi - ip.lo);
                   const float lq = shared ? iq.centre : luminance(v);

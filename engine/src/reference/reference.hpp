@@ -34,7 +34,7 @@ inline bool near(float a, float b) {
   return std::fabs(a - b) <= kNear * m;
 }
 
-// The descriptor of one window of luminances (docs/algorithm.md 2, steps 2 to 8). n >= 1.
+// The descriptor of one window of luminances (docs/algorithm.md, Descriptor). n >= 1.
 // *nearThreshold (when given) is set if the magnitude is near its threshold (the phase is
 // then removed, or not).
 void describe(const float* values, int n, const Params& params, float epsAbs, Interval& iv,
