@@ -407,6 +407,34 @@ inline int zero_window(__global const float* vr, __global const float* vg, __glo
   return 1;
 }
 
+#if PIXEL_FILTER
+// pixel_filter() of stages.cl on 8 pixels, in its order of operations: the 3x3 Gaussian of a
+// colour plane over the taps that pass the geometric test (pm), or of the emission (alone)
+// over every tap. Taps outside the image hold the unusable sentinel and weigh nothing.
+inline void pixel_filter8(__global const float* vr, __global const float* vg,
+                          __global const float* vb, long o, int PW, const int8* pm, int alone,
+                          __constant float* P, __global float4* out, int p, int count) {
+  const float w1 = alone ? P[P_EMIT_W1] : P[P_PIXEL_W1], w2 = alone ? P[P_EMIT_W2] : P[P_PIXEL_W2];
+  const float8 zero = 0.0f;
+  float8 ar = zero, ag = zero, ab = zero, wsum = zero;
+#pragma unroll
+  for (int t = 0; t < 9; ++t) {
+    const int dx = t % 3 - 1, dy = t / 3 - 1;
+    const long q = o + (long)dy * PW + dx;
+    const float8 qr = LD8(vr + q), qg = LD8(vg + q), qb = LD8(vb + q);
+    const float tw = t == 4 ? 1.0f : (dx != 0 && dy != 0 ? w2 : w1);
+    int8 m = qr >= 0.0f;
+    if (!alone && t != 4) m &= pm[t];
+    const float8 w = select(zero, (float8)(tw), m);
+    ar += w * qr, ag += w * qg, ab += w * qb;
+    wsum += w;
+  }
+  const int8 some = wsum > 0.0f;
+  store_lanes(out, p, count, select(zero, ar / wsum, some), select(zero, ag / wsum, some),
+              select(zero, ab / wsum, some), select(zero, (float8)(1.0f), some));
+}
+#endif
+
 // One descriptor for every plane, binary weights: the photometric tests run with the
 // geometric ones, once per tap (below).
 #define FUSED (SHARED_DESC && !SIM_GEOMETRY && !WEIGHTS_SMOOTH)
@@ -426,8 +454,11 @@ __kernel void filter8(__global const float* G, __global const float* V, __global
   const float tau_n2 = P[P_TAU_N] * P[P_TAU_N], tau_x = P[P_TAU_X], k_out = P[P_K_OUT];
 
   // Geometry, once for every plane: gm[t] is the lane mask of tap t, gany[t] whether any
-  // lane passes.
+  // lane passes; pm[t] the geometric test alone on the 3x3 taps, for the pixel filter.
   int gany[NTAPS];
+#if PIXEL_FILTER
+  int8 pm[9];
+#endif
 #if !FUSED
   int8 gm[NTAPS];
 #else
@@ -468,6 +499,9 @@ __kernel void filter8(__global const float* G, __global const float* V, __global
         g &= fma(ez, ez, fma(ey, ey, ex * ex)) <= bnd2 * (s * s);
 #endif
         m &= g | ~hit;
+#if PIXEL_FILTER
+        if (dx >= -1 && dx <= 1 && dy >= -1 && dy <= 1) pm[(dy + 1) * 3 + dx + 1] = m;
+#endif
         if (dx == 0 && dy == 0) m = (int8)(0);
 #if FUSED
         float8 w = -1.0f;
@@ -513,6 +547,12 @@ __kernel void filter8(__global const float* G, __global const float* V, __global
     const float8 pr = LD8(vr + o);
     const int8 usable = pr >= 0.0f;
     const float8 zero = 0.0f;
+#if PIXEL_FILTER
+    if (plane_is_colour[c] || plane_level[c] == 3) {
+      pixel_filter8(vr, vg, vb, o, PW, pm, plane_level[c] == 3, P, out + c * npix, p, count);
+      continue;
+    }
+#endif
     const float8 br = select(zero, pr, usable), bg = select(zero, LD8(vg + o), usable),
                  bb = select(zero, LD8(vb + o), usable);
     float8 wsum = select(zero, (float8)(1.0f), usable);

@@ -262,9 +262,10 @@ struct Denoiser::Impl {
   void upload(const detail::Prepared& prep, const std::string& defs, const std::vector<float>& tol,
               Buffers& B, Events& events);
   // `refine`: the second pass over the diffuse light, run after the coarse merge.
+  // `pixelFiltered`: the filter ran the pixel filter (fast.cl), else stages.cl runs it here.
   void download(const detail::Prepared& prep, const Params& P, const std::string& defs, Buffers& B,
                 std::vector<F4>& filt, std::vector<F4>& resid, std::vector<F4>& out, Events& events,
-                const std::function<void()>& refine);
+                const std::function<void()>& refine, bool pixelFiltered);
   // `means`: the whole frame's plane means when `prep` is a band (else measured on the device);
   // `means2`: the whole frame's plane means for the second pass (detail::refineMeans).
   void runNaive(const detail::Prepared& prep, const Params& P, const std::string& defs, bool tiled,
@@ -358,13 +359,13 @@ void Denoiser::Impl::upload(const detail::Prepared& prep, const std::string& def
 void Denoiser::Impl::download(const detail::Prepared& prep, const Params& P,
                               const std::string& defs, Buffers& B, std::vector<F4>& filt,
                               std::vector<F4>& resid, std::vector<F4>& out, Events& events,
-                              const std::function<void()>& refine) {
+                              const std::function<void()>& refine, bool pixelFiltered) {
   auto& q = rt.queue();
   auto ev = [&](const char* stage) { return stageEvent(events, stage); };
   const std::size_t n = std::size_t(prep.width) * prep.height, f4 = sizeof(F4);
   const cl::Program pc = rt.program("combine.cl", defs);
   const std::size_t np = prep.plan.entries.size();
-  if (detail::pixelFilter(P)) {
+  if (detail::pixelFilter(P) && !pixelFiltered) {
     // The colour planes, copied through by the filter, from their unfiltered values.
     const cl::Program ps = rt.program("stages.cl", defs);
     cl::Kernel kp = kernel(ps, "pixel_filter", B.planes, B.geo0, B.geo1, B.filt, cl_int(prep.width),
@@ -476,7 +477,7 @@ void Denoiser::Impl::runNaive(const detail::Prepared& prep, const Params& P,
     filter(pf2, "second pass");
   };
   download(prep, P, defs, B, filt, resid, out, events,
-           refine ? std::function<void()>(second) : std::function<void()>());
+           refine ? std::function<void()>(second) : std::function<void()>(), false);
 }
 
 // The optimised kernels (kernels/fast.cl) on one band; `means` are the whole frame's.
@@ -555,7 +556,7 @@ void Denoiser::Impl::runFast(const detail::Prepared& prep, const Params& P, cons
     q.enqueueNDRangeKernel(kf, cl::NullRange, g8, l8, nullptr, ev("second pass"));
   };
   download(prep, P, defs, B, filt, resid, out, events,
-           refine ? std::function<void()>(second) : std::function<void()>());
+           refine ? std::function<void()>(second) : std::function<void()>(), P.radius > 0);
 }
 
 // The coarse level (docs/algorithm.md): the light planes box-averaged by coarseScale on the

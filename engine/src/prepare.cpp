@@ -589,7 +589,10 @@ std::string kernelDefines(const Params& p, const Prepared& prep) {
     << " -DHAS_NORMAL=" << (prep.hasNormal ? 1 : 0) << " -DHAS_VERTEX="
     << (prep.hasVertex ? 1 : 0)
     // The second pass writes its planes alone: the others already hold the first's result.
-    << " -DKEEP_INACTIVE=" << (prep.level == 2 ? 1 : 0);
+    << " -DKEEP_INACTIVE="
+    << (prep.level == 2 ? 1 : 0)
+    // The fast filter runs the colour planes' pixel filter itself (the others' stages.cl).
+    << " -DPIXEL_FILTER=" << (pixelFilter(p) && prep.level == 0 ? 1 : 0);
   // Per-plane tables as initialiser lists, e.g. -DPLANE_IS_COLOUR={0,1}.
   d << " -DPLANE_IS_COLOUR={";
   for (std::size_t i = 0; i < e.size(); ++i) d << (i ? "," : "") << (e[i].isColour ? 1 : 0);
