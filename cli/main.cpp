@@ -74,6 +74,10 @@ void addFilterOptions(CLI::App& app, Options& o) {
   addEnum(app, "--descriptor", p.descriptor, "mass (7 floats) or literal (6, scale-divided)", g);
   addEnum(app, "--weights", p.weights, "binary or smooth exp(-(d/tau_d)^2)", g);
   addEnum(app, "--outliers", p.outliers, "none, reject or clamp samples above the bound", g);
+  addEnum(app, "--outlier-bound", p.outlierBound,
+          "the bound's interval: the pixel's 5x5 (interval), the same less its largest sample, "
+          "so that a lone firefly cannot raise it (loo), or auto (loo from 2 spp)",
+          g);
   addEnum(app, "--color-filter", p.colorFilter,
           "colour planes: none (unfiltered), descriptor (own tests) or pixel (3x3 Gaussian "
           "over the geometry)",

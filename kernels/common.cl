@@ -91,8 +91,8 @@ inline float desc_dist2(float8 a, float8 b) {
   d *= d;
   return d.s0 + d.s1 + d.s2 + d.s3 + d.s4 + d.s5 + d.s6;
 }
-inline float photometric_weight(float4* v, float4 ip, float8 dp, float4 iq, float8 dq, float tau_d2,
-                                float k_out) {
+inline float photometric_weight(float4* v, float4 ip, float8 dp, float4 iq, float8 dq,
+                                float tau_d2) {
   if (iq.w == 0.0f || ip.x > iq.y || iq.x > ip.y) return 0.0f;
   const float d2 = desc_dist2(dp, dq);
   float wt = 1.0f;
@@ -102,7 +102,7 @@ inline float photometric_weight(float4* v, float4 ip, float8 dp, float4 iq, floa
   if (d2 > tau_d2) return 0.0f;
 #endif
 #if OUTLIERS
-  const float bound = ip.y + k_out * (ip.y - ip.x);
+  const float bound = dp.s7;  // descriptor.cl
   const float lq = SHARED_DESC ? iq.z : lum(*v);
   if (lq > bound) {
 #if OUTLIERS == 1

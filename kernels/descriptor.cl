@@ -21,7 +21,7 @@ __kernel void row_sums(__global const float4* planes, __global float2* out, int 
 }
 
 // intv: (lo, hi, luminance at p, 1) or all 0 when the window has no usable sample.
-// desc: D_0..D_6 (docs/algorithm.md, Descriptor), s7 unused.
+// desc: D_0..D_6 (docs/algorithm.md, Descriptor), s7 the outlier bound (the k_out rule).
 // planes + src is the plane to describe; intv + dst and desc + dst receive the result.
 __kernel void descriptor(__global const float4* planes, int src, __global float4* intv,
                          __global float8* desc, int dst, int width, int height, float eps_abs,
@@ -84,6 +84,20 @@ __kernel void descriptor(__global const float4* planes, int src, __global float4
   h = fmax(h, P[P_KAPPA] * 0.5f * iqr);
   h = fmax(h, eps_abs + P[P_EPS_REL] * fabs(med));
   const float lo = med - h, hi = med + h;
+  // The outlier bound, as describe() in the reference.
+  float bound = hi + P[P_K_OUT] * (hi - lo);
+#if OUTLIER_LOO
+  if (n >= 2) {  // the window less its largest sample
+    const int m = n - 1;
+    const float med1 = a[m / 2];
+    const float mean1 = (sum - a[n - 1]) / (float)m;
+    float h1 = fabs(med1 - mean1);
+    h1 = fmax(h1, P[P_KAPPA] * 0.5f * (a[min((3 * m) / 4, m - 1)] - a[m / 4]));
+    h1 = fmax(h1, eps_abs + P[P_EPS_REL] * fabs(med1));
+    const float lo1 = med1 - h1, hi1 = med1 + h1;
+    bound = hi1 + P[P_K_OUT] * (hi1 - lo1);
+  }
+#endif
 
   // Fourier coefficients c_1..c_4 of the inlier histogram on the circle.
   float2 c1 = (float2)(0.0f), c2 = c1, c3 = c1, c4 = c1;
@@ -118,9 +132,9 @@ __kernel void descriptor(__global const float4* planes, int src, __global float4
   c4 = cmul(c4, cmul(u2, u2));
 #if DESC_LITERAL
   const float s = 1.0f / fmax(mag, 0.1f);
-  desc[p] = (float8)(0.0f, c2.x * s, c2.y * s, c3.x * s, c3.y * s, c4.x * s, c4.y * s, 0.0f);
+  desc[p] = (float8)(0.0f, c2.x * s, c2.y * s, c3.x * s, c3.y * s, c4.x * s, c4.y * s, bound);
 #else
-  desc[p] = (float8)(mag, c2.x, c2.y, c3.x, c3.y, c4.x, c4.y, 0.0f);
+  desc[p] = (float8)(mag, c2.x, c2.y, c3.x, c3.y, c4.x, c4.y, bound);
 #endif
   intv[p] = (float4)(lo, hi, w[12] == INFINITY ? 0.0f : w[12], 1.0f);
 }

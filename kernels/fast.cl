@@ -15,8 +15,8 @@
 //   G: 8 arrays: kind (1 hit, 0 background, -1 margin), normal xyz, vertex xyz, footprint.
 //   V: 3 arrays per plane (r, g, b); r = -1 where the sample is unusable.
 //   L: 1 array per descriptor plane: luminance, +inf where unusable.
-//   D: 10 arrays per descriptor plane: lo, hi (+inf, -inf for an empty window), centre
-//      luminance, D_0..D_6.
+//   D: 11 arrays per descriptor plane: lo, hi (+inf, -inf for an empty window), centre
+//      luminance, D_0..D_6, the outlier bound.
 
 // LD8(p): 8 floats from p, which is only float-aligned. Clang-based compilers (PoCL) take a
 // 4-byte-aligned vector type and emit one unaligned load; vload8 is the portable spelling
@@ -297,6 +297,9 @@ __kernel void descriptor8(__global const float* L, __global float* D, int k, int
   for (int t = 0; t < 25; ++t) nonzero |= a[t] != 0.0f;
   const int zeros = !ANY8(nonzero);
   float8 med = 0.0f, q1 = 0.0f, q3 = 0.0f;
+#if OUTLIER_LOO
+  float8 top = 0.0f, med1 = 0.0f, q11 = 0.0f, q31 = 0.0f;  // the window less its largest
+#endif
   if (!zeros) {
     SORT25(a);
     const int8 ni = convert_int8(n);
@@ -308,12 +311,36 @@ __kernel void descriptor8(__global const float* L, __global float* D, int k, int
       q1 = select(q1, a[t], iq1 == t);
       q3 = select(q3, a[t], iq3 == t);
     }
+#if OUTLIER_LOO
+    const int8 mi = ni - 1;
+    const int8 jm = mi / 2, jq1 = mi / 4, jq3 = min((3 * mi) / 4, mi - 1);
+    top = a[0], med1 = a[0], q11 = a[0], q31 = a[0];
+#pragma unroll
+    for (int t = 1; t < 25; ++t) {
+      top = select(top, a[t], mi == t);
+      med1 = select(med1, a[t], jm == t);
+      q11 = select(q11, a[t], jq1 == t);
+      q31 = select(q31, a[t], jq3 == t);
+    }
+#endif
   }
   const float8 mean = sum / n;
   float8 h = fabs(med - mean);
   h = fmax(h, P[P_KAPPA] * 0.5f * (q3 - q1));
   h = fmax(h, eps_abs + P[P_EPS_REL] * fabs(med));
   const float8 lo = med - h, hi = med + h;
+  // The outlier bound (docs/algorithm.md, the k_out rule), as describe() in the reference.
+  float8 bound = hi + P[P_K_OUT] * (hi - lo);
+#if OUTLIER_LOO
+  {
+    const float8 mean1 = (sum - top) / (n - 1.0f);
+    float8 h1 = fabs(med1 - mean1);
+    h1 = fmax(h1, P[P_KAPPA] * 0.5f * (q31 - q11));
+    h1 = fmax(h1, eps_abs + P[P_EPS_REL] * fabs(med1));
+    const float8 lo1 = med1 - h1, hi1 = med1 + h1;
+    bound = select(bound, hi1 + P[P_K_OUT] * (hi1 - lo1), n >= 2.0f);
+  }
+#endif
 
   float8 c1x = 0.0f, c1y = 0.0f, c2x = 0.0f, c2y = 0.0f, c3x = 0.0f, c3y = 0.0f, c4x = 0.0f,
          c4y = 0.0f, m = 0.0f;
@@ -370,13 +397,14 @@ __kernel void descriptor8(__global const float* L, __global float* D, int k, int
   const int8 lane = (int8)(0, 1, 2, 3, 4, 5, 6, 7) + x0;
   const int8 empty = (n == 0.0f) | (lane >= W);
   const float8 zero = 0.0f;
-  __global float* dk = ARR(D, 10 * k);
+  __global float* dk = ARR(D, 11 * k);
   const ulong u = (ulong)o;
   vstore8(select(lo, (float8)(INFINITY), empty), 0, dk + u);
   vstore8(select(hi, (float8)(-INFINITY), empty), 0, dk + PN + u);
   const float8 centre = LD8(lp + o);
   vstore8(select(select(centre, zero, centre == INFINITY), zero, empty), 0, dk + 2 * PN + u);
   for (int j = 0; j < 7; ++j) vstore8(select(d[j], zero, empty), 0, dk + (ulong)(3 + j) * PN + u);
+  vstore8(select(bound, zero, empty), 0, dk + 10 * PN + u);
 }
 
 // Writes the lanes of (r, g, b, w) that lie inside the row to out[p .. p + 7].
@@ -451,7 +479,7 @@ __kernel void filter8(__global const float* G, __global const float* V, __global
   const int npix = W * H, p = y * W + x0, count = min(8, W - x0);
   const int8 lane = (int8)(0, 1, 2, 3, 4, 5, 6, 7) + x0;
   const float tau_d2 = P[P_TAU_D] * P[P_TAU_D];
-  const float tau_n2 = P[P_TAU_N] * P[P_TAU_N], tau_x = P[P_TAU_X], k_out = P[P_K_OUT];
+  const float tau_n2 = P[P_TAU_N] * P[P_TAU_N], tau_x = P[P_TAU_X];
 
   // Geometry, once for every plane: gm[t] is the lane mask of tap t, gany[t] whether any
   // lane passes; pm[t] the geometric test alone on the 3x3 taps, for the pixel filter.
@@ -471,7 +499,7 @@ __kernel void filter8(__global const float* G, __global const float* V, __global
   for (int j = 0; j < 7; ++j) dp[j] = LD8(D + (ulong)(3 + j) * PN + o);
   const int8 act = lop <= hip;
 #if OUTLIERS
-  const float8 bound = hip + k_out * (hip - lop);
+  const float8 bound = LD8(D + 10 * PN + o);
 #endif
 #endif
   {
@@ -583,13 +611,13 @@ __kernel void filter8(__global const float* G, __global const float* V, __global
 #else
     if (active) {
 #if !SIM_GEOMETRY
-      __global const float* dk = ARR(D, 10 * desc_slot[c]);
+      __global const float* dk = ARR(D, 11 * desc_slot[c]);
       const float8 lop = LD8(dk + o), hip = LD8(dk + PN + o);
       float8 dp[7];
       for (int j = 0; j < 7; ++j) dp[j] = LD8(dk + (ulong)(3 + j) * PN + o);
       const int8 act = lop <= hip;
 #if OUTLIERS
-      const float8 bound = hip + k_out * (hip - lop);
+      const float8 bound = LD8(dk + 10 * PN + o);
 #endif
 #else
       const int8 act = (int8)(-1);

@@ -11,7 +11,7 @@ __kernel void filter(__global const float4* planes, __global const float4* intv,
   const int npix = width * height;
   const int p = y * width + x;
   const float tau_d2 = P[P_TAU_D] * P[P_TAU_D];
-  const float tau_n = P[P_TAU_N], tau_x = P[P_TAU_X], k_out = P[P_K_OUT];
+  const float tau_n = P[P_TAU_N], tau_x = P[P_TAU_X];
   const float4 g0p = geo0[p], g1p = geo1[p];
 
   // Sums of (v_q - v_p): a window of equal values averages to exactly v_p.
@@ -61,8 +61,7 @@ __kernel void filter(__global const float4* planes, __global const float4* intv,
         float wt = 1.0f;
 #if !SIM_GEOMETRY
         const int k = SHARED_DESC ? 0 : c;
-        wt = photometric_weight(&v, ip[c], dp[c], intv[k * npix + q], desc[k * npix + q], tau_d2,
-                                k_out);
+        wt = photometric_weight(&v, ip[c], dp[c], intv[k * npix + q], desc[k * npix + q], tau_d2);
         if (wt == 0.0f) continue;
 #endif
         acc[c] += wt * (v - base[c]);

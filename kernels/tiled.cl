@@ -41,7 +41,7 @@ __kernel __attribute__((reqd_work_group_size(TILE, TILE, 1))) void filter_tiled(
   const int npix = width * height;
   const int p = y * width + x;
   const float tau_d2 = P[P_TAU_D] * P[P_TAU_D];
-  const float tau_n = P[P_TAU_N], tau_x = P[P_TAU_X], k_out = P[P_K_OUT];
+  const float tau_n = P[P_TAU_N], tau_x = P[P_TAU_X];
   const float4 g0p = geo0[p], g1p = geo1[p];
   const int c0 = (ly + RADIUS) * SPAN + lx + RADIUS;  // p in the local arrays
 
@@ -77,7 +77,7 @@ __kernel __attribute__((reqd_work_group_size(TILE, TILE, 1))) void filter_tiled(
         if (v.w == 0.0f) continue;
         float wt = 1.0f;
 #if !SIM_GEOMETRY
-        wt = photometric_weight(&v, ip, dp, intv[k * npix + q], desc[k * npix + q], tau_d2, k_out);
+        wt = photometric_weight(&v, ip, dp, intv[k * npix + q], desc[k * npix + q], tau_d2);
         if (wt == 0.0f) continue;
 #endif
         acc += wt * (v - base);

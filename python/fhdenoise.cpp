@@ -30,15 +30,20 @@ E enumArg(const std::string& key, const py::handle& v) {
 }
 
 const std::vector<std::string>& paramNames() {
-  static const std::vector<std::string> n = {"radius",       "tau_d",         "tau_n",
-                                             "tau_x",        "kappa",         "eps_rel",
-                                             "eps_abs",      "k_out",         "similarity",
-                                             "descriptor",   "weights",       "outliers",
-                                             "color_filter", "pixel_sigma",   "emission_sigma",
-                                             "spp",          "coarse_scale",  "indirect",
-                                             "starved",      "refine_radius", "descriptor_source",
-                                             "vertex",       "escaped",       "fov",
-                                             "kernels",      "tile_rows",     "device_memory"};
+  static const std::vector<std::string> n = {"radius",        "tau_d",
+                                             "tau_n",         "tau_x",
+                                             "kappa",         "eps_rel",
+                                             "eps_abs",       "k_out",
+                                             "similarity",    "descriptor",
+                                             "weights",       "outliers",
+                                             "outlier_bound", "color_filter",
+                                             "pixel_sigma",   "emission_sigma",
+                                             "spp",           "coarse_scale",
+                                             "indirect",      "starved",
+                                             "refine_radius", "descriptor_source",
+                                             "vertex",        "escaped",
+                                             "fov",           "kernels",
+                                             "tile_rows",     "device_memory"};
   return n;
 }
 
@@ -68,6 +73,8 @@ bool setParam(Params& p, const std::string& key, const py::handle& v) {
     p.weights = enumArg<Weights>(key, v);
   else if (key == "outliers")
     p.outliers = enumArg<Outliers>(key, v);
+  else if (key == "outlier_bound")
+    p.outlierBound = enumArg<OutlierBound>(key, v);
   else if (key == "color_filter")
     p.colorFilter = enumArg<ColorFilter>(key, v);
   else if (key == "pixel_sigma")
@@ -230,7 +237,8 @@ Denoiser(device=None, **params)
 device: None (the first GPU, else the first CPU, or $FHD_DEVICE), an index from
     fhdenoise.devices(), "cpu", "gpu" or part of a device name.
 params: radius=10, tau_d=2, tau_n=0.3, tau_x=2, kappa=1, eps_rel=0.01, eps_abs=1e-4,
-    k_out=8, similarity="full"|"geometry", descriptor, weights, outliers, color_filter,
+    k_out=8, similarity="full"|"geometry", descriptor, weights, outliers,
+    outlier_bound="auto"|"interval"|"loo", color_filter,
     pixel_sigma=0.6, emission_sigma=0.4, spp=0 (samples per pixel; 0: 1), coarse_scale=4, indirect, starved=16, refine_radius=3,
     descriptor_source, vertex, escaped="split"|"ignore", fov=0, kernels="auto", tile_rows=0,
     device_memory=0 (MiB):

@@ -40,6 +40,14 @@ const std::vector<std::pair<std::string, Outliers>>& enumNames() {
   return t;
 }
 template <>
+const std::vector<std::pair<std::string, OutlierBound>>& enumNames() {
+  static const std::vector<std::pair<std::string, OutlierBound>> t = {
+      {"auto", OutlierBound::Auto},
+      {"interval", OutlierBound::Interval},
+      {"loo", OutlierBound::LeaveOneOut}};
+  return t;
+}
+template <>
 const std::vector<std::pair<std::string, ColorFilter>>& enumNames() {
   static const std::vector<std::pair<std::string, ColorFilter>> t = {
       {"descriptor", ColorFilter::Descriptor},
@@ -91,9 +99,10 @@ std::string Params::describe() const {
     << " tau_d=" << tauD << " tau_n=" << tauN << " tau_x=" << tauX << " k_out=" << kOut
     << " similarity=" << nameOf(similarity) << " descriptor=" << nameOf(descriptor)
     << " weights=" << nameOf(weights) << " outliers=" << nameOf(outliers)
-    << " color_filter=" << nameOf(colorFilter) << " descriptor_source=" << nameOf(descriptorSource)
-    << " vertex=" << nameOf(vertex) << " escaped=" << nameOf(escaped)
-    << " coarse_scale=" << coarseScale << " indirect=" << nameOf(indirect) << " starved=" << starved
+    << " outlier_bound=" << nameOf(outlierBound) << " color_filter=" << nameOf(colorFilter)
+    << " descriptor_source=" << nameOf(descriptorSource) << " vertex=" << nameOf(vertex)
+    << " escaped=" << nameOf(escaped) << " coarse_scale=" << coarseScale
+    << " indirect=" << nameOf(indirect) << " starved=" << starved
     << " refine_radius=" << refineRadius;
   if (samples > 0) s << " spp=" << samples;
   if (colorFilter == ColorFilter::Pixel)
@@ -171,11 +180,11 @@ struct Layout {
 };
 
 // Device bytes of the fast pass on a W x h band: float4 planes in and out, and the padded
-// arrays (8 geometry, 3 per plane, 11 per descriptor plane).
+// arrays (8 geometry, 3 per plane, 12 per descriptor plane).
 std::uint64_t fastBytes(int W, int h, int radius, std::size_t np, std::size_t nd) {
   const Layout L(W, h, radius);
   return std::uint64_t(16) * (5 + 2 * np) * W * h +
-         std::uint64_t(4) * (8 + 3 * np + 11 * nd) * L.PN;
+         std::uint64_t(4) * (8 + 3 * np + 12 * nd) * L.PN;
 }
 
 }  // namespace
@@ -250,10 +259,10 @@ struct Denoiser::Impl {
     buf.res = make(n * f4), buf.out = make(n * f4), buf.filt = make(n * np * f4);
     buf.tol = make(tolFloats * f);
     buf.G = make(8 * pn * f), buf.V = make(3 * np * pn * f), buf.L = make(nd * pn * f);
-    buf.D = make(10 * nd * pn * f);
+    buf.D = make(11 * nd * pn * f);
     // The descriptor margin is never read through an accepted tap (the geometry margin
     // rejects it), but it is read: keep it defined.
-    rt.queue().enqueueFillBuffer(buf.D, 0.0f, 0, 10 * nd * pn * f);
+    rt.queue().enqueueFillBuffer(buf.D, 0.0f, 0, 11 * nd * pn * f);
     buf.n = n, buf.np = np, buf.nd = nd, buf.pn = pn;
     return buf;
   }

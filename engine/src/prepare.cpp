@@ -523,6 +523,11 @@ bool pixelFilter(const Params& p) {
   return p.colorFilter == ColorFilter::Pixel && p.radius > 0 && p.similarity == Similarity::Full;
 }
 
+bool leaveOneOut(const Params& p, const Prepared& prep) {
+  return p.outlierBound == OutlierBound::LeaveOneOut ||
+         (p.outlierBound == OutlierBound::Auto && prep.samples >= kLeaveOneOutSamples);
+}
+
 bool refinePass(const Params& p, const Prepared& prep) {
   // Above kRefineSamples samples per pixel the first pass is smooth already, and the second
   // one blurs (dining-room at 16 spp: 0.844 to 0.812 SSIM, docs/quality.md).
@@ -583,7 +588,7 @@ std::string kernelDefines(const Params& p, const Prepared& prep) {
     << " -DSIM_GEOMETRY=" << (p.similarity == Similarity::Geometry ? 1 : 0)
     << " -DDESC_LITERAL=" << (p.descriptor == DescriptorVariant::Literal ? 1 : 0)
     << " -DWEIGHTS_SMOOTH=" << (p.weights == Weights::Smooth ? 1 : 0)
-    << " -DOUTLIERS=" << int(p.outliers)
+    << " -DOUTLIERS=" << int(p.outliers) << " -DOUTLIER_LOO=" << (leaveOneOut(p, prep) ? 1 : 0)
     << " -DSHARED_DESC=" << (p.descriptorSource == DescriptorSource::Shared ? 1 : 0)
     << " -DDEMODULATE=" << (prep.plan.demodulateBeauty ? 1 : 0)
     << " -DHAS_NORMAL=" << (prep.hasNormal ? 1 : 0) << " -DHAS_VERTEX="

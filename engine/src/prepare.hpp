@@ -63,6 +63,8 @@ bool planeActive(const Params& params, const Prepared& prep, std::size_t c);
 bool coarseLevel(const Params& params, const Prepared& prep);
 // Whether the colour planes get the pixel filter (not in the geometry-only baseline).
 bool pixelFilter(const Params& params);
+// Whether the outlier bound leaves the window's largest sample out (Params::outlierBound).
+bool leaveOneOut(const Params& params, const Prepared& prep);
 // The parameters of the coarse level's pass: no outlier rule (the box average has already
 // spread the rare bright samples, and a clamp would drop their energy), no pixel filter.
 Params coarseParams(const Params& params);

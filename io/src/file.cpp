@@ -50,6 +50,7 @@ std::string withOptionNames(std::string m, const std::string& prefix, char separ
       {"Params::deviceMemoryMB", "device-memory"},
       {"Params::vertex", "vertex"},
       {"Params::escaped", "escaped"},
+      {"Params::outlierBound", "outlier-bound"},
       {"ProgressiveParams::alpha", "alpha"},
       {"ProgressiveParams::stopTauD", "stop-tau-d"},
       {"ProgressiveParams::blendTile", "blend-tile"}};

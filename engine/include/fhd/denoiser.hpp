@@ -25,6 +25,13 @@ enum class Similarity { Full, Geometry };        // Geometry: the classical base
 enum class DescriptorVariant { Mass, Literal };  // docs/algorithm.md, Descriptor
 enum class Weights { Binary, Smooth };           // docs/algorithm.md, Similarity
 enum class Outliers { None, Reject, Clamp };     // docs/algorithm.md, the k_out rule
+// The interval the outlier bound hi + k_out (hi - lo) is taken from: the pixel's 5x5
+// interval (Interval), or the same less the window's largest sample (LeaveOneOut), so that a
+// lone firefly cannot widen the bound of the 25 pixels whose windows hold it. Auto: leave one
+// out from kLeaveOneOutSamples samples per pixel (at 1 spp the largest sample of a window is
+// as often a light's rare sample as a firefly).
+enum class OutlierBound { Auto, Interval, LeaveOneOut };
+inline constexpr int kLeaveOneOutSamples = 2;
 // Colour planes: their own photometric tests, unfiltered, or a small Gaussian over the
 // neighbours that pass the geometric test (the renderer's pixel filter, which 1 spp lacks).
 enum class ColorFilter { Descriptor, None, Pixel };
@@ -59,6 +66,8 @@ template <>
 const std::vector<std::pair<std::string, Weights>>& enumNames();
 template <>
 const std::vector<std::pair<std::string, Outliers>>& enumNames();
+template <>
+const std::vector<std::pair<std::string, OutlierBound>>& enumNames();
 template <>
 const std::vector<std::pair<std::string, ColorFilter>>& enumNames();
 template <>
@@ -98,6 +107,7 @@ struct Params {
   DescriptorVariant descriptor = DescriptorVariant::Mass;
   Weights weights = Weights::Binary;
   Outliers outliers = Outliers::Clamp;
+  OutlierBound outlierBound = OutlierBound::Auto;
   ColorFilter colorFilter = ColorFilter::Pixel;
   DescriptorSource descriptorSource = DescriptorSource::PerComponent;
   Vertex vertex = Vertex::Auto;

@@ -25,6 +25,17 @@ void describe(const float* values, int n, const Params& P, float epsAbs, Interva
   h = std::max(h, P.kappa * 0.5f * iqr);
   h = std::max(h, epsAbs + P.epsRel * std::fabs(med));
   const float lo = med - h, hi = med + h;
+  iv.bound = hi + P.kOut * (hi - lo);
+  if (P.outlierBound == OutlierBound::LeaveOneOut && n >= 2) {  // less the largest sample
+    const int m = n - 1;
+    const float med1 = s[m / 2];
+    const float mean1 = (sum - s[n - 1]) / float(m);
+    float h1 = std::fabs(med1 - mean1);
+    h1 = std::max(h1, P.kappa * 0.5f * (s[std::min((3 * m) / 4, m - 1)] - s[m / 4]));
+    h1 = std::max(h1, epsAbs + P.epsRel * std::fabs(med1));
+    const float lo1 = med1 - h1, hi1 = med1 + h1;
+    iv.bound = hi1 + P.kOut * (hi1 - lo1);
+  }
   cf c[5];
   int m = 0;
   const float scale = 6.28318530717958647692f / (hi - lo);
@@ -246,7 +257,7 @@ std::vector<F4> filter(const detail::Prepared& prep, const Params& P,
                   if (d2 > tauD2) continue;
                 }
                 if (P.outliers != Outliers::None) {
-                  const float bound = ip.hi + P.kOut * (ip.hi - ip.lo);
+                  const float bound = ip.bound;
                   const float lq = shared ? iq.centre : luminance(v);
                   if (lq > bound) {
                     if (P.outliers == Outliers::Reject) continue;
@@ -567,10 +578,13 @@ PassOut referencePass(detail::Prepared& prep, const Params& P, bool track,
 }  // namespace
 
 namespace reference {
-Result denoise(const AovStack& stack, const Params& P, Flags* pixels) {
-  validateParams(P);
+Result denoise(const AovStack& stack, const Params& params, Flags* pixels) {
+  validateParams(params);
   const bool track = pixels != nullptr;
-  detail::Prepared prep = detail::prepare(stack, P);
+  detail::Prepared prep = detail::prepare(stack, params);
+  Params P = params;  // OutlierBound::Auto resolved by the stack's samples, as the kernels' defines
+  P.outlierBound =
+      detail::leaveOneOut(params, prep) ? OutlierBound::LeaveOneOut : OutlierBound::Interval;
   Flags coarseFlags;
   if (detail::coarseLevel(P, prep)) {
     Flags lowIn;

@@ -13,6 +13,7 @@ namespace fhd::reference {
 
 struct Interval {
   float lo = 0, hi = 0, centre = 0, valid = 0;  // as descriptor.cl writes intv
+  float bound = 0;  // the outlier bound (descriptor.cl writes it into the descriptor's s7)
 };
 using Descriptor = std::array<float, 8>;
 
@@ -34,7 +35,9 @@ inline bool near(float a, float b) {
   return std::fabs(a - b) <= kNear * m;
 }
 
-// The descriptor of one window of luminances (docs/algorithm.md, Descriptor). n >= 1.
+// The descriptor of one window of luminances (docs/algorithm.md, Descriptor). n >= 1. The
+// outlier bound from the interval of the window, or of the window less its largest sample
+// when params.outlierBound is LeaveOneOut (Auto is resolved by the caller: denoise() does).
 // *nearThreshold (when given) is set if the magnitude is near its threshold (the phase is
 // then removed, or not).
 void describe(const float* values, int n, const Params& params, float epsAbs, Interval& iv,
