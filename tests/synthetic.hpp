@@ -38,6 +38,14 @@ inline AovStack noisyFlat(int w, int h, float mean, float sigma, unsigned seed =
       [](int, int) { return 2.0f; });
 }
 
+// A flat noisy field (mean 1, deviation 0.1) with one firefly of 200 at (32, 32).
+inline AovStack fireflyStack() {
+  AovStack s = noisyFlat(64, 64, 1.0f, 0.1f);
+  auto& b = s.planes[Role::Beauty].data;
+  for (int c = 0; c < 3; ++c) b[3 * (32 * 64 + 32) + c] = 200.0f;
+  return s;
+}
+
 // A light seen directly beside a lit surface, one flat plane to the guides: for x < 15 a
 // light (emission 10, no diffuse light, zero denoising normal), to its right a surface
 // (diffuse light 1, no emission) with one pixel, (30, 15), whose sample hit the light.

@@ -152,6 +152,12 @@ TEST_CASE("Kernels match the reference on synthetic stacks", "[kernels]") {
   Params wf;
   wf.emissionSigma = 0.0f;
   agree(lights2, wf, "a light's silhouette, emission through the window filter");
+  const AovStack fire = fireflyStack();
+  for (auto b : {OutlierBound::Interval, OutlierBound::LeaveOneOut}) {
+    Params fp;
+    fp.outlierBound = b;
+    agree(fire, fp, "a firefly on a flat field, outlier bound " + nameOf(b));
+  }
 }
 
 TEST_CASE("Kernels match the reference on suite crops, every variant", "[kernels]") {
@@ -217,6 +223,11 @@ TEST_CASE("Kernels match the reference on suite crops, every variant", "[kernels
     v.starved = 0.0f;
     v.descriptorSource = DescriptorSource::Shared;
     variants.push_back({"coarse level for the indirect light alone, shared descriptor", v});
+    v = Params{};
+    v.outlierBound = OutlierBound::LeaveOneOut;
+    variants.push_back({"outlier bound leaving the largest sample out", v});
+    v.descriptorSource = DescriptorSource::Shared;  // the fast kernels' fused tests
+    variants.push_back({"outlier bound leaving the largest sample out, shared descriptor", v});
     for (const auto& [what, p] : variants) agree(s, p, std::string(name) + ", " + what);
   }
 }

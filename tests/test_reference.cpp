@@ -169,6 +169,58 @@ TEST_CASE("A flat noisy region: variance drops 10x at radius 10, mean kept", "[r
   CHECK(std::fabs(mout - min) <= 0.01 * min);
 }
 
+TEST_CASE("The outlier bound, from the window or from the window less its largest sample",
+          "[reference]") {
+  // 24 samples of 1 and one of 101: the mean is 5, the median 1, so h = 4, [lo, hi] = [-3, 5]
+  // and the bound is 5 + 8 * 8 = 69. Less the 101, the mean is 1 and h the floor 0.25 * 1:
+  // [0.75, 1.25] and the bound 1.25 + 8 * 0.5 = 5.25 (all exact in binary).
+  std::vector<float> v(25, 1.0f);
+  v[7] = 101.0f;
+  Params p;
+  p.epsRel = 0.25f;
+  reference::Interval iv;
+  reference::Descriptor d;
+  reference::describe(v.data(), 25, p, 0.0f, iv, d);
+  CHECK(iv.lo == -3.0f);
+  CHECK(iv.hi == 5.0f);
+  CHECK(iv.bound == 69.0f);
+  p.outlierBound = OutlierBound::LeaveOneOut;
+  reference::Interval loo;
+  reference::describe(v.data(), 25, p, 0.0f, loo, d);
+  CHECK(loo.lo == -3.0f);  // the similarity test's interval is the same
+  CHECK(loo.hi == 5.0f);
+  CHECK(loo.bound == 5.25f);
+  // One sample: nothing to leave out; h = 0.25 * 101, so 126.25 + 8 * 50.5.
+  reference::describe(v.data() + 7, 1, p, 0.0f, loo, d);
+  CHECK(loo.bound == 530.25f);
+}
+
+TEST_CASE("Leaving the largest sample out, a firefly no longer lights its 5x5 square",
+          "[reference]") {
+  // The 24 pixels whose 5x5 windows hold the firefly have an interval it widened: with the
+  // window's bound they average it in nearly unclamped, a square brighter than the field.
+  const AovStack s = fireflyStack();
+  auto square = [&](OutlierBound b) {
+    Params p;
+    p.coarseScale = 1, p.refineRadius = 0, p.outlierBound = b;
+    const Result r = referenceDenoise(s, p);
+    double in = 0, out = 0;
+    int nin = 0, nout = 0;
+    for (int y = 24; y <= 40; ++y)
+      for (int x = 24; x <= 40; ++x) {
+        const int d = std::max(std::abs(x - 32), std::abs(y - 32));
+        if (d == 0 || d > 6) continue;
+        const float v = r.beauty.data[3 * (std::size_t(y) * 64 + x)];
+        (d <= 2 ? in : out) += v, (d <= 2 ? nin : nout) += 1;
+      }
+    return in / nin - out / nout;  // the square's excess over the ring around it
+  };
+  const double window = square(OutlierBound::Interval), loo = square(OutlierBound::LeaveOneOut);
+  INFO("excess of the firefly's 5x5 square: window bound " << window << ", leave one out " << loo);
+  CHECK(window > 0.1);
+  CHECK(std::fabs(loo) < 0.02);
+}
+
 // A mirror showing a window: the sky (escaped paths, zero denoising normal) at 30 and the
 // reflected frame, a line one pixel wide at x = 20, at 0; one lone non-escaped pixel at
 // (35, 10), also 0, as a coin-toss escape flag on a rough plate would leave. The guides see
