@@ -10,7 +10,11 @@ import OpenImageIO as oiio
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from quality import SCENES, find_ref, metrics, read_rgb, srgb
 
-PREVIOUS = "--indirect summed --coarse-scale 1 --color-filter none --escaped ignore --refine-radius 0"  # the defaults before the coarse level
+# The defaults before the coarse level (and before the tolerances and the outlier bound of
+# docs/quality.md, "Tolerances and the outlier bound, chosen again").
+PREVIOUS = ("--indirect summed --coarse-scale 1 --color-filter none --escaped ignore --refine-radius 0"
+            " --kappa 1 --tau-n 0.3 --tau-x 2 --outlier-bound interval")
+TOLERANCES_BEFORE = "--kappa 1 --tau-n 0.3 --tau-x 2"
 VARIANTS = [  # (column, fhdenoise options, what it changes)
     ("fhdenoise", "", "defaults"),
     ("geometry-only", "--similarity geometry", "the classical edge-avoiding baseline"),
@@ -28,6 +32,10 @@ VARIANTS = [  # (column, fhdenoise options, what it changes)
      "or a light directly, treated like any surface (the kinds of pixel of their own off)"),
     ("emission window", "--emission-sigma 0", "the emission through the window filter like the "
      "light planes, not through its own pixel filter"),
+    ("tolerances before", TOLERANCES_BEFORE, "the earlier interval floor and geometric "
+     "tolerances (kappa 1, tau_n 0.3, tau_x 2)"),
+    ("bound loo", "--outlier-bound loo", "the outlier bound leaving the window's largest sample "
+     "out at 1 spp too (the default does from 2 spp)"),
     ("colour unfiltered", "--color-filter none", "no pixel filter on the colour planes"),
     ("guides denoising", "--guides denoising", "Blender's first-non-specular-hit guides"),
     ("colour descriptor", "--color-filter descriptor", "colour planes filtered with their own tests"),
@@ -45,6 +53,7 @@ CROPS = {"room": (300, 150, 200, 150), "room-dof": (300, 150, 200, 150),
          "bathroom": (380, 20, 200, 150), "living-room-2": (220, 120, 200, 150)}
 SYSTEMS_16 = [("fhdenoise", ""), ("previous", PREVIOUS), ("no second pass", "--refine-radius 0"),
               ("escaped ignore", "--escaped ignore"), ("emission window", "--emission-sigma 0"),
+              ("tolerances before", TOLERANCES_BEFORE), ("bound interval", "--outlier-bound interval"),
               ("geometry-only", "--similarity geometry")]
 
 def luminance_ratio(x, r):

@@ -236,7 +236,7 @@ Denoiser(device=None, **params)
 
 device: None (the first GPU, else the first CPU, or $FHD_DEVICE), an index from
     fhdenoise.devices(), "cpu", "gpu" or part of a device name.
-params: radius=10, tau_d=2, tau_n=0.3, tau_x=2, kappa=1, eps_rel=0.01, eps_abs=1e-4,
+params: radius=10, tau_d=2, tau_n=0.4, tau_x=3, kappa=0.5, eps_rel=0.01, eps_abs=1e-4,
     k_out=8, similarity="full"|"geometry", descriptor, weights, outliers,
     outlier_bound="auto"|"interval"|"loo", color_filter,
     pixel_sigma=0.6, emission_sigma=0.4, spp=0 (samples per pixel; 0: 1), coarse_scale=4, indirect, starved=16, refine_radius=3,

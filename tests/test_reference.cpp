@@ -95,7 +95,11 @@ TEST_CASE("The descriptor is invariant under v -> a*v + b and under permutation"
 TEST_CASE("A unimodal and a bimodal window give distant descriptors", "[reference]") {
   // 60 seeded draws of each: windows of one noisy level, and windows that straddle a shadow
   // edge (two levels). Any two unimodal windows are closer than a unimodal and a bimodal one.
+  // With the interval floor at kappa 1: the default's 0.5 narrows the interval, which then
+  // holds fewer of a window's samples, and trades some of this margin for a tighter interval
+  // test (docs/quality.md, "Tolerances and the outlier bound, chosen again").
   Params p;
+  p.kappa = 1.0f;
   std::vector<double> same, edge;
   for (unsigned t = 0; t < 60; ++t) {
     std::vector<float> u1 = noise(25, 1.0f, 0.15f, 100 + t), u2 = noise(25, 1.0f, 0.15f, 200 + t);

@@ -96,12 +96,12 @@ std::optional<E> parseName(const std::string& name) {
 
 struct Params {
   int radius = 10;       // filter window (2*radius+1)^2; 0 is the identity
-  float kappa = 1.0f;    // interval floor: kappa * IQR/2; 0 is the literal |median - mean|
+  float kappa = 0.5f;    // interval floor: kappa * IQR/2; 0 is the literal |median - mean|
   float epsRel = 1e-2f;  // interval floor relative to |median|
   float epsAbs = 1e-4f;  // interval floor relative to the plane's frame-mean luminance
   float tauD = 2.0f;     // descriptor distance tolerance
-  float tauN = 0.3f;     // normal divergence tolerance, sqrt(1 - n_p.n_q)
-  float tauX = 2.0f;     // vertex distance tolerance, in pixel footprints
+  float tauN = 0.4f;     // normal divergence tolerance, sqrt(1 - n_p.n_q)
+  float tauX = 3.0f;     // vertex distance tolerance, in pixel footprints
   float kOut = 8.0f;     // outlier bound hi + kOut * (hi - lo)
   Similarity similarity = Similarity::Full;
   DescriptorVariant descriptor = DescriptorVariant::Mass;
