@@ -329,7 +329,7 @@ __kernel void descriptor8(__global const float* L, __global float* D, int k, int
   h = fmax(h, P[P_KAPPA] * 0.5f * (q3 - q1));
   h = fmax(h, eps_abs + P[P_EPS_REL] * fabs(med));
   const float8 lo = med - h, hi = med + h;
-  // The outlier bound (docs/algorithm.md, the k_out rule), as describe() in the reference.
+  // The outlier bound (docs/algorithm.md, Descriptor step 6), as describe() in the reference.
   float8 bound = hi + P[P_K_OUT] * (hi - lo);
 #if OUTLIER_LOO
   {

@@ -18,23 +18,22 @@ void describe(const float* values, int n, const Params& P, float epsAbs, Interva
   std::sort(s.begin(), s.end());
   float sum = 0;
   for (int i = 0; i < n; ++i) sum += values[i];
-  const float med = s[n / 2];
-  const float mean = sum / float(n);
-  const float iqr = s[std::min((3 * n) / 4, n - 1)] - s[n / 4];
-  float h = std::fabs(med - mean);
-  h = std::max(h, P.kappa * 0.5f * iqr);
-  h = std::max(h, epsAbs + P.epsRel * std::fabs(med));
+  // The interval of the first k sorted values, whose sum is `total`: its median and h.
+  auto interval = [&](int k, float total, float& med) {
+    med = s[k / 2];
+    const float mean = total / float(k);
+    float h = std::fabs(med - mean);
+    h = std::max(h, P.kappa * 0.5f * (s[std::min((3 * k) / 4, k - 1)] - s[k / 4]));
+    return std::max(h, epsAbs + P.epsRel * std::fabs(med));
+  };
+  float med;
+  const float h = interval(n, sum, med);
   const float lo = med - h, hi = med + h;
   iv.bound = hi + P.kOut * (hi - lo);
   if (P.outlierBound == OutlierBound::LeaveOneOut && n >= 2) {  // less the largest sample
-    const int m = n - 1;
-    const float med1 = s[m / 2];
-    const float mean1 = (sum - s[n - 1]) / float(m);
-    float h1 = std::fabs(med1 - mean1);
-    h1 = std::max(h1, P.kappa * 0.5f * (s[std::min((3 * m) / 4, m - 1)] - s[m / 4]));
-    h1 = std::max(h1, epsAbs + P.epsRel * std::fabs(med1));
-    const float lo1 = med1 - h1, hi1 = med1 + h1;
-    iv.bound = hi1 + P.kOut * (hi1 - lo1);
+    float med1;
+    const float h1 = interval(n - 1, sum - s[n - 1], med1);
+    iv.bound = (med1 + h1) + P.kOut * ((med1 + h1) - (med1 - h1));
   }
   cf c[5];
   int m = 0;
