@@ -30,6 +30,8 @@ VARIANTS = [  # (column, fhdenoise options, what it changes)
     ("no second pass", "--refine-radius 0", "no second pass over the diffuse light"),
     ("escaped ignore", "--escaped ignore", "pixels that see the sky or a lamp through a mirror, "
      "or a light directly, treated like any surface (the kinds of pixel of their own off)"),
+    ("settled giving", "--escaped split-giving", "a pixel settled into the other kind at a "
+     "mirrored edge gives its sample to its new kind, as before"),
     ("emission window", "--emission-sigma 0", "the emission through the window filter like the "
      "light planes, not through its own pixel filter"),
     ("tolerances before", TOLERANCES_BEFORE, "the earlier interval floor and geometric "
@@ -52,7 +54,8 @@ CROPS = {"room": (300, 150, 200, 150), "room-dof": (300, 150, 200, 150),
          "veach-mis": (220, 60, 200, 150), "dining-room": (40, 60, 200, 150),
          "bathroom": (380, 20, 200, 150), "living-room-2": (220, 120, 200, 150)}
 SYSTEMS_16 = [("fhdenoise", ""), ("previous", PREVIOUS), ("no second pass", "--refine-radius 0"),
-              ("escaped ignore", "--escaped ignore"), ("emission window", "--emission-sigma 0"),
+              ("escaped ignore", "--escaped ignore"), ("settled giving", "--escaped split-giving"),
+              ("hit fraction off", "--tau-h 0"), ("emission window", "--emission-sigma 0"),
               ("tolerances before", TOLERANCES_BEFORE), ("bound interval", "--outlier-bound interval"),
               ("geometry-only", "--similarity geometry")]
 

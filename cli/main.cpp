@@ -64,6 +64,10 @@ void addFilterOptions(CLI::App& app, Options& o) {
   app.add_option("--tau-n", p.tauN, "normal divergence tolerance, sqrt(1 - n.n'), >= 0")->group(g);
   app.add_option("--tau-x", p.tauX, "vertex distance tolerance in pixel footprints, >= 0")
       ->group(g);
+  app.add_option("--tau-h", p.tauH,
+                 "from 8 spp: hit-fraction tolerance (|Denoising Normal|, the share of a pixel's "
+                 "samples that did not escape after a mirror), >= 0; 0 = off")
+      ->group(g);
   app.add_option("--kappa", p.kappa, "interval floor kappa*IQR/2; 0 = the literal |median-mean|")
       ->group(g);
   app.add_option("--eps-rel", p.epsRel, "interval floor relative to |median|")->group(g);
@@ -113,7 +117,9 @@ void addFilterOptions(CLI::App& app, Options& o) {
   addEnum(app, "--vertex", p.vertex, "vertex test: auto, position or depth", g);
   addEnum(app, "--escaped", p.escaped,
           "pixels that see the sky or a lamp through a mirror or glass (zero denoising normal): "
-          "split (averaged only with each other) or ignore",
+          "split (averaged only with each other; a pixel settled into the other kind at a "
+          "clean edge gives its sample to neither), split-giving (a settled pixel gives as "
+          "one of its new kind) or ignore",
           g);
   app.add_option("--fov", p.fovDegrees, "horizontal field of view in degrees; 0 = estimate")
       ->group(g);

@@ -41,6 +41,9 @@
 #ifndef HAS_VERTEX
 #define HAS_VERTEX 1
 #endif
+#ifndef TAU_K
+#define TAU_K 0.0f  // kinds within this agree (Params::tauH, engine/src/prepare.hpp kindTakes)
+#endif
 #ifndef KEEP_INACTIVE
 #define KEEP_INACTIVE 0  // 1: the second pass, which leaves the planes it does not filter alone
 #endif
@@ -79,6 +82,12 @@ __constant int plane_level[NPLANES] = PLANE_LEVEL;
 
 // The reference computes in plain float; contraction into fma would round differently.
 #pragma OPENCL FP_CONTRACT OFF
+
+// Whether a pixel of kind kp takes samples from one of kind kq (engine/src/prepare.hpp
+// kindTakes): kinds within TAU_K (the same kind, or surfaces of near hit fractions), or, for
+// a settled pixel (K + 0.5), the plain kind K it was settled into.
+inline float kind_base(float k) { return k - floor(k) >= 0.5f ? floor(k) : k; }
+inline int kind_takes(float kp, float kq) { return fabs(kq - kp) <= TAU_K || kq == kind_base(kp); }
 
 // Rec.709 luminance.
 inline float lum(float4 v) { return 0.2126f * v.x + 0.7152f * v.y + 0.0722f * v.z; }

@@ -508,12 +508,14 @@ __kernel void filter8(__global const float* G, __global const float* V, __global
     const float8 vx = LD8(ARR(G, 4) + o), vy = LD8(ARR(G, 5) + o), vz = LD8(ARR(G, 6) + o);
     const float8 bnd = tau_x * LD8(ARR(G, 7) + o), bnd2 = bnd * bnd;
     const int8 hit = kp != 0.0f;
+    const float8 kb = select(kp, floor(kp), kp - floor(kp) >= 0.5f);  // kind_takes' base
     int t = 0;
     for (int dy = -RADIUS; dy <= RADIUS; ++dy) {
 #pragma clang loop vectorize(disable)
       for (int dx = -RADIUS; dx <= RADIUS; ++dx, ++t) {
         const long q = o + (long)dy * PW + dx;
-        int8 m = LD8(ARR(G, 0) + q) == kp;
+        const float8 kq = LD8(ARR(G, 0) + q);
+        int8 m = (fabs(kq - kp) <= TAU_K) | (kq == kb);
         int8 g = (int8)(-1);
 #if HAS_NORMAL
         const float8 dn =

@@ -41,7 +41,7 @@ __kernel void filter(__global const float4* planes, __global const float4* intv,
       if (q == p) continue;
       // Geometry, shared by every plane: same kind of pixel, normals, vertex distance.
       const float4 g0q = geo0[q];
-      if (g0q.w != g0p.w) continue;
+      if (!kind_takes(g0p.w, g0q.w)) continue;
       if (g0p.w != 0.0f) {
 #if HAS_NORMAL
         float nd = sqrt(fmax(0.0f, 1.0f - dot(g0p.xyz, g0q.xyz)));

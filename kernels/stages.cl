@@ -8,7 +8,7 @@
 // a sample q `dist` pixels away.
 inline int geometry_agrees(float4 g0p, float4 g1p, float4 g0q, float4 g1q, float dist, float tau_n,
                            float tau_x) {
-  if (g0q.w != g0p.w) return 0;
+  if (!kind_takes(g0p.w, g0q.w)) return 0;
   if (g0p.w == 0.0f) return 1;
     // Squared, as the fast kernels test: sqrt(max(0, 1 - n.n')) <= tau_n, |x' - x| <= bound.
 #if HAS_NORMAL
@@ -98,8 +98,8 @@ __kernel void coarse_down(__global const float4* planes, __global const float4* 
       ++total;
       if (g0.w == 0.0f) continue;
       ++hits;
-      escaped += g0.w == 2.0f;
-      lights += g0.w == 3.0f;
+      escaped += floor(g0.w) == 2.0f;
+      lights += floor(g0.w) == 3.0f;
       ns += g0;
       xs += geo1[q];
     }

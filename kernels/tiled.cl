@@ -60,7 +60,7 @@ __kernel __attribute__((reqd_work_group_size(TILE, TILE, 1))) void filter_tiled(
       for (int dx = -RADIUS; dx <= RADIUS; ++dx) {
         if (dx == 0 && dy == 0) continue;
         const int l = c0 + dy * SPAN + dx;
-        if (lk[l] != g0p.w) continue;  // outside the image, or another kind of pixel
+        if (!kind_takes(g0p.w, lk[l])) continue;  // outside the image, or another kind of pixel
         if (g0p.w != 0.0f) {
 #if HAS_NORMAL
           const float nd = sqrt(fmax(0.0f, 1.0f - dot(g0p.xyz, (float3)(lnx[l], lny[l], lnz[l]))));

@@ -66,4 +66,33 @@ inline AovStack lightSilhouetteStack() {
   return s;
 }
 
+// A mirror, one flat plane to the guides, reflecting a dark frame (x < 20: value 1, a
+// surface) beside the sky (x >= 20: value 30, zero denoising normal: escaped), at 1 spp. On
+// the frame's jagged edge the samples of (19, 10) and (19, 20) escaped: the settled pixels.
+inline AovStack jaggedEdgeStack() {
+  auto sky = [](int x, int y) { return x >= 20 || (x == 19 && (y == 10 || y == 20)); };
+  AovStack s = planeStack(
+      40, 30, [&](int x, int y, int) { return sky(x, y) ? 30.0f : 1.0f; },
+      [](int, int) { return 2.0f; });
+  Plane& n = s.set(Role::DenoisingNormal, 3);
+  for (int y = 0; y < 30; ++y)
+    for (int x = 0; x < 40; ++x)
+      if (!sky(x, y)) n.data[3 * (std::size_t(y) * 40 + x) + 2] = 1.0f;
+  return s;
+}
+
+// The same mirror at `samples` spp, reflecting a frame one pixel wide (x = 20: value 0, 90%
+// of its samples hit it) across a window whose pixels half escape (value 10, half hit): the
+// Denoising Normal's length is the share of the pixel's samples that hit.
+inline AovStack hitFractionStack(int samples) {
+  AovStack s = planeStack(
+      40, 30, [](int x, int, int) { return x == 20 ? 0.0f : 10.0f; },
+      [](int, int) { return 2.0f; });
+  s.samples = samples;
+  Plane& n = s.set(Role::DenoisingNormal, 3);
+  for (int y = 0; y < 30; ++y)
+    for (int x = 0; x < 40; ++x) n.data[3 * (std::size_t(y) * 40 + x) + 2] = x == 20 ? 0.9f : 0.5f;
+  return s;
+}
+
 }  // namespace fhd::test

@@ -146,6 +146,19 @@ TEST_CASE("Kernels match the reference on synthetic stacks", "[kernels]") {
     for (int x = 0; x < 45; ++x)
       if (x == 20 || (x + y) % 11 == 0 || y > 30) e.data[3 * (std::size_t(y) * 45 + x) + 1] = 1.0f;
   agree(mirror, Params{}, "escaped paths");
+  Params giving;
+  giving.escaped = Escaped::SplitGiving;
+  agree(mirror, giving, "escaped paths, settled pixels giving");
+  agree(jaggedEdgeStack(), Params{}, "settled pixels at a mirrored frame's jagged edge");
+  // From 8 spp the hit fraction in the kind; at 16 spp the same mirror, on every plane.
+  AovStack mirror16 = mirror;
+  mirror16.samples = 16;
+  for (int y = 0; y < 38; ++y)
+    for (int x = 0; x < 45; ++x)
+      e.data[3 * (std::size_t(y) * 45 + x) + 1] = 0.2f + 0.8f * float((x * 7 + y * 3) % 5) / 4.0f;
+  mirror16.planes[Role::DenoisingNormal] = mirror.planes[Role::DenoisingNormal];
+  agree(mirror16, Params{}, "hit fractions at 16 spp");
+  agree(hitFractionStack(16), Params{}, "a frame one pixel wide at 16 spp");
   // Lights seen directly: the emission through its own pixel filter, or the window filter.
   const AovStack lights2 = lightSilhouetteStack();
   agree(lights2, Params{}, "a light's silhouette");

@@ -277,7 +277,8 @@ TEST_CASE("A light seen directly is a kind of its own, its edge through the emis
   CHECK(kind(5, 5) == 3.0f);    // the light
   CHECK(kind(14, 5) == 3.0f);   // its edge: its column agrees
   CHECK(kind(20, 5) == 1.0f);   // the surface
-  CHECK(kind(30, 15) == 1.0f);  // a lone light sample on the surface: settled to the surface
+  CHECK(kind(30, 15) == 1.5f);  // a lone light sample on the surface: settled to the surface,
+                                // whose pixels it gives nothing
   const Result r = referenceDenoise(s, p);
   auto at = [&](Role role, int x, int y) {
     return r.components.at(role).data[3 * (std::size_t(y) * 40 + x)];
@@ -297,6 +298,57 @@ TEST_CASE("A light seen directly is a kind of its own, its edge through the emis
   const Result w = referenceDenoise(s, p);
   CHECK(w.components.at(Role::Emission).data[3 * (10 * 40 + 15)] == 0.0f);
   CHECK(w.components.at(Role::Emission).data[3 * (10 * 40 + 14)] == 10.0f);
+}
+
+TEST_CASE("A pixel settled at a clean edge gives its sample to no pixel of its new kind",
+          "[reference]") {
+  const AovStack s = jaggedEdgeStack();
+  Params p;
+  const detail::Prepared prep = detail::prepare(s, p);
+  auto kind = [&](int x, int y) { return prep.geo0[std::size_t(y) * 40 + x].w; };
+  CHECK(kind(18, 10) == 1.0f);
+  CHECK(kind(19, 10) == 1.5f);  // escaped, settled into the frame at the sky's edge
+  CHECK(kind(25, 10) == 2.0f);
+  auto beauty = [](const Result& r, int x, int y) {
+    return r.beauty.data[3 * (std::size_t(y) * 40 + x)];
+  };
+  const Result r = referenceDenoise(s, p);
+  // The frame's pixels average the frame alone: exactly its value beside the sky's samples.
+  for (int y : {9, 10, 11, 20}) CHECK(beauty(r, 18, y) == 1.0f);
+  CHECK(beauty(r, 19, 11) == 1.0f);
+  // The settled pixel takes the frame's samples and keeps its own.
+  CHECK(beauty(r, 19, 10) > 1.0f);
+  CHECK(beauty(r, 19, 10) < 30.0f);
+  // Giving, as before: the frame beside it takes the sky's sample.
+  p.escaped = Escaped::SplitGiving;
+  const detail::Prepared g = detail::prepare(s, p);
+  CHECK(g.geo0[10 * 40 + 19].w == 1.0f);
+  CHECK(beauty(referenceDenoise(s, p), 18, 10) > 1.0f);
+}
+
+TEST_CASE("From 8 spp pixels of unlike hit fractions are not averaged", "[reference]") {
+  auto line = [](const AovStack& s, const Params& p) {
+    return referenceDenoise(s, p).beauty.data[3 * (15 * 40 + 20)];
+  };
+  const AovStack s16 = hitFractionStack(16);
+  Params p;
+  const detail::Prepared prep = detail::prepare(s16, p);
+  CHECK(prep.geo0[15 * 40 + 20].w == Approx(1.0 + 0.25 * 0.1).epsilon(1e-6));
+  CHECK(prep.geo0[15 * 40 + 5].w == Approx(1.0 + 0.25 * 0.5).epsilon(1e-6));
+  CHECK(prep.kindTol == Approx(0.25 * 0.15).epsilon(1e-6));
+  // The frame, one pixel wide, keeps its value: its neighbours' fraction is 0.4 away.
+  CHECK(line(s16, p) == 0.0f);
+  CHECK(referenceDenoise(s16, p).beauty.data[3 * (15 * 40 + 21)] == 10.0f);
+  // Without the test, or at 4 spp, the window's samples pass the interval test and are averaged in.
+  Params off = p;
+  off.tauH = 0.0f;
+  CHECK(line(s16, off) > 1.0f);
+  CHECK(line(hitFractionStack(4), p) > 1.0f);
+  CHECK(detail::prepare(hitFractionStack(4), p).geo0[15 * 40 + 20].w == 1.0f);
+  // A tolerance over the fractions' difference takes them together again.
+  Params loose = p;
+  loose.tauH = 0.5f;
+  CHECK(line(s16, loose) > 1.0f);
 }
 
 TEST_CASE("The second pass evens out the first's result within a surface, up to 2 spp",

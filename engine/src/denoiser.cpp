@@ -79,8 +79,10 @@ const std::vector<std::pair<std::string, Indirect>>& enumNames() {
 
 template <>
 const std::vector<std::pair<std::string, Escaped>>& enumNames() {
-  static const std::vector<std::pair<std::string, Escaped>> t = {{"split", Escaped::Split},
-                                                                 {"ignore", Escaped::Ignore}};
+  static const std::vector<std::pair<std::string, Escaped>> t = {
+      {"split", Escaped::Split},
+      {"split-giving", Escaped::SplitGiving},
+      {"ignore", Escaped::Ignore}};
   return t;
 }
 
@@ -96,13 +98,13 @@ const std::vector<std::pair<std::string, KernelSet>>& enumNames() {
 std::string Params::describe() const {
   std::ostringstream s;
   s << "radius=" << radius << " kappa=" << kappa << " eps_rel=" << epsRel << " eps_abs=" << epsAbs
-    << " tau_d=" << tauD << " tau_n=" << tauN << " tau_x=" << tauX << " k_out=" << kOut
-    << " similarity=" << nameOf(similarity) << " descriptor=" << nameOf(descriptor)
-    << " weights=" << nameOf(weights) << " outliers=" << nameOf(outliers)
-    << " outlier_bound=" << nameOf(outlierBound) << " color_filter=" << nameOf(colorFilter)
-    << " descriptor_source=" << nameOf(descriptorSource) << " vertex=" << nameOf(vertex)
-    << " escaped=" << nameOf(escaped) << " coarse_scale=" << coarseScale
-    << " indirect=" << nameOf(indirect) << " starved=" << starved
+    << " tau_d=" << tauD << " tau_n=" << tauN << " tau_h=" << tauH << " tau_x=" << tauX
+    << " k_out=" << kOut << " similarity=" << nameOf(similarity)
+    << " descriptor=" << nameOf(descriptor) << " weights=" << nameOf(weights)
+    << " outliers=" << nameOf(outliers) << " outlier_bound=" << nameOf(outlierBound)
+    << " color_filter=" << nameOf(colorFilter) << " descriptor_source=" << nameOf(descriptorSource)
+    << " vertex=" << nameOf(vertex) << " escaped=" << nameOf(escaped)
+    << " coarse_scale=" << coarseScale << " indirect=" << nameOf(indirect) << " starved=" << starved
     << " refine_radius=" << refineRadius;
   if (samples > 0) s << " spp=" << samples;
   if (colorFilter == ColorFilter::Pixel)
@@ -124,6 +126,7 @@ void validateParams(const Params& p) {
   nonneg(p.epsAbs, "Params::epsAbs");
   nonneg(p.tauD, "Params::tauD");
   nonneg(p.tauN, "Params::tauN");
+  nonneg(p.tauH, "Params::tauH");
   nonneg(p.tauX, "Params::tauX");
   nonneg(p.kOut, "Params::kOut");
   nonneg(p.fovDegrees, "Params::fovDegrees");
@@ -625,6 +628,7 @@ void Denoiser::Impl::coarseLevel(detail::Prepared& prep, const std::string& defs
   }
   detail::Prepared low;
   low.width = w, low.height = h, low.plan = prep.plan, low.level = 1, low.samples = prep.samples;
+  low.kindTol = prep.kindTol;
   low.hasNormal = prep.hasNormal, low.hasVertex = prep.hasVertex;
   low.pixelAngle = prep.pixelAngle * float(F), low.vertexSource = prep.vertexSource;
   low.planes.resize(m * np), low.beauty.resize(m), low.geo0.resize(m), low.geo1.resize(m);
@@ -703,7 +707,7 @@ Result Denoiser::execute(const StackView& stack) {
     if (coarse || detail::pixelFilter(P)) rt.program("stages.cl", defs);
     if (coarse) {  // the coarse level's programs too
       detail::Prepared shape;
-      shape.plan = prep.plan, shape.level = 1;
+      shape.plan = prep.plan, shape.level = 1, shape.kindTol = prep.kindTol;
       shape.hasNormal = prep.hasNormal, shape.hasVertex = prep.hasVertex;
       const std::string low = detail::kernelDefines(detail::coarseParams(P), shape);
       rt.program("combine.cl", low);

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <fhd/error.hpp>
 #include <optional>
@@ -207,7 +208,17 @@ namespace {
 // pixels and lights seen directly (kind 3) are left alone, and count as neither kind: at a
 // light's silhouette a pixel's kind is whether its one sample hit the light, and the light is
 // brighter than anything around it.
-void settleEscaped(Prepared& prep) {
+//
+// A settled pixel's sample still belongs to its first kind's image. Where the kinds draw an
+// image (at most kCleanEdgePairs unlike 4-neighbour pairs of surface and escaped pixels in its
+// 5x5, and at least 2 of its 8 neighbours of its first kind: it sits on the jagged edge of a
+// region of that kind, as a mirrored window frame's sky samples do) it gives that sample to
+// no pixel of its new kind: kind K + 0.5 (kindTakes in prepare.hpp). Elsewhere (a coin toss
+// on a rough plate, a lone sample) it gives as one of its new kind, and so does every settled
+// pixel with Escaped::SplitGiving. A light's lone sample on a surface never gives.
+constexpr int kCleanEdgePairs = 14;
+
+void settleEscaped(Prepared& prep, bool giving) {
   const int W = prep.width, H = prep.height;
   std::vector<float> kind(prep.geo0.size());
   for (std::size_t i = 0; i < kind.size(); ++i) kind[i] = prep.geo0[i].w;
@@ -223,11 +234,26 @@ void settleEscaped(Prepared& prep) {
       if ((same(l) && same(r)) || (same(u) && same(d))) continue;
       int esc = 0, hit = 0, other = 0;  // other: background or light neighbours
       for (float v : {l, r, u, d}) esc += v == 2.0f, hit += v == 1.0f, other += v == 0 || v == 3;
+      float& out = prep.geo0[std::size_t(y) * W + x].w;
       if (k == 3.0f) {  // a light only where every neighbour is a surface or escaped
-        if (other == 0) prep.geo0[std::size_t(y) * W + x].w = esc > hit ? 2.0f : 1.0f;
+        if (other == 0) out = (esc > hit ? 2.0f : 1.0f) + 0.5f;
         continue;
       }
-      prep.geo0[std::size_t(y) * W + x].w = esc > hit ? 2.0f : hit > esc ? 1.0f : k;
+      const float to = esc > hit ? 2.0f : hit > esc ? 1.0f : k;
+      if (to == k) continue;
+      int pairs = 0, first = 0;  // unlike surface pairs in the 5x5; first-kind 8-neighbours
+      auto surface = [](float v) { return v == 1.0f || v == 2.0f; };
+      for (int yy = y - 2; yy <= y + 2; ++yy)
+        for (int xx = x - 2; xx <= x + 2; ++xx) {
+          const float a = at(xx, yy);
+          if (std::abs(xx - x) <= 1 && std::abs(yy - y) <= 1 && (xx != x || yy != y))
+            first += a == k;
+          if (!surface(a)) continue;
+          const float b = xx < x + 2 ? at(xx + 1, yy) : -1.0f;
+          const float c = yy < y + 2 ? at(xx, yy + 1) : -1.0f;
+          pairs += (surface(b) && b != a) + (surface(c) && c != a);
+        }
+      out = to + (!giving && pairs <= kCleanEdgePairs && first >= 2 ? 0.5f : 0.0f);
     }
 }
 }  // namespace
@@ -298,7 +324,7 @@ Prepared prepare(const StackView& stack, const Params& params, Prepared* reuse) 
   // glass bounces (kind 2), or it ended on a light seen directly, which emits there (kind 3).
   // Each is a kind of its own for every geometric test.
   const std::optional<Reader> E =
-      stack.has(Role::DenoisingNormal) && params.escaped == Escaped::Split
+      stack.has(Role::DenoisingNormal) && params.escaped != Escaped::Ignore
           ? std::optional<Reader>(Reader(stack, Role::DenoisingNormal))
           : std::nullopt;
   const std::optional<Reader> L = E && stack.has(Role::Emission)
@@ -367,7 +393,20 @@ Prepared prepare(const StackView& stack, const Params& params, Prepared* reuse) 
       prep.geo1[i] = g1;
     }
   });
-  if (E) settleEscaped(prep);
+  if (E) settleEscaped(prep, params.escaped == Escaped::SplitGiving);
+  if (E && prep.samples >= kHitFractionSamples && params.tauH > 0.0f) {
+    // With n samples a surface pixel's Denoising Normal is the mean over its samples, zero on
+    // those that escaped, so its length is the fraction of samples that hit: 1 + 0.25 (1 - h)
+    // carries it in the kind, and the kinds of two such pixels agree within 0.25 tau_h.
+    for (std::size_t i = 0; i < n; ++i) {
+      F4& g = prep.geo0[i];
+      if (g.w != 1.0f) continue;  // the fraction only where the kind is a plain surface
+      const float ex = (*E)(i, 0), ey = (*E)(i, 1), ez = (*E)(i, 2);
+      const float h = std::min(std::sqrt(ex * ex + ey * ey + ez * ez), 1.0f);
+      if (std::isfinite(h) && 1.0f - h > kHitFractionFloor) g.w = 1.0f + 0.25f * (1.0f - h);
+    }
+    prep.kindTol = 0.25f * std::min(params.tauH, 0.9f);
+  }
   for (const GuideCounts& gc : counts) {
     if (N) prep.stats[Role::Normal].nonFinite += gc.normal;
     if (N) prep.stats[Role::Normal].zeroNormals += gc.zeroNormal;
@@ -477,7 +516,7 @@ Prepared rowsOf(const Prepared& prep, int y0, int y1) {
     return out;
   };
   t.level = prep.level, t.coarse = prep.coarse, t.rowOffset = prep.rowOffset + y0;
-  t.samples = prep.samples;
+  t.samples = prep.samples, t.kindTol = prep.kindTol;
   t.beauty = rows(prep.beauty, 1);
   t.planes = rows(prep.planes, prep.plan.entries.size());
   t.geo0 = rows(prep.geo0, 1);
@@ -558,7 +597,7 @@ Prepared shapeOf(const Prepared& prep, int level) {
   s.width = prep.width, s.height = prep.height;
   s.plan = prep.plan, s.level = level;
   s.hasNormal = prep.hasNormal, s.hasVertex = prep.hasVertex;
-  s.samples = prep.samples;
+  s.samples = prep.samples, s.kindTol = prep.kindTol;
   return s;
 }
 
@@ -598,6 +637,11 @@ std::string kernelDefines(const Params& p, const Prepared& prep) {
     << (prep.level == 2 ? 1 : 0)
     // The fast filter runs the colour planes' pixel filter itself (the others' stages.cl).
     << " -DPIXEL_FILTER=" << (pixelFilter(p) && prep.level == 0 ? 1 : 0);
+  {
+    char tk[32];
+    std::snprintf(tk, sizeof tk, "%.9ef", double(prep.kindTol));
+    d << " -DTAU_K=" << tk;
+  }
   // Per-plane tables as initialiser lists, e.g. -DPLANE_IS_COLOUR={0,1}.
   d << " -DPLANE_IS_COLOUR={";
   for (std::size_t i = 0; i < e.size(); ++i) d << (i ? "," : "") << (e[i].isColour ? 1 : 0);

@@ -3,6 +3,7 @@
 // validity flag, the guide buffers, the tolerance block. Both paths start from this.
 #pragma once
 #include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <fhd/denoiser.hpp>
 #include <memory>
@@ -29,7 +30,8 @@ struct Prepared {
   // planes 0 and 1 hold the raw beauty and albedo until demodulation rewrites them.
   std::vector<F4> planes;
   std::vector<F4> geo0;  // normal xyz (unit or 0), w: the kind (0 background, 1 surface, 2
-                         // escaped, 3 a light seen directly)
+                         // escaped, 3 a light seen directly; + 0.5 settled, see kindTakes;
+                         // a surface 1 + 0.25 (1 - h) from 2 spp, h its hit fraction)
   std::vector<F4> geo1;  // vertex: position xyz or (depth, 0, 0); w = footprint s_p
   bool hasNormal = false;
   bool hasVertex = false;
@@ -39,8 +41,9 @@ struct Prepared {
   // The level this pass filters: 0 the full-resolution pass, 1 the coarse level's, 2 the
   // second pass over the diffuse light (on the first pass's result).
   int level = 0;
-  int samples = 1;    // samples per pixel (Params::samples, else the stack's, else 1)
-  int rowOffset = 0;  // the first row of this band in the whole frame
+  int samples = 1;       // samples per pixel (Params::samples, else the stack's, else 1)
+  float kindTol = 0.0f;  // kinds closer than this agree (0.25 Params::tauH from 8 spp)
+  int rowOffset = 0;     // the first row of this band in the whole frame
   // On the full-resolution pass, the coarse level's result, merged after the filter.
   std::shared_ptr<const Coarse> coarse;
 };
@@ -139,6 +142,22 @@ std::string kernelDefines(const Params& params, const Prepared& prep);
 // Below this a colour channel does not demodulate: the light keeps it (docs/algorithm.md,
 // Components).
 inline constexpr float kMinColour = 1e-3f;
+
+// Below this 1 - |Denoising Normal| is rounding, not escaped samples (Prepared::geo0).
+// The hit fraction counts from this many samples per pixel: at 2 and 4 it is a coin toss of
+// few samples, and splitting by it cost SSIM on room and veach-mis (docs/quality.md).
+inline constexpr int kHitFractionSamples = 8;
+inline constexpr float kHitFractionFloor = 0.01f;
+
+// Whether a pixel of kind kp takes samples from one of kind kq (kernels/common.cl
+// kind_takes): kinds within tol (the same kind, or surfaces of near hit fractions), or, for a
+// settled pixel (K + 0.5, settleEscaped in prepare.cpp), the plain kind K it was settled into.
+// A settled pixel's own sample belongs to its first kind's image, so it goes to no pixel but
+// the settled ones.
+inline float kindBase(float k) { return k - std::floor(k) >= 0.5f ? std::floor(k) : k; }
+inline bool kindTakes(float kp, float kq, float tol) {
+  return std::fabs(kq - kp) <= tol || kq == kindBase(kp);
+}
 
 inline float luminance(const F4& v) { return 0.2126f * v.x + 0.7152f * v.y + 0.0722f * v.z; }
 

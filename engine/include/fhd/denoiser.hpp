@@ -48,7 +48,7 @@ enum class Vertex { Auto, Position, Depth };  // what the vertex-distance test c
 // Surface pixels whose path left the scene after mirror or glass bounces (their
 // Role::DenoisingNormal is zero: a mirror showing the sky or a lamp): a kind of pixel of
 // their own for the geometric test (Split), or like any surface (Ignore).
-enum class Escaped { Split, Ignore };
+enum class Escaped { Split, SplitGiving, Ignore };
 // Which kernels run the filter: fast (8-pixel SIMD lanes, for CPUs), tiled (one pixel per
 // work-item, the guides of each 16 x 16 tile in local memory, for GPUs), or naive (the first
 // correct kernels, the baseline). Auto: fast on CPU devices (naive for radii above 24, which
@@ -102,7 +102,12 @@ struct Params {
   float tauD = 2.0f;     // descriptor distance tolerance
   float tauN = 0.4f;     // normal divergence tolerance, sqrt(1 - n_p.n_q)
   float tauX = 3.0f;     // vertex distance tolerance, in pixel footprints
-  float kOut = 8.0f;     // outlier bound hi + kOut * (hi - lo)
+  // From 8 spp (kHitFractionSamples), with the escaped kinds: hit-fraction tolerance. A pixel's
+  // Denoising Normal is the mean over its samples, zero on those that left the scene after a
+  // mirror, so its length is the fraction h that hit; pixels whose h differ by more than tauH are
+  // not averaged (a mirrored window frame, one pixel wide, against the sky around it). 0: off.
+  float tauH = 0.15f;
+  float kOut = 8.0f;  // outlier bound hi + kOut * (hi - lo)
   Similarity similarity = Similarity::Full;
   DescriptorVariant descriptor = DescriptorVariant::Mass;
   Weights weights = Weights::Binary;

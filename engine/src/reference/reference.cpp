@@ -214,7 +214,7 @@ std::vector<F4> filter(const detail::Prepared& prep, const Params& P,
             const std::size_t q = std::size_t(yy) * W + xx;
             if (q == p) continue;
             const F4 g0q = prep.geo0[q];
-            if (g0q.w != g0p.w) continue;
+            if (!detail::kindTakes(g0p.w, g0q.w, prep.kindTol)) continue;
             if (g0p.w != 0.0f) {
               if (prep.hasNormal) {
                 float dot = g0p.x * g0q.x + g0p.y * g0q.y + g0p.z * g0q.z;
@@ -288,7 +288,7 @@ namespace {
 bool geometryAgrees(const detail::Prepared& prep, const F4& g0p, const F4& g1p, const F4& g0q,
                     const F4& g1q, float dist, float tauN, float tauX,
                     bool* nearThreshold = nullptr) {
-  if (g0q.w != g0p.w) return false;
+  if (!detail::kindTakes(g0p.w, g0q.w, prep.kindTol)) return false;
   if (g0p.w == 0.0f) return true;
   if (prep.hasNormal) {
     const float dn = 1.0f - (g0p.x * g0q.x + g0p.y * g0q.y + g0p.z * g0q.z);
@@ -360,7 +360,7 @@ detail::Prepared downsample(const detail::Prepared& prep, int F, Flags* flags) {
   low.hasNormal = prep.hasNormal, low.hasVertex = prep.hasVertex;
   low.pixelAngle = prep.pixelAngle * float(F), low.vertexSource = prep.vertexSource;
   low.stats = prep.stats;
-  low.level = 1, low.samples = prep.samples;
+  low.level = 1, low.samples = prep.samples, low.kindTol = prep.kindTol;
   const std::size_t n = std::size_t(W) * H, m = std::size_t(low.width) * low.height;
   const std::size_t np = prep.plan.entries.size();
   low.planes.resize(m * np), low.beauty.resize(m), low.geo0.resize(m), low.geo1.resize(m);
@@ -377,8 +377,8 @@ detail::Prepared downsample(const detail::Prepared& prep, int F, Flags* flags) {
           ++total;
           if (prep.geo0[q].w == 0.0f) continue;
           ++hits;
-          escaped += prep.geo0[q].w == 2.0f;
-          lights += prep.geo0[q].w == 3.0f;
+          escaped += std::floor(prep.geo0[q].w) == 2.0f;
+          lights += std::floor(prep.geo0[q].w) == 3.0f;
           const F4 &a = prep.geo0[q], &b = prep.geo1[q];
           ns.x += a.x, ns.y += a.y, ns.z += a.z;
           xs.x += b.x, xs.y += b.y, xs.z += b.z, xs.w += b.w;
