@@ -274,11 +274,11 @@ TEST_CASE("A light seen directly is a kind of its own, its edge through the emis
   Params p;
   const detail::Prepared prep = detail::prepare(s, p);
   auto kind = [&](int x, int y) { return prep.geo0[std::size_t(y) * 40 + x].w; };
-  CHECK(kind(5, 5) == 3.0f);    // the light
-  CHECK(kind(14, 5) == 3.0f);   // its edge: its column agrees
-  CHECK(kind(20, 5) == 1.0f);   // the surface
-  CHECK(kind(30, 15) == 1.5f);  // a lone light sample on the surface: settled to the surface,
-                                // whose pixels it gives nothing
+  CHECK(kind(5, 5) == 3.0f);     // the light
+  CHECK(kind(14, 5) == 3.0f);    // its edge: its column agrees
+  CHECK(kind(20, 5) == 1.0f);    // the surface
+  CHECK(kind(30, 15) == 1.75f);  // a lone light sample on the surface: settled to the surface,
+                                 // whose pixels it gives nothing
   const Result r = referenceDenoise(s, p);
   auto at = [&](Role role, int x, int y) {
     return r.components.at(role).data[3 * (std::size_t(y) * 40 + x)];
@@ -289,7 +289,22 @@ TEST_CASE("A light seen directly is a kind of its own, its edge through the emis
   CHECK(at(Role::Emission, 15, 10) == Approx(10 * (e1 + 2 * e2) / norm).epsilon(1e-5));
   CHECK(at(Role::Emission, 16, 10) == 0.0f);
   CHECK(at(Role::Emission, 5, 5) == Approx(10.0).epsilon(1e-6));
-  CHECK(at(Role::Emission, 30, 15) == Approx(10 / norm).epsilon(1e-5));
+  // The lone sample is spread over its 5x5 by a Gaussian of sigma 1, its energy kept.
+  const double g1 = std::exp(-0.5), g2 = std::exp(-2.0), z = std::pow(1 + 2 * g1 + 2 * g2, 2);
+  CHECK(at(Role::Emission, 30, 15) == Approx(10 / z).epsilon(1e-5));
+  CHECK(at(Role::Emission, 31, 15) == Approx(10 * g1 / z).epsilon(1e-5));
+  CHECK(at(Role::Emission, 32, 17) == Approx(10 * g2 * g2 / z).epsilon(1e-5));
+  CHECK(at(Role::Emission, 33, 15) == 0.0f);
+  double spread = 0, lit = 0;
+  for (int y = 13; y <= 17; ++y)
+    for (int x = 28; x <= 32; ++x)
+      spread += at(Role::Emission, x, y), lit += r.beauty.data[3 * (std::size_t(y) * 40 + x)];
+  CHECK(spread == Approx(10).epsilon(1e-5));
+  CHECK(lit == Approx(10 + 25 * 1.0).epsilon(1e-5));  // 25 pixels of light 1, and the sample
+  Params keep = p;
+  keep.loneLightSigma = 0.0f;  // through the emission's own 3x3 Gaussian, as any light pixel
+  CHECK(referenceDenoise(s, keep).components.at(Role::Emission).data[3 * (15 * 40 + 30)] ==
+        Approx(10 / norm).epsilon(1e-5));
   // The light planes never average the light's pixels (no diffuse light) into the surface.
   CHECK(at(Role::DiffuseLight, 15, 10) == 1.0f);
   CHECK(at(Role::DiffuseLight, 14, 10) == 0.0f);

@@ -108,7 +108,8 @@ std::string Params::describe() const {
     << " refine_radius=" << refineRadius;
   if (samples > 0) s << " spp=" << samples;
   if (colorFilter == ColorFilter::Pixel)
-    s << " pixel_sigma=" << pixelSigma << " emission_sigma=" << emissionSigma;
+    s << " pixel_sigma=" << pixelSigma << " emission_sigma=" << emissionSigma
+      << " lone_light_sigma=" << loneLightSigma;
   if (fovDegrees > 0) s << " fov=" << fovDegrees;
   if (scheduleScale != 1.0f)
     s << " schedule_scale=" << scheduleScale << (scheduleGeometry ? "" : " (tau_d only)");
@@ -141,6 +142,8 @@ void validateParams(const Params& p) {
     bad("Params::pixelSigma must be finite and > 0");
   if (!(p.emissionSigma >= 0.0f) || !std::isfinite(p.emissionSigma))
     bad("Params::emissionSigma must be finite and >= 0");
+  if (!(p.loneLightSigma >= 0.0f) || !std::isfinite(p.loneLightSigma))
+    bad("Params::loneLightSigma must be finite and >= 0");
   if (!(p.scheduleScale > 0.0f) || !std::isfinite(p.scheduleScale))
     bad("the schedule scale must be > 0");
 }
@@ -833,6 +836,7 @@ Result Denoiser::execute(const StackView& stack) {
       std::vector<F4>().swap(prep.geo0), std::vector<F4>().swap(prep.geo1);
     }
     if (res.tiles <= 1) detail::fillResult(res, prep, filt, resid, out);
+    detail::spreadLoneLights(res, prep, P);
     if (res.tiles <= 1 &&
         sizeof(F4) * (filt.size() + resid.size() + out.size()) <= (std::size_t(1) << 30))
       impl_->filt.swap(filt), impl_->resid.swap(resid), impl_->out.swap(out);

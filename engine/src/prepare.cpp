@@ -215,7 +215,9 @@ namespace {
 // region of that kind, as a mirrored window frame's sky samples do) it gives that sample to
 // no pixel of its new kind: kind K + 0.5 (kindTakes in prepare.hpp). Elsewhere (a coin toss
 // on a rough plate, a lone sample) it gives as one of its new kind, and so does every settled
-// pixel with Escaped::SplitGiving. A light's lone sample on a surface never gives.
+// pixel with Escaped::SplitGiving. A light's sample settled on a surface never gives, and
+// where none of its 8 neighbours is a light it is a lone sample: K + 0.75, its emission
+// spread after the filter (Params::loneLightSigma, spreadLoneLights).
 constexpr int kCleanEdgePairs = 14;
 
 void settleEscaped(Prepared& prep, bool giving) {
@@ -236,7 +238,11 @@ void settleEscaped(Prepared& prep, bool giving) {
       for (float v : {l, r, u, d}) esc += v == 2.0f, hit += v == 1.0f, other += v == 0 || v == 3;
       float& out = prep.geo0[std::size_t(y) * W + x].w;
       if (k == 3.0f) {  // a light only where every neighbour is a surface or escaped
-        if (other == 0) out = (esc > hit ? 2.0f : 1.0f) + 0.5f;
+        if (other != 0) continue;
+        // Lone where no diagonal neighbour is a light either (K + 0.75, spreadLoneLights).
+        const bool lone = at(x - 1, y - 1) != 3.0f && at(x + 1, y - 1) != 3.0f &&
+                          at(x - 1, y + 1) != 3.0f && at(x + 1, y + 1) != 3.0f;
+        out = (esc > hit ? 2.0f : 1.0f) + (lone ? 0.75f : 0.5f);
         continue;
       }
       const float to = esc > hit ? 2.0f : hit > esc ? 1.0f : k;
@@ -407,6 +413,21 @@ Prepared prepare(const StackView& stack, const Params& params, Prepared* reuse) 
     }
     prep.kindTol = 0.25f * std::min(params.tauH, 0.9f);
   }
+  // A light's lone sample (settled with K + 0.75): out of the emission and the beauty (the
+  // residual stays as it was), to be spread after the filter (spreadLoneLights).
+  prep.loneLights.clear();
+  if (E && params.loneLightSigma > 0.0f)
+    for (std::size_t c = 0; c < prep.plan.entries.size(); ++c) {
+      if (prep.plan.entries[c].role != Role::Emission || prep.plan.entries[c].level != 3) continue;
+      for (std::size_t i = 0; i < n; ++i) {
+        F4& v = prep.planes[c * n + i];
+        if (prep.geo0[i].w - std::floor(prep.geo0[i].w) != 0.75f || v.w == 0.0f) continue;
+        prep.loneLights.emplace_back(i, v);
+        F4& b = prep.beauty[i];
+        b.x -= v.x, b.y -= v.y, b.z -= v.z;
+        v.x = v.y = v.z = 0.0f;
+      }
+    }
   for (const GuideCounts& gc : counts) {
     if (N) prep.stats[Role::Normal].nonFinite += gc.normal;
     if (N) prep.stats[Role::Normal].zeroNormals += gc.zeroNormal;
@@ -457,6 +478,31 @@ void fillResult(Result& r, const Prepared& prep, const std::vector<F4>& filtered
   beginResult(r, prep);
   const std::size_t n = std::size_t(prep.width) * prep.height;
   putRows(r, prep, 0, prep.height, filtered.data(), residual.data(), out.data(), n, 0);
+}
+
+void spreadLoneLights(Result& r, const Prepared& prep, const Params& params) {
+  if (prep.loneLights.empty()) return;
+  const int W = prep.width, H = prep.height;
+  const float s = params.loneLightSigma / std::sqrt(float(std::max(prep.samples, 1)));
+  float w[3][3];  // by |dx| and |dy|
+  for (int a = 0; a < 3; ++a)
+    for (int b = 0; b < 3; ++b) w[a][b] = std::exp(-float(a * a + b * b) / (2.0f * s * s));
+  float* e = r.components.at(Role::Emission).data.data();
+  float* o = r.beauty.data.data();
+  for (const auto& [i, v] : prep.loneLights) {
+    const int x = int(i % std::size_t(W)), y = int(i / std::size_t(W));
+    float sum = 0.0f;
+    for (int yy = std::max(y - 2, 0); yy <= std::min(y + 2, H - 1); ++yy)
+      for (int xx = std::max(x - 2, 0); xx <= std::min(x + 2, W - 1); ++xx)
+        sum += w[std::abs(xx - x)][std::abs(yy - y)];
+    for (int yy = std::max(y - 2, 0); yy <= std::min(y + 2, H - 1); ++yy)
+      for (int xx = std::max(x - 2, 0); xx <= std::min(x + 2, W - 1); ++xx) {
+        const float a = w[std::abs(xx - x)][std::abs(yy - y)] / sum;
+        const std::size_t q = 3 * (std::size_t(yy) * W + xx);
+        e[q] += a * v.x, e[q + 1] += a * v.y, e[q + 2] += a * v.z;
+        o[q] += a * v.x, o[q + 1] += a * v.y, o[q + 2] += a * v.z;
+      }
+  }
 }
 
 std::vector<float> frameMeans(const Prepared& prep, const Params& params) {

@@ -41,7 +41,10 @@ struct Prepared {
   // The level this pass filters: 0 the full-resolution pass, 1 the coarse level's, 2 the
   // second pass over the diffuse light (on the first pass's result).
   int level = 0;
-  int samples = 1;       // samples per pixel (Params::samples, else the stack's, else 1)
+  int samples = 1;  // samples per pixel (Params::samples, else the stack's, else 1)
+  // Lights' lone samples (Params::loneLightSigma): pixel and emission, taken out of the
+  // emission plane and the beauty before the filter, spread by spreadLoneLights after it.
+  std::vector<std::pair<std::size_t, F4>> loneLights;
   float kindTol = 0.0f;  // kinds closer than this agree (0.25 Params::tauH from 8 spp)
   int rowOffset = 0;     // the first row of this band in the whole frame
   // On the full-resolution pass, the coarse level's result, merged after the filter.
@@ -118,6 +121,10 @@ void putRows(Result& r, const Prepared& prep, int y0, int rows, const F4* filter
 // beginResult, then every row.
 void fillResult(Result& r, const Prepared& prep, const std::vector<F4>& filtered,
                 const std::vector<F4>& residual, const std::vector<F4>& out);
+// The lights' lone samples (Prepared::loneLights) added to the result's emission and beauty,
+// each spread over its 5x5 by Params::loneLightSigma's Gaussian, normalised over the taps
+// inside the image: the sample's energy is kept.
+void spreadLoneLights(Result& r, const Prepared& prep, const Params& params);
 
 // The frame-mean luminance of each descriptor plane (the beauty when the descriptor is
 // shared), after demodulation, summed per row in float as the row_sums kernel does: the

@@ -122,6 +122,11 @@ struct Params {
   // standard deviation alone, across every edge: its only noise is which of a light's
   // silhouette the pixel's samples hit. 0: through the window filter like the light planes.
   float emissionSigma = 0.4f;
+  // With the emission's own pixel filter: a light's lone sample (a pixel whose sample hit a
+  // light where none of its four neighbours did) is spread over its 5x5 by a Gaussian of this
+  // standard deviation (over sqrt(samples)), its energy kept. 0: through the emission's
+  // pixel filter like any light pixel.
+  float loneLightSigma = 1.0f;
   // Samples per pixel of the input; 0: the stack's (AovStack::samples), else 1. The pixel
   // filter narrows as 1/sqrt(samples), and Indirect::Auto takes the coarse level up to
   // kAutoCoarseSamples samples per pixel.

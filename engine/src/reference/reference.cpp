@@ -598,6 +598,7 @@ Result denoise(const AovStack& stack, const Params& params, Flags* pixels) {
   PassOut o = referencePass(prep, P, track, nullptr, track && prep.coarse ? &coarseFlags : nullptr);
   Result r;
   detail::fillResult(r, prep, o.filt, o.res, o.out);
+  detail::spreadLoneLights(r, prep, P);
   if (pixels) *pixels = std::move(o.pixelFlags);
   return r;
 }
