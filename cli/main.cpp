@@ -93,6 +93,11 @@ void addFilterOptions(CLI::App& app, Options& o) {
                  "with --color-filter pixel: the emission's own 3x3 Gaussian, across edges; 0 = "
                  "the window filter, as the light planes")
       ->group(g);
+  app.add_option("--emission-sigma-light", p.emissionSigmaLight,
+                 "with --emission-sigma: the emission's Gaussian where the pixel's own sample "
+                 "hit a light (its share of a light's edge from more neighbours); 0 = "
+                 "--emission-sigma")
+      ->group(g);
   app.add_option("--lone-light-sigma", p.loneLightSigma,
                  "with --emission-sigma: a light's lone sample (no neighbour's sample hit it) "
                  "spread over its 5x5 by a Gaussian of this deviation, its energy kept; 0 = "

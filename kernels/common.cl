@@ -64,6 +64,9 @@
 // The emission's own pixel filter (Params::emissionSigma), as P_PIXEL_W1 and W2.
 #define P_EMIT_W1 10
 #define P_EMIT_W2 11
+// The same where the pixel's own emission sample is lit (Params::emissionSigmaLight).
+#define P_LIGHT_W1 12
+#define P_LIGHT_W2 13
 
 // Below this a colour channel does not demodulate (engine/src/prepare.hpp kMinColour).
 #define MIN_COLOUR 1e-3f

@@ -443,7 +443,11 @@ inline void pixel_filter8(__global const float* vr, __global const float* vg,
                           __global const float* vb, long o, int PW, const int8* pm, int alone,
                           __constant float* P, __global float4* out, int p, int count) {
   const float w1 = alone ? P[P_EMIT_W1] : P[P_PIXEL_W1], w2 = alone ? P[P_EMIT_W2] : P[P_PIXEL_W2];
+  const float l1 = alone ? P[P_LIGHT_W1] : w1, l2 = alone ? P[P_LIGHT_W2] : w2;
   const float8 zero = 0.0f;
+  // The emission where the pixel's own sample is lit: the lit weights (Params::emissionSigmaLight).
+  const int8 lit =
+      alone ? (LD8(vr + o) > 0.0f) | (LD8(vg + o) > 0.0f) | (LD8(vb + o) > 0.0f) : (int8)(0);
   float8 ar = zero, ag = zero, ab = zero, wsum = zero;
 #pragma unroll
   for (int t = 0; t < 9; ++t) {
@@ -451,9 +455,10 @@ inline void pixel_filter8(__global const float* vr, __global const float* vg,
     const long q = o + (long)dy * PW + dx;
     const float8 qr = LD8(vr + q), qg = LD8(vg + q), qb = LD8(vb + q);
     const float tw = t == 4 ? 1.0f : (dx != 0 && dy != 0 ? w2 : w1);
+    const float tl = t == 4 ? 1.0f : (dx != 0 && dy != 0 ? l2 : l1);
     int8 m = qr >= 0.0f;
     if (!alone && t != 4) m &= pm[t];
-    const float8 w = select(zero, (float8)(tw), m);
+    const float8 w = select(zero, select((float8)(tw), (float8)(tl), lit), m);
     ar += w * qr, ag += w * qg, ab += w * qb;
     wsum += w;
   }

@@ -36,10 +36,11 @@ __kernel void pixel_filter(__global const float4* planes, __global const float4*
   const int npix = width * height, p = y * width + x;
   const float tau_n = P[P_TAU_N], tau_x = P[P_TAU_X];
   const float w1 = P[P_PIXEL_W1], w2 = P[P_PIXEL_W2], e1 = P[P_EMIT_W1], e2 = P[P_EMIT_W2];
+  const float l1 = P[P_LIGHT_W1], l2 = P[P_LIGHT_W2];
   const float4 g0p = geo0[p], g1p = geo1[p];
   // Without branches, so that the work-items of a row run as vector lanes: taps outside the
   // image read a clamped address with weight 0.
-  float wt[9], wa[9];  // wa: the emission's weights, without the geometric tests
+  float wt[9], wa[9], wl[9];  // wa: the emission's, without the geometric tests; wl: lit
   int tap[9];
   for (int t = 0; t < 9; ++t) {
     const int dx = t % 3 - 1, dy = t / 3 - 1;
@@ -51,15 +52,18 @@ __kernel void pixel_filter(__global const float4* planes, __global const float4*
                                       diagonal ? M_SQRT2_F : 1.0f, tau_n, tau_x);
     wt[t] = t == 4 ? 1.0f : (inside && agree ? (diagonal ? w2 : w1) : 0.0f);
     wa[t] = t == 4 ? 1.0f : (inside ? (diagonal ? e2 : e1) : 0.0f);
+    wl[t] = t == 4 ? 1.0f : (inside ? (diagonal ? l2 : l1) : 0.0f);
   }
   for (int c = 0; c < NPLANES; ++c) {
     if (!plane_is_colour[c] && plane_level[c] != 3) continue;
     const int alone = plane_level[c] == 3;
+    const float4 own = planes[c * npix + p];
+    const int lit = alone && own.w != 0.0f && (own.x > 0.0f || own.y > 0.0f || own.z > 0.0f);
     float4 acc = (float4)(0.0f);
     float wsum = 0.0f;
     for (int t = 0; t < 9; ++t) {
       const float4 v = planes[c * npix + tap[t]];
-      const float w = v.w != 0.0f ? (alone ? wa[t] : wt[t]) : 0.0f;
+      const float w = v.w != 0.0f ? (lit ? wl[t] : alone ? wa[t] : wt[t]) : 0.0f;
       acc += w * v;
       wsum += w;
     }

@@ -109,7 +109,7 @@ std::string Params::describe() const {
   if (samples > 0) s << " spp=" << samples;
   if (colorFilter == ColorFilter::Pixel)
     s << " pixel_sigma=" << pixelSigma << " emission_sigma=" << emissionSigma
-      << " lone_light_sigma=" << loneLightSigma;
+      << " emission_sigma_light=" << emissionSigmaLight << " lone_light_sigma=" << loneLightSigma;
   if (fovDegrees > 0) s << " fov=" << fovDegrees;
   if (scheduleScale != 1.0f)
     s << " schedule_scale=" << scheduleScale << (scheduleGeometry ? "" : " (tau_d only)");
@@ -142,6 +142,8 @@ void validateParams(const Params& p) {
     bad("Params::pixelSigma must be finite and > 0");
   if (!(p.emissionSigma >= 0.0f) || !std::isfinite(p.emissionSigma))
     bad("Params::emissionSigma must be finite and >= 0");
+  if (!(p.emissionSigmaLight >= 0.0f) || !std::isfinite(p.emissionSigmaLight))
+    bad("Params::emissionSigmaLight must be finite and >= 0");
   if (!(p.loneLightSigma >= 0.0f) || !std::isfinite(p.loneLightSigma))
     bad("Params::loneLightSigma must be finite and >= 0");
   if (!(p.scheduleScale > 0.0f) || !std::isfinite(p.scheduleScale))

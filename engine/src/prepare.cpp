@@ -578,10 +578,22 @@ std::vector<float> toleranceBlock(const Params& p, const Prepared& prep) {
   const float inv = float(std::max(prep.samples, 1)) / (2.0f * p.pixelSigma * p.pixelSigma);
   const float es = std::max(p.emissionSigma, 1e-3f);
   const float einv = float(std::max(prep.samples, 1)) / (2.0f * es * es);
-  return {p.tauD * s, p.tauN * g,      p.tauX * g,
-          p.kOut,     p.kappa,         p.epsRel,
-          p.epsAbs,   std::exp(-inv),  std::exp(-2.0f * inv),
-          p.starved,  std::exp(-einv), std::exp(-2.0f * einv)};
+  const float ls = p.emissionSigmaLight > 0.0f ? p.emissionSigmaLight : es;
+  const float linv = float(std::max(prep.samples, 1)) / (2.0f * ls * ls);
+  return {p.tauD * s,
+          p.tauN * g,
+          p.tauX * g,
+          p.kOut,
+          p.kappa,
+          p.epsRel,
+          p.epsAbs,
+          std::exp(-inv),
+          std::exp(-2.0f * inv),
+          p.starved,
+          std::exp(-einv),
+          std::exp(-2.0f * einv),
+          std::exp(-linv),
+          std::exp(-2.0f * linv)};
 }
 
 bool planeActive(const Params& p, const Prepared& prep, std::size_t c) {

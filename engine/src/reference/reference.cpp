@@ -311,20 +311,22 @@ std::vector<F4> pixelFilter(const detail::Prepared& prep, const Params& P, Flags
   const std::size_t n = std::size_t(W) * H;
   const std::vector<float> tb = detail::toleranceBlock(P, prep);
   const float tauN = tb[1], tauX = tb[2], w1 = tb[7], w2 = tb[8], e1 = tb[10], e2 = tb[11];
+  const float l1 = tb[12], l2 = tb[13];
   std::vector<F4> out = prep.planes;
   if (flags) flags->assign(out.size(), 0);
   for (int y = 0; y < H; ++y)
     for (int x = 0; x < W; ++x) {
       const std::size_t p = std::size_t(y) * W + x;
       bool nearTest = false;
-      float wt[9], wa[9];  // wa: the emission's weights, without the geometric tests
+      float wt[9], wa[9], wl[9];  // wa: the emission's, without the geometric tests; wl: lit
       for (int t = 0; t < 9; ++t) {
         const int dx = t % 3 - 1, dy = t / 3 - 1, xx = x + dx, yy = y + dy;
-        wt[t] = wa[t] = 0.0f;
+        wt[t] = wa[t] = wl[t] = 0.0f;
         if (xx < 0 || xx >= W || yy < 0 || yy >= H) continue;
         const std::size_t q = std::size_t(yy) * W + xx;
         const bool diagonal = dx != 0 && dy != 0;
         wa[t] = q == p ? 1.0f : diagonal ? e2 : e1;
+        wl[t] = q == p ? 1.0f : diagonal ? l2 : l1;
         if (q == p)
           wt[t] = 1.0f;
         else if (geometryAgrees(prep, prep.geo0[p], prep.geo1[p], prep.geo0[q], prep.geo1[q],
@@ -335,7 +337,10 @@ std::vector<F4> pixelFilter(const detail::Prepared& prep, const Params& P, Flags
       for (std::size_t c = 0; c < prep.plan.entries.size(); ++c) {
         const auto& e = prep.plan.entries[c];
         if (!e.isColour && e.level != 3) continue;
-        const float* w = e.level == 3 ? wa : wt;
+        const F4& own = prep.planes[c * n + p];
+        const bool lit =
+            e.level == 3 && own.w != 0.0f && (own.x > 0.0f || own.y > 0.0f || own.z > 0.0f);
+        const float* w = lit ? wl : e.level == 3 ? wa : wt;
         F4 acc;
         float wsum = 0.0f;
         for (int t = 0; t < 9; ++t) {
