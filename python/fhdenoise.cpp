@@ -32,6 +32,8 @@ E enumArg(const std::string& key, const py::handle& v) {
 const std::vector<std::string>& paramNames() {
   static const std::vector<std::string> n = {"radius",        "tau_d",
                                              "tau_n",         "tau_x",
+                                             "tau_h",         "emission_sigma_light",
+                                             "lone_light_sigma",
                                              "kappa",         "eps_rel",
                                              "eps_abs",       "k_out",
                                              "similarity",    "descriptor",
@@ -57,6 +59,12 @@ bool setParam(Params& p, const std::string& key, const py::handle& v) {
     p.tauN = py::cast<float>(v);
   else if (key == "tau_x")
     p.tauX = py::cast<float>(v);
+  else if (key == "tau_h")
+    p.tauH = py::cast<float>(v);
+  else if (key == "emission_sigma_light")
+    p.emissionSigmaLight = py::cast<float>(v);
+  else if (key == "lone_light_sigma")
+    p.loneLightSigma = py::cast<float>(v);
   else if (key == "kappa")
     p.kappa = py::cast<float>(v);
   else if (key == "eps_rel")
@@ -236,11 +244,11 @@ Denoiser(device=None, **params)
 
 device: None (the first GPU, else the first CPU, or $FHD_DEVICE), an index from
     fhdenoise.devices(), "cpu", "gpu" or part of a device name.
-params: radius=10, tau_d=2, tau_n=0.4, tau_x=3, kappa=0.5, eps_rel=0.01, eps_abs=1e-4,
+params: radius=10, tau_d=2, tau_n=0.4, tau_x=3, tau_h=0.15, kappa=0.5, eps_rel=0.01, eps_abs=1e-4,
     k_out=8, similarity="full"|"geometry", descriptor, weights, outliers,
     outlier_bound="auto"|"interval"|"loo", color_filter,
-    pixel_sigma=0.6, emission_sigma=0.4, spp=0 (samples per pixel; 0: 1), coarse_scale=4, indirect, starved=16, refine_radius=3,
-    descriptor_source, vertex, escaped="split"|"ignore", fov=0, kernels="auto", tile_rows=0,
+    pixel_sigma=0.6, emission_sigma=0.4, emission_sigma_light=1, lone_light_sigma=1, spp=0 (samples per pixel; 0: 1), coarse_scale=4, indirect, starved=16, refine_radius=3,
+    descriptor_source, vertex, escaped="split"|"split-giving"|"ignore", fov=0, kernels="auto", tile_rows=0,
     device_memory=0 (MiB):
     the command line's options of the same names (docs/cli.md).)")
       .def(py::init([](py::object device, py::kwargs kw) {
