@@ -399,7 +399,11 @@ Prepared prepare(const StackView& stack, const Params& params, Prepared* reuse) 
       prep.geo1[i] = g1;
     }
   });
-  if (E) settleEscaped(prep, params.escaped == Escaped::SplitGiving);
+  // From kHitFractionSamples the hit fraction separates a mirrored edge's pixels, and settled
+  // pixels give as before (withholding them there cost room's mirror sphere 0.0006 SSIM).
+  if (E)
+    settleEscaped(prep,
+                  params.escaped == Escaped::SplitGiving || prep.samples >= kHitFractionSamples);
   if (E && prep.samples >= kHitFractionSamples && params.tauH > 0.0f) {
     // With n samples a surface pixel's Denoising Normal is the mean over its samples, zero on
     // those that escaped, so its length is the fraction of samples that hit: 1 + 0.25 (1 - h)
