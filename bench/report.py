@@ -34,6 +34,10 @@ VARIANTS = [  # (column, fhdenoise options, what it changes)
      "mirrored edge gives its sample to its new kind, as before"),
     ("emission window", "--emission-sigma 0", "the emission through the window filter like the "
      "light planes, not through its own pixel filter"),
+    ("emission lit 1", "--emission-sigma-light 1", "the emission's Gaussian of sigma 1 where the "
+     "pixel's own sample is lit (the light's edge from more neighbours)"),
+    ("lone lights kept", "--lone-light-sigma 0", "a light's lone sample through the emission's "
+     "filter like any light pixel, not spread over its 5x5"),
     ("tolerances before", TOLERANCES_BEFORE, "the earlier interval floor and geometric "
      "tolerances (kappa 1, tau_n 0.3, tau_x 2)"),
     ("bound loo", "--outlier-bound loo", "the outlier bound leaving the window's largest sample "

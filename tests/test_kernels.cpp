@@ -165,6 +165,9 @@ TEST_CASE("Kernels match the reference on synthetic stacks", "[kernels]") {
   Params wf;
   wf.emissionSigma = 0.0f;
   agree(lights2, wf, "a light's silhouette, emission through the window filter");
+  Params lit;
+  lit.emissionSigmaLight = 1.0f;
+  agree(lights2, lit, "a light's silhouette, the lit pixels' own Gaussian");
   const AovStack fire = fireflyStack();
   for (auto b : {OutlierBound::Interval, OutlierBound::LeaveOneOut}) {
     Params fp;

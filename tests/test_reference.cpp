@@ -289,9 +289,12 @@ TEST_CASE("A light seen directly is a kind of its own, its edge through the emis
   CHECK(at(Role::Emission, 15, 10) == Approx(10 * (e1 + 2 * e2) / norm).epsilon(1e-5));
   CHECK(at(Role::Emission, 16, 10) == 0.0f);
   CHECK(at(Role::Emission, 5, 5) == Approx(10.0).epsilon(1e-6));
-  // The light's own edge pixel, lit: the Gaussian of sigma 1 (emissionSigmaLight).
+  // The light's own edge pixel: the emission's Gaussian, or with emissionSigmaLight 1 (lit).
+  CHECK(at(Role::Emission, 14, 10) == Approx(10 * (1 + 3 * e1 + 2 * e2) / norm).epsilon(1e-5));
+  Params lit = p;
+  lit.emissionSigmaLight = 1.0f;
   const double l1 = std::exp(-0.5), l2 = std::exp(-1.0);
-  CHECK(at(Role::Emission, 14, 10) ==
+  CHECK(referenceDenoise(s, lit).components.at(Role::Emission).data[3 * (10 * 40 + 14)] ==
         Approx(10 * (1 + 3 * l1 + 2 * l2) / (1 + 4 * l1 + 4 * l2)).epsilon(1e-5));
   // The lone sample is spread over its 5x5 by a Gaussian of sigma 1, its energy kept.
   const double g1 = std::exp(-0.5), g2 = std::exp(-2.0), z = std::pow(1 + 2 * g1 + 2 * g2, 2);
@@ -306,13 +309,13 @@ TEST_CASE("A light seen directly is a kind of its own, its edge through the emis
   CHECK(spread == Approx(10).epsilon(1e-5));
   CHECK(lit == Approx(10 + 25 * 1.0).epsilon(1e-5));  // 25 pixels of light 1, and the sample
   Params keep = p;
-  keep.loneLightSigma = 0.0f;  // through the emission's own 3x3 Gaussian, as any lit pixel
+  keep.loneLightSigma = 0.0f;  // through the emission's own 3x3 Gaussian, as any light pixel
+  CHECK(referenceDenoise(s, keep).components.at(Role::Emission).data[3 * (15 * 40 + 30)] ==
+        Approx(10 / norm).epsilon(1e-5));
+  keep.emissionSigmaLight = 1.0f;  // and with the lit pixels' Gaussian there
   const double k1 = std::exp(-0.5), k2 = std::exp(-1.0);
   CHECK(referenceDenoise(s, keep).components.at(Role::Emission).data[3 * (15 * 40 + 30)] ==
         Approx(10 / (1 + 4 * k1 + 4 * k2)).epsilon(1e-5));
-  keep.emissionSigmaLight = 0.0f;  // and with emissionSigma's Gaussian there too
-  CHECK(referenceDenoise(s, keep).components.at(Role::Emission).data[3 * (15 * 40 + 30)] ==
-        Approx(10 / norm).epsilon(1e-5));
   // The light planes never average the light's pixels (no diffuse light) into the surface.
   CHECK(at(Role::DiffuseLight, 15, 10) == 1.0f);
   CHECK(at(Role::DiffuseLight, 14, 10) == 0.0f);

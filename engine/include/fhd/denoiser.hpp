@@ -123,8 +123,9 @@ struct Params {
   // silhouette the pixel's samples hit. 0: through the window filter like the light planes.
   float emissionSigma = 0.4f;
   // The same Gaussian's deviation where the pixel's own sample hit a light: at a light's edge
-  // its share of the light is estimated from more neighbours. 0: emissionSigma.
-  float emissionSigmaLight = 1.0f;
+  // its share of the light is estimated from more neighbours. 0: emissionSigma. Off by
+  // default: it lowers relMSE but drops the energy of every light's edge (docs/quality.md).
+  float emissionSigmaLight = 0.0f;
   // With the emission's own pixel filter: a light's lone sample (a pixel whose sample hit a
   // light where none of its four neighbours did) is spread over its 5x5 by a Gaussian of this
   // standard deviation (over sqrt(samples)), its energy kept. 0: through the emission's
