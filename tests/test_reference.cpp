@@ -302,12 +302,12 @@ TEST_CASE("A light seen directly is a kind of its own, its edge through the emis
   CHECK(at(Role::Emission, 31, 15) == Approx(10 * g1 / z).epsilon(1e-5));
   CHECK(at(Role::Emission, 32, 17) == Approx(10 * g2 * g2 / z).epsilon(1e-5));
   CHECK(at(Role::Emission, 33, 15) == 0.0f);
-  double spread = 0, lit = 0;
+  double spread = 0, lit5 = 0;
   for (int y = 13; y <= 17; ++y)
     for (int x = 28; x <= 32; ++x)
-      spread += at(Role::Emission, x, y), lit += r.beauty.data[3 * (std::size_t(y) * 40 + x)];
+      spread += at(Role::Emission, x, y), lit5 += r.beauty.data[3 * (std::size_t(y) * 40 + x)];
   CHECK(spread == Approx(10).epsilon(1e-5));
-  CHECK(lit == Approx(10 + 25 * 1.0).epsilon(1e-5));  // 25 pixels of light 1, and the sample
+  CHECK(lit5 == Approx(10 + 25 * 1.0).epsilon(1e-5));  // 25 pixels of light 1, and the sample
   Params keep = p;
   keep.loneLightSigma = 0.0f;  // through the emission's own 3x3 Gaussian, as any light pixel
   CHECK(referenceDenoise(s, keep).components.at(Role::Emission).data[3 * (15 * 40 + 30)] ==
