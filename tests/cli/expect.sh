@@ -28,8 +28,10 @@ if [ "$want_out" -eq 1 ]; then
 else
   [ ! -e "$out" ] || fail "a failed run left $out"
 fi
+# This run's temporaries only (".<name>.tmp-*", io/src/exr.cpp): the tests run in parallel in
+# one folder, and another run's file may be in flight there.
 dir=$(dirname "$out")
-if ls -a "$dir" 2>/dev/null | grep -q '\.tmp-'; then fail "a temporary file was left in $dir"; fi
+if compgen -G "$dir/.$(basename "$out").tmp-*" >/dev/null; then fail "a temporary file was left in $dir"; fi
 [ "$rc" -ne 0 ] && [ "$(wc -l <"$err")" -gt 3 ] && fail "the error message is more than one line"
 echo "ok: exit $rc"
 rm -f "$err"
