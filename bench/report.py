@@ -57,7 +57,7 @@ CROPS = {"room": (300, 150, 200, 150), "room-dof": (300, 150, 200, 150),
          "room-motion": (300, 150, 200, 150), "cornell-box": (156, 200, 200, 150),
          "veach-mis": (220, 60, 200, 150), "dining-room": (40, 60, 200, 150),
          "bathroom": (380, 20, 200, 150), "living-room-2": (220, 120, 200, 150)}
-SYSTEMS_16 = [("fhdenoise", ""), ("previous", PREVIOUS), ("no second pass", "--refine-radius 0"),
+SYSTEMS_16 = [("fhdenoise", ""), ("previous", PREVIOUS), ("indirect second pass off", "--refine-indirect-radius 0"),
               ("escaped ignore", "--escaped ignore"), ("hit fraction off", "--tau-h 0"), ("emission window", "--emission-sigma 0"),
               ("tolerances before", TOLERANCES_BEFORE), ("bound interval", "--outlier-bound interval"),
               ("geometry-only", "--similarity geometry")]
@@ -269,7 +269,9 @@ def main():
         sys16 = ["noisy"] + [n for n, _ in SYSTEMS_16] + (["OIDN"] if a.oidn_python else [])
         L += ["", "## 16 samples per pixel", "",
               "One 16-sample frame per scene (seed 116: the interiors' shipped frames, the others "
-              "rendered by `bench/render_frames.sh SCENE 16spp` with the suite's settings), SSIM (relMSE):", "",
+              "rendered by `bench/render_frames.sh SCENE 16spp` with the suite's settings), SSIM (relMSE). "
+              "Columns after `fhdenoise` change one choice from its defaults: " +
+              "; ".join(f"**{n}** (`{o}`)" for n, o in SYSTEMS_16[1:]) + ".", "",
               "| scene | " + " | ".join(sys16) + " |", "|---" * (len(sys16) + 1) + "|"]
         for scene, res in table16.items():
             L.append(f"| {scene} | " + " | ".join(f"{res[s]['ssim']:.3f}<br>{res[s]['relmse']:.3g}" for s in sys16) + " |")

@@ -103,6 +103,12 @@ void addFilterOptions(CLI::App& app, Options& o) {
                  "spread over its 5x5 by a Gaussian of this deviation, its energy kept; 0 = "
                  "through the emission's filter")
       ->group(g);
+  app.add_option("--edge-sigma", p.edgeSigma,
+                 "with --color-filter pixel: last, the light and colour planes (not the "
+                 "emission) through a 3x3 Gaussian of this deviation across edges, the "
+                 "renderer's pixel filter mixing an edge's two sides; / sqrt(spp / 8) above 8 "
+                 "spp; 0 = none")
+      ->group(g);
   app.add_option("--spp", p.samples,
                  "samples per pixel of the input; 0 = from the header (Blender's "
                  "cycles.<layer>.samples, spp), else 1")
@@ -121,6 +127,10 @@ void addFilterOptions(CLI::App& app, Options& o) {
   app.add_option("--refine-radius", p.refineRadius,
                  "up to 2 spp, a second pass over the diffuse light on the first pass's result "
                  "(the geometric tests alone), with this radius, 0..16 (0 = none)")
+      ->group(g);
+  app.add_option("--refine-indirect-radius", p.refineIndirectRadius,
+                 "above 2 spp, the second pass over the diffuse indirect light alone, with this "
+                 "radius, 0..16 (0 = none)")
       ->group(g);
   addEnum(app, "--descriptor-source", p.descriptorSource,
           "component (one descriptor per component) or shared (beauty luminance)", g);

@@ -16,6 +16,8 @@
   { 1, 1 }
 #define PLANE_LEVEL \
   { 0, 0 }
+#define PLANE_EDGE \
+  { 1, 1 }
 #endif
 #ifndef SIM_GEOMETRY
 #define SIM_GEOMETRY 0
@@ -67,6 +69,9 @@
 // The same where the pixel's own emission sample is lit (Params::emissionSigmaLight).
 #define P_LIGHT_W1 12
 #define P_LIGHT_W2 13
+// The edge blend across every neighbour (Params::edgeSigma), as P_PIXEL_W1 and W2.
+#define P_EDGE_W1 14
+#define P_EDGE_W2 15
 
 // Below this a colour channel does not demodulate (engine/src/prepare.hpp kMinColour).
 #define MIN_COLOUR 1e-3f
@@ -82,6 +87,8 @@ __constant int plane_active[NPLANES] = PLANE_ACTIVE;
 // level; 1: on the coarse level alone; 2: at full resolution alone; 3: by the pixel filter
 // alone, without the geometric tests (the emission, stages.cl pixel_filter).
 __constant int plane_level[NPLANES] = PLANE_LEVEL;
+// Whether the edge blend (stages.cl edge_blend) blends the plane: all but the emission.
+__constant int plane_edge[NPLANES] = PLANE_EDGE;
 
 // The reference computes in plain float; contraction into fma would round differently.
 #pragma OPENCL FP_CONTRACT OFF

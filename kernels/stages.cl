@@ -73,6 +73,46 @@ __kernel void pixel_filter(__global const float4* planes, __global const float4*
   }
 }
 
+// The edge blend, last before the recombination: every plane of plane_edge through a 3x3
+// Gaussian (Params::edgeSigma; P_EDGE_W1, W2) over every usable neighbour, across edges, as
+// the renderer's pixel filter mixes the two sides of a geometric edge in a pixel. Reads the
+// filtered planes `in`, writes `out`; a pixel keeps its own w, and an unusable one its value.
+// As the filter, v_p + sum w (v_q - v_p) / sum w: a region of equal values keeps them exactly.
+__kernel void edge_blend(__global const float4* in, __global float4* out, int width, int height,
+                         __constant float* P) {
+  const int x = get_global_id(0), y = get_global_id(1);
+  if (x >= width || y >= height) return;
+  const int npix = width * height, p = y * width + x;
+  const float w1 = P[P_EDGE_W1], w2 = P[P_EDGE_W2];
+  float wt[9];
+  int tap[9];
+  for (int t = 0; t < 9; ++t) {
+    const int dx = t % 3 - 1, dy = t / 3 - 1;
+    const int xx = clamp(x + dx, 0, width - 1), yy = clamp(y + dy, 0, height - 1);
+    const int inside = xx == x + dx && yy == y + dy;
+    tap[t] = yy * width + xx;
+    wt[t] = t == 4 ? 1.0f : (inside ? (dx != 0 && dy != 0 ? w2 : w1) : 0.0f);
+  }
+  for (int c = 0; c < NPLANES; ++c) {
+    const float4 own = in[c * npix + p];
+    if (!plane_edge[c] || own.w == 0.0f) {
+      out[c * npix + p] = own;
+      continue;
+    }
+    float4 acc = (float4)(0.0f);
+    float wsum = 0.0f;
+    for (int t = 0; t < 9; ++t) {
+      const float4 v = in[c * npix + tap[t]];
+      const int usable = v.w != 0.0f;
+      acc += (usable ? wt[t] : 0.0f) * (usable ? v - own : (float4)(0.0f));
+      wsum += usable ? wt[t] : 0.0f;
+    }
+    float4 r = own + acc / wsum;
+    r.w = own.w;
+    out[c * npix + p] = r;
+  }
+}
+
 // The coarse grid: one work-item per coarse pixel, the mean of the F x F block of full-
 // resolution pixels below it (clipped at the border). `planes` holds the light planes alone,
 // in plane order; each becomes the mean of its usable samples (no energy is lost); the

@@ -79,11 +79,12 @@ void compare(const std::vector<float>& k, const std::vector<float>& r, int chann
 
 // Every kernel set agrees with the reference to kAgree (absolute up to 1, relative above) on
 // every value of every pixel the reference does not flag, and it flags few (at most
-// maxFlagged of the pixels; the suite crops flag up to 1.2%). Binary weights give equal
+// maxFlagged of the pixels; the suite crops flag up to 1.8%, the edge blend spreading each
+// flag over the 3x3 whose values it mixes). Binary weights give equal
 // results to the bit: the same tests, and sums, in the same order; smooth ones differ by the
 // last bits of exp.
 void agree(const AovStack& s, const Params& params, const std::string& what,
-           double maxFlagged = 0.015) {
+           double maxFlagged = 0.025) {
   reference::Flags flags;
   const Result r = reference::denoise(s, params, &flags);
   REQUIRE(flags.size() == s.pixels());
@@ -137,6 +138,10 @@ TEST_CASE("Kernels match the reference on synthetic stacks", "[kernels]") {
                        : lights.at(Role::Beauty).data[i] * (r == Role::DiffuseLight ? 0.3f : 0.7f);
   }
   agree(lights, Params{}, "direct and indirect diffuse light, 37 x 29");
+  // At 16 spp: the second pass over the indirect light alone.
+  lights.samples = 16;
+  agree(lights, Params{}, "direct and indirect diffuse light at 16 spp");
+  lights.samples = 1;
   // Escaped paths: a third kind of pixel in every geometric test, the coarse grid's included.
   AovStack mirror = planeStack(
       45, 38, [](int x, int y, int) { return x == 20 || (x + y) % 11 == 0 ? 0.0f : 30.0f; },

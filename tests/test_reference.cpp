@@ -60,9 +60,11 @@ TEST_CASE("All tolerances zero is the identity", "[reference]") {
   p.tauD = p.tauN = p.tauX = 0.0f;
   // A window left with the pixel alone is starved and would take the coarse level's value
   // (docs/algorithm.md, "Coarse level"), and the second pass's geometric tests at zero
-  // tolerance still accept pixels of equal depth: the identity is the filter's without them.
+  // tolerance still accept pixels of equal depth: the identity is the filter's without them,
+  // and without the edge blend, which mixes every neighbour whatever the tolerances.
   p.starved = 0.0f;
   p.refineRadius = 0;
+  p.edgeSigma = 0.0f;
   const Result r = referenceDenoise(s, p);
   const auto& in = s.at(Role::Beauty).data;
   for (std::size_t i = 0; i < in.size(); ++i)
@@ -144,6 +146,7 @@ TEST_CASE("A depth step and a normal step are never crossed", "[reference]") {
       Params p;
       p.similarity = sim;
       p.outliers = Outliers::None;
+      p.edgeSigma = 0.0f;  // the filter's tests (the edge blend mixes an edge's pixels by design)
       const Result r = referenceDenoise(s, p);
       float worstLeft = 0, leastRight = 1e30f;
       for (int y = 0; y < 30; ++y)
@@ -245,6 +248,7 @@ TEST_CASE("A frame reflected in a mirror is kept apart from the sky it crosses",
   for (auto escaped : {Escaped::Split, Escaped::Ignore}) {
     Params p;
     p.escaped = escaped;
+    p.edgeSigma = 0.0f;  // the filter's tests (the edge blend mixes an edge's pixels by design)
     const Result r = referenceDenoise(s, p);
     float lineMax = 0, skyMin = 1e30f;
     for (int y = 0; y < 40; ++y)
@@ -272,6 +276,7 @@ TEST_CASE("A light seen directly is a kind of its own, its edge through the emis
           "[reference]") {
   const AovStack s = lightSilhouetteStack();
   Params p;
+  p.edgeSigma = 0.0f;  // the filter's tests (the edge blend mixes an edge's pixels by design)
   const detail::Prepared prep = detail::prepare(s, p);
   auto kind = [&](int x, int y) { return prep.geo0[std::size_t(y) * 40 + x].w; };
   CHECK(kind(5, 5) == 3.0f);     // the light
@@ -330,6 +335,7 @@ TEST_CASE("A pixel settled at a clean edge gives its sample to no pixel of its n
           "[reference]") {
   const AovStack s = jaggedEdgeStack();
   Params p;
+  p.edgeSigma = 0.0f;  // the filter's tests (the edge blend mixes an edge's pixels by design)
   const detail::Prepared prep = detail::prepare(s, p);
   auto kind = [&](int x, int y) { return prep.geo0[std::size_t(y) * 40 + x].w; };
   CHECK(kind(18, 10) == 1.0f);
@@ -358,6 +364,7 @@ TEST_CASE("From 8 spp pixels of unlike hit fractions are not averaged", "[refere
   };
   const AovStack s16 = hitFractionStack(16);
   Params p;
+  p.edgeSigma = 0.0f;  // the filter's tests (the edge blend mixes an edge's pixels by design)
   const detail::Prepared prep = detail::prepare(s16, p);
   CHECK(prep.geo0[15 * 40 + 20].w == Approx(1.0 + 0.25 * 0.1).epsilon(1e-6));
   CHECK(prep.geo0[15 * 40 + 5].w == Approx(1.0 + 0.25 * 0.5).epsilon(1e-6));
@@ -407,8 +414,119 @@ TEST_CASE("The second pass evens out the first's result within a surface, up to 
   CHECK(spreadA >= 0.45f);           // the first pass keeps the blocks
   CHECK(spreadB <= 0.8f * spreadA);  // the second evens them out
   CHECK(leak <= 1.5f);               // and never crosses the depth step to the 5..15 side
-  // Above 2 samples per pixel there is no second pass.
+  // Above 2 samples per pixel there is no second pass over a beauty's light.
   s.samples = 16;
   const Result c = referenceDenoise(s, off), d = referenceDenoise(s, on);
   CHECK(c.beauty.data == d.beauty.data);
+}
+
+TEST_CASE("The edge blend mixes an edge's two sides by the 3x3 Gaussian, the emission apart",
+          "[reference]") {
+  // Two surfaces, a depth step at x = 10: light 1 and colour 0.5 on the left, light 3 and
+  // colour 0.9 on the right; an emission step too. Zero tolerances and no coarse level or
+  // second pass: the filter returns every plane as it is, and the edge blend alone remains.
+  const int W = 20, H = 16;
+  AovStack s = planeStack(
+      W, H, [](int x, int, int) { return x < 10 ? 0.5f : 2.7f; },
+      [](int x, int) { return x < 10 ? 2.0f : 3.0f; });
+  for (Role r : {Role::DiffuseLight, Role::DiffuseColor, Role::Emission}) {
+    Plane& pl = s.set(r, 3);
+    for (int y = 0; y < H; ++y)
+      for (int x = 0; x < W; ++x)
+        for (int c = 0; c < 3; ++c)
+          pl.data[3 * (std::size_t(y) * W + x) + c] =
+              r == Role::DiffuseLight   ? (x < 10 ? 1.0f : 3.0f)
+              : r == Role::DiffuseColor ? (x < 10 ? 0.5f : 0.9f)
+                                        : (x < 10 ? 0.0f : 5.0f);
+  }
+  Params p;
+  p.tauD = p.tauN = p.tauX = 0.0f;
+  p.starved = 0.0f, p.coarseScale = 1, p.refineRadius = 0;
+  Params off = p;
+  off.edgeSigma = 0.0f;
+  auto at = [&](const Result& r, Role role, int x, int y) {
+    return r.components.at(role).data[3 * (std::size_t(y) * W + x)];
+  };
+  for (int spp : {1, 8, 16}) {
+    s.samples = spp;
+    const Result a = referenceDenoise(s, off), b = referenceDenoise(s, p);
+    REQUIRE(at(a, Role::DiffuseLight, 9, 8) == 1.0f);  // the filter leaves the step as it is
+    REQUIRE(at(a, Role::DiffuseLight, 10, 8) == 3.0f);
+    // sigma 0.4 up to 8 spp, 0.4 sqrt(8 / spp) above.
+    const double sg = 0.4 * std::min(1.0, std::sqrt(8.0 / spp));
+    const double w1 = std::exp(-1 / (2 * sg * sg)), w2 = std::exp(-2 / (2 * sg * sg));
+    const double norm = 1 + 4 * w1 + 4 * w2, cross = (w1 + 2 * w2) / norm;
+    INFO(spp << " spp, sigma " << sg);
+    // Beside the step each side takes the other's three taps in the column next to it.
+    CHECK(at(b, Role::DiffuseLight, 9, 8) == Approx(1 + cross * 2).epsilon(1e-5));
+    CHECK(at(b, Role::DiffuseLight, 10, 8) == Approx(3 - cross * 2).epsilon(1e-5));
+    CHECK(at(b, Role::DiffuseColor, 9, 8) == Approx(0.5 + cross * 0.4).epsilon(1e-5));
+    // Away from it, and where a side is constant, exactly as it was.
+    CHECK(at(b, Role::DiffuseLight, 5, 8) == 1.0f);
+    CHECK(at(b, Role::DiffuseLight, 15, 0) == 3.0f);
+    // At the image's border the taps outside are left out: 6 taps in the top row's pixel.
+    CHECK(at(b, Role::DiffuseLight, 9, 0) ==
+          Approx(1 + (w1 + w2) * 2 / (1 + 3 * w1 + 2 * w2)).epsilon(1e-5));
+    // A row's light is kept: what one side gives the other takes.
+    double ra = 0, rb = 0;
+    for (int x = 0; x < W; ++x)
+      ra += at(a, Role::DiffuseLight, x, 8), rb += at(b, Role::DiffuseLight, x, 8);
+    CHECK(rb == Approx(ra).epsilon(1e-5));
+    // The emission has its own pixel filter and is not blended again.
+    for (int x = 0; x < W; ++x) CHECK(at(b, Role::Emission, x, 8) == at(a, Role::Emission, x, 8));
+    // The beauty is the blended components' product.
+    CHECK(b.beauty.data[3 * (8 * W + 9)] ==
+          Approx(at(b, Role::DiffuseLight, 9, 8) * at(b, Role::DiffuseColor, 9, 8) +
+                 at(b, Role::Emission, 9, 8))
+              .epsilon(1e-5));
+  }
+}
+
+TEST_CASE("Above 2 spp the second pass is a 3x3 over the indirect light alone, within a surface",
+          "[reference]") {
+  // Noisy direct and indirect diffuse light on two flat surfaces, a depth step at x = 20.
+  const int W = 40, H = 30;
+  AovStack s = noisyFlat(W, H, 1.0f, 0.3f);
+  s.samples = 16;
+  Plane& z = s.planes[Role::Depth];
+  for (int y = 0; y < H; ++y)
+    for (int x = 20; x < W; ++x) z.data[std::size_t(y) * W + x] = 3.0f;
+  for (Role r : {Role::DiffuseLight, Role::DiffuseIndirect, Role::DiffuseColor}) {
+    Plane& pl = s.set(r, 3);
+    for (std::size_t i = 0; i < pl.data.size(); ++i)
+      pl.data[i] = r == Role::DiffuseColor ? 0.6f
+                   : r == Role::DiffuseLight
+                       ? s.at(Role::Beauty).data[i]
+                       : 0.5f * s.at(Role::Beauty).data[(i * 7) % pl.data.size()];
+  }
+  Params off;
+  off.refineIndirectRadius = 0;
+  off.edgeSigma = 0.0f;  // the second pass alone (the edge blend comes after it)
+  Params on = off;
+  on.refineIndirectRadius = Params{}.refineIndirectRadius;  // the default radius, 1
+  REQUIRE(on.refineIndirectRadius == 1);
+  const Result a = referenceDenoise(s, off), b = referenceDenoise(s, on);
+  // The direct light is the first pass's.
+  CHECK(b.components.at(Role::DiffuseLight).data == a.components.at(Role::DiffuseLight).data);
+  // The indirect light: at each pixel the mean of the first pass's over its 3x3 on its own
+  // side of the step, clipped at the image's border.
+  const auto& ia = a.components.at(Role::DiffuseIndirect).data;
+  const auto& ib = b.components.at(Role::DiffuseIndirect).data;
+  int checked = 0;
+  for (int y = 0; y < H; ++y)
+    for (int x = 0; x < W; ++x)
+      for (int c = 0; c < 3; ++c) {
+        double sum = 0;
+        int k = 0;
+        for (int dy = -1; dy <= 1; ++dy)
+          for (int dx = -1; dx <= 1; ++dx) {
+            const int qx = x + dx, qy = y + dy;
+            if (qx < 0 || qy < 0 || qx >= W || qy >= H || (qx < 20) != (x < 20)) continue;
+            sum += ia[3 * (std::size_t(qy) * W + qx) + c], ++k;
+          }
+        REQUIRE(ib[3 * (std::size_t(y) * W + x) + c] == Approx(sum / k).epsilon(1e-5));
+        ++checked;
+      }
+  CHECK(checked == W * H * 3);
+  CHECK(ia != ib);
 }

@@ -105,11 +105,12 @@ std::string Params::describe() const {
     << " color_filter=" << nameOf(colorFilter) << " descriptor_source=" << nameOf(descriptorSource)
     << " vertex=" << nameOf(vertex) << " escaped=" << nameOf(escaped)
     << " coarse_scale=" << coarseScale << " indirect=" << nameOf(indirect) << " starved=" << starved
-    << " refine_radius=" << refineRadius;
+    << " refine_radius=" << refineRadius << " refine_indirect_radius=" << refineIndirectRadius;
   if (samples > 0) s << " spp=" << samples;
   if (colorFilter == ColorFilter::Pixel)
     s << " pixel_sigma=" << pixelSigma << " emission_sigma=" << emissionSigma
-      << " emission_sigma_light=" << emissionSigmaLight << " lone_light_sigma=" << loneLightSigma;
+      << " emission_sigma_light=" << emissionSigmaLight << " lone_light_sigma=" << loneLightSigma
+      << " edge_sigma=" << edgeSigma;
   if (fovDegrees > 0) s << " fov=" << fovDegrees;
   if (scheduleScale != 1.0f)
     s << " schedule_scale=" << scheduleScale << (scheduleGeometry ? "" : " (tau_d only)");
@@ -138,10 +139,14 @@ void validateParams(const Params& p) {
   if (!(p.starved >= 0.0f) || !std::isfinite(p.starved))
     bad("Params::starved must be finite and >= 0");
   if (p.refineRadius < 0 || p.refineRadius > 16) bad("Params::refineRadius must be in 0..16");
+  if (p.refineIndirectRadius < 0 || p.refineIndirectRadius > 16)
+    bad("Params::refineIndirectRadius must be in 0..16");
   if (!(p.pixelSigma > 0.0f) || !std::isfinite(p.pixelSigma))
     bad("Params::pixelSigma must be finite and > 0");
   if (!(p.emissionSigma >= 0.0f) || !std::isfinite(p.emissionSigma))
     bad("Params::emissionSigma must be finite and >= 0");
+  if (!(p.edgeSigma >= 0.0f) || !std::isfinite(p.edgeSigma))
+    bad("Params::edgeSigma must be finite and >= 0");
   if (!(p.emissionSigmaLight >= 0.0f) || !std::isfinite(p.emissionSigmaLight))
     bad("Params::emissionSigmaLight must be finite and >= 0");
   if (!(p.loneLightSigma >= 0.0f) || !std::isfinite(p.loneLightSigma))
@@ -403,11 +408,23 @@ void Denoiser::Impl::download(const detail::Prepared& prep, const Params& P,
                            cl::NDRange(kGroup, 1), nullptr, ev("merge"));
   }
   if (refine) refine();
-  cl::Kernel k = kernel(pc, "combine", B.filt, B.res, B.out, cl_int(n));
+  // The edge blend, last, from the filtered planes into the input planes' buffer (they are
+  // not read again), which then holds the result.
+  const bool blend = detail::edgeBlend(P, prep);
+  const cl::Buffer& result = blend ? B.planes : B.filt;
+  if (blend) {
+    const cl::Program ps = rt.program("stages.cl", defs);
+    cl::Kernel ke =
+        kernel(ps, "edge_blend", B.filt, B.planes, cl_int(prep.width), cl_int(prep.height), B.tol);
+    q.enqueueNDRangeKernel(ke, cl::NullRange,
+                           cl::NDRange(roundUp(std::size_t(prep.width), kGroup), prep.height),
+                           cl::NDRange(kGroup, 1), nullptr, ev("edge blend"));
+  }
+  cl::Kernel k = kernel(pc, "combine", result, B.res, B.out, cl_int(n));
   q.enqueueNDRangeKernel(k, cl::NullRange, cl::NDRange(roundUp(n, kGroup)), cl::NDRange(kGroup),
                          nullptr, ev("combine"));
   filt.resize(n * np), resid.resize(n), out.resize(n);
-  q.enqueueReadBuffer(B.filt, CL_FALSE, 0, n * np * f4, filt.data(), nullptr, ev("download"));
+  q.enqueueReadBuffer(result, CL_FALSE, 0, n * np * f4, filt.data(), nullptr, ev("download"));
   q.enqueueReadBuffer(B.res, CL_FALSE, 0, n * f4, resid.data(), nullptr, ev("download"));
   q.enqueueReadBuffer(B.out, CL_FALSE, 0, n * f4, out.data(), nullptr, ev("download"));
   q.finish();
@@ -478,7 +495,7 @@ void Denoiser::Impl::runNaive(const detail::Prepared& prep, const Params& P,
   // The second pass: the first pass's result becomes the planes it filters (the input
   // planes are not read again), described and filtered by the level-2 programs.
   auto second = [&] {
-    const Params P2 = detail::refineParams(P);
+    const Params P2 = detail::refineParams(P, prep);
     const detail::Prepared s2 = detail::shapeOf(prep, 2);
     const std::string defs2 = detail::kernelDefines(P2, s2);
     cl::Program pd2 = rt.program("descriptor.cl", defs2);
@@ -512,7 +529,7 @@ void Denoiser::Impl::runFast(const detail::Prepared& prep, const Params& P, cons
   std::size_t nd = 0;
   for (int s : slot) nd = std::max<std::size_t>(nd, std::size_t(s + 1));
   const bool refine = detail::refinePass(P, prep);
-  const Params P2 = detail::refineParams(P);
+  const Params P2 = detail::refineParams(P, prep);
   const detail::Prepared s2 = detail::shapeOf(prep, 2);
   const std::vector<int> slot2 = detail::descriptorSlots(P2, s2);
   if (refine)
@@ -720,7 +737,7 @@ Result Denoiser::execute(const StackView& stack) {
       if (set != KernelSet::Fast) rt.program("descriptor.cl", low);
     }
     const bool refine = detail::refinePass(P, prep);
-    const Params P2 = detail::refineParams(P);
+    const Params P2 = detail::refineParams(P, prep);
     const detail::Prepared s2 = detail::shapeOf(prep, 2);
     std::vector<float> means2;  // the second pass's eps_abs: the input planes' frame means
     if (refine) {
@@ -764,9 +781,10 @@ Result Denoiser::execute(const StackView& stack) {
       const std::uint64_t maxAlloc =
           rt.info().maxAlloc > 0 ? rt.info().maxAlloc : ~std::uint64_t(0);
       // The second pass reads the first's result within its own radius (+ 2 rows for its
-      // descriptors, when it has photometric tests).
+      // descriptors, when it has photometric tests), and the edge blend that result's 3x3.
       const int apron = (P.radius > 0 ? P.radius + 2 : 0) +
-                        (refine ? P2.radius + (P2.similarity == Similarity::Full ? 2 : 0) : 0);
+                        (refine ? P2.radius + (P2.similarity == Similarity::Full ? 2 : 0) : 0) +
+                        (detail::edgeBlend(P, prep) ? 1 : 0);
       auto fits = [&](int rows) {
         const Need n = need(std::min(H, rows + 2 * apron));
         return n.total <= budget && n.largest <= maxAlloc;

@@ -584,6 +584,13 @@ std::vector<float> toleranceBlock(const Params& p, const Prepared& prep) {
   const float einv = float(std::max(prep.samples, 1)) / (2.0f * es * es);
   const float ls = p.emissionSigmaLight > 0.0f ? p.emissionSigmaLight : es;
   const float linv = float(std::max(prep.samples, 1)) / (2.0f * ls * ls);
+  // The edge blend at full width up to kEdgeSamples samples per pixel, then as 1/sqrt(n).
+  const float xs =
+      p.edgeSigma *
+      std::min(1.0f, std::sqrt(float(kEdgeSamples) / float(std::max(prep.samples, 1))));
+  const float xinv = xs > 0.0f ? 1.0f / (2.0f * xs * xs) : 0.0f;
+  const float x1 = xs > 0.0f ? std::exp(-xinv) : 0.0f,
+              x2 = xs > 0.0f ? std::exp(-2.0f * xinv) : 0.0f;
   return {p.tauD * s,
           p.tauN * g,
           p.tauX * g,
@@ -597,15 +604,19 @@ std::vector<float> toleranceBlock(const Params& p, const Prepared& prep) {
           std::exp(-einv),
           std::exp(-2.0f * einv),
           std::exp(-linv),
-          std::exp(-2.0f * linv)};
+          std::exp(-2.0f * linv),
+          x1,
+          x2};
 }
 
 bool planeActive(const Params& p, const Prepared& prep, std::size_t c) {
   const auto& e = prep.plan.entries[c];
   if (prep.level == 1) return !e.isColour && e.level < 2;
   if (prep.level == 2)
-    return !e.isColour && (e.role == Role::DiffuseLight || e.role == Role::DiffuseIndirect ||
-                           e.role == Role::Beauty);
+    return !e.isColour && (prep.samples > kRefineSamples
+                               ? e.role == Role::DiffuseIndirect
+                               : (e.role == Role::DiffuseLight || e.role == Role::DiffuseIndirect ||
+                                  e.role == Role::Beauty));
   if (e.level == 1 || e.level == 3) return false;
   if (e.isColour)
     return p.colorFilter == ColorFilter::Descriptor && p.similarity == Similarity::Full;
@@ -624,16 +635,25 @@ bool pixelFilter(const Params& p) {
   return p.colorFilter == ColorFilter::Pixel && p.radius > 0 && p.similarity == Similarity::Full;
 }
 
+bool edgeBlend(const Params& p, const Prepared& prep) {
+  return pixelFilter(p) && p.edgeSigma > 0.0f && prep.level == 0;
+}
+
+bool edgePlane(const Prepared& prep, std::size_t c) {
+  return prep.plan.entries[c].role != Role::Emission;
+}
+
 bool leaveOneOut(const Params& p, const Prepared& prep) {
   return p.outlierBound == OutlierBound::LeaveOneOut ||
          (p.outlierBound == OutlierBound::Auto && prep.samples >= kLeaveOneOutSamples);
 }
 
 bool refinePass(const Params& p, const Prepared& prep) {
-  // Above kRefineSamples samples per pixel the first pass is smooth already, and the second
-  // one blurs (dining-room at 16 spp: 0.844 to 0.812 SSIM, docs/quality.md).
-  if (p.refineRadius == 0 || p.radius == 0 || p.similarity != Similarity::Full || prep.level != 0 ||
-      prep.samples > kRefineSamples)
+  // Above kRefineSamples samples per pixel the first pass is smooth already, and a second
+  // one over the direct light blurs its shadows (dining-room at 16 spp: 0.844 to 0.812 SSIM,
+  // docs/quality.md); the indirect light alone still gains from a 3x3.
+  if (refineParams(p, prep).radius == 0 || p.radius == 0 || p.similarity != Similarity::Full ||
+      prep.level != 0)
     return false;
   const Prepared s = shapeOf(prep, 2);
   for (std::size_t c = 0; c < prep.plan.entries.size(); ++c)
@@ -641,9 +661,9 @@ bool refinePass(const Params& p, const Prepared& prep) {
   return false;
 }
 
-Params refineParams(const Params& p) {
+Params refineParams(const Params& p, const Prepared& prep) {
   Params r = p;
-  r.radius = p.refineRadius;
+  r.radius = prep.samples > kRefineSamples ? p.refineIndirectRadius : p.refineRadius;
   // The geometric tests alone: on the first pass's result they scored higher than its
   // photometric tests again, at a fraction of the cost (docs/quality.md).
   r.similarity = Similarity::Geometry;
@@ -712,6 +732,8 @@ std::string kernelDefines(const Params& p, const Prepared& prep) {
   d << "} -DPLANE_ACTIVE={";
   for (std::size_t i = 0; i < e.size(); ++i)
     d << (i ? "," : "") << (planeActive(p, prep, i) ? 1 : 0);
+  d << "} -DPLANE_EDGE={";
+  for (std::size_t i = 0; i < e.size(); ++i) d << (i ? "," : "") << (edgePlane(prep, i) ? 1 : 0);
   d << "} -DPLANE_LEVEL={";
   for (std::size_t i = 0; i < e.size(); ++i) d << (i ? "," : "") << e[i].level;
   d << "}";

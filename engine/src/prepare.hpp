@@ -69,16 +69,23 @@ bool planeActive(const Params& params, const Prepared& prep, std::size_t c);
 bool coarseLevel(const Params& params, const Prepared& prep);
 // Whether the colour planes get the pixel filter (not in the geometry-only baseline).
 bool pixelFilter(const Params& params);
+// Whether the full-resolution pass ends with the edge blend (Params::edgeSigma), and whether
+// it blends plane c: every light and colour plane but the emission, which has its own pixel
+// filter (or, with --emission-sigma 0, keeps the window filter's result).
+bool edgeBlend(const Params& params, const Prepared& prep);
+bool edgePlane(const Prepared& prep, std::size_t c);
 // Whether the outlier bound leaves the window's largest sample out (Params::outlierBound).
 bool leaveOneOut(const Params& params, const Prepared& prep);
 // The parameters of the coarse level's pass: no outlier rule (the box average has already
 // spread the rare bright samples, and a clamp would drop their energy), no pixel filter.
 Params coarseParams(const Params& params);
-// Whether the full-resolution pass is followed by the second pass over the diffuse light
-// (Params::refineRadius), and that pass's parameters: its radius, the geometric tests alone,
-// no outlier rule, no pixel filter. Its planes: the diffuse lights (planeActive at level 2).
+// Whether the full-resolution pass is followed by the second pass over the diffuse light,
+// and that pass's parameters: its radius (Params::refineRadius up to kRefineSamples samples
+// per pixel, Params::refineIndirectRadius above), the geometric tests alone, no outlier rule,
+// no pixel filter. Its planes (planeActive at level 2): the diffuse lights, and above
+// kRefineSamples the diffuse indirect light alone.
 bool refinePass(const Params& params, const Prepared& prep);
-Params refineParams(const Params& params);
+Params refineParams(const Params& params, const Prepared& prep);
 // A Prepared with prep's plan and guide flags and no planes, at `level`: what kernelDefines
 // and descriptorSlots read.
 Prepared shapeOf(const Prepared& prep, int level);

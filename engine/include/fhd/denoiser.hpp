@@ -44,6 +44,7 @@ enum class DescriptorSource { PerComponent, Shared };
 enum class Indirect { Auto, Coarse, Fine, Summed };
 inline constexpr int kAutoCoarseSamples = 4;
 inline constexpr int kRefineSamples = 2;      // Params::refineRadius: the second pass up to here
+inline constexpr int kEdgeSamples = 8;        // Params::edgeSigma: its full width up to here
 enum class Vertex { Auto, Position, Depth };  // what the vertex-distance test compares
 // Surface pixels whose path left the scene after mirror or glass bounces (their
 // Role::DenoisingNormal is zero: a mirror showing the sky or a lamp): a kind of pixel of
@@ -131,6 +132,13 @@ struct Params {
   // standard deviation (over sqrt(samples)), its energy kept. 0: through the emission's
   // pixel filter like any light pixel.
   float loneLightSigma = 1.0f;
+  // ColorFilter::Pixel: last, every light and colour plane but the emission through a 3x3
+  // Gaussian of this standard deviation over every neighbour, across edges (the renderer's
+  // pixel filter): at a geometric edge a pixel's few samples each landed on one side, and the
+  // filter averaged each with its own side alone, where the reference mixes both sides in
+  // the share of the pixel's footprint each covers. Full width up to kEdgeSamples samples per
+  // pixel, narrower as sqrt(kEdgeSamples / samples) above. 0: none.
+  float edgeSigma = 0.4f;
   // Samples per pixel of the input; 0: the stack's (AovStack::samples), else 1. The pixel
   // filter narrows as 1/sqrt(samples), and Indirect::Auto takes the coarse level up to
   // kAutoCoarseSamples samples per pixel.
@@ -150,6 +158,11 @@ struct Params {
   // Only up to kRefineSamples samples per pixel: at 1 and 2 it gains on every scene of the
   // suite, at 16 it blurs.
   int refineRadius = 3;
+  // Above kRefineSamples samples per pixel the second pass filters the diffuse indirect light
+  // alone, with this radius (0: none). There the first pass leaves the indirect light with
+  // small blotches of its noise, and a 3x3 within each surface evens them out, while the
+  // direct light's shadows and the glossy reflections would lose detail to it.
+  int refineIndirectRadius = 1;
   float fovDegrees = 0.0f;  // horizontal field of view; 0: from the stack, else estimated
   // Progressive schedule: tau_d (and tau_n, tau_x when scheduleGeometry) are scaled by
   // scheduleScale, n^-alpha for frame n.

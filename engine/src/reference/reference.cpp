@@ -306,6 +306,44 @@ bool geometryAgrees(const detail::Prepared& prep, const F4& g0p, const F4& g1p, 
 }
 }  // namespace
 
+std::vector<F4> edgeBlend(const detail::Prepared& prep, const Params& P, const std::vector<F4>& f,
+                          Flags* flags) {
+  const int W = prep.width, H = prep.height;
+  const std::size_t n = std::size_t(W) * H;
+  const std::vector<float> tb = detail::toleranceBlock(P, prep);
+  const float w1 = tb[14], w2 = tb[15];
+  std::vector<F4> out = f;
+  const Flags in = flags ? *flags : Flags();
+  for (std::size_t c = 0; c < prep.plan.entries.size(); ++c) {
+    if (!detail::edgePlane(prep, c)) continue;
+    for (int y = 0; y < H; ++y)
+      for (int x = 0; x < W; ++x) {
+        const std::size_t p = std::size_t(y) * W + x;
+        const F4& own = f[c * n + p];
+        if (own.w == 0.0f) continue;
+        // In the kernel's order: the taps row by row, v_p + sum w (v_q - v_p) / sum w.
+        F4 acc{};
+        float wsum = 0.0f;
+        unsigned char fl = 0;
+        for (int t = 0; t < 9; ++t) {
+          const int dx = t % 3 - 1, dy = t / 3 - 1, xx = x + dx, yy = y + dy;
+          if (xx < 0 || xx >= W || yy < 0 || yy >= H) continue;
+          const std::size_t q = std::size_t(yy) * W + xx;
+          const F4& v = f[c * n + q];
+          if (flags) fl |= in[c * n + q];
+          if (v.w == 0.0f) continue;
+          const float w = t == 4 ? 1.0f : (dx != 0 && dy != 0 ? w2 : w1);
+          acc.x += w * (v.x - own.x), acc.y += w * (v.y - own.y), acc.z += w * (v.z - own.z);
+          wsum += w;
+        }
+        out[c * n + p] =
+            F4{own.x + acc.x / wsum, own.y + acc.y / wsum, own.z + acc.z / wsum, own.w};
+        if (flags) (*flags)[c * n + p] = fl;
+      }
+  }
+  return out;
+}
+
 std::vector<F4> pixelFilter(const detail::Prepared& prep, const Params& P, Flags* flags) {
   const int W = prep.width, H = prep.height;
   const std::size_t n = std::size_t(W) * H;
@@ -560,7 +598,7 @@ PassOut referencePass(detail::Prepared& prep, const Params& P, bool track,
   }
   if (prep.coarse) reference::merge(prep, P, o.filt, track ? &o.flags : nullptr, coarseIn);
   if (detail::refinePass(P, prep)) {  // the diffuse light again, on the first pass's result
-    const Params P2 = detail::refineParams(P);
+    const Params P2 = detail::refineParams(P, prep);
     detail::Prepared p2 = detail::shapeOf(prep, 2);
     p2.planes = o.filt, p2.geo0 = prep.geo0, p2.geo1 = prep.geo1;
     std::vector<reference::Interval> intv2(n * np);
@@ -575,6 +613,8 @@ PassOut referencePass(detail::Prepared& prep, const Params& P, bool track,
                           track && !dflags2.empty() ? &dflags2 : nullptr, track ? &f2 : nullptr);
     if (track) o.flags = std::move(f2);
   }
+  if (detail::edgeBlend(P, prep))
+    o.filt = reference::edgeBlend(prep, P, o.filt, track ? &o.flags : nullptr);
   o.out = reference::combine(prep, o.filt, o.res, track ? &o.flags : nullptr,
                              track ? &o.pixelFlags : nullptr);
   return o;

@@ -75,6 +75,11 @@ std::vector<detail::F4> filter(const detail::Prepared& prep, const Params& param
 // With `out`, the colour planes are flagged where a geometric test is near.
 std::vector<detail::F4> pixelFilter(const detail::Prepared& prep, const Params& params,
                                     Flags* out = nullptr);
+// stages.cl edge_blend: `f` with every plane of detail::edgePlane through the 3x3 Gaussian of
+// Params::edgeSigma over every usable neighbour. With `flags`, a pixel's flag of a blended
+// plane becomes the OR of its 3x3's.
+std::vector<detail::F4> edgeBlend(const detail::Prepared& prep, const Params& params,
+                                  const std::vector<detail::F4>& f, Flags* flags = nullptr);
 // stages.cl coarse_down: the coarse grid of `factor` x `factor` blocks, at level 1: the
 // light planes, the beauty and the guides (the colour planes unusable).
 // With `out`, every plane of a block whose mean normal is near the length test is flagged.
