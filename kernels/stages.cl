@@ -78,40 +78,52 @@ __kernel void pixel_filter(__global const float4* planes, __global const float4*
 // the renderer's pixel filter mixes the two sides of a geometric edge in a pixel. Reads the
 // filtered planes `in`, writes `out`; a pixel keeps its own w, and an unusable one its value.
 // As the filter, v_p + sum w (v_q - v_p) / sum w: a region of equal values keeps them exactly.
+
+// One tap of edge_blend: its weight where the tap is usable, its value less the pixel's own.
+#define EDGE_TAP(v, wt)                                    \
+  {                                                        \
+    const float4 tv = (v);                                 \
+    const float tw = tv.w != 0.0f ? (wt) : 0.0f;           \
+    acc += tw * (tw != 0.0f ? tv - own : (float4)(0.0f)); \
+    wsum += tw;                                            \
+  }
+
 __kernel void edge_blend(__global const float4* in, __global float4* out, int width, int height,
                          __constant float* P) {
-  const int x = get_global_id(0), y = get_global_id(1);
+  // One work-item per pixel and plane, the 3x3 unrolled; taps outside the image read the
+  // nearest row or column with weight 0.
+  const int x = get_global_id(0), y = get_global_id(1), c = get_global_id(2);
   if (x >= width || y >= height) return;
-  const int npix = width * height, p = y * width + x;
+  const int npix = width * height;
+  __global const float4* row = in + c * npix + y * width;
+  const float4 own = row[x];
+  if (!plane_edge[c]) {  // the same for the whole work-group
+    out[c * npix + y * width + x] = own;
+    return;
+  }
   const float w1 = P[P_EDGE_W1], w2 = P[P_EDGE_W2];
-  float wt[9];
-  int tap[9];
-  for (int t = 0; t < 9; ++t) {
-    const int dx = t % 3 - 1, dy = t / 3 - 1;
-    const int xx = clamp(x + dx, 0, width - 1), yy = clamp(y + dy, 0, height - 1);
-    const int inside = xx == x + dx && yy == y + dy;
-    tap[t] = yy * width + xx;
-    wt[t] = t == 4 ? 1.0f : (inside ? (dx != 0 && dy != 0 ? w2 : w1) : 0.0f);
-  }
-  for (int c = 0; c < NPLANES; ++c) {
-    const float4 own = in[c * npix + p];
-    if (!plane_edge[c] || own.w == 0.0f) {
-      out[c * npix + p] = own;
-      continue;
-    }
-    float4 acc = (float4)(0.0f);
-    float wsum = 0.0f;
-    for (int t = 0; t < 9; ++t) {
-      const float4 v = in[c * npix + tap[t]];
-      const int usable = v.w != 0.0f;
-      acc += (usable ? wt[t] : 0.0f) * (usable ? v - own : (float4)(0.0f));
-      wsum += usable ? wt[t] : 0.0f;
-    }
-    float4 r = own + acc / wsum;
-    r.w = own.w;
-    out[c * npix + p] = r;
-  }
+  const int left = x > 0, right = x < width - 1, up = y > 0, down = y < height - 1;
+  const int xl = x - left, xr = x + right;
+  __global const float4* ru = row - (up ? width : 0);
+  __global const float4* rd = row + (down ? width : 0);
+  float4 acc = (float4)(0.0f);
+  float wsum = 0.0f;
+  // In the reference's order: the rows from the top, each from the left.
+  EDGE_TAP(ru[xl], up && left ? w2 : 0.0f);
+  EDGE_TAP(ru[x], up ? w1 : 0.0f);
+  EDGE_TAP(ru[xr], up && right ? w2 : 0.0f);
+  EDGE_TAP(row[xl], left ? w1 : 0.0f);
+  EDGE_TAP(own, 1.0f);
+  EDGE_TAP(row[xr], right ? w1 : 0.0f);
+  EDGE_TAP(rd[xl], down && left ? w2 : 0.0f);
+  EDGE_TAP(rd[x], down ? w1 : 0.0f);
+  EDGE_TAP(rd[xr], down && right ? w2 : 0.0f);
+  // An unusable pixel keeps its value (its own weight is 0, and nothing is added to it).
+  float4 r = own.w != 0.0f ? own + acc / wsum : own;
+  r.w = own.w;
+  out[c * npix + y * width + x] = r;
 }
+#undef EDGE_TAP
 
 // The coarse grid: one work-item per coarse pixel, the mean of the F x F block of full-
 // resolution pixels below it (clipped at the border). `planes` holds the light planes alone,

@@ -416,9 +416,10 @@ void Denoiser::Impl::download(const detail::Prepared& prep, const Params& P,
     const cl::Program ps = rt.program("stages.cl", defs);
     cl::Kernel ke =
         kernel(ps, "edge_blend", B.filt, B.planes, cl_int(prep.width), cl_int(prep.height), B.tol);
-    q.enqueueNDRangeKernel(ke, cl::NullRange,
-                           cl::NDRange(roundUp(std::size_t(prep.width), kGroup), prep.height),
-                           cl::NDRange(kGroup, 1), nullptr, ev("edge blend"));
+    q.enqueueNDRangeKernel(
+        ke, cl::NullRange,
+        cl::NDRange(roundUp(std::size_t(prep.width), kGroup), std::size_t(prep.height), np),
+        cl::NDRange(kGroup, 1, 1), nullptr, ev("edge blend"));
   }
   cl::Kernel k = kernel(pc, "combine", result, B.res, B.out, cl_int(n));
   q.enqueueNDRangeKernel(k, cl::NullRange, cl::NDRange(roundUp(n, kGroup)), cl::NDRange(kGroup),
