@@ -38,6 +38,8 @@ VARIANTS = [  # (column, fhdenoise options, what it changes)
      "pixel's own sample is lit (the light's edge from more neighbours)"),
     ("lone lights kept", "--lone-light-sigma 0", "a light's lone sample through the emission's "
      "filter like any light pixel, not spread over its 5x5"),
+    ("no edge blend", "--edge-sigma 0", "no 3x3 Gaussian across edges at the end: each pixel at a "
+     "geometric edge keeps the side its sample landed on"),
     ("tolerances before", TOLERANCES_BEFORE, "the earlier interval floor and geometric "
      "tolerances (kappa 1, tau_n 0.3, tau_x 2)"),
     ("bound loo", "--outlier-bound loo", "the outlier bound leaving the window's largest sample "
