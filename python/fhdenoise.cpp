@@ -268,8 +268,10 @@ device: None (the first GPU, else the first CPU, or $FHD_DEVICE), an index from
 params: radius=10, tau_d=2, tau_n=0.4, tau_x=3, tau_h=0.15, kappa=0.5, eps_rel=0.01, eps_abs=1e-4,
     k_out=8, similarity="full"|"geometry", descriptor, weights, outliers,
     outlier_bound="auto"|"interval"|"loo", color_filter,
-    pixel_sigma=0.6, emission_sigma=0.4, emission_sigma_light=0, lone_light_sigma=1, edge_sigma=0.4, spp=0 (samples per pixel; 0: 1), coarse_scale=4, indirect, starved=16, refine_radius=3,
-    refine_indirect_radius=1,     descriptor_source, vertex, escaped="split"|"split-giving"|"ignore", fov=0, kernels="auto", tile_rows=0,
+    pixel_sigma=0.6, emission_sigma=0.4, emission_sigma_light=0, lone_light_sigma=1,
+    edge_sigma=0.4, spp=0 (samples per pixel; 0: 1), coarse_scale=4, indirect, starved=16,
+    refine_radius=3, refine_indirect_radius=1, descriptor_source, vertex,
+    escaped="split"|"split-giving"|"ignore", fov=0, kernels="auto", tile_rows=0,
     device_memory=0 (MiB):
     the command line's options of the same names (docs/cli.md).)")
       .def(py::init([](py::object device, py::kwargs kw) {
