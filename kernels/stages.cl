@@ -79,14 +79,13 @@ __kernel void pixel_filter(__global const float4* planes, __global const float4*
 // filtered planes `in`, writes `out`; a pixel keeps its own w, and an unusable one its value.
 // As the filter, v_p + sum w (v_q - v_p) / sum w: a region of equal values keeps them exactly.
 
-// One tap of edge_blend: its weight where the tap is usable, its value less the pixel's own.
-#define EDGE_TAP(v, wt)                                    \
-  {                                                        \
-    const float4 tv = (v);                                 \
-    const float tw = tv.w != 0.0f ? (wt) : 0.0f;           \
-    acc += tw * (tw != 0.0f ? tv - own : (float4)(0.0f)); \
-    wsum += tw;                                            \
-  }
+// One tap of edge_blend: its weight where the tap is usable, times its value less the
+// pixel's own, into acc and wsum.
+inline void edge_tap(float4 v, float wt, float4 own, float4* acc, float* wsum) {
+  const float w = v.w != 0.0f ? wt : 0.0f;
+  *acc += w * (w != 0.0f ? v - own : (float4)(0.0f));
+  *wsum += w;
+}
 
 __kernel void edge_blend(__global const float4* in, __global float4* out, int width, int height,
                          __constant float* P) {
@@ -102,28 +101,28 @@ __kernel void edge_blend(__global const float4* in, __global float4* out, int wi
     return;
   }
   const float w1 = P[P_EDGE_W1], w2 = P[P_EDGE_W2];
-  const int left = x > 0, right = x < width - 1, up = y > 0, down = y < height - 1;
+  const int left = x > 0, up = y > 0;
+  const int right = x + 1 < width, down = y + 1 < height;
   const int xl = x - left, xr = x + right;
   __global const float4* ru = row - (up ? width : 0);
   __global const float4* rd = row + (down ? width : 0);
   float4 acc = (float4)(0.0f);
   float wsum = 0.0f;
   // In the reference's order: the rows from the top, each from the left.
-  EDGE_TAP(ru[xl], up && left ? w2 : 0.0f);
-  EDGE_TAP(ru[x], up ? w1 : 0.0f);
-  EDGE_TAP(ru[xr], up && right ? w2 : 0.0f);
-  EDGE_TAP(row[xl], left ? w1 : 0.0f);
-  EDGE_TAP(own, 1.0f);
-  EDGE_TAP(row[xr], right ? w1 : 0.0f);
-  EDGE_TAP(rd[xl], down && left ? w2 : 0.0f);
-  EDGE_TAP(rd[x], down ? w1 : 0.0f);
-  EDGE_TAP(rd[xr], down && right ? w2 : 0.0f);
+  edge_tap(ru[xl], up && left ? w2 : 0.0f, own, &acc, &wsum);
+  edge_tap(ru[x], up ? w1 : 0.0f, own, &acc, &wsum);
+  edge_tap(ru[xr], up && right ? w2 : 0.0f, own, &acc, &wsum);
+  edge_tap(row[xl], left ? w1 : 0.0f, own, &acc, &wsum);
+  edge_tap(own, 1.0f, own, &acc, &wsum);
+  edge_tap(row[xr], right ? w1 : 0.0f, own, &acc, &wsum);
+  edge_tap(rd[xl], down && left ? w2 : 0.0f, own, &acc, &wsum);
+  edge_tap(rd[x], down ? w1 : 0.0f, own, &acc, &wsum);
+  edge_tap(rd[xr], down && right ? w2 : 0.0f, own, &acc, &wsum);
   // An unusable pixel keeps its value (its own weight is 0, and nothing is added to it).
   float4 r = own.w != 0.0f ? own + acc / wsum : own;
   r.w = own.w;
   out[c * npix + y * width + x] = r;
 }
-#undef EDGE_TAP
 
 // The coarse grid: one work-item per coarse pixel, the mean of the F x F block of full-
 // resolution pixels below it (clipped at the border). `planes` holds the light planes alone,
