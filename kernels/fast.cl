@@ -46,6 +46,15 @@ typedef float float8u __attribute__((ext_vector_type(8), aligned(4)));
 #endif
 __constant int desc_slot[NPLANES] = DESC_SLOT;
 #define NTAPS ((2 * RADIUS + 1) * (2 * RADIUS + 1))
+// The second pass's geometric tests, passed on in T (engine/src/prepare.cpp maskRadius):
+// MASK_OUT, the first pass writes those of the taps within this radius; MASK_IN, the second
+// pass (of that radius, the geometric tests alone) reads them instead of testing again.
+#ifndef MASK_OUT
+#define MASK_OUT 0
+#endif
+#ifndef MASK_IN
+#define MASK_IN 0
+#endif
 #define ARR(base, k) ((base) + (ulong)(k)*PN)
 
 inline float8 lum8(float8 r, float8 g, float8 b) { return 0.2126f * r + 0.7152f * g + 0.0722f * b; }
@@ -476,7 +485,7 @@ inline void pixel_filter8(__global const float* vr, __global const float* vg,
 // plane, the average of the usable samples of the window that pass the tests,
 // base + sum(w (v - base)) / sum(w), summed in the reference's order.
 __kernel void filter8(__global const float* G, __global const float* V, __global const float* D,
-                      __global float4* out, int W, int H, int M, int PW, ulong PN,
+                      __global float4* out, __global uint* T, int W, int H, int M, int PW, ulong PN,
                       __constant float* P) {
   const int x0 = get_global_id(0) * 8, y = get_global_id(1);
   if (x0 >= W || y >= H) return;
@@ -507,7 +516,24 @@ __kernel void filter8(__global const float* G, __global const float* V, __global
   const float8 bound = LD8(D + 10 * PN + o);
 #endif
 #endif
+#if MASK_IN
+  // The second pass: the same geometric tests as the first pass's over these taps, read
+  // back from the bits the first pass left in T (tap t is bit t, the pixel's own clear).
   {
+    const uint8 lo = vload8(0, T + o), hi = vload8(0, T + PN + o);
+    for (int t = 0; t < NTAPS; ++t) {
+      const uint8 bit = (t < 32 ? lo >> (uint)t : hi >> (uint)(t - 32)) & 1u;
+      const int8 m = t == NTAPS / 2 ? (int8)(0) : -as_int8(bit);
+      gm[t] = m;
+      gany[t] = ANY8(m);
+    }
+  }
+#else
+  {
+#if MASK_OUT && FUSED
+    // For the second pass: the geometric test of the taps within MASK_OUT, one bit each.
+    uint8 tlo = 0, thi = 0;
+#endif
     const float8 kp = LD8(ARR(G, 0) + o);
     const float8 nx = LD8(ARR(G, 1) + o), ny = LD8(ARR(G, 2) + o), nz = LD8(ARR(G, 3) + o);
     const float8 vx = LD8(ARR(G, 4) + o), vy = LD8(ARR(G, 5) + o), vz = LD8(ARR(G, 6) + o);
@@ -534,6 +560,16 @@ __kernel void filter8(__global const float* G, __global const float* V, __global
         g &= fma(ez, ez, fma(ey, ey, ex * ex)) <= bnd2 * (s * s);
 #endif
         m &= g | ~hit;
+#if MASK_OUT && FUSED
+        if (abs(dx) <= MASK_OUT && abs(dy) <= MASK_OUT) {
+          const int b = (dy + MASK_OUT) * (2 * MASK_OUT + 1) + dx + MASK_OUT;
+          const uint8 bit = as_uint8(m) & (uint8)(1u << (uint)(b & 31));
+          if (b < 32)
+            tlo |= bit;
+          else
+            thi |= bit;
+        }
+#endif
 #if PIXEL_FILTER
         if (dx >= -1 && dx <= 1 && dy >= -1 && dy <= 1) pm[(dy + 1) * 3 + dx + 1] = m;
 #endif
@@ -570,7 +606,27 @@ __kernel void filter8(__global const float* G, __global const float* V, __global
         gany[t] = ANY8(m);
       }
     }
+#if MASK_OUT
+#if !FUSED
+    // For the second pass: the geometric test of the taps within MASK_OUT, one bit each
+    // (the pixel's own clear).
+    uint8 tlo = 0, thi = 0;
+    for (int dy = -MASK_OUT; dy <= MASK_OUT; ++dy)
+      for (int dx = -MASK_OUT; dx <= MASK_OUT; ++dx) {
+        const int b = (dy + MASK_OUT) * (2 * MASK_OUT + 1) + dx + MASK_OUT;
+        const uint8 bit = as_uint8(gm[(dy + RADIUS) * (2 * RADIUS + 1) + dx + RADIUS]) &
+                          (uint8)(1u << (uint)(b & 31));
+        if (b < 32)
+          tlo |= bit;
+        else
+          thi |= bit;
+      }
+#endif
+    vstore8(tlo, 0, T + o);
+    vstore8(thi, 0, T + PN + o);
+#endif
   }
+#endif
 
   for (int c = 0; c < NPLANES; ++c) {
 #if KEEP_INACTIVE

@@ -193,11 +193,11 @@ struct Layout {
 };
 
 // Device bytes of the fast pass on a W x h band: float4 planes in and out, and the padded
-// arrays (8 geometry, 3 per plane, 12 per descriptor plane).
+// arrays (8 geometry, 2 for the second pass's tap bits, 3 per plane, 12 per descriptor plane).
 std::uint64_t fastBytes(int W, int h, int radius, std::size_t np, std::size_t nd) {
   const Layout L(W, h, radius);
   return std::uint64_t(16) * (5 + 2 * np) * W * h +
-         std::uint64_t(4) * (8 + 3 * np + 12 * nd) * L.PN;
+         std::uint64_t(4) * (10 + 3 * np + 12 * nd) * L.PN;
 }
 
 }  // namespace
@@ -225,8 +225,9 @@ struct Denoiser::Impl {
   // frame sequence allocates once). The fast set uses the last four as well.
   struct Buffers {
     std::size_t n = 0, np = 0, nd = 0, rows = 0, pn = 0;
+    bool masks = false;
     cl::Buffer beauty, planes, geo0, geo1, res, out, filt, intv, desc, rowSums, tol;
-    cl::Buffer G, V, L, D;
+    cl::Buffer G, V, L, D, T;  // T: the taps' geometric tests for the second pass (maskRadius)
     std::uint64_t bytes = 0;
   };
   // One set for the full-resolution pass, one for the coarse level's.
@@ -262,9 +263,10 @@ struct Denoiser::Impl {
   }
 
   Buffers& fastBuffers(std::size_t n, std::size_t np, std::size_t nd, std::size_t pn,
-                       std::size_t tolFloats) {
+                       std::size_t tolFloats, bool masks) {
     Buffers& buf = *cur;
-    if (buf.n == n && buf.np == np && buf.nd == nd && buf.pn == pn) return buf;
+    if (buf.n == n && buf.np == np && buf.nd == nd && buf.pn == pn && buf.masks == masks)
+      return buf;
     const std::size_t f4 = sizeof(detail::F4), f = sizeof(float);
     buf = Buffers{};
     buf.beauty = make(n * f4), buf.planes = make(n * np * f4);
@@ -273,10 +275,11 @@ struct Denoiser::Impl {
     buf.tol = make(tolFloats * f);
     buf.G = make(8 * pn * f), buf.V = make(3 * np * pn * f), buf.L = make(nd * pn * f);
     buf.D = make(11 * nd * pn * f);
+    buf.T = make(masks ? 2 * pn * sizeof(cl_uint) : 16);
     // The descriptor margin is never read through an accepted tap (the geometry margin
     // rejects it), but it is read: keep it defined.
     rt.queue().enqueueFillBuffer(buf.D, 0.0f, 0, 11 * nd * pn * f);
-    buf.n = n, buf.np = np, buf.nd = nd, buf.pn = pn;
+    buf.n = n, buf.np = np, buf.nd = nd, buf.pn = pn, buf.masks = masks;
     return buf;
   }
 
@@ -540,7 +543,7 @@ void Denoiser::Impl::runFast(const detail::Prepared& prep, const Params& P, cons
   cl::Program pk = rt.program("fast.cl", defs);
   const std::size_t f4 = sizeof(F4);
   const std::vector<float> tol = detail::toleranceBlock(P, prep);
-  auto& B = fastBuffers(n, np, nd, L.PN, tol.size());
+  auto& B = fastBuffers(n, np, nd, L.PN, tol.size(), detail::maskRadius(P, prep) > 0);
   auto ev = [&](const char* stage) { return stageEvent(events, stage); };
   upload(prep, defs, tol, B, events);
   const cl::NDRange g8(roundUp((std::size_t(W) + 7) / 8, kGroup8), H), l8(kGroup8, 1);
@@ -563,7 +566,7 @@ void Denoiser::Impl::runFast(const detail::Prepared& prep, const Params& P, cons
     }
   }
   if (P.radius > 0) {
-    cl::Kernel k = kernel(pk, "filter8", B.G, B.V, B.D, B.filt, cl_int(L.W), cl_int(L.H),
+    cl::Kernel k = kernel(pk, "filter8", B.G, B.V, B.D, B.filt, B.T, cl_int(L.W), cl_int(L.H),
                           cl_int(L.M), cl_int(L.PW), cl_ulong(L.PN), B.tol);
     q.enqueueNDRangeKernel(k, cl::NullRange, g8, l8, nullptr, ev("filter"));
   } else {
@@ -573,7 +576,7 @@ void Denoiser::Impl::runFast(const detail::Prepared& prep, const Params& P, cons
   // margin, the first pass's radius, covers the smaller one), described and filtered by the
   // level-2 programs back into the result.
   auto second = [&] {
-    cl::Program pk2 = rt.program("fast.cl", detail::kernelDefines(P2, s2));
+    cl::Program pk2 = rt.program("fast.cl", detail::secondDefines(P, prep));
     cl::Kernel kp =
         kernel(pk2, "pack", B.filt, B.beauty, B.geo0, B.geo1, B.G, B.V, B.L, cl_int(L.W),
                cl_int(L.H), cl_int(L.M), cl_int(L.PW), cl_int(L.PH), cl_ulong(L.PN));
@@ -586,7 +589,7 @@ void Denoiser::Impl::runFast(const detail::Prepared& prep, const Params& P, cons
                              cl_float(std::max(P2.epsAbs * means2[c], 1e-8f)), B.tol);
       q.enqueueNDRangeKernel(kd, cl::NullRange, g8, l8, nullptr, ev("second pass"));
     }
-    cl::Kernel kf = kernel(pk2, "filter8", B.G, B.V, B.D, B.filt, cl_int(L.W), cl_int(L.H),
+    cl::Kernel kf = kernel(pk2, "filter8", B.G, B.V, B.D, B.filt, B.T, cl_int(L.W), cl_int(L.H),
                            cl_int(L.M), cl_int(L.PW), cl_ulong(L.PN), B.tol);
     q.enqueueNDRangeKernel(kf, cl::NullRange, g8, l8, nullptr, ev("second pass"));
   };
@@ -742,7 +745,8 @@ Result Denoiser::execute(const StackView& stack) {
     const detail::Prepared s2 = detail::shapeOf(prep, 2);
     std::vector<float> means2;  // the second pass's eps_abs: the input planes' frame means
     if (refine) {
-      const std::string defs2 = detail::kernelDefines(P2, s2);
+      const std::string defs2 =
+          set == KernelSet::Fast ? detail::secondDefines(P, prep) : detail::kernelDefines(P2, s2);
       rt.program(filterFile, defs2);
       if (set != KernelSet::Fast) rt.program("descriptor.cl", defs2);
       for (int s : detail::descriptorSlots(P2, s2))

@@ -683,6 +683,17 @@ Prepared shapeOf(const Prepared& prep, int level) {
   return s;
 }
 
+int maskRadius(const Params& p, const Prepared& prep) {
+  if (!refinePass(p, prep)) return 0;
+  const int r = refineParams(p, prep).radius;
+  return r <= 3 && r <= p.radius ? r : 0;
+}
+
+std::string secondDefines(const Params& p, const Prepared& prep) {
+  return kernelDefines(refineParams(p, prep), shapeOf(prep, 2)) +
+         (maskRadius(p, prep) > 0 ? " -DMASK_IN=1" : "");
+}
+
 Params coarseParams(const Params& p) {
   Params c = p;
   c.outliers = Outliers::None;
@@ -718,7 +729,8 @@ std::string kernelDefines(const Params& p, const Prepared& prep) {
     << " -DKEEP_INACTIVE="
     << (prep.level == 2 ? 1 : 0)
     // The fast filter runs the colour planes' pixel filter itself (the others' stages.cl).
-    << " -DPIXEL_FILTER=" << (pixelFilter(p) && prep.level == 0 ? 1 : 0);
+    << " -DPIXEL_FILTER=" << (pixelFilter(p) && prep.level == 0 ? 1 : 0)
+    << " -DMASK_OUT=" << (prep.level == 0 ? maskRadius(p, prep) : 0);
   {
     char tk[32];
     std::snprintf(tk, sizeof tk, "%.9ef", double(prep.kindTol));

@@ -89,6 +89,14 @@ Params refineParams(const Params& params, const Prepared& prep);
 // A Prepared with prep's plan and guide flags and no planes, at `level`: what kernelDefines
 // and descriptorSlots read.
 Prepared shapeOf(const Prepared& prep, int level);
+// The second pass's taps whose geometric tests the fast kernels' first pass passes on (one
+// bit per tap, 64 at most): the second pass's radius where it runs, is at most 3 and within
+// the first pass's window, else 0. Its tests are the first pass's: the same guides, kinds
+// and tolerances (refineParams changes neither).
+int maskRadius(const Params& params, const Prepared& prep);
+// The second pass's build switches: kernelDefines of refineParams at level 2, reading the
+// first pass's bits where maskRadius is not 0.
+std::string secondDefines(const Params& params, const Prepared& prep);
 
 // `reuse`, when given, lends its planes' storage (it is left empty): a sequence of frames
 // of one size then allocates, and faults in, its host planes once.
