@@ -138,6 +138,13 @@ TEST_CASE("Kernels match the reference on synthetic stacks", "[kernels]") {
                        : lights.at(Role::Beauty).data[i] * (r == Role::DiffuseLight ? 0.3f : 0.7f);
   }
   agree(lights, Params{}, "direct and indirect diffuse light, 37 x 29");
+  // The fast kernels' second pass reads the first pass's geometric tests of its taps where
+  // they fit (radius 3 at most, within the first pass's window), and tests again elsewhere.
+  Params wide, narrow;
+  wide.refineRadius = 5;
+  agree(lights, wide, "direct and indirect diffuse light, second pass of radius 5");
+  narrow.radius = 2;
+  agree(lights, narrow, "direct and indirect diffuse light, radius 2 and a second pass of 3");
   // At 16 spp: the second pass over the indirect light alone.
   lights.samples = 16;
   agree(lights, Params{}, "direct and indirect diffuse light at 16 spp");
