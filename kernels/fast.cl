@@ -57,6 +57,15 @@ __constant int desc_slot[NPLANES] = DESC_SLOT;
 #endif
 #define ARR(base, k) ((base) + (ulong)(k)*PN)
 
+// Sets bit b (0..63) of the lanes of (lo, hi) where the lane mask m is set.
+inline void tap_bit(uint8* lo, uint8* hi, int b, int8 m) {
+  const uint8 bit = as_uint8(m) & (uint8)(1u << (uint)(b & 31));
+  if (b < 32)
+    *lo |= bit;
+  else
+    *hi |= bit;
+}
+
 inline float8 lum8(float8 r, float8 g, float8 b) { return 0.2126f * r + 0.7152f * g + 0.0722f * b; }
 
 __kernel void pack(__global const float4* planes, __global const float4* beauty,
@@ -561,14 +570,8 @@ __kernel void filter8(__global const float* G, __global const float* V, __global
 #endif
         m &= g | ~hit;
 #if MASK_OUT && FUSED
-        if (abs(dx) <= MASK_OUT && abs(dy) <= MASK_OUT) {
-          const int b = (dy + MASK_OUT) * (2 * MASK_OUT + 1) + dx + MASK_OUT;
-          const uint8 bit = as_uint8(m) & (uint8)(1u << (uint)(b & 31));
-          if (b < 32)
-            tlo |= bit;
-          else
-            thi |= bit;
-        }
+        if (abs(dx) <= MASK_OUT && abs(dy) <= MASK_OUT)
+          tap_bit(&tlo, &thi, (dy + MASK_OUT) * (2 * MASK_OUT + 1) + dx + MASK_OUT, m);
 #endif
 #if PIXEL_FILTER
         if (dx >= -1 && dx <= 1 && dy >= -1 && dy <= 1) pm[(dy + 1) * 3 + dx + 1] = m;
@@ -612,15 +615,9 @@ __kernel void filter8(__global const float* G, __global const float* V, __global
     // (the pixel's own clear).
     uint8 tlo = 0, thi = 0;
     for (int dy = -MASK_OUT; dy <= MASK_OUT; ++dy)
-      for (int dx = -MASK_OUT; dx <= MASK_OUT; ++dx) {
-        const int b = (dy + MASK_OUT) * (2 * MASK_OUT + 1) + dx + MASK_OUT;
-        const uint8 bit = as_uint8(gm[(dy + RADIUS) * (2 * RADIUS + 1) + dx + RADIUS]) &
-                          (uint8)(1u << (uint)(b & 31));
-        if (b < 32)
-          tlo |= bit;
-        else
-          thi |= bit;
-      }
+      for (int dx = -MASK_OUT; dx <= MASK_OUT; ++dx)
+        tap_bit(&tlo, &thi, (dy + MASK_OUT) * (2 * MASK_OUT + 1) + dx + MASK_OUT,
+                gm[(dy + RADIUS) * (2 * RADIUS + 1) + dx + RADIUS]);
 #endif
     vstore8(tlo, 0, T + o);
     vstore8(thi, 0, T + PN + o);
