@@ -225,7 +225,6 @@ struct Denoiser::Impl {
   // frame sequence allocates once). The fast set uses the last four as well.
   struct Buffers {
     std::size_t n = 0, np = 0, nd = 0, rows = 0, pn = 0;
-    bool masks = false;
     cl::Buffer beauty, planes, geo0, geo1, res, out, filt, intv, desc, rowSums, tol;
     cl::Buffer G, V, L, D, T;  // T: the taps' geometric tests for the second pass (maskRadius)
     std::uint64_t bytes = 0;
@@ -263,10 +262,9 @@ struct Denoiser::Impl {
   }
 
   Buffers& fastBuffers(std::size_t n, std::size_t np, std::size_t nd, std::size_t pn,
-                       std::size_t tolFloats, bool masks) {
+                       std::size_t tolFloats) {
     Buffers& buf = *cur;
-    if (buf.n == n && buf.np == np && buf.nd == nd && buf.pn == pn && buf.masks == masks)
-      return buf;
+    if (buf.n == n && buf.np == np && buf.nd == nd && buf.pn == pn) return buf;
     const std::size_t f4 = sizeof(detail::F4), f = sizeof(float);
     buf = Buffers{};
     buf.beauty = make(n * f4), buf.planes = make(n * np * f4);
@@ -275,11 +273,11 @@ struct Denoiser::Impl {
     buf.tol = make(tolFloats * f);
     buf.G = make(8 * pn * f), buf.V = make(3 * np * pn * f), buf.L = make(nd * pn * f);
     buf.D = make(11 * nd * pn * f);
-    buf.T = make(masks ? 2 * pn * sizeof(cl_uint) : 16);
+    buf.T = make(2 * pn * sizeof(cl_uint));  // written only where maskRadius is not 0
     // The descriptor margin is never read through an accepted tap (the geometry margin
     // rejects it), but it is read: keep it defined.
     rt.queue().enqueueFillBuffer(buf.D, 0.0f, 0, 11 * nd * pn * f);
-    buf.n = n, buf.np = np, buf.nd = nd, buf.pn = pn, buf.masks = masks;
+    buf.n = n, buf.np = np, buf.nd = nd, buf.pn = pn;
     return buf;
   }
 
@@ -543,7 +541,7 @@ void Denoiser::Impl::runFast(const detail::Prepared& prep, const Params& P, cons
   cl::Program pk = rt.program("fast.cl", defs);
   const std::size_t f4 = sizeof(F4);
   const std::vector<float> tol = detail::toleranceBlock(P, prep);
-  auto& B = fastBuffers(n, np, nd, L.PN, tol.size(), detail::maskRadius(P, prep) > 0);
+  auto& B = fastBuffers(n, np, nd, L.PN, tol.size());
   auto ev = [&](const char* stage) { return stageEvent(events, stage); };
   upload(prep, defs, tol, B, events);
   const cl::NDRange g8(roundUp((std::size_t(W) + 7) / 8, kGroup8), H), l8(kGroup8, 1);
