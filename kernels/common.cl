@@ -46,6 +46,12 @@
 #ifndef TAU_K
 #define TAU_K 0.0f  // kinds within this agree (Params::tauH, engine/src/prepare.hpp kindTakes)
 #endif
+#ifndef COVER_PLANE
+#define COVER_PLANE -1  // the glossy light's plane for the covered-share test, -1: none
+#endif
+#ifndef COVER_RATIO
+#define COVER_RATIO 32.0f  // Params::coverRatio
+#endif
 #ifndef KEEP_INACTIVE
 #define KEEP_INACTIVE 0  // 1: the second pass, which leaves the planes it does not filter alone
 #endif
@@ -101,6 +107,22 @@ inline int kind_takes(float kp, float kq) { return fabs(kq - kp) <= TAU_K || kq 
 
 // Rec.709 luminance.
 inline float lum(float4 v) { return 0.2126f * v.x + 0.7152f * v.y + 0.0722f * v.z; }
+
+// The covered-share test on the glossy light (engine/src/prepare.hpp coverEdge, coverRefuses;
+// kCoverTol, kCoverFloor): a partly covered surface pixel whose kind agrees with both
+// neighbours in its row or both in its column (kl, kr, ku, kd; -1 outside the image) is at an
+// edge, and refuses a sample of a higher kind (a lower hit fraction) whose glossy luminance lq
+// exceeds COVER_RATIO times its own lp plus COVER_FLOOR.
+#define COVER_TOL 0.0125f
+#define COVER_FLOOR 0.01f
+inline int cover_edge(float kp, float kl, float kr, float ku, float kd) {
+  if (!(kp > 1.0f && kp < 1.5f)) return 0;
+  return (fabs(kl - kp) <= COVER_TOL && fabs(kr - kp) <= COVER_TOL) ||
+         (fabs(ku - kp) <= COVER_TOL && fabs(kd - kp) <= COVER_TOL);
+}
+inline int cover_refuses(float kp, float kq, float lp, float lq) {
+  return kq > kp && lq > COVER_RATIO * lp + COVER_FLOOR;
+}
 
 // The photometric tests of sample v at q for a pixel with interval ip and descriptor dp
 // (docs/algorithm.md, Similarity), as the naive and tiled filters apply them: the weight of

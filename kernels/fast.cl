@@ -486,6 +486,30 @@ inline void pixel_filter8(__global const float* vr, __global const float* vg,
 }
 #endif
 
+#if COVER_PLANE >= 0
+// cover_edge of common.cl on 8 pixels of the kinds K (the margin's -1 outside the image).
+inline int8 cover_edge8(__global const float* K, long o, int PW) {
+  const float8 kp = LD8(K + o);
+  const float8 kl = LD8(K + o - 1), kr = LD8(K + o + 1), ku = LD8(K + o - PW), kd = LD8(K + o + PW);
+  const int8 row = (fabs(kl - kp) <= COVER_TOL) & (fabs(kr - kp) <= COVER_TOL);
+  const int8 col = (fabs(ku - kp) <= COVER_TOL) & (fabs(kd - kp) <= COVER_TOL);
+  return (kp > 1.0f) & (kp < 1.5f) & (row | col);
+}
+// The lanes of cov whose pixel (kind kp, limit lim = COVER_RATIO lp + COVER_FLOOR) refuses the
+// sample (r, g, b) of kind kq (cover_refuses).
+inline int8 cover_refuses8(int8 cov, float8 kp, float8 kq, float8 lim, float8 r, float8 g,
+                           float8 b) {
+  return cov & (kq > kp) & (lum8(r, g, b) > lim);
+}
+// The covered-share test's per-pixel state for plane c: cov the lanes it applies to (none
+// but on COVER_PLANE), covers whether any does, ckp their kinds, clim their limits.
+#define COVER_SETUP(c)                                                                   \
+  const int8 cov = (c) == COVER_PLANE ? cover_edge8(ARR(G, 0), o, PW) : (int8)(0);     \
+  const int covers = ANY8(cov);                                                          \
+  const float8 ckp = LD8(ARR(G, 0) + o);                                                 \
+  const float8 clim = COVER_RATIO * lum8(br, bg, bb) + COVER_FLOOR;
+#endif
+
 // One descriptor for every plane, binary weights: the photometric tests run with the
 // geometric ones, once per tap (below).
 #define FUSED (SHARED_DESC && !SIM_GEOMETRY && !WEIGHTS_SMOOTH)
@@ -649,12 +673,18 @@ __kernel void filter8(__global const float* G, __global const float* V, __global
 #if FUSED
     // Per plane only the sample's own usability and the weighted sums remain.
     if (active && !zero_window(vr, vg, vb, o, PW, usable, lane, W)) {
+#if COVER_PLANE >= 0
+      COVER_SETUP(c)
+#endif
       for (int t = 0; t < NTAPS; ++t) {
         if (!gany[t]) continue;
         const long q =
             o + (long)(t / (2 * RADIUS + 1) - RADIUS) * PW + t % (2 * RADIUS + 1) - RADIUS;
         const float8 qr = LD8(vr + q), qg = LD8(vg + q), qb = LD8(vb + q);
-        const int8 m = (gw[t] >= 0.0f) & (qr >= 0.0f);
+        int8 m = (gw[t] >= 0.0f) & (qr >= 0.0f);
+#if COVER_PLANE >= 0
+        if (covers) m &= ~cover_refuses8(cov, ckp, LD8(ARR(G, 0) + q), clim, qr, qg, qb);
+#endif
         // As the reference: the value scaled by the clamp's factor, less the pixel's own.
         ar += select(zero, gw[t] * qr - br, m);
         ag += select(zero, gw[t] * qg - bg, m);
@@ -687,6 +717,9 @@ __kernel void filter8(__global const float* G, __global const float* V, __global
       // least 1 and the result is exactly that of the loop below.
       const int skip = zero_window(vr, vg, vb, o, PW, usable, lane, W);
       if (ANY8(act) && !skip) {
+#if COVER_PLANE >= 0
+        COVER_SETUP(c)
+#endif
         int t = 0;
         for (int dy = -RADIUS; dy <= RADIUS; ++dy) {
           for (int dx = -RADIUS; dx <= RADIUS; ++dx, ++t) {
@@ -712,6 +745,10 @@ __kernel void filter8(__global const float* G, __global const float* V, __global
 #endif
 #endif
             float8 qg = LD8(vg + q), qb = LD8(vb + q);
+#if COVER_PLANE >= 0
+            // The sample as it comes, before the outlier clamp (as the reference).
+            if (covers) m &= ~cover_refuses8(cov, ckp, LD8(ARR(G, 0) + q), clim, qr, qg, qb);
+#endif
 #if !SIM_GEOMETRY && OUTLIERS
             const float8 lq = SHARED_DESC ? LD8(dk + 2 * PN + q) : lum8(qr, qg, qb);
             const int8 over = m & (lq > bound);

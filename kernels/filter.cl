@@ -33,6 +33,14 @@ __kernel void filter(__global const float4* planes, __global const float4* intv,
     if (!SIM_GEOMETRY && ip[c].w == 0.0f) active[c] = 0;
   }
 
+#if COVER_PLANE >= 0
+  // The covered-share test on the glossy light (common.cl cover_edge): p's four neighbours.
+  const int cover = cover_edge(g0p.w, x > 0 ? geo0[p - 1].w : -1.0f,
+                               x < width - 1 ? geo0[p + 1].w : -1.0f,
+                               y > 0 ? geo0[p - width].w : -1.0f,
+                               y < height - 1 ? geo0[p + width].w : -1.0f);
+  const float cover_lp = lum(base[COVER_PLANE]);
+#endif
   const int y0 = max(y - RADIUS, 0), y1 = min(y + RADIUS, height - 1);
   const int x0 = max(x - RADIUS, 0), x1 = min(x + RADIUS, width - 1);
   for (int yy = y0; yy <= y1; ++yy) {
@@ -58,6 +66,9 @@ __kernel void filter(__global const float4* planes, __global const float4* intv,
         if (!active[c]) continue;
         float4 v = planes[c * npix + q];
         if (v.w == 0.0f) continue;
+#if COVER_PLANE >= 0
+        if (c == COVER_PLANE && cover && cover_refuses(g0p.w, g0q.w, cover_lp, lum(v))) continue;
+#endif
         float wt = 1.0f;
 #if !SIM_GEOMETRY
         const int k = SHARED_DESC ? 0 : c;

@@ -44,6 +44,12 @@ __kernel __attribute__((reqd_work_group_size(TILE, TILE, 1))) void filter_tiled(
   const float tau_n = P[P_TAU_N], tau_x = P[P_TAU_X];
   const float4 g0p = geo0[p], g1p = geo1[p];
   const int c0 = (ly + RADIUS) * SPAN + lx + RADIUS;  // p in the local arrays
+#if COVER_PLANE >= 0
+  // The covered-share test on the glossy light (common.cl cover_edge): p's four neighbours,
+  // -1 outside the image as in the local arrays.
+  const int cover =
+      cover_edge(g0p.w, lk[c0 - 1], lk[c0 + 1], lk[c0 - SPAN], lk[c0 + SPAN]);
+#endif
 
   for (int c = 0; c < NPLANES; ++c) {
     if (KEEP_INACTIVE && !plane_active[c]) continue;  // the first pass's result stays in out
@@ -56,6 +62,10 @@ __kernel __attribute__((reqd_work_group_size(TILE, TILE, 1))) void filter_tiled(
     const float4 ip = intv[k * npix + p];
     const float8 dp = desc[k * npix + p];
     if (!SIM_GEOMETRY && ip.w == 0.0f) active = 0;
+#if COVER_PLANE >= 0
+    const int covers = c == COVER_PLANE && cover;
+    const float cover_lp = lum(base);
+#endif
     for (int dy = -RADIUS; active && dy <= RADIUS; ++dy) {
       for (int dx = -RADIUS; dx <= RADIUS; ++dx) {
         if (dx == 0 && dy == 0) continue;
@@ -75,6 +85,9 @@ __kernel __attribute__((reqd_work_group_size(TILE, TILE, 1))) void filter_tiled(
         const int q = p + dy * width + dx;
         float4 v = planes[c * npix + q];
         if (v.w == 0.0f) continue;
+#if COVER_PLANE >= 0
+        if (covers && cover_refuses(g0p.w, lk[l], cover_lp, lum(v))) continue;
+#endif
         float wt = 1.0f;
 #if !SIM_GEOMETRY
         wt = photometric_weight(&v, ip, dp, intv[k * npix + q], desc[k * npix + q], tau_d2);

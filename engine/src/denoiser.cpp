@@ -98,7 +98,8 @@ const std::vector<std::pair<std::string, KernelSet>>& enumNames() {
 std::string Params::describe() const {
   std::ostringstream s;
   s << "radius=" << radius << " kappa=" << kappa << " eps_rel=" << epsRel << " eps_abs=" << epsAbs
-    << " tau_d=" << tauD << " tau_n=" << tauN << " tau_h=" << tauH << " tau_x=" << tauX
+    << " tau_d=" << tauD << " tau_n=" << tauN << " tau_h=" << tauH << " cover_ratio=" << coverRatio
+    << " tau_x=" << tauX
     << " k_out=" << kOut << " similarity=" << nameOf(similarity)
     << " descriptor=" << nameOf(descriptor) << " weights=" << nameOf(weights)
     << " outliers=" << nameOf(outliers) << " outlier_bound=" << nameOf(outlierBound)
@@ -129,6 +130,7 @@ void validateParams(const Params& p) {
   nonneg(p.tauD, "Params::tauD");
   nonneg(p.tauN, "Params::tauN");
   nonneg(p.tauH, "Params::tauH");
+  nonneg(p.coverRatio, "Params::coverRatio");
   nonneg(p.tauX, "Params::tauX");
   nonneg(p.kOut, "Params::kOut");
   nonneg(p.fovDegrees, "Params::fovDegrees");

@@ -694,6 +694,17 @@ std::string secondDefines(const Params& p, const Prepared& prep) {
          (maskRadius(p, prep) > 0 ? " -DMASK_IN=1" : "");
 }
 
+int coverPlane(const Params& p, const Prepared& prep) {
+  if (!(p.coverRatio > 0.0f) || !(prep.kindTol > 0.0f) || prep.level != 0 || p.radius == 0 ||
+      p.similarity != Similarity::Full)
+    return -1;
+  for (std::size_t c = 0; c < prep.plan.entries.size(); ++c) {
+    const auto& e = prep.plan.entries[c];
+    if (e.role == Role::GlossyLight && !e.isColour && planeActive(p, prep, c)) return int(c);
+  }
+  return -1;
+}
+
 Params coarseParams(const Params& p) {
   Params c = p;
   c.outliers = Outliers::None;
@@ -735,6 +746,8 @@ std::string kernelDefines(const Params& p, const Prepared& prep) {
     char tk[32];
     std::snprintf(tk, sizeof tk, "%.9ef", double(prep.kindTol));
     d << " -DTAU_K=" << tk;
+    std::snprintf(tk, sizeof tk, "%.9ef", double(p.coverRatio));
+    d << " -DCOVER_PLANE=" << coverPlane(p, prep) << " -DCOVER_RATIO=" << tk;
   }
   // Per-plane tables as initialiser lists, e.g. -DPLANE_IS_COLOUR={0,1}.
   d << " -DPLANE_IS_COLOUR={";

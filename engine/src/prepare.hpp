@@ -98,6 +98,10 @@ int maskRadius(const Params& params, const Prepared& prep);
 // first pass's bits where maskRadius is not 0.
 std::string secondDefines(const Params& params, const Prepared& prep);
 
+// The plane the covered-share test applies to (Params::coverRatio): the glossy light, on
+// the full-resolution pass of the full filter from kHitFractionSamples; -1 where none.
+int coverPlane(const Params& params, const Prepared& prep);
+
 // `reuse`, when given, lends its planes' storage (it is left empty): a sequence of frames
 // of one size then allocates, and faults in, its host planes once.
 Prepared prepare(const StackView& stack, const Params& params, Prepared* reuse = nullptr);
@@ -182,6 +186,23 @@ inline bool kindTakes(float kp, float kq, float tol) {
 }
 
 inline float luminance(const F4& v) { return 0.2126f * v.x + 0.7152f * v.y + 0.0722f * v.z; }
+
+// The covered-share test on the glossy light (Params::coverRatio, kernels/common.cl
+// cover_edge and cover_refuses). A partly covered surface pixel (kind in (1, 1.5)) is at an
+// edge when its kind agrees within kCoverTol (hit fractions within 0.05) with both
+// neighbours in its row or both in its column; kl, kr, ku, kd are theirs, -1 outside the
+// image. Such a pixel p refuses a sample q of lower hit fraction (a higher kind) whose
+// glossy luminance lq exceeds ratio lp + kCoverFloor.
+inline constexpr float kCoverTol = 0.25f * 0.05f;
+inline constexpr float kCoverFloor = 0.01f;
+inline bool coverEdge(float kp, float kl, float kr, float ku, float kd) {
+  if (!(kp > 1.0f && kp < 1.5f)) return false;
+  return (std::fabs(kl - kp) <= kCoverTol && std::fabs(kr - kp) <= kCoverTol) ||
+         (std::fabs(ku - kp) <= kCoverTol && std::fabs(kd - kp) <= kCoverTol);
+}
+inline bool coverRefuses(float kp, float kq, float lp, float lq, float ratio) {
+  return kq > kp && lq > ratio * lp + kCoverFloor;
+}
 
 // Pixel angle (radians per pixel) from the field of view, or estimated from position and
 // depth, or a 50 mm lens (39.6 degrees) when neither is known.

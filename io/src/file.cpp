@@ -51,6 +51,7 @@ std::string withOptionNames(std::string m, const std::string& prefix, char separ
       {"Params::loneLightSigma", "lone-light-sigma"},
       {"Params::edgeSigma", "edge-sigma"},
       {"Params::tauH", "tau-h"},
+      {"Params::coverRatio", "cover-ratio"},
       {"Params::kernels", "kernels"},
       {"Params::deviceMemoryMB", "device-memory"},
       {"Params::vertex", "vertex"},

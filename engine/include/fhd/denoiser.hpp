@@ -108,6 +108,12 @@ struct Params {
   // mirror, so its length is the fraction h that hit; pixels whose h differ by more than tauH are
   // not averaged (a mirrored window frame, one pixel wide, against the sky around it). 0: off.
   float tauH = 0.15f;
+  // From 8 spp, on the glossy light: a partly covered pixel whose hit fraction agrees with
+  // both neighbours in its row or in its column (an edge's coherent share, not a rough
+  // surface's coin toss) refuses a sample of lower hit fraction whose glossy light exceeds
+  // coverRatio times its own (plus 0.01): a share of what the mirror shows past the edge
+  // (docs/algorithm.md, Similarity step 5). 0: off.
+  float coverRatio = 32.0f;
   float kOut = 8.0f;  // outlier bound hi + kOut * (hi - lo)
   Similarity similarity = Similarity::Full;
   DescriptorVariant descriptor = DescriptorVariant::Mass;

@@ -192,6 +192,7 @@ std::vector<F4> filter(const detail::Prepared& prep, const Params& P,
   std::vector<float> wsum(np);
   std::vector<char> active(np), flag(np);
   const bool track = out != nullptr;
+  const int cover = detail::coverPlane(P, prep);
   auto flagged = [](const Flags* f, std::size_t i) { return f && (*f)[i]; };
   for (int y = 0; y < H; ++y)
     for (int x = 0; x < W; ++x) {
@@ -207,6 +208,16 @@ std::vector<F4> filter(const detail::Prepared& prep, const Params& P,
         if (!geomOnly && intv[k * n + p].valid == 0.0f) active[c] = 0;
         flag[c] = flagged(in, c * n + p);
       }
+      // The covered-share test on the glossy light (prepare.hpp coverEdge): p's four
+      // neighbours' kinds, -1 outside the image.
+      auto kindAt = [&](int xx, int yy) {
+        return xx < 0 || xx >= W || yy < 0 || yy >= H ? -1.0f
+                                                      : prep.geo0[std::size_t(yy) * W + xx].w;
+      };
+      const bool covers = cover >= 0 && detail::coverEdge(g0p.w, kindAt(x - 1, y), kindAt(x + 1, y),
+                                                          kindAt(x, y - 1), kindAt(x, y + 1));
+      const float coverLimit =
+          covers ? P.coverRatio * luminance(base[std::size_t(cover)]) + detail::kCoverFloor : 0.0f;
       bool geoNear = false;  // a geometric test near: every active plane's value
       if (R > 0)
         for (int yy = std::max(y - R, 0); yy <= std::min(y + R, H - 1); ++yy)
@@ -237,6 +248,13 @@ std::vector<F4> filter(const detail::Prepared& prep, const Params& P,
               F4 v = prep.planes[c * n + q];
               if (v.w == 0.0f) continue;
               flag[c] |= flagged(in, c * n + q);
+              if (covers && int(c) == cover) {
+                // The sample as it comes, before the outlier clamp.
+                const float lq = luminance(v);
+                flag[c] |= track && g0q.w > g0p.w && near(lq, coverLimit);
+                if (detail::coverRefuses(g0p.w, g0q.w, luminance(base[c]), lq, P.coverRatio))
+                  continue;
+              }
               float wt = 1.0f;
               if (!geomOnly) {
                 const std::size_t k = shared ? 0 : c;
