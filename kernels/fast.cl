@@ -503,10 +503,10 @@ inline int8 cover_refuses8(int8 cov, float8 kp, float8 kq, float8 lim, float8 r,
 }
 // The covered-share test's per-pixel state for plane c: cov the lanes it applies to (none
 // but on COVER_PLANE), covers whether any does, ckp their kinds, clim their limits.
-#define COVER_SETUP(c)                                                                   \
-  const int8 cov = (c) == COVER_PLANE ? cover_edge8(ARR(G, 0), o, PW) : (int8)(0);     \
-  const int covers = ANY8(cov);                                                          \
-  const float8 ckp = LD8(ARR(G, 0) + o);                                                 \
+#define COVER_SETUP(c)                                                             \
+  const int8 cov = (c) == COVER_PLANE ? cover_edge8(ARR(G, 0), o, PW) : (int8)(0); \
+  const int covers = ANY8(cov);                                                    \
+  const float8 ckp = LD8(ARR(G, 0) + o);                                           \
   const float8 clim = COVER_RATIO * lum8(br, bg, bb) + COVER_FLOOR;
 #endif
 

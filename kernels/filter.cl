@@ -35,10 +35,9 @@ __kernel void filter(__global const float4* planes, __global const float4* intv,
 
 #if COVER_PLANE >= 0
   // The covered-share test on the glossy light (common.cl cover_edge): p's four neighbours.
-  const int cover = cover_edge(g0p.w, x > 0 ? geo0[p - 1].w : -1.0f,
-                               x < width - 1 ? geo0[p + 1].w : -1.0f,
-                               y > 0 ? geo0[p - width].w : -1.0f,
-                               y < height - 1 ? geo0[p + width].w : -1.0f);
+  const int cover =
+      cover_edge(g0p.w, x > 0 ? geo0[p - 1].w : -1.0f, x < width - 1 ? geo0[p + 1].w : -1.0f,
+                 y > 0 ? geo0[p - width].w : -1.0f, y < height - 1 ? geo0[p + width].w : -1.0f);
   const float cover_lp = lum(base[COVER_PLANE]);
 #endif
   const int y0 = max(y - RADIUS, 0), y1 = min(y + RADIUS, height - 1);

@@ -47,8 +47,7 @@ __kernel __attribute__((reqd_work_group_size(TILE, TILE, 1))) void filter_tiled(
 #if COVER_PLANE >= 0
   // The covered-share test on the glossy light (common.cl cover_edge): p's four neighbours,
   // -1 outside the image as in the local arrays.
-  const int cover =
-      cover_edge(g0p.w, lk[c0 - 1], lk[c0 + 1], lk[c0 - SPAN], lk[c0 + SPAN]);
+  const int cover = cover_edge(g0p.w, lk[c0 - 1], lk[c0 + 1], lk[c0 - SPAN], lk[c0 + SPAN]);
 #endif
 
   for (int c = 0; c < NPLANES; ++c) {

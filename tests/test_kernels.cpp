@@ -171,6 +171,29 @@ TEST_CASE("Kernels match the reference on synthetic stacks", "[kernels]") {
   mirror16.planes[Role::DenoisingNormal] = mirror.planes[Role::DenoisingNormal];
   agree(mirror16, Params{}, "hit fractions at 16 spp");
   agree(hitFractionStack(16), Params{}, "a frame one pixel wide at 16 spp");
+  // The covered-share test on the glossy light: the bars of coverEdgeStack, then the same
+  // with uneven light and hit fractions (stripes of coherent ones beside coin tosses), on
+  // per-plane descriptors and on the shared one (the fast kernels' fused tests).
+  const AovStack cover = coverEdgeStack(16);
+  agree(cover, Params{}, "bars in a mirror at 16 spp");
+  AovStack uneven = cover;
+  for (int y = 0; y < 30; ++y)
+    for (int x = 0; x < 40; ++x) {
+      const std::size_t i = std::size_t(y) * 40 + x;
+      const float f = 0.3f + 0.7f * float((x * 5 + y * 3) % 7) / 6.0f;
+      for (int c = 0; c < 3; ++c) {
+        uneven.planes[Role::GlossyLight].data[3 * i + c] *= f * (c == 1 ? 0.8f : 1.0f);
+        uneven.planes[Role::Beauty].data[3 * i + c] =
+            uneven.planes[Role::GlossyLight].data[3 * i + c];
+      }
+      if (x % 9 == 4)
+        uneven.planes[Role::DenoisingNormal].data[3 * i + 2] =
+            0.85f + 0.01f * float((x + y * 7) % 5);
+    }
+  agree(uneven, Params{}, "uneven bars in a mirror at 16 spp");
+  Params sharedDesc;
+  sharedDesc.descriptorSource = DescriptorSource::Shared;
+  agree(uneven, sharedDesc, "uneven bars in a mirror at 16 spp, shared descriptor");
   // Lights seen directly: the emission through its own pixel filter, or the window filter.
   const AovStack lights2 = lightSilhouetteStack();
   agree(lights2, Params{}, "a light's silhouette");

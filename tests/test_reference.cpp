@@ -384,6 +384,53 @@ TEST_CASE("From 8 spp pixels of unlike hit fractions are not averaged", "[refere
   CHECK(line(s16, loose) > 1.0f);
 }
 
+TEST_CASE(
+    "From 8 spp a partly covered pixel at an edge refuses brighter glossy samples of "
+    "lower hit fraction",
+    "[reference]") {
+  const AovStack s = coverEdgeStack(16);
+  Params p;
+  p.edgeSigma = 0.0f;  // the filter's tests (the edge blend mixes an edge's pixels by design)
+  const detail::Prepared prep = detail::prepare(s, p);
+  REQUIRE(detail::coverPlane(p, prep) >= 0);
+  CHECK(prep.plan.entries[std::size_t(detail::coverPlane(p, prep))].role == Role::GlossyLight);
+  auto kind = [&](int x, int y) { return prep.geo0[std::size_t(y) * 40 + x].w; };
+  CHECK(kind(20, 15) == Approx(1.0 + 0.25 * 0.1).epsilon(1e-6));
+  CHECK(kind(10, 15) == Approx(1.0 + 0.25 * 0.2).epsilon(1e-6));
+  // The coherent bar's kind agrees with its column's; the coin toss's with neither side's.
+  CHECK(detail::coverEdge(kind(20, 15), kind(19, 15), kind(21, 15), kind(20, 14), kind(20, 16)));
+  CHECK(!detail::coverEdge(kind(30, 14), kind(29, 14), kind(31, 14), kind(30, 13), kind(30, 15)));
+  // A window pixel's column agrees too, but no neighbour has a lower hit fraction.
+  CHECK(detail::coverEdge(kind(10, 15), kind(9, 15), kind(11, 15), kind(10, 14), kind(10, 16)));
+  // The window's hit fractions are within tau_h of the bars' (0.1), so without the test the
+  // bars take the window's light.
+  auto at = [](const Result& r, int x, int y) {
+    return r.beauty.data[3 * (std::size_t(y) * 40 + x)];
+  };
+  Params off = p;
+  off.coverRatio = 0.0f;
+  const Result on = referenceDenoise(s, p), without = referenceDenoise(s, off);
+  CHECK(at(without, 20, 15) > 1.0f);
+  // With it the coherent bar takes only the bars' samples: exactly its value.
+  for (int y : {5, 15, 24}) CHECK(at(on, 20, y) == 0.1f);
+  // The coin toss, and the window pixels (which take only samples of higher hit fraction
+  // than theirs from the bars), come out as without the test.
+  for (int y : {14, 15, 16}) CHECK(at(on, 30, y) == at(without, 30, y));
+  CHECK(at(on, 30, 14) > 1.0f);
+  for (int x : {5, 19, 21, 29}) CHECK(at(on, x, 15) == at(without, x, 15));
+  // Below 8 spp there are no hit fractions, and the test has nothing to read.
+  const detail::Prepared prep4 = detail::prepare(coverEdgeStack(4), p);
+  CHECK(detail::coverPlane(p, prep4) == -1);
+  // A ratio that the window's 10 against the bar's 0.1 does not exceed keeps the test off.
+  Params high = p;
+  high.coverRatio = 200.0f;
+  CHECK(at(referenceDenoise(s, high), 20, 15) == at(without, 20, 15));
+  // The geometry-only baseline has no photometric tests, this one included.
+  Params geo = p;
+  geo.similarity = Similarity::Geometry;
+  CHECK(detail::coverPlane(geo, prep) == -1);
+}
+
 TEST_CASE("The second pass evens out the first's result within a surface, up to 2 spp",
           "[reference]") {
   // Light that the first pass leaves blotchy: blocks of 6 x 6 pixels at 0.5 and 1.5, which

@@ -99,8 +99,7 @@ std::string Params::describe() const {
   std::ostringstream s;
   s << "radius=" << radius << " kappa=" << kappa << " eps_rel=" << epsRel << " eps_abs=" << epsAbs
     << " tau_d=" << tauD << " tau_n=" << tauN << " tau_h=" << tauH << " cover_ratio=" << coverRatio
-    << " tau_x=" << tauX
-    << " k_out=" << kOut << " similarity=" << nameOf(similarity)
+    << " tau_x=" << tauX << " k_out=" << kOut << " similarity=" << nameOf(similarity)
     << " descriptor=" << nameOf(descriptor) << " weights=" << nameOf(weights)
     << " outliers=" << nameOf(outliers) << " outlier_bound=" << nameOf(outlierBound)
     << " color_filter=" << nameOf(colorFilter) << " descriptor_source=" << nameOf(descriptorSource)
