@@ -72,6 +72,10 @@ void addFilterOptions(CLI::App& app, Options& o) {
                  "from 8 spp, on the glossy light: a partly covered pixel at an edge refuses a "
                  "sample of lower hit fraction brighter than this times its own, >= 0; 0 = off")
       ->group(g);
+  app.add_option("--restore-sigma", p.restoreSigma,
+                 "from 8 spp: the direct diffuse light scaled back to the input's energy, "
+                 "blurred by a Gaussian of this many pixels, >= 0; 0 = off")
+      ->group(g);
   app.add_option("--kappa", p.kappa, "interval floor kappa*IQR/2; 0 = the literal |median-mean|")
       ->group(g);
   app.add_option("--eps-rel", p.epsRel, "interval floor relative to |median|")->group(g);

@@ -194,6 +194,10 @@ TEST_CASE("Kernels match the reference on synthetic stacks", "[kernels]") {
   Params sharedDesc;
   sharedDesc.descriptorSource = DescriptorSource::Shared;
   agree(uneven, sharedDesc, "uneven bars in a mirror at 16 spp, shared descriptor");
+  // From 8 spp the direct light scaled back to the input's energy (prepare.cpp
+  // restoreDirect, after the filter): below the ratio's cap and at it.
+  agree(rareLampStack(16, 97, 20.0f), Params{}, "rare bright samples of direct light at 16 spp");
+  agree(rareLampStack(16, 41, 100.0f), Params{}, "rarer, brighter samples at 16 spp (the cap)");
   // Lights seen directly: the emission through its own pixel filter, or the window filter.
   const AovStack lights2 = lightSilhouetteStack();
   agree(lights2, Params{}, "a light's silhouette");
@@ -354,6 +358,22 @@ TEST_CASE("A pass filtered in bands equals the whole-frame pass", "[kernels][til
     CHECK(budget.deviceBytes <= 4u * 1024 * 1024);
     CHECK(maxDiff(budget, whole) <= 1e-6);
   }
+  // At 16 spp, with the covered share and the direct light's energy (which read the whole
+  // frame's light, whatever the bands).
+  AovStack s16 = s;
+  s16.samples = 16;
+  Params p;
+  REQUIRE(detail::restorePlane(p, detail::prepare(s16, p)) >= 0);
+  Denoiser dn(testDevice());
+  dn.setParams(p);
+  dn.commit();
+  const Result whole = dn.execute(s16);
+  p.tileRows = 17;
+  dn.setParams(p);
+  dn.commit();
+  const Result banded = dn.execute(s16);
+  CHECK(banded.tiles > 1);
+  CHECK(maxDiff(banded, whole) <= 1e-6);
 }
 
 TEST_CASE("A memory budget too small for one band of rows is a clear error", "[kernels][tiles]") {

@@ -431,6 +431,69 @@ TEST_CASE(
   CHECK(detail::coverPlane(geo, prep) == -1);
 }
 
+TEST_CASE("From 8 spp the direct light keeps the energy that the outlier clamp drops",
+          "[reference]") {
+  // A flat wall at 16 spp whose direct light is 1 with a rare bright sample of 100 on every
+  // 41st pixel (a small lamp's, sampled rarely): 3.4% of the pixels carry 71% of the light.
+  // The clamp keeps those samples out of every window.
+  const int W = 96, H = 64;
+  const AovStack s = rareLampStack(16, 41, 100.0f, W, H);
+  const Plane& d = s.at(Role::DiffuseLight);
+  Params on;
+  Params off = on;
+  off.restoreSigma = 0.0f;
+  const detail::Prepared prep = detail::prepare(s, on);
+  REQUIRE(detail::restorePlane(on, prep) >= 0);
+  const Result a1 = referenceDenoise(s, on), a0 = referenceDenoise(s, off);
+  auto mean = [&](const std::vector<float>& v) {
+    double m = 0;
+    for (std::size_t i = 0; i < v.size(); i += 3) m += v[i];
+    return m / double(v.size() / 3);
+  };
+  const double in = mean(d.data);
+  const double lit0 = mean(a0.components.at(Role::DiffuseLight).data);
+  const double lit1 = mean(a1.components.at(Role::DiffuseLight).data);
+  INFO("input " << in << ", clamped " << lit0 << ", restored " << lit1);
+  CHECK(lit0 < 0.6 * in);                           // the clamp drops most of the light
+  CHECK(lit1 == Approx(2.0 * lit0).epsilon(1e-4));  // the ratio is capped at 2
+  // What the light gains, the beauty gains times the colour; the colour is left alone.
+  const auto& b0 = a0.beauty.data;
+  const auto& b1 = a1.beauty.data;
+  const auto& l0 = a0.components.at(Role::DiffuseLight).data;
+  const auto& l1 = a1.components.at(Role::DiffuseLight).data;
+  const auto& c1 = a1.components.at(Role::DiffuseColor).data;
+  double worst = 0;
+  for (std::size_t i = 0; i < b0.size(); ++i)
+    worst = std::max(worst, double(std::fabs((b1[i] - b0[i]) - (l1[i] - l0[i]) * c1[i])));
+  CHECK(worst <= 1e-4);
+  CHECK(a1.components.at(Role::DiffuseColor).data == a0.components.at(Role::DiffuseColor).data);
+  // With rarer bright samples the ratio is below the cap, and the light's mean is the
+  // input's: every 97th pixel at 20 (17% of the light).
+  const AovStack r = rareLampStack(16, 97, 20.0f, W, H);
+  const double rin = mean(r.at(Role::DiffuseLight).data);
+  const double r0 = mean(referenceDenoise(r, off).components.at(Role::DiffuseLight).data);
+  const double r1 = mean(referenceDenoise(r, on).components.at(Role::DiffuseLight).data);
+  INFO("input " << rin << ", clamped " << r0 << ", restored " << r1);
+  CHECK(r0 < 0.9 * rin);
+  CHECK(r1 == Approx(rin).epsilon(0.01));
+  // A plane the clamp does not touch is left exactly as it was.
+  const AovStack flat = noisyFlat(W, H, 1.0f, 0.0f);
+  AovStack f = flat;
+  f.samples = 16;
+  f.set(Role::DiffuseLight, 3).data = f.at(Role::Beauty).data;
+  CHECK(referenceDenoise(f, on).beauty.data == referenceDenoise(f, off).beauty.data);
+  // Below 8 spp, without the clamp, and in the geometry-only baseline it is off.
+  AovStack s4 = s;
+  s4.samples = 4;
+  CHECK(detail::restorePlane(on, detail::prepare(s4, on)) == -1);
+  Params none = on;
+  none.outliers = Outliers::None;
+  CHECK(detail::restorePlane(none, prep) == -1);
+  Params geo = on;
+  geo.similarity = Similarity::Geometry;
+  CHECK(detail::restorePlane(geo, prep) == -1);
+}
+
 TEST_CASE("The second pass evens out the first's result within a surface, up to 2 spp",
           "[reference]") {
   // Light that the first pass leaves blotchy: blocks of 6 x 6 pixels at 0.5 and 1.5, which

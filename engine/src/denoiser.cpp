@@ -99,12 +99,13 @@ std::string Params::describe() const {
   std::ostringstream s;
   s << "radius=" << radius << " kappa=" << kappa << " eps_rel=" << epsRel << " eps_abs=" << epsAbs
     << " tau_d=" << tauD << " tau_n=" << tauN << " tau_h=" << tauH << " cover_ratio=" << coverRatio
-    << " tau_x=" << tauX << " k_out=" << kOut << " similarity=" << nameOf(similarity)
-    << " descriptor=" << nameOf(descriptor) << " weights=" << nameOf(weights)
-    << " outliers=" << nameOf(outliers) << " outlier_bound=" << nameOf(outlierBound)
-    << " color_filter=" << nameOf(colorFilter) << " descriptor_source=" << nameOf(descriptorSource)
-    << " vertex=" << nameOf(vertex) << " escaped=" << nameOf(escaped)
-    << " coarse_scale=" << coarseScale << " indirect=" << nameOf(indirect) << " starved=" << starved
+    << " restore_sigma=" << restoreSigma << " tau_x=" << tauX << " k_out=" << kOut
+    << " similarity=" << nameOf(similarity) << " descriptor=" << nameOf(descriptor)
+    << " weights=" << nameOf(weights) << " outliers=" << nameOf(outliers)
+    << " outlier_bound=" << nameOf(outlierBound) << " color_filter=" << nameOf(colorFilter)
+    << " descriptor_source=" << nameOf(descriptorSource) << " vertex=" << nameOf(vertex)
+    << " escaped=" << nameOf(escaped) << " coarse_scale=" << coarseScale
+    << " indirect=" << nameOf(indirect) << " starved=" << starved
     << " refine_radius=" << refineRadius << " refine_indirect_radius=" << refineIndirectRadius;
   if (samples > 0) s << " spp=" << samples;
   if (colorFilter == ColorFilter::Pixel)
@@ -130,6 +131,7 @@ void validateParams(const Params& p) {
   nonneg(p.tauN, "Params::tauN");
   nonneg(p.tauH, "Params::tauH");
   nonneg(p.coverRatio, "Params::coverRatio");
+  nonneg(p.restoreSigma, "Params::restoreSigma");
   nonneg(p.tauX, "Params::tauX");
   nonneg(p.kOut, "Params::kOut");
   nonneg(p.fovDegrees, "Params::fovDegrees");
@@ -844,6 +846,8 @@ Result Denoiser::execute(const StackView& stack) {
       }
     }
     res.deviceBytes = std::max(res.deviceBytes, impl_->bufs[0].bytes + impl_->bufs[1].bytes);
+    // The input's direct light by cells, for restoreDirect once the result is built.
+    const std::vector<double> restoreIn = detail::restoreInput(P, prep);
     // The prepared planes are no longer needed. A frame filtered whole keeps their storage
     // for the next one, up to 1 GiB; a larger or banded frame frees it before its result is
     // built (at 8K the planes are gigabytes).
@@ -861,6 +865,7 @@ Result Denoiser::execute(const StackView& stack) {
     }
     if (res.tiles <= 1) detail::fillResult(res, prep, filt, resid, out);
     detail::spreadLoneLights(res, prep, P);
+    detail::restoreDirect(res, prep, P, restoreIn);
     if (res.tiles <= 1 &&
         sizeof(F4) * (filt.size() + resid.size() + out.size()) <= (std::size_t(1) << 30))
       impl_->filt.swap(filt), impl_->resid.swap(resid), impl_->out.swap(out);

@@ -509,6 +509,105 @@ void spreadLoneLights(Result& r, const Prepared& prep, const Params& params) {
   }
 }
 
+int restorePlane(const Params& p, const Prepared& prep) {
+  if (!(p.restoreSigma > 0.0f) || prep.samples < kRestoreSamples || prep.plan.demodulateBeauty ||
+      p.radius == 0 || p.similarity != Similarity::Full || p.outliers != Outliers::Clamp)
+    return -1;
+  for (std::size_t c = 0; c < prep.plan.entries.size(); ++c) {
+    const auto& e = prep.plan.entries[c];
+    if (e.role == Role::DiffuseLight && !e.isColour && e.level == 0) return int(c);
+  }
+  return -1;
+}
+
+namespace {
+// Luminance summed over cells of kRestoreCell x kRestoreCell pixels; lum(i) is pixel i's.
+template <class L>
+std::vector<double> cellSums(int W, int H, L lum) {
+  const int gw = (W + kRestoreCell - 1) / kRestoreCell, gh = (H + kRestoreCell - 1) / kRestoreCell;
+  std::vector<double> s(std::size_t(gw) * gh, 0.0);
+  for (int y = 0; y < H; ++y)
+    for (int x = 0; x < W; ++x)
+      s[std::size_t(y / kRestoreCell) * gw + x / kRestoreCell] += lum(std::size_t(y) * W + x);
+  return s;
+}
+// The cells blurred by a Gaussian of sigma cells, truncated at 3 sigma (unnormalised: only
+// ratios of two sums blurred alike are read).
+std::vector<double> blurCells(const std::vector<double>& s, int gw, int gh, float sigma) {
+  const int r = std::max(1, int(std::ceil(3.0f * sigma)));
+  std::vector<double> k(std::size_t(2 * r + 1));
+  for (int i = -r; i <= r; ++i)
+    k[std::size_t(i + r)] = std::exp(-double(i * i) / (2.0 * sigma * sigma));
+  std::vector<double> t(s.size(), 0.0), o(s.size(), 0.0);
+  for (int y = 0; y < gh; ++y)
+    for (int x = 0; x < gw; ++x)
+      for (int i = std::max(-r, -x); i <= std::min(r, gw - 1 - x); ++i)
+        t[std::size_t(y) * gw + x] += k[std::size_t(i + r)] * s[std::size_t(y) * gw + x + i];
+  for (int y = 0; y < gh; ++y)
+    for (int x = 0; x < gw; ++x)
+      for (int i = std::max(-r, -y); i <= std::min(r, gh - 1 - y); ++i)
+        o[std::size_t(y) * gw + x] += k[std::size_t(i + r)] * t[std::size_t(y + i) * gw + x];
+  return o;
+}
+}  // namespace
+
+std::vector<double> restoreInput(const Params& p, const Prepared& prep) {
+  const int c = restorePlane(p, prep);
+  if (c < 0 || prep.planes.empty()) return {};
+  const std::size_t n = std::size_t(prep.width) * prep.height;
+  const F4* v = prep.planes.data() + std::size_t(c) * n;
+  return cellSums(prep.width, prep.height, [v](std::size_t i) {
+    const float l = luminance(v[i]);
+    return v[i].w != 0.0f && std::isfinite(l) ? double(l) : 0.0;
+  });
+}
+
+void restoreDirect(Result& r, const Prepared& prep, const Params& p,
+                   const std::vector<double>& input) {
+  const int c = restorePlane(p, prep);
+  if (c < 0 || input.empty()) return;
+  const int W = prep.width, H = prep.height;
+  const int gw = (W + kRestoreCell - 1) / kRestoreCell, gh = (H + kRestoreCell - 1) / kRestoreCell;
+  const auto& e = prep.plan.entries[std::size_t(c)];
+  float* light = r.components.at(e.role).data.data();
+  const float* colour =
+      e.colour >= 0 ? r.components.at(prep.plan.entries[std::size_t(e.colour)].role).data.data()
+                    : nullptr;
+  const std::vector<double> out = cellSums(W, H, [light](std::size_t i) {
+    const float l =
+        0.2126f * light[3 * i] + 0.7152f * light[3 * i + 1] + 0.0722f * light[3 * i + 2];
+    return std::isfinite(l) ? double(l) : 0.0;
+  });
+  const float sigma = p.restoreSigma / float(kRestoreCell);
+  const std::vector<double> bi = blurCells(input, gw, gh, sigma),
+                            bo = blurCells(out, gw, gh, sigma);
+  std::vector<float> ratio(bi.size(), 1.0f);
+  for (std::size_t i = 0; i < ratio.size(); ++i)
+    if (bo[i] > 0.0) ratio[i] = float(std::clamp(bi[i] / bo[i], 1.0, double(kRestoreCap)));
+  float* beauty = r.beauty.data.data();
+  for (int y = 0; y < H; ++y) {
+    // Bilinear between cell centres, clamped at the frame's edges.
+    const float fy = (float(y) + 0.5f) / float(kRestoreCell) - 0.5f;
+    const int y0 = std::clamp(int(std::floor(fy)), 0, gh - 1), y1 = std::min(y0 + 1, gh - 1);
+    const float ty = std::clamp(fy - float(y0), 0.0f, 1.0f);
+    for (int x = 0; x < W; ++x) {
+      const float fx = (float(x) + 0.5f) / float(kRestoreCell) - 0.5f;
+      const int x0 = std::clamp(int(std::floor(fx)), 0, gw - 1), x1 = std::min(x0 + 1, gw - 1);
+      const float tx = std::clamp(fx - float(x0), 0.0f, 1.0f);
+      const float a = ratio[std::size_t(y0) * gw + x0], b = ratio[std::size_t(y0) * gw + x1];
+      const float cc = ratio[std::size_t(y1) * gw + x0], d = ratio[std::size_t(y1) * gw + x1];
+      const float k = (1.0f - ty) * ((1.0f - tx) * a + tx * b) + ty * ((1.0f - tx) * cc + tx * d);
+      if (!(k > 1.0f)) continue;
+      const std::size_t q = 3 * (std::size_t(y) * W + x);
+      for (int ch = 0; ch < 3; ++ch) {
+        const float add = (k - 1.0f) * light[q + ch];
+        light[q + ch] += add;
+        beauty[q + ch] += add * (colour ? colour[q + ch] : 1.0f);
+      }
+    }
+  }
+}
+
 std::vector<float> frameMeans(const Prepared& prep, const Params& params) {
   return frameMeans(prep, params, descriptorSlots(params, prep));
 }

@@ -144,6 +144,19 @@ void fillResult(Result& r, const Prepared& prep, const std::vector<F4>& filtered
 // each spread over its 5x5 by Params::loneLightSigma's Gaussian, normalised over the taps
 // inside the image: the sample's energy is kept.
 void spreadLoneLights(Result& r, const Prepared& prep, const Params& params);
+// The direct diffuse light's energy (Params::restoreSigma, docs/algorithm.md): the plane it
+// applies to (the full-resolution DiffuseLight of a stack with light and colour planes,
+// from kRestoreSamples samples per pixel, with the outlier clamp), else -1.
+int restorePlane(const Params& params, const Prepared& prep);
+// That plane's input luminance summed over cells of kRestoreCell x kRestoreCell pixels, row
+// by row (empty where restorePlane is -1): taken before the prepared planes are released.
+std::vector<double> restoreInput(const Params& params, const Prepared& prep);
+// Scales the result's plane by the ratio of the input's blurred cells to the output's (1 to
+// kRestoreCap, bilinear between cell centres), and adds what that adds to the beauty.
+void restoreDirect(Result& r, const Prepared& prep, const Params& params,
+                   const std::vector<double>& input);
+inline constexpr int kRestoreCell = 16;
+inline constexpr float kRestoreCap = 2.0f;
 
 // The frame-mean luminance of each descriptor plane (the beauty when the descriptor is
 // shared), after demodulation, summed per row in float as the row_sums kernel does: the

@@ -45,6 +45,7 @@ enum class Indirect { Auto, Coarse, Fine, Summed };
 inline constexpr int kAutoCoarseSamples = 4;
 inline constexpr int kRefineSamples = 2;      // Params::refineRadius: the second pass up to here
 inline constexpr int kEdgeSamples = 8;        // Params::edgeSigma: its full width up to here
+inline constexpr int kRestoreSamples = 8;     // Params::restoreSigma: from here
 enum class Vertex { Auto, Position, Depth };  // what the vertex-distance test compares
 // Surface pixels whose path left the scene after mirror or glass bounces (their
 // Role::DenoisingNormal is zero: a mirror showing the sky or a lamp): a kind of pixel of
@@ -114,6 +115,13 @@ struct Params {
   // coverRatio times its own (plus 0.01): a share of what the mirror shows past the edge
   // (docs/algorithm.md, Similarity step 5). 0: off.
   float coverRatio = 32.0f;
+  // From 8 spp (kRestoreSamples), the direct diffuse light's energy: the outlier clamp keeps
+  // a window's rare bright samples out, and where they carry a share of the light (a small
+  // lamp's, sampled rarely) the light comes out darker than it is. The input's and the
+  // output's light, each summed over cells of 16 x 16 pixels and blurred by a Gaussian of
+  // this standard deviation in pixels, give a ratio (1 to 2) that the output is scaled by
+  // (docs/algorithm.md, Energy of the direct light). 0: off.
+  float restoreSigma = 32.0f;
   float kOut = 8.0f;  // outlier bound hi + kOut * (hi - lo)
   Similarity similarity = Similarity::Full;
   DescriptorVariant descriptor = DescriptorVariant::Mass;

@@ -662,6 +662,7 @@ Result denoise(const AovStack& stack, const Params& params, Flags* pixels) {
   Result r;
   detail::fillResult(r, prep, o.filt, o.res, o.out);
   detail::spreadLoneLights(r, prep, P);
+  detail::restoreDirect(r, prep, P, detail::restoreInput(P, prep));
   if (pixels) *pixels = std::move(o.pixelFlags);
   return r;
 }
