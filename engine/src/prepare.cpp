@@ -526,9 +526,15 @@ template <class L>
 std::vector<double> cellSums(int W, int H, L lum) {
   const int gw = (W + kRestoreCell - 1) / kRestoreCell, gh = (H + kRestoreCell - 1) / kRestoreCell;
   std::vector<double> s(std::size_t(gw) * gh, 0.0);
-  for (int y = 0; y < H; ++y)
-    for (int x = 0; x < W; ++x)
-      s[std::size_t(y / kRestoreCell) * gw + x / kRestoreCell] += lum(std::size_t(y) * W + x);
+  for (int y = 0; y < H; ++y) {
+    double* row = s.data() + std::size_t(y / kRestoreCell) * gw;
+    const std::size_t i0 = std::size_t(y) * W;
+    for (int x0 = 0; x0 < W; x0 += kRestoreCell) {  // a cell's run of the row, in float
+      float sum = 0.0f;
+      for (int x = x0; x < std::min(x0 + kRestoreCell, W); ++x) sum += lum(i0 + x);
+      row[x0 / kRestoreCell] += double(sum);
+    }
+  }
   return s;
 }
 // The cells blurred by a Gaussian of sigma cells, truncated at 3 sigma (unnormalised: only
@@ -558,7 +564,7 @@ std::vector<double> restoreInput(const Params& p, const Prepared& prep) {
   const F4* v = prep.planes.data() + std::size_t(c) * n;
   return cellSums(prep.width, prep.height, [v](std::size_t i) {
     const float l = luminance(v[i]);
-    return v[i].w != 0.0f && std::isfinite(l) ? double(l) : 0.0;
+    return v[i].w != 0.0f && std::isfinite(l) ? l : 0.0f;
   });
 }
 
@@ -576,7 +582,7 @@ void restoreDirect(Result& r, const Prepared& prep, const Params& p,
   const std::vector<double> out = cellSums(W, H, [light](std::size_t i) {
     const float l =
         0.2126f * light[3 * i] + 0.7152f * light[3 * i + 1] + 0.0722f * light[3 * i + 2];
-    return std::isfinite(l) ? double(l) : 0.0;
+    return std::isfinite(l) ? l : 0.0f;
   });
   const float sigma = p.restoreSigma / float(kRestoreCell);
   const std::vector<double> bi = blurCells(input, gw, gh, sigma),
@@ -585,18 +591,28 @@ void restoreDirect(Result& r, const Prepared& prep, const Params& p,
   for (std::size_t i = 0; i < ratio.size(); ++i)
     if (bo[i] > 0.0) ratio[i] = float(std::clamp(bi[i] / bo[i], 1.0, double(kRestoreCap)));
   float* beauty = r.beauty.data.data();
+  // Bilinear between cell centres, clamped at the frame's edges: each column's two cells and
+  // weight once.
+  auto taps = [](int i, int cells, int& i0, int& i1, float& t) {
+    const float f = (float(i) + 0.5f) / float(kRestoreCell) - 0.5f;
+    i0 = std::clamp(int(std::floor(f)), 0, cells - 1), i1 = std::min(i0 + 1, cells - 1);
+    t = std::clamp(f - float(i0), 0.0f, 1.0f);
+  };
+  std::vector<int> cx0(static_cast<std::size_t>(W)), cx1(static_cast<std::size_t>(W));
+  std::vector<float> ctx(static_cast<std::size_t>(W));
+  for (int x = 0; x < W; ++x)
+    taps(x, gw, cx0[std::size_t(x)], cx1[std::size_t(x)], ctx[std::size_t(x)]);
   for (int y = 0; y < H; ++y) {
-    // Bilinear between cell centres, clamped at the frame's edges.
-    const float fy = (float(y) + 0.5f) / float(kRestoreCell) - 0.5f;
-    const int y0 = std::clamp(int(std::floor(fy)), 0, gh - 1), y1 = std::min(y0 + 1, gh - 1);
-    const float ty = std::clamp(fy - float(y0), 0.0f, 1.0f);
+    int y0, y1;
+    float ty;
+    taps(y, gh, y0, y1, ty);
+    const float* ra = ratio.data() + std::size_t(y0) * gw;
+    const float* rb = ratio.data() + std::size_t(y1) * gw;
     for (int x = 0; x < W; ++x) {
-      const float fx = (float(x) + 0.5f) / float(kRestoreCell) - 0.5f;
-      const int x0 = std::clamp(int(std::floor(fx)), 0, gw - 1), x1 = std::min(x0 + 1, gw - 1);
-      const float tx = std::clamp(fx - float(x0), 0.0f, 1.0f);
-      const float a = ratio[std::size_t(y0) * gw + x0], b = ratio[std::size_t(y0) * gw + x1];
-      const float cc = ratio[std::size_t(y1) * gw + x0], d = ratio[std::size_t(y1) * gw + x1];
-      const float k = (1.0f - ty) * ((1.0f - tx) * a + tx * b) + ty * ((1.0f - tx) * cc + tx * d);
+      const int x0 = cx0[std::size_t(x)], x1 = cx1[std::size_t(x)];
+      const float tx = ctx[std::size_t(x)];
+      const float k = (1.0f - ty) * ((1.0f - tx) * ra[x0] + tx * ra[x1]) +
+                      ty * ((1.0f - tx) * rb[x0] + tx * rb[x1]);
       if (!(k > 1.0f)) continue;
       const std::size_t q = 3 * (std::size_t(y) * W + x);
       for (int ch = 0; ch < 3; ++ch) {
