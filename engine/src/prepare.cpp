@@ -580,8 +580,7 @@ void restoreDirect(Result& r, const Prepared& prep, const Params& p,
       e.colour >= 0 ? r.components.at(prep.plan.entries[std::size_t(e.colour)].role).data.data()
                     : nullptr;
   const std::vector<double> out = cellSums(W, H, [light](std::size_t i) {
-    const float l =
-        0.2126f * light[3 * i] + 0.7152f * light[3 * i + 1] + 0.0722f * light[3 * i + 2];
+    const float l = luminance(F4{light[3 * i], light[3 * i + 1], light[3 * i + 2], 0.0f});
     return std::isfinite(l) ? l : 0.0f;
   });
   const float sigma = p.restoreSigma / float(kRestoreCell);
