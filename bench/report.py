@@ -61,6 +61,7 @@ CROPS = {"room": (300, 150, 200, 150), "room-dof": (300, 150, 200, 150),
          "bathroom": (380, 20, 200, 150), "living-room-2": (220, 120, 200, 150)}
 SYSTEMS_16 = [("fhdenoise", ""), ("previous", PREVIOUS), ("indirect second pass off", "--refine-indirect-radius 0"),
               ("escaped ignore", "--escaped ignore"), ("hit fraction off", "--tau-h 0"), ("covered share off", "--cover-ratio 0"),
+              ("dark lines off", "--dark-run 0"),
               ("energy restore off", "--restore-sigma 0"),
               ("emission window", "--emission-sigma 0"),
               ("tolerances before", TOLERANCES_BEFORE), ("bound interval", "--outlier-bound interval"),

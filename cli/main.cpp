@@ -72,6 +72,11 @@ void addFilterOptions(CLI::App& app, Options& o) {
                  "from 8 spp, on the glossy light: a partly covered pixel at an edge refuses a "
                  "sample of lower hit fraction brighter than this times its own, >= 0; 0 = off")
       ->group(g);
+  app.add_option("--dark-run", p.darkRun,
+                 "with --cover-ratio: a pixel on a thin dark line of the glossy light (this "
+                 "many neighbours each way along it as dark, two across brighter and of a lower "
+                 "hit fraction) refuses samples that bright too, 0..2; 0 = off")
+      ->group(g);
   app.add_option("--restore-sigma", p.restoreSigma,
                  "from 8 spp: the direct diffuse light scaled back to the input's energy, "
                  "blurred by a Gaussian of this many pixels, >= 0; 0 = off")

@@ -52,6 +52,9 @@
 #ifndef COVER_RATIO
 #define COVER_RATIO 32.0f  // Params::coverRatio
 #endif
+#ifndef DARK_RUN
+#define DARK_RUN 0  // Params::darkRun where it applies (prepare.cpp darkRun), 0: none
+#endif
 #ifndef KEEP_INACTIVE
 #define KEEP_INACTIVE 0  // 1: the second pass, which leaves the planes it does not filter alone
 #endif
@@ -122,6 +125,55 @@ inline int cover_edge(float kp, float kl, float kr, float ku, float kd) {
 }
 inline int cover_refuses(float kp, float kq, float lp, float lq) {
   return kq > kp && lq > COVER_RATIO * lp + COVER_FLOOR;
+}
+
+// A thin dark line of the glossy light (engine/src/prepare.hpp darkLine; kLineDark,
+// kLineKind): p's own sample usable (luminance lp), its DARK_RUN neighbours on each side along
+// its column (or row) usable and at most LINE_DARK lp + COVER_FLOOR, and its two neighbours on
+// one side across above COVER_RATIO lp + COVER_FLOOR with a kind above LINE_KIND. Such a pixel
+// refuses every sample above COVER_RATIO lp + COVER_FLOOR. For the naive and tiled filters,
+// from the plane and the kinds in global memory.
+#define LINE_DARK 2.0f
+#define LINE_KIND 1.025f
+// Neighbour (x, y)'s luminance, -1 where unusable or outside the image; *k its kind.
+inline float line_tap(__global const float4* plane, __global const float4* geo0, int x, int y,
+                      int width, int height, float* k) {
+  if (x < 0 || x >= width || y < 0 || y >= height) {
+    *k = -1.0f;
+    return -1.0f;
+  }
+  const int q = y * width + x;
+  *k = geo0[q].w;
+  const float4 v = plane[q];
+  return v.w != 0.0f ? lum(v) : -1.0f;
+}
+inline int line_dark_at(__global const float4* plane, __global const float4* geo0, int x, int y,
+                        int width, int height, float dark) {
+  float k;
+  const float l = line_tap(plane, geo0, x, y, width, height, &k);
+  return l >= 0.0f && l <= dark;
+}
+inline int line_bright_at(__global const float4* plane, __global const float4* geo0, int x, int y,
+                          int width, int height, float lim) {
+  float k;
+  const float l = line_tap(plane, geo0, x, y, width, height, &k);
+  return l > lim && k > LINE_KIND;
+}
+inline int dark_line(__global const float4* plane, __global const float4* geo0, int x, int y,
+                     int width, int height, float lp) {
+  const float dark = LINE_DARK * lp + COVER_FLOOR, lim = COVER_RATIO * lp + COVER_FLOOR;
+  int col = 1, row = 1;
+  for (int i = 1; i <= DARK_RUN; ++i) {
+    col = col && line_dark_at(plane, geo0, x, y - i, width, height, dark) &&
+          line_dark_at(plane, geo0, x, y + i, width, height, dark);
+    row = row && line_dark_at(plane, geo0, x - i, y, width, height, dark) &&
+          line_dark_at(plane, geo0, x + i, y, width, height, dark);
+  }
+#define BRIGHT(dx, dy) line_bright_at(plane, geo0, x + (dx), y + (dy), width, height, lim)
+  col = col && ((BRIGHT(-1, 0) && BRIGHT(-2, 0)) || (BRIGHT(1, 0) && BRIGHT(2, 0)));
+  row = row && ((BRIGHT(0, -1) && BRIGHT(0, -2)) || (BRIGHT(0, 1) && BRIGHT(0, 2)));
+#undef BRIGHT
+  return col || row;
 }
 
 // The photometric tests of sample v at q for a pixel with interval ip and descriptor dp

@@ -501,13 +501,44 @@ inline int8 cover_refuses8(int8 cov, float8 kp, float8 kq, float8 lim, float8 r,
                            float8 b) {
   return cov & (kq > kp) & (lum8(r, g, b) > lim);
 }
-// The covered-share test's per-pixel state for plane c: cov the lanes it applies to (none
-// but on COVER_PLANE), covers whether any does, ckp their kinds, clim their limits.
-#define COVER_SETUP(c)                                                             \
-  const int8 cov = (c) == COVER_PLANE ? cover_edge8(ARR(G, 0), o, PW) : (int8)(0); \
-  const int covers = ANY8(cov);                                                    \
-  const float8 ckp = LD8(ARR(G, 0) + o);                                           \
-  const float8 clim = COVER_RATIO * lum8(br, bg, bb) + COVER_FLOOR;
+// dark_line of common.cl on 8 pixels of the plane (r, g, b) and the kinds K (the margin's -1
+// outside the image, as an unusable sample's): lp their luminances, lim their limits.
+inline float8 line_lum8(__global const float* r, __global const float* g, __global const float* b,
+                        long q) {
+  const float8 qr = LD8(r + q);
+  return select(lum8(qr, LD8(g + q), LD8(b + q)), (float8)(-1.0f), qr < 0.0f);
+}
+inline int8 dark_line8(__global const float* K, __global const float* r, __global const float* g,
+                       __global const float* b, long o, int PW, float8 lp, float8 lim) {
+  const float8 dark = LINE_DARK * lp + COVER_FLOOR;
+#define DARK(q) ((line_lum8(r, g, b, q) >= 0.0f) & (line_lum8(r, g, b, q) <= dark))
+#define BRIGHT(q) ((line_lum8(r, g, b, q) > lim) & (LD8(K + (q)) > LINE_KIND))
+  int8 col = (int8)(-1), row = (int8)(-1);
+  for (int i = 1; i <= DARK_RUN; ++i) {
+    col &= DARK(o - i * PW) & DARK(o + i * PW);
+    row &= DARK(o - i) & DARK(o + i);
+  }
+  col &= (BRIGHT(o - 1) & BRIGHT(o - 2)) | (BRIGHT(o + 1) & BRIGHT(o + 2));
+  row &= (BRIGHT(o - PW) & BRIGHT(o - 2 * PW)) | (BRIGHT(o + PW) & BRIGHT(o + 2 * PW));
+#undef DARK
+#undef BRIGHT
+  return (LD8(r + o) >= 0.0f) & (col | row);
+}
+// The covered-share test's per-pixel state for plane c: cov the lanes at an edge and line
+// those on a dark line (none but on COVER_PLANE), covers whether any lane is either, ckp
+// their kinds, clim their limits.
+#define COVER_SETUP(c)                                                                     \
+  const int8 cov = (c) == COVER_PLANE ? cover_edge8(ARR(G, 0), o, PW) : (int8)(0);         \
+  const float8 ckp = LD8(ARR(G, 0) + o);                                                   \
+  const float8 clim = COVER_RATIO * lum8(br, bg, bb) + COVER_FLOOR;                        \
+  const int8 line = (c) == COVER_PLANE && DARK_RUN > 0                                     \
+                        ? dark_line8(ARR(G, 0), vr, vg, vb, o, PW, lum8(br, bg, bb), clim) \
+                        : (int8)(0);                                                       \
+  const int covers = ANY8(cov | line);
+// The lanes that refuse the sample (r, g, b) of kind kq: cover_refuses, or on a dark line
+// and the sample above the limit.
+#define COVER_REFUSES(kq, r, g, b) \
+  (cover_refuses8(cov, ckp, kq, clim, r, g, b) | (line & (lum8(r, g, b) > clim)))
 #endif
 
 // One descriptor for every plane, binary weights: the photometric tests run with the
@@ -683,7 +714,7 @@ __kernel void filter8(__global const float* G, __global const float* V, __global
         const float8 qr = LD8(vr + q), qg = LD8(vg + q), qb = LD8(vb + q);
         int8 m = (gw[t] >= 0.0f) & (qr >= 0.0f);
 #if COVER_PLANE >= 0
-        if (covers) m &= ~cover_refuses8(cov, ckp, LD8(ARR(G, 0) + q), clim, qr, qg, qb);
+        if (covers) m &= ~COVER_REFUSES(LD8(ARR(G, 0) + q), qr, qg, qb);
 #endif
         // As the reference: the value scaled by the clamp's factor, less the pixel's own.
         ar += select(zero, gw[t] * qr - br, m);
@@ -747,7 +778,7 @@ __kernel void filter8(__global const float* G, __global const float* V, __global
             float8 qg = LD8(vg + q), qb = LD8(vb + q);
 #if COVER_PLANE >= 0
             // The sample as it comes, before the outlier clamp (as the reference).
-            if (covers) m &= ~cover_refuses8(cov, ckp, LD8(ARR(G, 0) + q), clim, qr, qg, qb);
+            if (covers) m &= ~COVER_REFUSES(LD8(ARR(G, 0) + q), qr, qg, qb);
 #endif
 #if !SIM_GEOMETRY && OUTLIERS
             const float8 lq = SHARED_DESC ? LD8(dk + 2 * PN + q) : lum8(qr, qg, qb);

@@ -96,11 +96,11 @@ inline AovStack hitFractionStack(int samples) {
 }
 
 // A mirror at `samples` spp reflecting two thin dark bars across a bright window, all on the
-// glossy light (the beauty is the glossy light). The window's pixels half escape (h 0.8,
-// glossy 10). The bar at x = 20 covers its pixels alike all down its column (h 0.9, glossy
-// 0.1): an edge's coherent share. At x = 30 which samples hit is a coin toss (h 0.9 on even
-// rows, 0.96 on odd ones, glossy 0.1).
-inline AovStack coverEdgeStack(int samples) {
+// glossy light (the beauty is the glossy light). The window's pixels half escape (h
+// `windowH`, 0.8 by default; glossy 10). The bar at x = 20 covers its pixels alike all down
+// its column (h 0.9, glossy 0.1): an edge's coherent share. At x = 30 which samples hit is a
+// coin toss (h 0.9 on even rows, 0.96 on odd ones, glossy 0.1).
+inline AovStack coverEdgeStack(int samples, float windowH = 0.8f) {
   auto bar = [](int x) { return x == 20 || x == 30; };
   AovStack s = planeStack(
       40, 30, [&](int x, int, int) { return bar(x) ? 0.1f : 10.0f; },
@@ -112,7 +112,7 @@ inline AovStack coverEdgeStack(int samples) {
     for (int x = 0; x < 40; ++x)
       n.data[3 * (std::size_t(y) * 40 + x) + 2] = x == 20   ? 0.9f
                                                   : x == 30 ? (y % 2 ? 0.96f : 0.9f)
-                                                            : 0.8f;
+                                                            : windowH;
   return s;
 }
 

@@ -176,6 +176,10 @@ TEST_CASE("Kernels match the reference on synthetic stacks", "[kernels]") {
   // per-plane descriptors and on the shared one (the fast kernels' fused tests).
   const AovStack cover = coverEdgeStack(16);
   agree(cover, Params{}, "bars in a mirror at 16 spp");
+  Params noLines;
+  noLines.darkRun = 0;
+  agree(cover, noLines, "bars in a mirror at 16 spp, the edge's test alone");
+  agree(coverEdgeStack(16, 0.95f), Params{}, "bars across a fully hit window at 16 spp");
   AovStack uneven = cover;
   for (int y = 0; y < 30; ++y)
     for (int x = 0; x < 40; ++x) {

@@ -391,6 +391,7 @@ TEST_CASE(
   const AovStack s = coverEdgeStack(16);
   Params p;
   p.edgeSigma = 0.0f;  // the filter's tests (the edge blend mixes an edge's pixels by design)
+  p.darkRun = 0;       // the edge's test alone (the dark lines: the next case)
   const detail::Prepared prep = detail::prepare(s, p);
   REQUIRE(detail::coverPlane(p, prep) >= 0);
   CHECK(prep.plan.entries[std::size_t(detail::coverPlane(p, prep))].role == Role::GlossyLight);
@@ -429,6 +430,70 @@ TEST_CASE(
   Params geo = p;
   geo.similarity = Similarity::Geometry;
   CHECK(detail::coverPlane(geo, prep) == -1);
+}
+
+TEST_CASE("From 8 spp a pixel on a thin dark line of the glossy light refuses brighter samples",
+          "[reference]") {
+  // coverEdgeStack's two bars, one pixel wide, 0.1 against the window's 10 (100 times, above
+  // the ratio 32), the window's hit fraction 0.8 (a kind above a full hit's).
+  const AovStack s = coverEdgeStack(16);
+  Params p;
+  p.edgeSigma = 0.0f;
+  const detail::Prepared prep = detail::prepare(s, p);
+  REQUIRE(detail::darkRun(p, prep) == 2);
+  auto at = [](const Result& r, int x, int y) {
+    return r.beauty.data[3 * (std::size_t(y) * 40 + x)];
+  };
+  Params off = p;
+  off.darkRun = 0;
+  const Result on = referenceDenoise(s, p), without = referenceDenoise(s, off);
+  // Without the lines the coin-toss bar's even rows take the window's light (the edge's test
+  // does not apply to them); with them both bars take only the bars' samples: exactly their
+  // value, wherever the run of two rows each way stays in the image.
+  CHECK(at(without, 30, 14) > 1.0f);
+  for (int y : {2, 5, 14, 15, 26, 27}) {
+    CHECK(at(on, 30, y) == 0.1f);
+    CHECK(at(on, 20, y) == 0.1f);
+  }
+  // In the first and last two rows the run leaves the image: no line there.
+  for (int y : {0, 1, 28, 29}) CHECK(at(on, 30, y) == at(without, 30, y));
+  CHECK(at(on, 30, 0) > 1.0f);
+  // The window's pixels are not on a dark line: as without the lines.
+  for (int x : {0, 5, 19, 21, 29, 31, 39})
+    for (int y : {0, 15, 29}) CHECK(at(on, x, y) == at(without, x, y));
+  // Across a window whose hit fraction is as high as a full hit's (0.95: kind 1.0125, below
+  // 1.025) the bars are not lines: the coin toss takes the light as without them.
+  const AovStack full = coverEdgeStack(16, 0.95f);
+  Params fullOff = off;
+  const Result fo = referenceDenoise(full, p), fw = referenceDenoise(full, fullOff);
+  CHECK(at(fw, 30, 14) > 1.0f);
+  for (int y : {5, 14, 15}) CHECK(at(fo, 30, y) == at(fw, 30, y));
+  // Off below 8 spp (no hit fractions), with a window under radius 2, or without the ratio.
+  CHECK(detail::darkRun(p, detail::prepare(coverEdgeStack(4), p)) == 0);
+  Params small = p;
+  small.radius = 1;
+  CHECK(detail::darkRun(small, detail::prepare(s, small)) == 0);
+  Params noRatio = p;
+  noRatio.coverRatio = 0.0f;
+  CHECK(detail::darkRun(noRatio, detail::prepare(s, noRatio)) == 0);
+  // darkLine itself: a column of 0.1 across 10 of kind 2 on the right, for runs 1 and 2.
+  auto lum = [](int dx, int dy) { return dx == 0 ? 0.1f : dx > 0 ? 10.0f : 0.1f; };
+  auto kind = [](int dx, int) { return dx > 0 ? 2.0f : 1.0f; };
+  CHECK(detail::darkLine(0.1f, 2, 32.0f, lum, kind));
+  CHECK(detail::darkLine(0.1f, 1, 32.0f, lum, kind));
+  // One neighbour along the column brighter than 2 lp + 0.01 breaks the line.
+  auto broken = [](int dx, int dy) { return dx > 0 ? 10.0f : dy == 2 ? 0.25f : 0.1f; };
+  CHECK(!detail::darkLine(0.1f, 2, 32.0f, broken, kind));
+  CHECK(detail::darkLine(0.1f, 1, 32.0f, broken, kind));
+  // Only one of the two pixels across bright: no line.
+  auto thin = [](int dx, int) { return dx == 1 ? 10.0f : 0.1f; };
+  CHECK(!detail::darkLine(0.1f, 2, 32.0f, thin, kind));
+  // The bright side below the ratio (3.2 < 32 * 0.1 + 0.01): no line.
+  auto dim = [](int dx, int) { return dx > 0 ? 3.2f : 0.1f; };
+  CHECK(!detail::darkLine(0.1f, 2, 32.0f, dim, kind));
+  // An unusable neighbour along the column (-1) breaks it too.
+  auto hole = [](int dx, int dy) { return dx > 0 ? 10.0f : dy == -1 ? -1.0f : 0.1f; };
+  CHECK(!detail::darkLine(0.1f, 2, 32.0f, hole, kind));
 }
 
 TEST_CASE("From 8 spp the direct light keeps the energy that the outlier clamp drops",

@@ -99,13 +99,13 @@ std::string Params::describe() const {
   std::ostringstream s;
   s << "radius=" << radius << " kappa=" << kappa << " eps_rel=" << epsRel << " eps_abs=" << epsAbs
     << " tau_d=" << tauD << " tau_n=" << tauN << " tau_h=" << tauH << " cover_ratio=" << coverRatio
-    << " restore_sigma=" << restoreSigma << " tau_x=" << tauX << " k_out=" << kOut
-    << " similarity=" << nameOf(similarity) << " descriptor=" << nameOf(descriptor)
-    << " weights=" << nameOf(weights) << " outliers=" << nameOf(outliers)
-    << " outlier_bound=" << nameOf(outlierBound) << " color_filter=" << nameOf(colorFilter)
-    << " descriptor_source=" << nameOf(descriptorSource) << " vertex=" << nameOf(vertex)
-    << " escaped=" << nameOf(escaped) << " coarse_scale=" << coarseScale
-    << " indirect=" << nameOf(indirect) << " starved=" << starved
+    << " dark_run=" << darkRun << " restore_sigma=" << restoreSigma << " tau_x=" << tauX
+    << " k_out=" << kOut << " similarity=" << nameOf(similarity)
+    << " descriptor=" << nameOf(descriptor) << " weights=" << nameOf(weights)
+    << " outliers=" << nameOf(outliers) << " outlier_bound=" << nameOf(outlierBound)
+    << " color_filter=" << nameOf(colorFilter) << " descriptor_source=" << nameOf(descriptorSource)
+    << " vertex=" << nameOf(vertex) << " escaped=" << nameOf(escaped)
+    << " coarse_scale=" << coarseScale << " indirect=" << nameOf(indirect) << " starved=" << starved
     << " refine_radius=" << refineRadius << " refine_indirect_radius=" << refineIndirectRadius;
   if (samples > 0) s << " spp=" << samples;
   if (colorFilter == ColorFilter::Pixel)
@@ -131,6 +131,7 @@ void validateParams(const Params& p) {
   nonneg(p.tauN, "Params::tauN");
   nonneg(p.tauH, "Params::tauH");
   nonneg(p.coverRatio, "Params::coverRatio");
+  if (p.darkRun < 0 || p.darkRun > 2) bad("Params::darkRun must be in 0..2");
   nonneg(p.restoreSigma, "Params::restoreSigma");
   nonneg(p.tauX, "Params::tauX");
   nonneg(p.kOut, "Params::kOut");

@@ -819,6 +819,10 @@ int coverPlane(const Params& p, const Prepared& prep) {
   return -1;
 }
 
+int darkRun(const Params& p, const Prepared& prep) {
+  return coverPlane(p, prep) >= 0 && p.radius >= 2 ? p.darkRun : 0;
+}
+
 Params coarseParams(const Params& p) {
   Params c = p;
   c.outliers = Outliers::None;
@@ -861,7 +865,8 @@ std::string kernelDefines(const Params& p, const Prepared& prep) {
     std::snprintf(tk, sizeof tk, "%.9ef", double(prep.kindTol));
     d << " -DTAU_K=" << tk;
     std::snprintf(tk, sizeof tk, "%.9ef", double(p.coverRatio));
-    d << " -DCOVER_PLANE=" << coverPlane(p, prep) << " -DCOVER_RATIO=" << tk;
+    d << " -DCOVER_PLANE=" << coverPlane(p, prep) << " -DCOVER_RATIO=" << tk
+      << " -DDARK_RUN=" << darkRun(p, prep);
   }
   // Per-plane tables as initialiser lists, e.g. -DPLANE_IS_COLOUR={0,1}.
   d << " -DPLANE_IS_COLOUR={";

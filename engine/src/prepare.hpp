@@ -101,6 +101,9 @@ std::string secondDefines(const Params& params, const Prepared& prep);
 // The plane the covered-share test applies to (Params::coverRatio): the glossy light, on
 // the full-resolution pass of the full filter from kHitFractionSamples; -1 where none.
 int coverPlane(const Params& params, const Prepared& prep);
+// The covered share's dark run (Params::darkRun) where it applies: with coverPlane, a window
+// of radius 2 or more (the test reads p's 5x5 cross); else 0.
+int darkRun(const Params& params, const Prepared& prep);
 
 // `reuse`, when given, lends its planes' storage (it is left empty): a sequence of frames
 // of one size then allocates, and faults in, its host planes once.
@@ -215,6 +218,31 @@ inline bool coverEdge(float kp, float kl, float kr, float ku, float kd) {
 }
 inline bool coverRefuses(float kp, float kq, float lp, float lq, float ratio) {
   return kq > kp && lq > ratio * lp + kCoverFloor;
+}
+// A thin dark line (Params::darkRun; kernels/common.cl dark_line): the pixel's own sample
+// usable (luminance lp), its `run` neighbours on each side along its column (or row) usable
+// and at most kLineDark lp + kCoverFloor, and its two neighbours on one side across above
+// ratio lp + kCoverFloor with a kind above kLineKind (a hit fraction below 0.9, escaped, or
+// a light). lum(dx, dy) and kind(dx, dy) are p's neighbour's luminance (-1 where unusable or
+// outside the image) and kind (-1 outside).
+inline constexpr float kLineDark = 2.0f;
+inline constexpr float kLineKind = 1.025f;
+template <class Lum, class Kind>
+bool darkLine(float lp, int run, float ratio, Lum lum, Kind kind) {
+  const float dark = kLineDark * lp + kCoverFloor, lim = ratio * lp + kCoverFloor;
+  auto isDark = [&](int dx, int dy) {
+    const float l = lum(dx, dy);
+    return l >= 0.0f && l <= dark;
+  };
+  auto isBright = [&](int dx, int dy) { return lum(dx, dy) > lim && kind(dx, dy) > kLineKind; };
+  bool col = true, row = true;
+  for (int i = 1; i <= run; ++i) {
+    col = col && isDark(0, -i) && isDark(0, i);
+    row = row && isDark(-i, 0) && isDark(i, 0);
+  }
+  col = col && ((isBright(-1, 0) && isBright(-2, 0)) || (isBright(1, 0) && isBright(2, 0)));
+  row = row && ((isBright(0, -1) && isBright(0, -2)) || (isBright(0, 1) && isBright(0, 2)));
+  return col || row;
 }
 
 // Pixel angle (radians per pixel) from the field of view, or estimated from position and

@@ -52,6 +52,7 @@ std::string withOptionNames(std::string m, const std::string& prefix, char separ
       {"Params::edgeSigma", "edge-sigma"},
       {"Params::tauH", "tau-h"},
       {"Params::coverRatio", "cover-ratio"},
+      {"Params::darkRun", "dark-run"},
       {"Params::restoreSigma", "restore-sigma"},
       {"Params::kernels", "kernels"},
       {"Params::deviceMemoryMB", "device-memory"},

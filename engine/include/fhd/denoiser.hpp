@@ -115,6 +115,12 @@ struct Params {
   // coverRatio times its own (plus 0.01): a share of what the mirror shows past the edge
   // (docs/algorithm.md, Similarity step 5). 0: off.
   float coverRatio = 32.0f;
+  // With coverRatio, the same test for a thin dark line (a window frame's bar seen in a
+  // mirror): a pixel whose darkRun neighbours on each side along its column (or row) are as
+  // dark as it is, and whose two neighbours on one side across are coverRatio times brighter
+  // and of a lower hit fraction, refuses every sample that bright (docs/algorithm.md,
+  // Similarity step 5). 0..2; 0: off.
+  int darkRun = 2;
   // From 8 spp (kRestoreSamples), the direct diffuse light's energy: the outlier clamp keeps
   // a window's rare bright samples out, and where they carry a share of the light (a small
   // lamp's, sampled rarely) the light comes out darker than it is. The input's and the

@@ -193,6 +193,7 @@ std::vector<F4> filter(const detail::Prepared& prep, const Params& P,
   std::vector<char> active(np), flag(np);
   const bool track = out != nullptr;
   const int cover = detail::coverPlane(P, prep);
+  const int run = detail::darkRun(P, prep);
   auto flagged = [](const Flags* f, std::size_t i) { return f && (*f)[i]; };
   for (int y = 0; y < H; ++y)
     for (int x = 0; x < W; ++x) {
@@ -216,8 +217,30 @@ std::vector<F4> filter(const detail::Prepared& prep, const Params& P,
       };
       const bool covers = cover >= 0 && detail::coverEdge(g0p.w, kindAt(x - 1, y), kindAt(x + 1, y),
                                                           kindAt(x, y - 1), kindAt(x, y + 1));
+      // A thin dark line (prepare.hpp darkLine): p's 5x5 cross of the glossy light. Its
+      // thresholds compare luminances, whose last bits may differ in the kernels (fused
+      // multiply-adds): a comparison near one flags the plane.
+      bool lines = false, lineNear = false;
+      if (run > 0 && prep.planes[std::size_t(cover) * n + p].w != 0.0f) {
+        const float lp = luminance(base[std::size_t(cover)]);
+        const float dark = detail::kLineDark * lp + detail::kCoverFloor;
+        const float lim = P.coverRatio * lp + detail::kCoverFloor;
+        auto lumAt = [&](int dx, int dy) {
+          const int xx = x + dx, yy = y + dy;
+          if (xx < 0 || xx >= W || yy < 0 || yy >= H) return -1.0f;
+          const F4 v = prep.planes[std::size_t(cover) * n + std::size_t(yy) * W + xx];
+          if (v.w == 0.0f) return -1.0f;
+          const float l = luminance(v);
+          lineNear |= near(l, dark) || near(l, lim);
+          return l;
+        };
+        lines = detail::darkLine(lp, run, P.coverRatio, lumAt,
+                                 [&](int dx, int dy) { return kindAt(x + dx, y + dy); });
+        flag[std::size_t(cover)] |= track && lineNear;
+      }
       const float coverLimit =
-          covers ? P.coverRatio * luminance(base[std::size_t(cover)]) + detail::kCoverFloor : 0.0f;
+          covers || lines ? P.coverRatio * luminance(base[std::size_t(cover)]) + detail::kCoverFloor
+                          : 0.0f;
       bool geoNear = false;  // a geometric test near: every active plane's value
       if (R > 0)
         for (int yy = std::max(y - R, 0); yy <= std::min(y + R, H - 1); ++yy)
@@ -254,6 +277,11 @@ std::vector<F4> filter(const detail::Prepared& prep, const Params& P,
                 flag[c] |= track && g0q.w > g0p.w && near(lq, coverLimit);
                 if (detail::coverRefuses(g0p.w, g0q.w, luminance(base[c]), lq, P.coverRatio))
                   continue;
+              }
+              if (lines && int(c) == cover) {
+                const float lq = luminance(v);
+                flag[c] |= track && near(lq, coverLimit);
+                if (lq > coverLimit) continue;
               }
               float wt = 1.0f;
               if (!geomOnly) {
