@@ -87,6 +87,10 @@ void addFilterOptions(CLI::App& app, Options& o) {
   app.add_option("--eps-abs", p.epsAbs, "interval floor relative to the frame-mean luminance")
       ->group(g);
   app.add_option("--k-out", p.kOut, "outlier bound: hi + k_out*(hi - lo)")->group(g);
+  app.add_option("--k-out-escaped", p.kOutEscaped,
+                 "on a pixel whose path escaped after mirror or glass bounces, the outlier bound "
+                 "is at most hi + this*(hi - lo); negative = off")
+      ->group(g);
   addEnum(app, "--similarity", p.similarity, "full, or geometry (the classical baseline)", g);
   addEnum(app, "--descriptor", p.descriptor, "mass (7 floats) or literal (6, scale-divided)", g);
   addEnum(app, "--weights", p.weights, "binary or smooth exp(-(d/tau_d)^2)", g);

@@ -81,6 +81,8 @@
 // The edge blend across every neighbour (Params::edgeSigma), as P_PIXEL_W1 and W2.
 #define P_EDGE_W1 14
 #define P_EDGE_W2 15
+// The outlier bound's k_out on a pixel of the escaped kind (Params::kOutEscaped), < 0: off.
+#define P_K_OUT_ESC 16
 
 // Below this a colour channel does not demodulate (engine/src/prepare.hpp kMinColour).
 #define MIN_COLOUR 1e-3f
@@ -107,6 +109,17 @@ __constant int plane_edge[NPLANES] = PLANE_EDGE;
 // a settled pixel (K + 0.5), the plain kind K it was settled into.
 inline float kind_base(float k) { return k - floor(k) >= 0.5f ? floor(k) : k; }
 inline int kind_takes(float kp, float kq) { return fabs(kq - kp) <= TAU_K || kq == kind_base(kp); }
+
+// The kind of a pixel whose path left the scene after mirror or glass bounces (not settled).
+#define KIND_ESCAPED 2.0f
+
+// The outlier bound of pixel p of kind kp, interval [lo, hi] (engine/src/reference escapedBound):
+// on the escaped kind at most hi + P_K_OUT_ESC (hi - lo), what a mirror shows being exact.
+inline float escaped_bound(float bound, float lo, float hi, float kp, __constant float* P) {
+  return kp == KIND_ESCAPED && P[P_K_OUT_ESC] >= 0.0f
+             ? fmin(bound, hi + P[P_K_OUT_ESC] * (hi - lo))
+             : bound;
+}
 
 // Rec.709 luminance.
 inline float lum(float4 v) { return 0.2126f * v.x + 0.7152f * v.y + 0.0722f * v.z; }

@@ -545,6 +545,12 @@ inline int8 dark_line8(__global const float* K, __global const float* r, __globa
 // geometric ones, once per tap (below).
 #define FUSED (SHARED_DESC && !SIM_GEOMETRY && !WEIGHTS_SMOOTH)
 
+// common.cl escaped_bound for 8 pixels of kinds kp.
+inline float8 escaped_bound8(float8 bound, float8 lo, float8 hi, float8 kp, __constant float* P) {
+  if (P[P_K_OUT_ESC] < 0.0f) return bound;
+  return select(bound, fmin(bound, hi + P[P_K_OUT_ESC] * (hi - lo)), kp == KIND_ESCAPED);
+}
+
 // The filter of 8 pixels (docs/algorithm.md, Similarity), as filter() in filter.cl: per
 // plane, the average of the usable samples of the window that pass the tests,
 // base + sum(w (v - base)) / sum(w), summed in the reference's order.
@@ -577,7 +583,7 @@ __kernel void filter8(__global const float* G, __global const float* V, __global
   for (int j = 0; j < 7; ++j) dp[j] = LD8(D + (ulong)(3 + j) * PN + o);
   const int8 act = lop <= hip;
 #if OUTLIERS
-  const float8 bound = LD8(D + 10 * PN + o);
+  const float8 bound = escaped_bound8(LD8(D + 10 * PN + o), lop, hip, LD8(ARR(G, 0) + o), P);
 #endif
 #endif
 #if MASK_IN
@@ -738,7 +744,7 @@ __kernel void filter8(__global const float* G, __global const float* V, __global
       for (int j = 0; j < 7; ++j) dp[j] = LD8(dk + (ulong)(3 + j) * PN + o);
       const int8 act = lop <= hip;
 #if OUTLIERS
-      const float8 bound = LD8(dk + 10 * PN + o);
+      const float8 bound = escaped_bound8(LD8(dk + 10 * PN + o), lop, hip, LD8(ARR(G, 0) + o), P);
 #endif
 #else
       const int8 act = (int8)(-1);

@@ -30,6 +30,7 @@ __kernel void filter(__global const float4* planes, __global const float4* intv,
     int k = SHARED_DESC ? 0 : c;
     ip[c] = intv[k * npix + p];
     dp[c] = desc[k * npix + p];
+    dp[c].s7 = escaped_bound(dp[c].s7, ip[c].x, ip[c].y, g0p.w, P);
     if (!SIM_GEOMETRY && ip[c].w == 0.0f) active[c] = 0;
   }
 

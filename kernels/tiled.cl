@@ -59,7 +59,8 @@ __kernel __attribute__((reqd_work_group_size(TILE, TILE, 1))) void filter_tiled(
     int active = plane_active[c];
     const int k = SHARED_DESC ? 0 : c;
     const float4 ip = intv[k * npix + p];
-    const float8 dp = desc[k * npix + p];
+    float8 dp = desc[k * npix + p];
+    dp.s7 = escaped_bound(dp.s7, ip.x, ip.y, g0p.w, P);
     if (!SIM_GEOMETRY && ip.w == 0.0f) active = 0;
 #if COVER_PLANE >= 0
     const int covers = c == COVER_PLANE && cover;

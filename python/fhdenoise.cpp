@@ -45,6 +45,7 @@ const std::vector<std::string>& paramNames() {
                                              "eps_rel",
                                              "eps_abs",
                                              "k_out",
+                                             "k_out_escaped",
                                              "similarity",
                                              "descriptor",
                                              "weights",
@@ -101,6 +102,8 @@ bool setParam(Params& p, const std::string& key, const py::handle& v) {
     p.epsAbs = py::cast<float>(v);
   else if (key == "k_out")
     p.kOut = py::cast<float>(v);
+  else if (key == "k_out_escaped")
+    p.kOutEscaped = py::cast<float>(v);
   else if (key == "similarity")
     p.similarity = enumArg<Similarity>(key, v);
   else if (key == "descriptor")
@@ -275,7 +278,7 @@ Denoiser(device=None, **params)
 device: None (the first GPU, else the first CPU, or $FHD_DEVICE), an index from
     fhdenoise.devices(), "cpu", "gpu" or part of a device name.
 params: radius=10, tau_d=2, tau_n=0.4, tau_x=3, tau_h=0.15, cover_ratio=32, dark_run=2, restore_sigma=32,
-    kappa=0.5, eps_rel=0.01, eps_abs=1e-4, k_out=8, similarity="full"|"geometry", descriptor, weights, outliers,
+    kappa=0.5, eps_rel=0.01, eps_abs=1e-4, k_out=8, k_out_escaped=0, similarity="full"|"geometry", descriptor, weights, outliers,
     outlier_bound="auto"|"interval"|"loo", color_filter,
     pixel_sigma=0.6, emission_sigma=0.4, emission_sigma_light=0, lone_light_sigma=1,
     edge_sigma=0.4, spp=0 (samples per pixel; 0: 1), coarse_scale=4, indirect, starved=16,

@@ -100,7 +100,7 @@ std::string Params::describe() const {
   s << "radius=" << radius << " kappa=" << kappa << " eps_rel=" << epsRel << " eps_abs=" << epsAbs
     << " tau_d=" << tauD << " tau_n=" << tauN << " tau_h=" << tauH << " cover_ratio=" << coverRatio
     << " dark_run=" << darkRun << " restore_sigma=" << restoreSigma << " tau_x=" << tauX
-    << " k_out=" << kOut << " similarity=" << nameOf(similarity)
+    << " k_out=" << kOut << " k_out_escaped=" << kOutEscaped << " similarity=" << nameOf(similarity)
     << " descriptor=" << nameOf(descriptor) << " weights=" << nameOf(weights)
     << " outliers=" << nameOf(outliers) << " outlier_bound=" << nameOf(outlierBound)
     << " color_filter=" << nameOf(colorFilter) << " descriptor_source=" << nameOf(descriptorSource)
@@ -135,6 +135,7 @@ void validateParams(const Params& p) {
   nonneg(p.restoreSigma, "Params::restoreSigma");
   nonneg(p.tauX, "Params::tauX");
   nonneg(p.kOut, "Params::kOut");
+  if (!std::isfinite(p.kOutEscaped)) bad("Params::kOutEscaped must be finite (negative: off)");
   nonneg(p.fovDegrees, "Params::fovDegrees");
   if (p.fovDegrees >= 180.0f) bad("Params::fovDegrees must be below 180 degrees");
   if (p.tileRows < 0) bad("Params::tileRows must be >= 0");

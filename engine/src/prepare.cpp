@@ -720,7 +720,8 @@ std::vector<float> toleranceBlock(const Params& p, const Prepared& prep) {
           std::exp(-linv),
           std::exp(-2.0f * linv),
           x1,
-          x2};
+          x2,
+          p.kOutEscaped};
 }
 
 bool planeActive(const Params& p, const Prepared& prep, std::size_t c) {

@@ -203,6 +203,15 @@ inline bool kindTakes(float kp, float kq, float tol) {
 
 inline float luminance(const F4& v) { return 0.2126f * v.x + 0.7152f * v.y + 0.0722f * v.z; }
 
+// The outlier bound of a pixel of kind kp whose interval is [lo, hi] (Params::kOutEscaped,
+// kernels/common.cl escaped_bound): on the escaped kind (kKindEscaped, not settled) at most
+// hi + k (hi - lo). What a mirror shows is exact but at its edges, so a sample brighter than
+// the pixel's interval is a share of what lies across an edge, not noise to average in.
+inline constexpr float kKindEscaped = 2.0f;
+inline float escapedBound(float bound, float lo, float hi, float kp, float k) {
+  return kp == kKindEscaped && k >= 0.0f ? std::min(bound, hi + k * (hi - lo)) : bound;
+}
+
 // The covered-share test on the glossy light (Params::coverRatio, kernels/common.cl
 // cover_edge and cover_refuses). A partly covered surface pixel (kind in (1, 1.5)) is at an
 // edge when its kind agrees within kCoverTol (hit fractions within 0.05) with both

@@ -129,6 +129,12 @@ struct Params {
   // (docs/algorithm.md, Energy of the direct light). 0: off.
   float restoreSigma = 32.0f;
   float kOut = 8.0f;  // outlier bound hi + kOut * (hi - lo)
+  // On a pixel of the escaped kind (its path left the scene after mirror or glass bounces: what
+  // a mirror shows, exact but at edges), the outlier bound is at most hi + kOutEscaped *
+  // (hi - lo) of its own interval: a brighter sample from across a reflected edge (the window
+  // beside a frame's bar) is clamped to the top of the pixel's interval (docs/algorithm.md,
+  // Similarity step 5). Negative: off, the bound is every pixel's.
+  float kOutEscaped = 0.0f;
   Similarity similarity = Similarity::Full;
   DescriptorVariant descriptor = DescriptorVariant::Mass;
   Weights weights = Weights::Binary;

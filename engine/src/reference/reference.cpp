@@ -302,7 +302,8 @@ std::vector<F4> filter(const detail::Prepared& prep, const Params& P,
                   if (d2 > tauD2) continue;
                 }
                 if (P.outliers != Outliers::None) {
-                  const float bound = ip.bound;
+                  const float bound =
+                      detail::escapedBound(ip.bound, ip.lo, ip.hi, g0p.w, P.kOutEscaped);
                   const float lq = shared ? iq.centre : luminance(v);
                   if (lq > bound) {
                     if (P.outliers == Outliers::Reject) continue;
