@@ -116,9 +116,8 @@ inline int kind_takes(float kp, float kq) { return fabs(kq - kp) <= TAU_K || kq 
 // The outlier bound of pixel p of kind kp, interval [lo, hi] (engine/src/reference escapedBound):
 // on the escaped kind at most hi + P_K_OUT_ESC (hi - lo), what a mirror shows being exact.
 inline float escaped_bound(float bound, float lo, float hi, float kp, __constant float* P) {
-  return kp == KIND_ESCAPED && P[P_K_OUT_ESC] >= 0.0f
-             ? fmin(bound, hi + P[P_K_OUT_ESC] * (hi - lo))
-             : bound;
+  return kp == KIND_ESCAPED && P[P_K_OUT_ESC] >= 0.0f ? fmin(bound, hi + P[P_K_OUT_ESC] * (hi - lo))
+                                                      : bound;
 }
 
 // Rec.709 luminance.
