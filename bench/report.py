@@ -30,6 +30,8 @@ VARIANTS = [  # (column, fhdenoise options, what it changes)
     ("no second pass", "--refine-radius 0", "no second pass over the diffuse light"),
     ("escaped ignore", "--escaped ignore", "pixels that see the sky or a lamp through a mirror, "
      "or a light directly, treated like any surface (the kinds of pixel of their own off)"),
+    ("escaped bound off", "--k-out-escaped -1", "on a pixel whose path escaped after a mirror, "
+     "the outlier bound of every other pixel instead of the top of its own interval"),
     ("settled giving", "--escaped split-giving", "a pixel settled into the other kind at a "
      "mirrored edge gives its sample to its new kind, as before"),
     ("emission window", "--emission-sigma 0", "the emission through the window filter like the "
@@ -61,7 +63,7 @@ CROPS = {"room": (300, 150, 200, 150), "room-dof": (300, 150, 200, 150),
          "bathroom": (380, 20, 200, 150), "living-room-2": (220, 120, 200, 150)}
 SYSTEMS_16 = [("fhdenoise", ""), ("previous", PREVIOUS), ("indirect second pass off", "--refine-indirect-radius 0"),
               ("escaped ignore", "--escaped ignore"), ("hit fraction off", "--tau-h 0"), ("covered share off", "--cover-ratio 0"),
-              ("dark lines off", "--dark-run 0"),
+              ("dark lines off", "--dark-run 0"), ("escaped bound off", "--k-out-escaped -1"),
               ("energy restore off", "--restore-sigma 0"),
               ("emission window", "--emission-sigma 0"),
               ("tolerances before", TOLERANCES_BEFORE), ("bound interval", "--outlier-bound interval"),

@@ -40,9 +40,11 @@ __kernel void filter(__global const float4* planes, __global const float4* intv,
       cover_edge(g0p.w, x > 0 ? geo0[p - 1].w : -1.0f, x < width - 1 ? geo0[p + 1].w : -1.0f,
                  y > 0 ? geo0[p - width].w : -1.0f, y < height - 1 ? geo0[p + width].w : -1.0f);
   const float cover_lp = lum(base[COVER_PLANE]);
+#if DARK_RUN > 0
   // A thin dark line (common.cl dark_line), p's own sample usable.
-  const int line = DARK_RUN > 0 && planes[COVER_PLANE * npix + p].w != 0.0f &&
+  const int line = planes[COVER_PLANE * npix + p].w != 0.0f &&
                    dark_line(planes + COVER_PLANE * npix, geo0, x, y, width, height, cover_lp);
+#endif
 #endif
   const int y0 = max(y - RADIUS, 0), y1 = min(y + RADIUS, height - 1);
   const int x0 = max(x - RADIUS, 0), x1 = min(x + RADIUS, width - 1);
@@ -71,7 +73,9 @@ __kernel void filter(__global const float4* planes, __global const float4* intv,
         if (v.w == 0.0f) continue;
 #if COVER_PLANE >= 0
         if (c == COVER_PLANE && cover && cover_refuses(g0p.w, g0q.w, cover_lp, lum(v))) continue;
+#if DARK_RUN > 0
         if (c == COVER_PLANE && line && lum(v) > COVER_RATIO * cover_lp + COVER_FLOOR) continue;
+#endif
 #endif
         float wt = 1.0f;
 #if !SIM_GEOMETRY

@@ -65,9 +65,11 @@ __kernel __attribute__((reqd_work_group_size(TILE, TILE, 1))) void filter_tiled(
 #if COVER_PLANE >= 0
     const int covers = c == COVER_PLANE && cover;
     const float cover_lp = lum(base);
+#if DARK_RUN > 0
     // A thin dark line (common.cl dark_line), p's own sample usable.
-    const int line = c == COVER_PLANE && DARK_RUN > 0 && vp.w != 0.0f &&
+    const int line = c == COVER_PLANE && vp.w != 0.0f &&
                      dark_line(planes + c * npix, geo0, x, y, width, height, cover_lp);
+#endif
 #endif
     for (int dy = -RADIUS; active && dy <= RADIUS; ++dy) {
       for (int dx = -RADIUS; dx <= RADIUS; ++dx) {
@@ -90,7 +92,9 @@ __kernel __attribute__((reqd_work_group_size(TILE, TILE, 1))) void filter_tiled(
         if (v.w == 0.0f) continue;
 #if COVER_PLANE >= 0
         if (covers && cover_refuses(g0p.w, lk[l], cover_lp, lum(v))) continue;
+#if DARK_RUN > 0
         if (line && lum(v) > COVER_RATIO * cover_lp + COVER_FLOOR) continue;
+#endif
 #endif
         float wt = 1.0f;
 #if !SIM_GEOMETRY

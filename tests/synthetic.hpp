@@ -116,6 +116,20 @@ inline AovStack coverEdgeStack(int samples, float windowH = 0.8f) {
   return s;
 }
 
+// A mirror at 1 spp whose every path escaped (zero denoising normal), all on the glossy light
+// (the beauty is the glossy light): 1 everywhere but a bright line one pixel wide at x = 20,
+// 30 (a window's edge seen in it). With `surface` the same values on a plain surface.
+inline AovStack escapedLineStack(bool surface = false) {
+  AovStack s = planeStack(
+      40, 30, [](int x, int, int) { return x == 20 ? 30.0f : 1.0f; },
+      [](int, int) { return 2.0f; });
+  s.set(Role::GlossyLight, 3).data = s.at(Role::Beauty).data;
+  Plane& n = s.set(Role::DenoisingNormal, 3);
+  if (surface)
+    for (std::size_t i = 0; i < n.data.size(); i += 3) n.data[i + 2] = 1.0f;
+  return s;
+}
+
 // A flat wall at `samples` spp lit directly (DiffuseLight, colour 0.5): 1 everywhere but on
 // every `period`-th pixel along a diagonal pattern, where a rare bright sample gives `peak`
 // (a small lamp's light, sampled rarely).

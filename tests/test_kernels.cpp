@@ -158,6 +158,14 @@ TEST_CASE("Kernels match the reference on synthetic stacks", "[kernels]") {
     for (int x = 0; x < 45; ++x)
       if (x == 20 || (x + y) % 11 == 0 || y > 30) e.data[3 * (std::size_t(y) * 45 + x) + 1] = 1.0f;
   agree(mirror, Params{}, "escaped paths");
+  Params escapedOff;
+  escapedOff.kOutEscaped = -1.0f;
+  agree(mirror, escapedOff, "escaped paths, the escaped kind's own bound off");
+  Params escapedShared;
+  escapedShared.descriptorSource = DescriptorSource::Shared;
+  escapedShared.kOutEscaped = 1.0f;
+  agree(mirror, escapedShared, "escaped paths, the escaped kind's bound at 1, shared descriptor");
+  agree(escapedLineStack(), Params{}, "a bright line one pixel wide in a mirror");
   Params giving;
   giving.escaped = Escaped::SplitGiving;
   agree(mirror, giving, "escaped paths, settled pixels giving");

@@ -496,6 +496,56 @@ TEST_CASE("From 8 spp a pixel on a thin dark line of the glossy light refuses br
   CHECK(!detail::darkLine(0.1f, 2, 32.0f, hole, kind));
 }
 
+TEST_CASE("On the escaped kind a sample above the pixel's interval is clamped to its top",
+          "[reference]") {
+  // escapedLineStack: a mirror of 1 with a bright line of 30 at x = 20. Every window of 5 x 5
+  // that holds the line holds 20 samples of 1 and 5 of 30: median 1, mean 6.8, so its
+  // interval is [1 - 5.8, 1 + 5.8] = [-4.8, 6.8], and the histograms (hence descriptors) are
+  // alike. The outlier bound of every pixel is hi + 8 (hi - lo) = 99.6 (no sample reaches
+  // it); on the escaped kind it is at most hi + k (hi - lo).
+  Params p;
+  p.radius = 1;  // p's 3 x 3: its own column, the line's column, the one beyond
+  p.edgeSigma = 0.0f, p.starved = 0.0f, p.refineRadius = 0, p.refineIndirectRadius = 0;
+  const AovStack s = escapedLineStack();
+  const detail::Prepared prep = detail::prepare(s, p);
+  REQUIRE(prep.geo0[15 * 40 + 19].w == detail::kKindEscaped);
+  auto at = [](const Result& r, int x, int y) {
+    return r.beauty.data[3 * (std::size_t(y) * 40 + x)];
+  };
+  Params off = p;
+  off.kOutEscaped = -1.0f;
+  Params one = p;
+  one.kOutEscaped = 1.0f;  // a bound of 6.8 + 11.6 = 18.4
+  const Result on = referenceDenoise(s, p), without = referenceDenoise(s, off),
+               wide = referenceDenoise(s, one);
+  for (int y : {5, 15, 24}) {
+    // Beside the line: six samples of 1 (its own included) and the line's three, clamped to
+    // 6.8 by default, to 18.4 at k 1, and taken as they are without the bound.
+    CHECK(at(on, 19, y) == Approx(1.0 + 3.0 * (6.8 - 1.0) / 9.0).epsilon(1e-5));
+    CHECK(at(wide, 21, y) == Approx(1.0 + 3.0 * (18.4 - 1.0) / 9.0).epsilon(1e-5));
+    CHECK(at(without, 19, y) == Approx(1.0 + 3.0 * (30.0 - 1.0) / 9.0).epsilon(1e-5));
+    // On the line: its own 30, six samples of 1, its two neighbours on the line clamped.
+    CHECK(at(on, 20, y) == Approx(30.0 + (6.0 * (1.0 - 30.0) + 2.0 * (6.8 - 30.0)) / 9.0)
+                               .epsilon(1e-5));
+    CHECK(at(without, 20, y) == Approx(30.0 + 6.0 * (1.0 - 30.0) / 9.0).epsilon(1e-5));
+    // Away from the line the windows hold only 1s: exactly 1 either way.
+    CHECK(at(on, 10, y) == 1.0f);
+  }
+  // On a plain surface the same values keep every pixel's bound.
+  const AovStack flat = escapedLineStack(true);
+  const Result fOn = referenceDenoise(flat, p), fOff = referenceDenoise(flat, off);
+  for (int x : {18, 19, 20, 21})
+    for (int y : {5, 15}) CHECK(at(fOn, x, y) == at(fOff, x, y));
+  CHECK(at(fOn, 19, 15) == Approx(1.0 + 3.0 * (30.0 - 1.0) / 9.0).epsilon(1e-5));
+  // escapedBound itself: only on the escaped kind, never above the bound, off when negative.
+  CHECK(detail::escapedBound(99.6f, -4.8f, 6.8f, 2.0f, 0.0f) == 6.8f);
+  CHECK(detail::escapedBound(99.6f, -4.8f, 6.8f, 2.0f, 1.0f) == 6.8f + 1.0f * (6.8f + 4.8f));
+  CHECK(detail::escapedBound(10.0f, -4.8f, 6.8f, 2.0f, 1.0f) == 10.0f);
+  CHECK(detail::escapedBound(99.6f, -4.8f, 6.8f, 2.0f, -1.0f) == 99.6f);
+  for (float kind : {0.0f, 1.0f, 1.05f, 1.5f, 2.5f, 3.0f})
+    CHECK(detail::escapedBound(99.6f, -4.8f, 6.8f, kind, 0.0f) == 99.6f);
+}
+
 TEST_CASE("From 8 spp the direct light keeps the energy that the outlier clamp drops",
           "[reference]") {
   // A flat wall at 16 spp whose direct light is 1 with a rare bright sample of 100 on every
