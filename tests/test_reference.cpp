@@ -525,8 +525,8 @@ TEST_CASE("On the escaped kind a sample above the pixel's interval is clamped to
     CHECK(at(wide, 21, y) == Approx(1.0 + 3.0 * (18.4 - 1.0) / 9.0).epsilon(1e-5));
     CHECK(at(without, 19, y) == Approx(1.0 + 3.0 * (30.0 - 1.0) / 9.0).epsilon(1e-5));
     // On the line: its own 30, six samples of 1, its two neighbours on the line clamped.
-    CHECK(at(on, 20, y) == Approx(30.0 + (6.0 * (1.0 - 30.0) + 2.0 * (6.8 - 30.0)) / 9.0)
-                               .epsilon(1e-5));
+    CHECK(at(on, 20, y) ==
+          Approx(30.0 + (6.0 * (1.0 - 30.0) + 2.0 * (6.8 - 30.0)) / 9.0).epsilon(1e-5));
     CHECK(at(without, 20, y) == Approx(30.0 + 6.0 * (1.0 - 30.0) / 9.0).epsilon(1e-5));
     // Away from the line the windows hold only 1s: exactly 1 either way.
     CHECK(at(on, 10, y) == 1.0f);
