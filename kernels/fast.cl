@@ -564,6 +564,7 @@ __kernel void filter8(__global const float* G, __global const float* V, __global
   const int8 lane = (int8)(0, 1, 2, 3, 4, 5, 6, 7) + x0;
   const float tau_d2 = P[P_TAU_D] * P[P_TAU_D];
   const float tau_n2 = P[P_TAU_N] * P[P_TAU_N], tau_x = P[P_TAU_X];
+  const float8 kp = LD8(ARR(G, 0) + o);  // the lanes' own kinds
 
   // Geometry, once for every plane: gm[t] is the lane mask of tap t, gany[t] whether any
   // lane passes; pm[t] the geometric test alone on the 3x3 taps, for the pixel filter.
@@ -583,7 +584,7 @@ __kernel void filter8(__global const float* G, __global const float* V, __global
   for (int j = 0; j < 7; ++j) dp[j] = LD8(D + (ulong)(3 + j) * PN + o);
   const int8 act = lop <= hip;
 #if OUTLIERS
-  const float8 bound = escaped_bound8(LD8(D + 10 * PN + o), lop, hip, LD8(ARR(G, 0) + o), P);
+  const float8 bound = escaped_bound8(LD8(D + 10 * PN + o), lop, hip, kp, P);
 #endif
 #endif
 #if MASK_IN
@@ -604,7 +605,6 @@ __kernel void filter8(__global const float* G, __global const float* V, __global
     // For the second pass: the geometric test of the taps within MASK_OUT, one bit each.
     uint8 tlo = 0, thi = 0;
 #endif
-    const float8 kp = LD8(ARR(G, 0) + o);
     const float8 nx = LD8(ARR(G, 1) + o), ny = LD8(ARR(G, 2) + o), nz = LD8(ARR(G, 3) + o);
     const float8 vx = LD8(ARR(G, 4) + o), vy = LD8(ARR(G, 5) + o), vz = LD8(ARR(G, 6) + o);
     const float8 bnd = tau_x * LD8(ARR(G, 7) + o), bnd2 = bnd * bnd;
@@ -744,7 +744,7 @@ __kernel void filter8(__global const float* G, __global const float* V, __global
       for (int j = 0; j < 7; ++j) dp[j] = LD8(dk + (ulong)(3 + j) * PN + o);
       const int8 act = lop <= hip;
 #if OUTLIERS
-      const float8 bound = escaped_bound8(LD8(dk + 10 * PN + o), lop, hip, LD8(ARR(G, 0) + o), P);
+      const float8 bound = escaped_bound8(LD8(dk + 10 * PN + o), lop, hip, kp, P);
 #endif
 #else
       const int8 act = (int8)(-1);

@@ -39,6 +39,11 @@ double varOf(const std::vector<float>& v, int ch = 0) {
 }
 }  // namespace
 
+// The beauty's first channel at (x, y) of a 40-pixel-wide result.
+static float beautyAt40(const Result& r, int x, int y) {
+  return r.beauty.data[3 * (std::size_t(y) * 40 + x)];
+}
+
 TEST_CASE("A constant image is returned unchanged", "[reference]") {
   const AovStack s = planeStack(
       32, 24, [](int, int, int c) { return 0.3f + 0.2f * c; },
@@ -405,9 +410,7 @@ TEST_CASE(
   CHECK(detail::coverEdge(kind(10, 15), kind(9, 15), kind(11, 15), kind(10, 14), kind(10, 16)));
   // The window's hit fractions are within tau_h of the bars' (0.1), so without the test the
   // bars take the window's light.
-  auto at = [](const Result& r, int x, int y) {
-    return r.beauty.data[3 * (std::size_t(y) * 40 + x)];
-  };
+  auto at = beautyAt40;
   Params off = p;
   off.coverRatio = 0.0f;
   const Result on = referenceDenoise(s, p), without = referenceDenoise(s, off);
@@ -441,9 +444,7 @@ TEST_CASE("From 8 spp a pixel on a thin dark line of the glossy light refuses br
   p.edgeSigma = 0.0f;
   const detail::Prepared prep = detail::prepare(s, p);
   REQUIRE(detail::darkRun(p, prep) == 2);
-  auto at = [](const Result& r, int x, int y) {
-    return r.beauty.data[3 * (std::size_t(y) * 40 + x)];
-  };
+  auto at = beautyAt40;
   Params off = p;
   off.darkRun = 0;
   const Result on = referenceDenoise(s, p), without = referenceDenoise(s, off);
@@ -509,9 +510,7 @@ TEST_CASE("On the escaped kind a sample above the pixel's interval is clamped to
   const AovStack s = escapedLineStack();
   const detail::Prepared prep = detail::prepare(s, p);
   REQUIRE(prep.geo0[15 * 40 + 19].w == detail::kKindEscaped);
-  auto at = [](const Result& r, int x, int y) {
-    return r.beauty.data[3 * (std::size_t(y) * 40 + x)];
-  };
+  auto at = beautyAt40;
   Params off = p;
   off.kOutEscaped = -1.0f;
   Params one = p;
