@@ -36,6 +36,8 @@ VARIANTS = [  # (column, fhdenoise options, what it changes)
      "mirrored edge gives its sample to its new kind, as before"),
     ("emission window", "--emission-sigma 0", "the emission through the window filter like the "
      "light planes, not through its own pixel filter"),
+    ("emission edge off", "--emission-edge 0", "at a light's straight edge the emission's 3x3 "
+     "Gaussian, not the mean of the pixel's run along the edge"),
     ("emission lit 1", "--emission-sigma-light 1", "the emission's Gaussian of sigma 1 where the "
      "pixel's own sample is lit (the light's edge from more neighbours)"),
     ("lone lights kept", "--lone-light-sigma 0", "a light's lone sample through the emission's "
@@ -65,7 +67,7 @@ SYSTEMS_16 = [("fhdenoise", ""), ("previous", PREVIOUS), ("indirect second pass 
               ("escaped ignore", "--escaped ignore"), ("hit fraction off", "--tau-h 0"), ("covered share off", "--cover-ratio 0"),
               ("dark lines off", "--dark-run 0"), ("escaped bound off", "--k-out-escaped -1"),
               ("energy restore off", "--restore-sigma 0"),
-              ("emission window", "--emission-sigma 0"),
+              ("emission window", "--emission-sigma 0"), ("emission edge off", "--emission-edge 0"),
               ("tolerances before", TOLERANCES_BEFORE), ("bound interval", "--outlier-bound interval"),
               ("geometry-only", "--similarity geometry")]
 

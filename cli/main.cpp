@@ -115,6 +115,11 @@ void addFilterOptions(CLI::App& app, Options& o) {
                  "hit a light (its share of a light's edge from more neighbours); 0 = "
                  "--emission-sigma")
       ->group(g);
+  app.add_option("--emission-edge", p.emissionEdge,
+                 "with --emission-sigma: at a light's straight edge (a partly lit run of 2n+1 "
+                 "pixels along a column or row, all unlit within 2 on one side, all lit and even "
+                 "on the other) the emission is the run's mean, 0..2; 0 = off")
+      ->group(g);
   app.add_option("--lone-light-sigma", p.loneLightSigma,
                  "with --emission-sigma: a light's lone sample (no neighbour's sample hit it) "
                  "spread over its 5x5 by a Gaussian of this deviation, its energy kept; 0 = "

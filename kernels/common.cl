@@ -55,6 +55,13 @@
 #ifndef DARK_RUN
 #define DARK_RUN 0  // Params::darkRun where it applies (prepare.cpp darkRun), 0: none
 #endif
+#ifndef EMIT_EDGE
+#define EMIT_EDGE 0  // Params::emissionEdge with the emission's pixel filter, 0: none
+#endif
+// How far across a light's straight edge the runs are looked for, and how even a lit one
+// is (engine/src/prepare.hpp kEdgeReach, kEdgeEven).
+#define EDGE_REACH 2
+#define EDGE_EVEN 1.25f
 #ifndef KEEP_INACTIVE
 #define KEEP_INACTIVE 0  // 1: the second pass, which leaves the planes it does not filter alone
 #endif

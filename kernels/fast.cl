@@ -453,6 +453,69 @@ inline int zero_window(__global const float* vr, __global const float* vg, __glo
   return 1;
 }
 
+#if PIXEL_FILTER && EMIT_EDGE > 0
+// straight_edge of stages.cl on 8 pixels of the emission (the margin's unusable sentinel
+// outside the image): col the lanes whose column run takes the edge, row those whose row
+// run does and not their column's.
+inline void straight_edge8(__global const float* vr, __global const float* vg,
+                           __global const float* vb, long o, int PW, int8* col, int8* row) {
+  // con, coff: the column d pixels across (index d + EDGE_REACH) all lit, all unlit; cmin,
+  // cmax its smallest and largest luminance; ron, roff, rmin, rmax the rows'; cuse, ruse: the
+  // pixel's own column, row usable.
+  int8 con[2 * EDGE_REACH + 1], coff[2 * EDGE_REACH + 1];
+  int8 ron[2 * EDGE_REACH + 1], roff[2 * EDGE_REACH + 1];
+  float8 cmin[2 * EDGE_REACH + 1], cmax[2 * EDGE_REACH + 1];
+  float8 rmin[2 * EDGE_REACH + 1], rmax[2 * EDGE_REACH + 1];
+  int8 cuse = (int8)(-1), ruse = (int8)(-1);
+#pragma unroll
+  for (int d = 0; d <= 2 * EDGE_REACH; ++d) {
+    con[d] = coff[d] = ron[d] = roff[d] = (int8)(-1);
+    cmin[d] = cmax[d] = rmin[d] = rmax[d] = (float8)(0.0f);
+  }
+#pragma unroll
+  for (int dy = -EDGE_REACH; dy <= EDGE_REACH; ++dy)
+#pragma unroll
+    for (int dx = -EDGE_REACH; dx <= EDGE_REACH; ++dx) {
+      const int incol = abs(dy) <= EMIT_EDGE, inrow = abs(dx) <= EMIT_EDGE;
+      if (!incol && !inrow) continue;
+      const long q = o + (long)dy * PW + dx;
+      const float8 qr = LD8(vr + q), qg = LD8(vg + q), qb = LD8(vb + q);
+      const int8 usable = qr >= 0.0f;
+      const int8 lit = usable & ((qr > 0.0f) | (qg > 0.0f) | (qb > 0.0f));
+      const int8 unlit = usable & ~lit;
+      const float8 l = lum8(qr, qg, qb);
+      if (incol) {
+        const int c = dx + EDGE_REACH;
+        con[c] &= lit, coff[c] &= unlit;
+        cmin[c] = dy == -EMIT_EDGE ? l : fmin(cmin[c], l);
+        cmax[c] = dy == -EMIT_EDGE ? l : fmax(cmax[c], l);
+        if (dx == 0) cuse &= usable;
+      }
+      if (inrow) {
+        const int r = dy + EDGE_REACH;
+        ron[r] &= lit, roff[r] &= unlit;
+        rmin[r] = dx == -EMIT_EDGE ? l : fmin(rmin[r], l);
+        rmax[r] = dx == -EMIT_EDGE ? l : fmax(rmax[r], l);
+        if (dy == 0) ruse &= usable;
+      }
+    }
+  int8 clo_on = (int8)(0), clo_off = (int8)(0), chi_on = (int8)(0), chi_off = (int8)(0);
+  int8 rlo_on = (int8)(0), rlo_off = (int8)(0), rhi_on = (int8)(0), rhi_off = (int8)(0);
+#pragma unroll
+  for (int d = 1; d <= EDGE_REACH; ++d) {
+    // A lit run counts where it is even: its largest luminance within EDGE_EVEN of its smallest.
+    const int lc = EDGE_REACH - d, hc = EDGE_REACH + d;
+    clo_on |= con[lc] & (cmax[lc] <= EDGE_EVEN * cmin[lc]), clo_off |= coff[lc];
+    chi_on |= con[hc] & (cmax[hc] <= EDGE_EVEN * cmin[hc]), chi_off |= coff[hc];
+    rlo_on |= ron[lc] & (rmax[lc] <= EDGE_EVEN * rmin[lc]), rlo_off |= roff[lc];
+    rhi_on |= ron[hc] & (rmax[hc] <= EDGE_EVEN * rmin[hc]), rhi_off |= roff[hc];
+  }
+  *col = cuse & ~con[EDGE_REACH] & ~coff[EDGE_REACH] & ((clo_off & chi_on) | (clo_on & chi_off));
+  *row = ~*col & ruse & ~ron[EDGE_REACH] & ~roff[EDGE_REACH] &
+         ((rlo_off & rhi_on) | (rlo_on & rhi_off));
+}
+#endif
+
 #if PIXEL_FILTER
 // pixel_filter() of stages.cl on 8 pixels, in its order of operations: the 3x3 Gaussian of a
 // colour plane over the taps that pass the geometric test (pm), or of the emission (alone)
@@ -481,8 +544,28 @@ inline void pixel_filter8(__global const float* vr, __global const float* vg,
     wsum += w;
   }
   const int8 some = wsum > 0.0f;
-  store_lanes(out, p, count, select(zero, ar / wsum, some), select(zero, ag / wsum, some),
-              select(zero, ab / wsum, some), select(zero, (float8)(1.0f), some));
+  float8 rr = select(zero, ar / wsum, some), rg = select(zero, ag / wsum, some),
+         rb = select(zero, ab / wsum, some), rw = select(zero, (float8)(1.0f), some);
+#if EMIT_EDGE > 0
+  if (alone) {  // at a light's straight edge the mean of the pixel's run (straight_edge8)
+    int8 col, row;
+    straight_edge8(vr, vg, vb, o, PW, &col, &row);
+    if (ANY8(col | row)) {
+      float8 cr = zero, cg = zero, cb = zero, sr = zero, sg = zero, sb = zero;
+      for (int i = -EMIT_EDGE; i <= EMIT_EDGE; ++i) {
+        cr += LD8(vr + o + (long)i * PW), cg += LD8(vg + o + (long)i * PW);
+        cb += LD8(vb + o + (long)i * PW);
+        sr += LD8(vr + o + i), sg += LD8(vg + o + i), sb += LD8(vb + o + i);
+      }
+      const float len = (float)(2 * EMIT_EDGE + 1);
+      rr = select(select(rr, sr / len, row), cr / len, col);
+      rg = select(select(rg, sg / len, row), cg / len, col);
+      rb = select(select(rb, sb / len, row), cb / len, col);
+      rw = select(rw, (float8)(1.0f), col | row);
+    }
+  }
+#endif
+  store_lanes(out, p, count, rr, rg, rb, rw);
 }
 #endif
 

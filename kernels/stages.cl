@@ -22,6 +22,49 @@ inline int geometry_agrees(float4 g0p, float4 g1p, float4 g0q, float4 g1q, float
   return 1;
 }
 
+#if EMIT_EDGE > 0
+// The emission plane pl at (x, y) for straight_edge: 1 lit, 0 usable and unlit, -1 unusable or
+// outside the image.
+inline int emit_state(__global const float4* pl, int x, int y, int width, int height) {
+  if (x < 0 || x >= width || y < 0 || y >= height) return -1;
+  const float4 v = pl[y * width + x];
+  return v.w == 0.0f ? -1 : (v.x > 0.0f || v.y > 0.0f || v.z > 0.0f ? 1 : 0);
+}
+// A light's straight edge at (x, y) (engine/src/prepare.hpp straightEdge): 1 where the run of
+// 2 EMIT_EDGE + 1 pixels along the column takes the edge, 2 where the row's does, else 0.
+inline int straight_edge(__global const float4* pl, int x, int y, int width, int height) {
+  for (int axis = 0; axis < 2; ++axis) {
+    // on, off: the run d pixels across (index d + EDGE_REACH) all lit and even, all unlit.
+    int on[2 * EDGE_REACH + 1], off[2 * EDGE_REACH + 1], usable = 1, own_lit = 0;
+    for (int d = -EDGE_REACH; d <= EDGE_REACH; ++d) {
+      int a = 1, b = 1;
+      float lo = 0.0f, hi = 0.0f;
+      for (int i = -EMIT_EDGE; i <= EMIT_EDGE; ++i) {
+        const int xx = axis == 0 ? x + d : x + i, yy = axis == 0 ? y + i : y + d;
+        const int s = emit_state(pl, xx, yy, width, height);
+        a &= s == 1;
+        b &= s == 0;
+        if (d == 0) usable &= s >= 0;
+        if (a) {  // every pixel so far lit, so inside the image
+          const float l = lum(pl[yy * width + xx]);
+          lo = i == -EMIT_EDGE ? l : fmin(lo, l), hi = i == -EMIT_EDGE ? l : fmax(hi, l);
+        }
+      }
+      on[d + EDGE_REACH] = a && hi <= EDGE_EVEN * lo, off[d + EDGE_REACH] = b;
+      if (d == 0) own_lit = a;
+    }
+    if (!usable || own_lit || off[EDGE_REACH]) continue;
+    int low_on = 0, low_off = 0, high_on = 0, high_off = 0;
+    for (int d = 1; d <= EDGE_REACH; ++d) {
+      low_on |= on[EDGE_REACH - d], low_off |= off[EDGE_REACH - d];
+      high_on |= on[EDGE_REACH + d], high_off |= off[EDGE_REACH + d];
+    }
+    if ((low_off && high_on) || (low_on && high_off)) return axis + 1;
+  }
+  return 0;
+}
+#endif
+
 // The colour planes through a 3x3 Gaussian (Params::pixelSigma; weights P_PIXEL_W1, W2) over the
 // neighbours that pass the geometric test: at 1 spp a colour plane is a point sample per
 // pixel, where the reference averages the pixel's footprint. After the filter, which copies
@@ -57,6 +100,20 @@ __kernel void pixel_filter(__global const float4* planes, __global const float4*
   for (int c = 0; c < NPLANES; ++c) {
     if (!plane_is_colour[c] && plane_level[c] != 3) continue;
     const int alone = plane_level[c] == 3;
+#if EMIT_EDGE > 0
+    if (alone) {  // at a light's straight edge the mean of the pixel's run, from its first
+      const int axis = straight_edge(planes + c * npix, x, y, width, height);
+      if (axis > 0) {
+        float4 acc = (float4)(0.0f);
+        for (int i = -EMIT_EDGE; i <= EMIT_EDGE; ++i)
+          acc += planes[c * npix + (axis == 1 ? (y + i) * width + x : p + i)];
+        float4 r = acc / (float)(2 * EMIT_EDGE + 1);
+        r.w = 1.0f;
+        out[c * npix + p] = r;
+        continue;
+      }
+    }
+#endif
     const float4 own = planes[c * npix + p];
     const int lit = alone && own.w != 0.0f && (own.x > 0.0f || own.y > 0.0f || own.z > 0.0f);
     float4 acc = (float4)(0.0f);

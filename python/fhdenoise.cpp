@@ -39,6 +39,7 @@ const std::vector<std::string>& paramNames() {
                                              "dark_run",
                                              "restore_sigma",
                                              "emission_sigma_light",
+                                             "emission_edge",
                                              "lone_light_sigma",
                                              "edge_sigma",
                                              "kappa",
@@ -90,6 +91,8 @@ bool setParam(Params& p, const std::string& key, const py::handle& v) {
     p.restoreSigma = py::cast<float>(v);
   else if (key == "emission_sigma_light")
     p.emissionSigmaLight = py::cast<float>(v);
+  else if (key == "emission_edge")
+    p.emissionEdge = py::cast<int>(v);
   else if (key == "lone_light_sigma")
     p.loneLightSigma = py::cast<float>(v);
   else if (key == "edge_sigma")
@@ -280,7 +283,8 @@ device: None (the first GPU, else the first CPU, or $FHD_DEVICE), an index from
 params: radius=10, tau_d=2, tau_n=0.4, tau_x=3, tau_h=0.15, cover_ratio=32, dark_run=2, restore_sigma=32,
     kappa=0.5, eps_rel=0.01, eps_abs=1e-4, k_out=8, k_out_escaped=0, similarity="full"|"geometry", descriptor, weights, outliers,
     outlier_bound="auto"|"interval"|"loo", color_filter,
-    pixel_sigma=0.6, emission_sigma=0.4, emission_sigma_light=0, lone_light_sigma=1,
+    pixel_sigma=0.6, emission_sigma=0.4, emission_sigma_light=0, emission_edge=2,
+    lone_light_sigma=1,
     edge_sigma=0.4, spp=0 (samples per pixel; 0: 1), coarse_scale=4, indirect, starved=16,
     refine_radius=3, refine_indirect_radius=1, descriptor_source, vertex,
     escaped="split"|"split-giving"|"ignore", fov=0, kernels="auto", tile_rows=0,

@@ -66,6 +66,33 @@ inline AovStack lightSilhouetteStack() {
   return s;
 }
 
+// A light's straight edge at 1 spp, jagged as its samples fell: as lightSilhouetteStack
+// without the lone sample, the light for x < 15 and on column 15 in the rows y % 3 == 0, of
+// emission 10 + ripple on odd rows. `transposed`: the same along a row, 30 x 40 (the light
+// for y < 15, row 15 where x % 3 == 0).
+inline AovStack straightLightStack(bool transposed = false, float ripple = 0.0f) {
+  const int w = transposed ? 30 : 40, h = transposed ? 40 : 30;
+  auto light = [=](int x, int y) {
+    if (transposed) std::swap(x, y);
+    return x < 15 || (x == 15 && y % 3 == 0);
+  };
+  auto value = [=](int x, int y) { return 10.0f + ripple * float((transposed ? x : y) % 2); };
+  AovStack s = planeStack(
+      w, h, [&](int x, int y, int) { return light(x, y) ? value(x, y) : 1.0f; },
+      [](int, int) { return 2.0f; });
+  Plane& e = s.set(Role::Emission, 3);
+  Plane& d = s.set(Role::DiffuseLight, 3);
+  Plane& n = s.set(Role::DenoisingNormal, 3);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      const std::size_t i = 3 * (std::size_t(y) * w + x);
+      for (int c = 0; c < 3; ++c)
+        (light(x, y) ? e : d).data[i + c] = light(x, y) ? value(x, y) : 1.0f;
+      if (!light(x, y)) n.data[i + 2] = 1.0f;
+    }
+  return s;
+}
+
 // A mirror, one flat plane to the guides, reflecting a dark frame (x < 20: value 1, a
 // surface) beside the sky (x >= 20: value 30, zero denoising normal: escaped), at 1 spp. On
 // the frame's jagged edge the samples of (19, 10) and (19, 20) escaped: the settled pixels.

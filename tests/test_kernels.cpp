@@ -219,6 +219,16 @@ TEST_CASE("Kernels match the reference on synthetic stacks", "[kernels]") {
   Params lit;
   lit.emissionSigmaLight = 1.0f;
   agree(lights2, lit, "a light's silhouette, the lit pixels' own Gaussian");
+  for (bool transposed : {false, true}) {
+    const std::string along = transposed ? "row" : "column";
+    agree(straightLightStack(transposed), Params{}, "a light's straight edge along a " + along);
+    Params three;
+    three.emissionEdge = 1;
+    agree(straightLightStack(transposed), three, "a light's straight edge, runs of 3, " + along);
+    agree(straightLightStack(transposed, 2.0f), Params{}, "an even light's edge along a " + along);
+    agree(straightLightStack(transposed, 4.0f), Params{},
+          "an uneven light's edge along a " + along);
+  }
   const AovStack fire = fireflyStack();
   for (auto b : {OutlierBound::Interval, OutlierBound::LeaveOneOut}) {
     Params fp;

@@ -336,6 +336,83 @@ TEST_CASE("A light seen directly is a kind of its own, its edge through the emis
   CHECK(w.components.at(Role::Emission).data[3 * (10 * 40 + 14)] == 10.0f);
 }
 
+TEST_CASE("At a light's straight edge the emission is the mean of the pixel's run", "[reference]") {
+  Params p;
+  p.edgeSigma = 0.0f;  // the emission's own filter alone (the edge blend leaves it anyway)
+  const double e1 = std::exp(-1 / (2 * 0.16)), e2 = std::exp(-2 / (2 * 0.16));
+  const double norm = 1 + 4 * e1 + 4 * e2;
+  for (bool transposed : {false, true}) {
+    INFO("along a " << (transposed ? "row" : "column"));
+    const AovStack s = straightLightStack(transposed);
+    const int w = s.width;
+    auto emission = [&](const Params& q, int along, int across) {
+      const int x = transposed ? along : across, y = transposed ? across : along;
+      return referenceDenoise(s, q)
+          .components.at(Role::Emission)
+          .data[3 * (std::size_t(y) * w + x)];
+    };
+    // Column 15 is lit on rows 9 and 12: its run of 5 around row 10 holds 2 lit pixels, around
+    // row 9 one, around row 13 two.
+    CHECK(emission(p, 10, 15) == Approx(10 * 2 / 5.0).epsilon(1e-6));
+    CHECK(emission(p, 9, 15) == Approx(10 * 1 / 5.0).epsilon(1e-6));
+    CHECK(emission(p, 13, 15) == Approx(10 * 2 / 5.0).epsilon(1e-6));
+    // A run of 3 around row 10 holds one.
+    Params three = p;
+    three.emissionEdge = 1;
+    CHECK(emission(three, 10, 15) == Approx(10 / 3.0).epsilon(1e-6));
+    // Off, the 3x3 Gaussian: of (15, 10)'s neighbours (14, 9..11) and (15, 9) are lit.
+    Params off = p;
+    off.emissionEdge = 0;
+    CHECK(emission(off, 10, 15) == Approx(10 * (2 * e1 + 2 * e2) / norm).epsilon(1e-5));
+    // A run that leaves the image, all lit or all unlit runs: the Gaussian. On row 1 the
+    // neighbours (14, 0..2) and (15, 0) are lit; (14, 10) has (13..14, 9..11) and (15, 9).
+    CHECK(emission(p, 1, 15) == Approx(10 * (2 * e1 + 2 * e2) / norm).epsilon(1e-5));
+    CHECK(emission(p, 10, 14) == Approx(10 * (1 + 3 * e1 + 3 * e2) / norm).epsilon(1e-5));
+    CHECK(emission(p, 10, 16) == Approx(10 * e2 / norm).epsilon(1e-5));
+    CHECK(emission(p, 10, 5) == Approx(10.0).epsilon(1e-6));
+    // A light of 10 and 12 on alternate rows is even (12 <= 1.25 x 10): rows 9 and 12 give
+    // 12 + 10. Of 10 and 14 it is not, and (15, 10) keeps the Gaussian of (14, 9..11) and
+    // (15, 9): 14 e2 + 10 e1 + 14 e2 + 14 e1.
+    const AovStack even = straightLightStack(transposed, 2.0f);
+    CHECK(referenceDenoise(even, p)
+              .components.at(Role::Emission)
+              .data[3 * (transposed ? std::size_t(15) * 30 + 10 : std::size_t(10) * 40 + 15)] ==
+          Approx((12 + 10) / 5.0).epsilon(1e-6));
+    const AovStack uneven = straightLightStack(transposed, 4.0f);
+    CHECK(referenceDenoise(uneven, p)
+              .components.at(Role::Emission)
+              .data[3 * (transposed ? std::size_t(15) * 30 + 10 : std::size_t(10) * 40 + 15)] ==
+          Approx((24 * e1 + 28 * e2) / norm).epsilon(1e-5));
+  }
+  // The rule itself: lit on one side, unlit on the other, within kEdgeReach ('#' lit at 10,
+  // '+' lit at 13 or 12.5, '.' unlit, 'x' unusable).
+  auto edge = [](int run, std::vector<std::string> rows) {
+    auto cell = [rows](int dx, int dy) { return rows[std::size_t(dy + 2)][std::size_t(dx + 2)]; };
+    auto state = [cell](int dx, int dy) {
+      const char c = cell(dx, dy);
+      return c == '#' || c == '+' || c == '*' ? 1 : c == '.' ? 0 : -1;
+    };
+    auto lum = [cell](int dx, int dy) {
+      const char c = cell(dx, dy);
+      return c == '#' ? 10.0f : c == '+' ? 13.0f : c == '*' ? 12.5f : 0.0f;
+    };
+    return detail::straightEdge(run, state, lum);
+  };
+  CHECK(edge(2, {"##.#.", "##...", "###..", "##...", "##.#."}) == 1);
+  CHECK(edge(2, {"#.#..", "#....", "#.#..", "#....", "#.#.."}) == 1);  // 2 pixels across
+  CHECK(edge(2, {"##.##", "##.##", "###.#", "##.##", "##.##"}) == 0);  // lit on both sides
+  CHECK(edge(2, {"##...", "##...", "##...", "##...", "##..."}) == 0);  // the pixel's run unlit
+  CHECK(edge(2, {"##x..", "##...", "###..", "##...", "##..."}) == 0);  // not all usable
+  CHECK(edge(2, {"#####", "#####", ".#.#.", ".....", "....."}) == 2);  // along the row
+  CHECK(edge(0, {"##.#.", "##...", "###..", "##...", "##.#."}) == 0);
+  CHECK(edge(1, {".....", "##...", "###..", "##...", "....."}) == 1);
+  // A lit run counts where its largest luminance is at most kEdgeEven (1.25) times its
+  // smallest: 12.5 beside 10 is, 13 is not.
+  CHECK(edge(2, {"#*.#.", "##...", "#*#..", "##...", "##.#."}) == 1);
+  CHECK(edge(2, {"++.#.", "##...", "#+#..", "##...", "##.#."}) == 0);
+  CHECK(edge(2, {"#+.#.", "##...", "#+#..", "##...", "##.#."}) == 1);  // the one 2 across is
+}
+
 TEST_CASE("A pixel settled at a clean edge gives its sample to no pixel of its new kind",
           "[reference]") {
   const AovStack s = jaggedEdgeStack();

@@ -110,8 +110,8 @@ std::string Params::describe() const {
   if (samples > 0) s << " spp=" << samples;
   if (colorFilter == ColorFilter::Pixel)
     s << " pixel_sigma=" << pixelSigma << " emission_sigma=" << emissionSigma
-      << " emission_sigma_light=" << emissionSigmaLight << " lone_light_sigma=" << loneLightSigma
-      << " edge_sigma=" << edgeSigma;
+      << " emission_sigma_light=" << emissionSigmaLight << " emission_edge=" << emissionEdge
+      << " lone_light_sigma=" << loneLightSigma << " edge_sigma=" << edgeSigma;
   if (fovDegrees > 0) s << " fov=" << fovDegrees;
   if (scheduleScale != 1.0f)
     s << " schedule_scale=" << scheduleScale << (scheduleGeometry ? "" : " (tau_d only)");
@@ -154,6 +154,7 @@ void validateParams(const Params& p) {
     bad("Params::edgeSigma must be finite and >= 0");
   if (!(p.emissionSigmaLight >= 0.0f) || !std::isfinite(p.emissionSigmaLight))
     bad("Params::emissionSigmaLight must be finite and >= 0");
+  if (p.emissionEdge < 0 || p.emissionEdge > 2) bad("Params::emissionEdge must be in 0..2");
   if (!(p.loneLightSigma >= 0.0f) || !std::isfinite(p.loneLightSigma))
     bad("Params::loneLightSigma must be finite and >= 0");
   if (!(p.scheduleScale > 0.0f) || !std::isfinite(p.scheduleScale))

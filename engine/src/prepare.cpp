@@ -867,7 +867,8 @@ std::string kernelDefines(const Params& p, const Prepared& prep) {
     d << " -DTAU_K=" << tk;
     std::snprintf(tk, sizeof tk, "%.9ef", double(p.coverRatio));
     d << " -DCOVER_PLANE=" << coverPlane(p, prep) << " -DCOVER_RATIO=" << tk
-      << " -DDARK_RUN=" << darkRun(p, prep);
+      << " -DDARK_RUN=" << darkRun(p, prep)
+      << " -DEMIT_EDGE=" << (pixelFilter(p) && prep.level == 0 ? p.emissionEdge : 0);
   }
   // Per-plane tables as initialiser lists, e.g. -DPLANE_IS_COLOUR={0,1}.
   d << " -DPLANE_IS_COLOUR={";

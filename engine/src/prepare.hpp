@@ -254,6 +254,50 @@ bool darkLine(float lp, int run, float ratio, Lum lum, Kind kind) {
   return col || row;
 }
 
+// A light's straight edge (Params::emissionEdge; kernels/stages.cl straight_edge).
+// state(dx, dy) of p's neighbour: 1 where its emission is lit (a usable sample with a
+// channel above 0), 0 where usable and unlit, -1 where unusable or outside the image; lum(dx,
+// dy) its emission's luminance. A run is 2 run + 1 pixels along a column (axis 0) or a row
+// (axis 1), centred on p's row (column). Where p's own run is usable and partly lit, and
+// within kEdgeReach pixels across one side has a run all unlit and the other one all lit and
+// even (its largest luminance at most kEdgeEven times its smallest: one light's radiance, not
+// a 16 spp edge's shares of it), the edge is straight there: 1 for the column, else 2 for
+// the row, else 0.
+inline constexpr int kEdgeReach = 2;
+inline constexpr float kEdgeEven = 1.25f;
+template <class State, class Lum>
+int straightEdge(int run, State state, Lum lum) {
+  for (int axis = 0; axis < 2; ++axis) {
+    auto at = [&](int across, int along) {
+      return axis == 0 ? state(across, along) : state(along, across);
+    };
+    auto all = [&](int across, int v) {
+      for (int i = -run; i <= run; ++i)
+        if (at(across, i) != v) return false;
+      return true;
+    };
+    auto lit = [&](int across) {
+      if (!all(across, 1)) return false;
+      float lo = 0.0f, hi = 0.0f;
+      for (int i = -run; i <= run; ++i) {
+        const float l = axis == 0 ? lum(across, i) : lum(i, across);
+        lo = i == -run ? l : std::min(lo, l), hi = i == -run ? l : std::max(hi, l);
+      }
+      return hi <= kEdgeEven * lo;
+    };
+    bool usable = run > 0;
+    for (int i = -run; i <= run; ++i) usable = usable && at(0, i) >= 0;
+    if (!usable || all(0, 0) || all(0, 1)) continue;
+    bool lowOn = false, lowOff = false, highOn = false, highOff = false;
+    for (int d = 1; d <= kEdgeReach; ++d) {
+      lowOn = lowOn || lit(-d), lowOff = lowOff || all(-d, 0);
+      highOn = highOn || lit(d), highOff = highOff || all(d, 0);
+    }
+    if ((lowOff && highOn) || (lowOn && highOff)) return axis + 1;
+  }
+  return 0;
+}
+
 // Pixel angle (radians per pixel) from the field of view, or estimated from position and
 // depth, or a 50 mm lens (39.6 degrees) when neither is known.
 float estimatePixelAngle(const StackView& stack, float fovDegrees);

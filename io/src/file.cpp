@@ -49,6 +49,7 @@ std::string withOptionNames(std::string m, const std::string& prefix, char separ
       {"Params::pixelSigma", "pixel-sigma"},
       {"Params::emissionSigma", "emission-sigma"},
       {"Params::emissionSigmaLight", "emission-sigma-light"},
+      {"Params::emissionEdge", "emission-edge"},
       {"Params::loneLightSigma", "lone-light-sigma"},
       {"Params::edgeSigma", "edge-sigma"},
       {"Params::tauH", "tau-h"},

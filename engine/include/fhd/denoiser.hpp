@@ -153,6 +153,13 @@ struct Params {
   // its share of the light is estimated from more neighbours. 0: emissionSigma. Off by
   // default: it lowers relMSE but drops the energy of every light's edge (docs/quality.md).
   float emissionSigmaLight = 0.0f;
+  // With the emission's own pixel filter: a light's straight edge. A pixel whose run of
+  // 2 emissionEdge + 1 pixels along its column (first) or its row is partly lit, with a
+  // column (row) of the same run all unlit within 2 pixels on one side and one all lit and
+  // even (prepare.hpp kEdgeEven) within 2 on the other, takes its run's mean: along a
+  // straight edge the run's share of lit samples is the pixel's coverage, where the 3x3
+  // Gaussian mixes in the pixels across (docs/algorithm.md, Colour planes). 0..2; 0: off.
+  int emissionEdge = 2;
   // With the emission's own pixel filter: a light's lone sample (a pixel whose sample hit a
   // light where none of its four neighbours did) is spread over its 5x5 by a Gaussian of this
   // standard deviation (over sqrt(samples)), its energy kept. 0: through the emission's

@@ -425,6 +425,31 @@ std::vector<F4> pixelFilter(const detail::Prepared& prep, const Params& P, Flags
         const F4& own = prep.planes[c * n + p];
         const bool lit =
             e.level == 3 && own.w != 0.0f && (own.x > 0.0f || own.y > 0.0f || own.z > 0.0f);
+        if (e.level == 3 && P.emissionEdge > 0) {
+          auto state = [&](int dx, int dy) {
+            const int xx = x + dx, yy = y + dy;
+            if (xx < 0 || xx >= W || yy < 0 || yy >= H) return -1;
+            const F4& v = prep.planes[c * n + std::size_t(yy) * W + xx];
+            if (v.w == 0.0f) return -1;
+            return v.x > 0.0f || v.y > 0.0f || v.z > 0.0f ? 1 : 0;
+          };
+          auto lumAt = [&](int dx, int dy) {
+            return detail::luminance(prep.planes[c * n + std::size_t(y + dy) * W + x + dx]);
+          };
+          const int axis = detail::straightEdge(P.emissionEdge, state, lumAt);
+          if (axis > 0) {  // the run's mean, from its first pixel
+            F4 acc;
+            for (int i = -P.emissionEdge; i <= P.emissionEdge; ++i) {
+              const int xx = axis == 1 ? x : x + i, yy = axis == 1 ? y + i : y;
+              const F4& v = prep.planes[c * n + std::size_t(yy) * W + xx];
+              acc.x += v.x, acc.y += v.y, acc.z += v.z;
+            }
+            const float len = float(2 * P.emissionEdge + 1);
+            out[c * n + p] = F4{acc.x / len, acc.y / len, acc.z / len, 1.0f};
+            if (flags) (*flags)[c * n + p] = 0;
+            continue;
+          }
+        }
         const float* w = lit ? wl : e.level == 3 ? wa : wt;
         F4 acc;
         float wsum = 0.0f;
