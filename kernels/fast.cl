@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: Apache-2.0
 // fast.cl: the optimised kernel set. The same filter as descriptor.cl and filter.cl (the
 // naive set, kept as the baseline and the agreement check), arranged for SIMD hardware:
-// - pack repacks the float4 planes into padded structure-of-arrays floats: the 8 pixels a
+// - pack8 repacks the float4 planes into padded structure-of-arrays floats: the 8 pixels a
 //   work-item owns load as one float8 at every tap, and the margin of M pixels around the
 //   image holds sentinels (geometry kind -1, value -1, luminance +inf), so no tap tests bounds;
 // - every work-item computes 8 consecutive pixels of a row in float8 lanes, branch-free; a
@@ -68,56 +68,78 @@ inline void tap_bit(uint8* lo, uint8* hi, int b, int8 m) {
 
 inline float8 lum8(float8 r, float8 g, float8 b) { return 0.2126f * r + 0.7152f * g + 0.0722f * b; }
 
-__kernel void pack(__global const float4* planes, __global const float4* beauty,
-                   __global const float4* geo0, __global const float4* geo1, __global float* G,
-                   __global float* V, __global float* L, int W, int H, int M, int PW, int PH,
-                   ulong PN) {
-  const int px = get_global_id(0), py = get_global_id(1);
-  if (px >= PW || py >= PH) return;
-  const ulong o = (ulong)py * PW + px;
-  const int x = px - M, y = py - M;
-  const int inside = x >= 0 && x < W && y >= 0 && y < H;
-  const int npix = W * H;
-  const int p = inside ? y * W + x : 0;
-  const float4 g0 = inside ? geo0[p] : (float4)(0.0f, 0.0f, 0.0f, -1.0f);
-  const float4 g1 = inside ? geo1[p] : (float4)(0.0f);
-#if KEEP_INACTIVE
-  // The second pass: the guides are the first's, and only its planes are read.
-  for (int c = 0; c < NPLANES; ++c) {
-    if (!plane_active[c]) continue;
-    const float4 v = inside ? planes[c * npix + p] : (float4)(0.0f);
-    const int ok = v.w != 0.0f;
-    ARR(V, 3 * c)[o] = ok ? v.x : -1.0f;
-    ARR(V, 3 * c + 1)[o] = ok ? v.y : -1.0f;
-    ARR(V, 3 * c + 2)[o] = ok ? v.z : -1.0f;
-    if (desc_slot[c] >= 0) ARR(L, desc_slot[c])[o] = ok ? lum(v) : INFINITY;
+// 8 pixels of a float4 row from x, split into channels (a plane's last row reads up to 7
+// float4 past its end: the buffer has that slack, engine/src/denoiser.cpp fastBuffers).
+inline void load_px8(__global const float4* row, float8* r, float8* g, float8* b, float8* w) {
+  const float16 a = vload16(0, (__global const float*)row);
+  const float16 c = vload16(0, (__global const float*)(row + 4));
+  *r = (float8)(a.s048c, c.s048c), *g = (float8)(a.s159d, c.s159d);
+  *b = (float8)(a.s26ae, c.s26ae), *w = (float8)(a.s37bf, c.s37bf);
+}
+
+// The 8 pixels of a float4 row from x0 whose lanes `in` lie inside the image, as channels,
+// 0 in the others; `full`: all 8 inside.
+inline void px8(__global const float4* row, int x0, int full, int8 in, float8* r, float8* g,
+                float8* b, float8* w) {
+  if (full) {
+    load_px8(row + x0, r, g, b, w);
+    return;
   }
-  return;
+  float lr[8], lg[8], lb[8], lw[8];
+  int li[8];
+  vstore8(in, 0, li);
+  for (int l = 0; l < 8; ++l) {
+    const float4 v = li[l] ? row[x0 + l] : (float4)(0.0f);
+    lr[l] = v.x, lg[l] = v.y, lb[l] = v.z, lw[l] = v.w;
+  }
+  *r = vload8(0, lr), *g = vload8(0, lg), *b = vload8(0, lb), *w = vload8(0, lw);
+}
+
+// One work-item per 8 padded pixels of a row (PW is a multiple of 8).
+__kernel void pack8(__global const float4* planes, __global const float4* beauty,
+                    __global const float4* geo0, __global const float4* geo1, __global float* G,
+                    __global float* V, __global float* L, int W, int H, int M, int PW, int PH,
+                    ulong PN) {
+  const int px0 = get_global_id(0) * 8, py = get_global_id(1);
+  if (px0 >= PW || py >= PH) return;
+  const ulong o = (ulong)py * PW + px0;
+  const int x0 = px0 - M, y = py - M, npix = W * H;
+  const int rowIn = y >= 0 && y < H;
+  const int8 lane = (int8)(0, 1, 2, 3, 4, 5, 6, 7) + x0;
+  const int8 in = (lane >= 0) & (lane < W) & (int8)(rowIn ? -1 : 0);
+  const int full = rowIn && x0 >= 0 && x0 + 8 <= W;
+  const int p = rowIn ? y * W : 0;  // the row's first pixel
+  const float8 zero = 0.0f, none = -1.0f, inf = INFINITY;
+  float8 r, g, b, w;
+#if !KEEP_INACTIVE
+  px8(geo0 + p, x0, full, in, &r, &g, &b, &w);
+  vstore8(select(none, w, in), 0, ARR(G, 0) + o);  // the kind, -1 outside
+  vstore8(r, 0, ARR(G, 1) + o);
+  vstore8(g, 0, ARR(G, 2) + o);
+  vstore8(b, 0, ARR(G, 3) + o);
+  px8(geo1 + p, x0, full, in, &r, &g, &b, &w);
+  vstore8(r, 0, ARR(G, 4) + o);
+  vstore8(g, 0, ARR(G, 5) + o);
+  vstore8(b, 0, ARR(G, 6) + o);
+  vstore8(w, 0, ARR(G, 7) + o);
 #endif
-  ARR(G, 0)[o] = g0.w;
-  ARR(G, 1)[o] = g0.x;
-  ARR(G, 2)[o] = g0.y;
-  ARR(G, 3)[o] = g0.z;
-  ARR(G, 4)[o] = g1.x;
-  ARR(G, 5)[o] = g1.y;
-  ARR(G, 6)[o] = g1.z;
-  ARR(G, 7)[o] = g1.w;
   for (int c = 0; c < NPLANES; ++c) {
-    const float4 v = inside ? planes[c * npix + p] : (float4)(0.0f);
-    const int ok = v.w != 0.0f;
-    ARR(V, 3 * c)[o] = ok ? v.x : -1.0f;
-    ARR(V, 3 * c + 1)[o] = ok ? v.y : -1.0f;
-    ARR(V, 3 * c + 2)[o] = ok ? v.z : -1.0f;
+#if KEEP_INACTIVE
+    // The second pass: the guides are the first's, and only its planes are read.
+    if (!plane_active[c]) continue;
+#endif
+    px8(planes + c * npix + p, x0, full, in, &r, &g, &b, &w);
+    const int8 ok = w != 0.0f;
+    vstore8(select(none, r, ok), 0, ARR(V, 3 * c) + o);
+    vstore8(select(none, g, ok), 0, ARR(V, 3 * c + 1) + o);
+    vstore8(select(none, b, ok), 0, ARR(V, 3 * c + 2) + o);
+#if !SHARED_DESC || KEEP_INACTIVE
+    if (desc_slot[c] >= 0) vstore8(select(inf, lum8(r, g, b), ok), 0, ARR(L, desc_slot[c]) + o);
+#endif
   }
-#if SHARED_DESC
-  const float4 v = inside ? beauty[p] : (float4)(0.0f);
-  ARR(L, 0)[o] = v.w != 0.0f ? lum(v) : INFINITY;
-#else
-  for (int c = 0; c < NPLANES; ++c) {
-    if (desc_slot[c] < 0) continue;
-    const float4 v = inside ? planes[c * npix + p] : (float4)(0.0f);
-    ARR(L, desc_slot[c])[o] = v.w != 0.0f ? lum(v) : INFINITY;
-  }
+#if SHARED_DESC && !KEEP_INACTIVE
+  px8(beauty + p, x0, full, in, &r, &g, &b, &w);
+  vstore8(select(inf, lum8(r, g, b), w != 0.0f), 0, ARR(L, 0) + o);
 #endif
 }
 
@@ -903,3 +925,72 @@ __kernel void filter8(__global const float* G, __global const float* V, __global
   }
 }
 #endif
+
+// The lanes' left (x - 1) and right (x + 1) neighbours of the 8 values v, with l and r the
+// values before and after them.
+inline float8 from_left8(float8 v, float l) { return (float8)(l, v.s012, v.s3456); }
+inline float8 from_right8(float8 v, float r) { return (float8)(v.s1234, v.s567, r); }
+
+// One tap of edge_blend8: stages.cl edge_tap on 8 lanes of weight wt (0 where the tap is
+// outside the image).
+inline void edge_tap8(float8 vr, float8 vg, float8 vb, float8 vw, float8 wt, float8 pr, float8 pg,
+                      float8 pb, float8* ar, float8* ag, float8* ab, float8* wsum) {
+  const float8 zero = 0.0f, w = select(zero, wt, vw != 0.0f);
+  const int8 on = w != 0.0f;
+  *ar += w * select(zero, vr - pr, on);
+  *ag += w * select(zero, vg - pg, on);
+  *ab += w * select(zero, vb - pb, on);
+  *wsum += w;
+}
+
+// The three taps of one row of the 3x3 (weights wl, wc, wr from the left) on 8 pixels from x0.
+inline void edge_row8(__global const float4* row, int x0, int width, float8 wl, float8 wc,
+                      float8 wr, float8 pr, float8 pg, float8 pb, float8* ar, float8* ag,
+                      float8* ab, float8* wsum) {
+  float8 vr, vg, vb, vw;
+  load_px8(row + x0, &vr, &vg, &vb, &vw);
+  // The pixels beside the 8, clamped into the row (a tap outside it weighs 0).
+  const float4 l = row[max(x0 - 1, 0)], r = row[min(x0 + 8, width - 1)];
+  edge_tap8(from_left8(vr, l.x), from_left8(vg, l.y), from_left8(vb, l.z), from_left8(vw, l.w), wl,
+            pr, pg, pb, ar, ag, ab, wsum);
+  edge_tap8(vr, vg, vb, vw, wc, pr, pg, pb, ar, ag, ab, wsum);
+  edge_tap8(from_right8(vr, r.x), from_right8(vg, r.y), from_right8(vb, r.z), from_right8(vw, r.w),
+            wr, pr, pg, pb, ar, ag, ab, wsum);
+}
+
+// stages.cl edge_blend on 8 pixels of a row per work-item (the 3x3 in the same order of
+// operations, each row of it loaded once for the 8), one plane per work-item along z.
+__kernel void edge_blend8(__global const float4* in, __global float4* out, int width, int height,
+                          __constant float* P) {
+  const int x0 = get_global_id(0) * 8, y = get_global_id(1), c = get_global_id(2);
+  if (x0 >= width || y >= height) return;
+  const int npix = width * height, count = min(8, width - x0);
+  __global const float4* row = in + c * npix + y * width;
+  float8 pr, pg, pb, pw;
+  load_px8(row + x0, &pr, &pg, &pb, &pw);
+  if (!plane_edge[c]) {  // the same for the whole work-group
+    store_lanes(out + c * npix, y * width + x0, count, pr, pg, pb, pw);
+    return;
+  }
+  const float8 zero = 0.0f, w1 = P[P_EDGE_W1], w2 = P[P_EDGE_W2];
+  const int up = y > 0, down = y + 1 < height;
+  const int8 lane = (int8)(0, 1, 2, 3, 4, 5, 6, 7) + x0;
+  const int8 left = lane > 0, right = lane + 1 < width;
+  const float8 l1 = select(zero, w1, left), l2 = select(zero, w2, left);
+  const float8 r1 = select(zero, w1, right), r2 = select(zero, w2, right);
+  float8 ar = zero, ag = zero, ab = zero, wsum = zero;
+  // In the reference's order: the rows from the top, each from the left.
+  if (up)
+    edge_row8(row - width, x0, width, l2, w1, r2, pr, pg, pb, &ar, &ag, &ab, &wsum);
+  else  // the row itself at weight 0, as edge_blend reads it
+    edge_row8(row, x0, width, zero, zero, zero, pr, pg, pb, &ar, &ag, &ab, &wsum);
+  edge_row8(row, x0, width, l1, (float8)(1.0f), r1, pr, pg, pb, &ar, &ag, &ab, &wsum);
+  if (down)
+    edge_row8(row + width, x0, width, l2, w1, r2, pr, pg, pb, &ar, &ag, &ab, &wsum);
+  else
+    edge_row8(row, x0, width, zero, zero, zero, pr, pg, pb, &ar, &ag, &ab, &wsum);
+  // An unusable pixel keeps its value (its own weight is 0, and nothing is added to it).
+  const int8 usable = pw != 0.0f;
+  store_lanes(out + c * npix, y * width + x0, count, select(pr, pr + ar / wsum, usable),
+              select(pg, pg + ag / wsum, usable), select(pb, pb + ab / wsum, usable), pw);
+}

@@ -275,7 +275,8 @@ struct Denoiser::Impl {
     buf = Buffers{};
     buf.beauty = make(n * f4), buf.planes = make(n * np * f4);
     buf.geo0 = make(n * f4), buf.geo1 = make(n * f4);
-    buf.res = make(n * f4), buf.out = make(n * f4), buf.filt = make(n * np * f4);
+    // filt: 8 pixels of slack, read past the last row by fast.cl edge_blend8.
+    buf.res = make(n * f4), buf.out = make(n * f4), buf.filt = make((n * np + 8) * f4);
     buf.tol = make(tolFloats * f);
     buf.G = make(8 * pn * f), buf.V = make(3 * np * pn * f), buf.L = make(nd * pn * f);
     buf.D = make(11 * nd * pn * f);
@@ -292,9 +293,10 @@ struct Denoiser::Impl {
               Buffers& B, Events& events);
   // `refine`: the second pass over the diffuse light, run after the coarse merge.
   // `pixelFiltered`: the filter ran the pixel filter (fast.cl), else stages.cl runs it here.
+  // `fast`: the edge blend is fast.cl's.
   void download(const detail::Prepared& prep, const Params& P, const std::string& defs, Buffers& B,
                 std::vector<F4>& filt, std::vector<F4>& resid, std::vector<F4>& out, Events& events,
-                const std::function<void()>& refine, bool pixelFiltered);
+                const std::function<void()>& refine, bool pixelFiltered, bool fast);
   // `means`: the whole frame's plane means when `prep` is a band (else measured on the device);
   // `means2`: the whole frame's plane means for the second pass (detail::refineMeans).
   void runNaive(const detail::Prepared& prep, const Params& P, const std::string& defs, bool tiled,
@@ -388,7 +390,7 @@ void Denoiser::Impl::upload(const detail::Prepared& prep, const std::string& def
 void Denoiser::Impl::download(const detail::Prepared& prep, const Params& P,
                               const std::string& defs, Buffers& B, std::vector<F4>& filt,
                               std::vector<F4>& resid, std::vector<F4>& out, Events& events,
-                              const std::function<void()>& refine, bool pixelFiltered) {
+                              const std::function<void()>& refine, bool pixelFiltered, bool fast) {
   auto& q = rt.queue();
   auto ev = [&](const char* stage) { return stageEvent(events, stage); };
   const std::size_t n = std::size_t(prep.width) * prep.height, f4 = sizeof(F4);
@@ -420,13 +422,15 @@ void Denoiser::Impl::download(const detail::Prepared& prep, const Params& P,
   const bool blend = detail::edgeBlend(P, prep);
   const cl::Buffer& result = blend ? B.planes : B.filt;
   if (blend) {
-    const cl::Program ps = rt.program("stages.cl", defs);
-    cl::Kernel ke =
-        kernel(ps, "edge_blend", B.filt, B.planes, cl_int(prep.width), cl_int(prep.height), B.tol);
-    q.enqueueNDRangeKernel(
-        ke, cl::NullRange,
-        cl::NDRange(roundUp(std::size_t(prep.width), kGroup), std::size_t(prep.height), np),
-        cl::NDRange(kGroup, 1, 1), nullptr, ev("edge blend"));
+    // The fast kernels' 8 pixels per work-item, else one.
+    const cl::Program ps = rt.program(fast ? "fast.cl" : "stages.cl", defs);
+    cl::Kernel ke = kernel(ps, fast ? "edge_blend8" : "edge_blend", B.filt, B.planes,
+                           cl_int(prep.width), cl_int(prep.height), B.tol);
+    const std::size_t items = fast ? (std::size_t(prep.width) + 7) / 8 : std::size_t(prep.width);
+    const std::size_t group = fast ? kGroup8 : kGroup;
+    q.enqueueNDRangeKernel(ke, cl::NullRange,
+                           cl::NDRange(roundUp(items, group), std::size_t(prep.height), np),
+                           cl::NDRange(group, 1, 1), nullptr, ev("edge blend"));
   }
   cl::Kernel k = kernel(pc, "combine", result, B.res, B.out, cl_int(n));
   q.enqueueNDRangeKernel(k, cl::NullRange, cl::NDRange(roundUp(n, kGroup)), cl::NDRange(kGroup),
@@ -519,7 +523,7 @@ void Denoiser::Impl::runNaive(const detail::Prepared& prep, const Params& P,
     filter(pf2, "second pass");
   };
   download(prep, P, defs, B, filt, resid, out, events,
-           refine ? std::function<void()>(second) : std::function<void()>(), false);
+           refine ? std::function<void()>(second) : std::function<void()>(), false, false);
 }
 
 // The optimised kernels (kernels/fast.cl) on one band; `means` are the whole frame's.
@@ -553,10 +557,10 @@ void Denoiser::Impl::runFast(const detail::Prepared& prep, const Params& P, cons
   const cl::NDRange g8(roundUp((std::size_t(W) + 7) / 8, kGroup8), H), l8(kGroup8, 1);
   if (P.radius > 0) {
     cl::Kernel k =
-        kernel(pk, "pack", B.planes, B.beauty, B.geo0, B.geo1, B.G, B.V, B.L, cl_int(L.W),
+        kernel(pk, "pack8", B.planes, B.beauty, B.geo0, B.geo1, B.G, B.V, B.L, cl_int(L.W),
                cl_int(L.H), cl_int(L.M), cl_int(L.PW), cl_int(L.PH), cl_ulong(L.PN));
-    q.enqueueNDRangeKernel(k, cl::NullRange, cl::NDRange(roundUp(L.PW, kGroup), L.PH),
-                           cl::NDRange(kGroup, 1), nullptr, ev("pack"));
+    q.enqueueNDRangeKernel(k, cl::NullRange, cl::NDRange(roundUp(L.PW / 8, kGroup8), L.PH),
+                           cl::NDRange(kGroup8, 1), nullptr, ev("pack"));
   }
   if (photometric) {
     for (std::size_t k = 0; k < nd; ++k) {
@@ -582,10 +586,10 @@ void Denoiser::Impl::runFast(const detail::Prepared& prep, const Params& P, cons
   auto second = [&] {
     cl::Program pk2 = rt.program("fast.cl", detail::secondDefines(P, prep));
     cl::Kernel kp =
-        kernel(pk2, "pack", B.filt, B.beauty, B.geo0, B.geo1, B.G, B.V, B.L, cl_int(L.W),
+        kernel(pk2, "pack8", B.filt, B.beauty, B.geo0, B.geo1, B.G, B.V, B.L, cl_int(L.W),
                cl_int(L.H), cl_int(L.M), cl_int(L.PW), cl_int(L.PH), cl_ulong(L.PN));
-    q.enqueueNDRangeKernel(kp, cl::NullRange, cl::NDRange(roundUp(L.PW, kGroup), L.PH),
-                           cl::NDRange(kGroup, 1), nullptr, ev("second pass"));
+    q.enqueueNDRangeKernel(kp, cl::NullRange, cl::NDRange(roundUp(L.PW / 8, kGroup8), L.PH),
+                           cl::NDRange(kGroup8, 1), nullptr, ev("second pass"));
     for (std::size_t c = 0; c < np; ++c) {
       if (slot2[c] < 0) continue;
       cl::Kernel kd = kernel(pk2, "descriptor8", B.L, B.D, cl_int(slot2[c]), cl_int(L.W),
@@ -598,7 +602,7 @@ void Denoiser::Impl::runFast(const detail::Prepared& prep, const Params& P, cons
     q.enqueueNDRangeKernel(kf, cl::NullRange, g8, l8, nullptr, ev("second pass"));
   };
   download(prep, P, defs, B, filt, resid, out, events,
-           refine ? std::function<void()>(second) : std::function<void()>(), P.radius > 0);
+           refine ? std::function<void()>(second) : std::function<void()>(), P.radius > 0, true);
 }
 
 // The coarse level (docs/algorithm.md): the light planes box-averaged by coarseScale on the
