@@ -656,6 +656,29 @@ inline float8 escaped_bound8(float8 bound, float8 lo, float8 hi, float8 kp, __co
   return select(bound, fmin(bound, hi + P[P_K_OUT_ESC] * (hi - lo)), kp == KIND_ESCAPED);
 }
 
+// The geometric test of the 8 lanes against tap (dx, dy) at q (docs/algorithm.md, similarity
+// steps 2 to 4): kinds kp (kb kind_takes' base; hit: not background), normals n, vertices v,
+// the vertex bound squared bnd2.
+inline int8 geometry8(__global const float* G, ulong PN, long q, int dx, int dy, float8 kp,
+                      float8 kb, int8 hit, float8 nx, float8 ny, float8 nz, float8 vx, float8 vy,
+                      float8 vz, float8 bnd2, float tau_n2) {
+  const float8 kq = LD8(ARR(G, 0) + q);
+  int8 m = (fabs(kq - kp) <= TAU_K) | (kq == kb);
+  int8 g = (int8)(-1);
+#if HAS_NORMAL
+  const float8 dn =
+      fma(nz, LD8(ARR(G, 3) + q), fma(ny, LD8(ARR(G, 2) + q), nx * LD8(ARR(G, 1) + q)));
+  g &= 1.0f - dn <= tau_n2;  // sqrt(max(0, .)) <= tau_n, without the sqrt
+#endif
+#if HAS_VERTEX
+  const float8 ex = LD8(ARR(G, 4) + q) - vx, ey = LD8(ARR(G, 5) + q) - vy,
+               ez = LD8(ARR(G, 6) + q) - vz;
+  const float fx = (float)dx, fy = (float)dy, s = 1.0f + sqrt(fx * fx + fy * fy);
+  g &= fma(ez, ez, fma(ey, ey, ex * ex)) <= bnd2 * (s * s);
+#endif
+  return m & (g | ~hit);
+}
+
 // The filter of 8 pixels (docs/algorithm.md, Similarity), as filter() in filter.cl: per
 // plane, the average of the usable samples of the window that pass the tests,
 // base + sum(w (v - base)) / sum(w), summed in the reference's order.
@@ -672,11 +695,8 @@ __kernel void filter8(__global const float* G, __global const float* V, __global
   const float8 kp = LD8(ARR(G, 0) + o);  // the lanes' own kinds
 
   // Geometry, once for every plane: gm[t] is the lane mask of tap t, gany[t] whether any
-  // lane passes; pm[t] the geometric test alone on the 3x3 taps, for the pixel filter.
+  // lane passes.
   int gany[NTAPS];
-#if PIXEL_FILTER
-  int8 pm[9];
-#endif
 #if !FUSED
   int8 gm[NTAPS];
 #else
@@ -720,27 +740,10 @@ __kernel void filter8(__global const float* G, __global const float* V, __global
 #pragma clang loop vectorize(disable)
       for (int dx = -RADIUS; dx <= RADIUS; ++dx, ++t) {
         const long q = o + (long)dy * PW + dx;
-        const float8 kq = LD8(ARR(G, 0) + q);
-        int8 m = (fabs(kq - kp) <= TAU_K) | (kq == kb);
-        int8 g = (int8)(-1);
-#if HAS_NORMAL
-        const float8 dn =
-            fma(nz, LD8(ARR(G, 3) + q), fma(ny, LD8(ARR(G, 2) + q), nx * LD8(ARR(G, 1) + q)));
-        g &= 1.0f - dn <= tau_n2;  // sqrt(max(0, .)) <= tau_n, without the sqrt
-#endif
-#if HAS_VERTEX
-        const float8 ex = LD8(ARR(G, 4) + q) - vx, ey = LD8(ARR(G, 5) + q) - vy,
-                     ez = LD8(ARR(G, 6) + q) - vz;
-        const float fx = (float)dx, fy = (float)dy, s = 1.0f + sqrt(fx * fx + fy * fy);
-        g &= fma(ez, ez, fma(ey, ey, ex * ex)) <= bnd2 * (s * s);
-#endif
-        m &= g | ~hit;
+        int8 m = geometry8(G, PN, q, dx, dy, kp, kb, hit, nx, ny, nz, vx, vy, vz, bnd2, tau_n2);
 #if MASK_OUT && FUSED
         if (abs(dx) <= MASK_OUT && abs(dy) <= MASK_OUT)
           tap_bit(&tlo, &thi, (dy + MASK_OUT) * (2 * MASK_OUT + 1) + dx + MASK_OUT, m);
-#endif
-#if PIXEL_FILTER
-        if (dx >= -1 && dx <= 1 && dy >= -1 && dy <= 1) pm[(dy + 1) * 3 + dx + 1] = m;
 #endif
         if (dx == 0 && dy == 0) m = (int8)(0);
 #if FUSED
@@ -802,10 +805,7 @@ __kernel void filter8(__global const float* G, __global const float* V, __global
     const int8 usable = pr >= 0.0f;
     const float8 zero = 0.0f;
 #if PIXEL_FILTER
-    if (plane_is_colour[c] || plane_level[c] == 3) {
-      pixel_filter8(vr, vg, vb, o, PW, pm, plane_level[c] == 3, P, out + c * npix, p, count);
-      continue;
-    }
+    if (plane_is_colour[c] || plane_level[c] == 3) continue;  // pixel8's
 #endif
     const float8 br = select(zero, pr, usable), bg = select(zero, LD8(vg + o), usable),
                  bb = select(zero, LD8(vb + o), usable);
@@ -994,3 +994,33 @@ __kernel void edge_blend8(__global const float4* in, __global float4* out, int w
   store_lanes(out + c * npix, y * width + x0, count, select(pr, pr + ar / wsum, usable),
               select(pg, pg + ag / wsum, usable), select(pb, pb + ab / wsum, usable), pw);
 }
+
+#if PIXEL_FILTER
+// The colour planes' and the emission's pixel filter (pixel_filter8) on 8 pixels, after
+// filter8, which leaves those planes alone: the 3x3's geometric tests as filter8's.
+__kernel void pixel8(__global const float* G, __global const float* V, __global float4* out, int W,
+                     int H, int M, int PW, ulong PN, __constant float* P) {
+  const int x0 = get_global_id(0) * 8, y = get_global_id(1);
+  if (x0 >= W || y >= H) return;
+  const long o = (long)(y + M) * PW + x0 + M;
+  const int npix = W * H, p = y * W + x0, count = min(8, W - x0);
+  const float tau_n2 = P[P_TAU_N] * P[P_TAU_N], tau_x = P[P_TAU_X];
+  const float8 kp = LD8(ARR(G, 0) + o);
+  const float8 nx = LD8(ARR(G, 1) + o), ny = LD8(ARR(G, 2) + o), nz = LD8(ARR(G, 3) + o);
+  const float8 vx = LD8(ARR(G, 4) + o), vy = LD8(ARR(G, 5) + o), vz = LD8(ARR(G, 6) + o);
+  const float8 bnd = tau_x * LD8(ARR(G, 7) + o), bnd2 = bnd * bnd;
+  const int8 hit = kp != 0.0f;
+  const float8 kb = select(kp, floor(kp), kp - floor(kp) >= 0.5f);
+  int8 pm[9];
+  for (int t = 0; t < 9; ++t) {
+    const int dx = t % 3 - 1, dy = t / 3 - 1;
+    pm[t] = geometry8(G, PN, o + (long)dy * PW + dx, dx, dy, kp, kb, hit, nx, ny, nz, vx, vy, vz,
+                      bnd2, tau_n2);
+  }
+  for (int c = 0; c < NPLANES; ++c) {
+    if (!plane_is_colour[c] && plane_level[c] != 3) continue;
+    pixel_filter8(ARR(V, 3 * c), ARR(V, 3 * c + 1), ARR(V, 3 * c + 2), o, PW, pm,
+                  plane_level[c] == 3, P, out + c * npix, p, count);
+  }
+}
+#endif

@@ -577,6 +577,11 @@ void Denoiser::Impl::runFast(const detail::Prepared& prep, const Params& P, cons
     cl::Kernel k = kernel(pk, "filter8", B.G, B.V, B.D, B.filt, B.T, cl_int(L.W), cl_int(L.H),
                           cl_int(L.M), cl_int(L.PW), cl_ulong(L.PN), B.tol);
     q.enqueueNDRangeKernel(k, cl::NullRange, g8, l8, nullptr, ev("filter"));
+    if (detail::pixelFilter(P) && prep.level == 0) {  // the planes filter8 leaves alone
+      cl::Kernel kx = kernel(pk, "pixel8", B.G, B.V, B.filt, cl_int(L.W), cl_int(L.H), cl_int(L.M),
+                             cl_int(L.PW), cl_ulong(L.PN), B.tol);
+      q.enqueueNDRangeKernel(kx, cl::NullRange, g8, l8, nullptr, ev("pixel filter"));
+    }
   } else {
     q.enqueueCopyBuffer(B.planes, B.filt, 0, 0, n * np * f4, nullptr, ev("filter"));
   }
