@@ -109,7 +109,7 @@ __kernel void pack8(__global const float4* planes, __global const float4* beauty
   const int8 in = (lane >= 0) & (lane < W) & (int8)(rowIn ? -1 : 0);
   const int full = rowIn && x0 >= 0 && x0 + 8 <= W;
   const int p = rowIn ? y * W : 0;  // the row's first pixel
-  const float8 zero = 0.0f, none = -1.0f, inf = INFINITY;
+  const float8 none = -1.0f, inf = INFINITY;
   float8 r, g, b, w;
 #if !KEEP_INACTIVE
   px8(geo0 + p, x0, full, in, &r, &g, &b, &w);

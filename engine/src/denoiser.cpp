@@ -292,11 +292,11 @@ struct Denoiser::Impl {
   void upload(const detail::Prepared& prep, const std::string& defs, const std::vector<float>& tol,
               Buffers& B, Events& events);
   // `refine`: the second pass over the diffuse light, run after the coarse merge.
-  // `pixelFiltered`: the filter ran the pixel filter (fast.cl), else stages.cl runs it here.
-  // `fast`: the edge blend is fast.cl's.
+  // `fast`: the fast kernels ran, whose pixel filter (fast.cl pixel8) has run already and
+  // whose edge blend is fast.cl's; else stages.cl's run here.
   void download(const detail::Prepared& prep, const Params& P, const std::string& defs, Buffers& B,
                 std::vector<F4>& filt, std::vector<F4>& resid, std::vector<F4>& out, Events& events,
-                const std::function<void()>& refine, bool pixelFiltered, bool fast);
+                const std::function<void()>& refine, bool fast);
   // `means`: the whole frame's plane means when `prep` is a band (else measured on the device);
   // `means2`: the whole frame's plane means for the second pass (detail::refineMeans).
   void runNaive(const detail::Prepared& prep, const Params& P, const std::string& defs, bool tiled,
@@ -390,13 +390,13 @@ void Denoiser::Impl::upload(const detail::Prepared& prep, const std::string& def
 void Denoiser::Impl::download(const detail::Prepared& prep, const Params& P,
                               const std::string& defs, Buffers& B, std::vector<F4>& filt,
                               std::vector<F4>& resid, std::vector<F4>& out, Events& events,
-                              const std::function<void()>& refine, bool pixelFiltered, bool fast) {
+                              const std::function<void()>& refine, bool fast) {
   auto& q = rt.queue();
   auto ev = [&](const char* stage) { return stageEvent(events, stage); };
   const std::size_t n = std::size_t(prep.width) * prep.height, f4 = sizeof(F4);
   const cl::Program pc = rt.program("combine.cl", defs);
   const std::size_t np = prep.plan.entries.size();
-  if (detail::pixelFilter(P) && !pixelFiltered) {
+  if (detail::pixelFilter(P) && !fast) {
     // The colour planes, copied through by the filter, from their unfiltered values.
     const cl::Program ps = rt.program("stages.cl", defs);
     cl::Kernel kp = kernel(ps, "pixel_filter", B.planes, B.geo0, B.geo1, B.filt, cl_int(prep.width),
@@ -523,7 +523,7 @@ void Denoiser::Impl::runNaive(const detail::Prepared& prep, const Params& P,
     filter(pf2, "second pass");
   };
   download(prep, P, defs, B, filt, resid, out, events,
-           refine ? std::function<void()>(second) : std::function<void()>(), false, false);
+           refine ? std::function<void()>(second) : std::function<void()>(), false);
 }
 
 // The optimised kernels (kernels/fast.cl) on one band; `means` are the whole frame's.
@@ -607,7 +607,7 @@ void Denoiser::Impl::runFast(const detail::Prepared& prep, const Params& P, cons
     q.enqueueNDRangeKernel(kf, cl::NullRange, g8, l8, nullptr, ev("second pass"));
   };
   download(prep, P, defs, B, filt, resid, out, events,
-           refine ? std::function<void()>(second) : std::function<void()>(), P.radius > 0, true);
+           refine ? std::function<void()>(second) : std::function<void()>(), true);
 }
 
 // The coarse level (docs/algorithm.md): the light planes box-averaged by coarseScale on the
