@@ -1024,3 +1024,118 @@ __kernel void pixel8(__global const float* G, __global const float* V, __global 
   }
 }
 #endif
+
+// The coarse pixels q of a float4 array, one per lane (each lane's own load), as channels.
+inline void gather8(__global const float4* a, int8 q, float8* r, float8* g, float8* b, float8* w) {
+  int lq[8];
+  float lr[8], lg[8], lb[8], lw[8];
+  vstore8(q, 0, lq);
+  for (int l = 0; l < 8; ++l) {
+    const float4 v = a[lq[l]];
+    lr[l] = v.x, lg[l] = v.y, lb[l] = v.z, lw[l] = v.w;
+  }
+  *r = vload8(0, lr), *g = vload8(0, lg), *b = vload8(0, lb), *w = vload8(0, lw);
+}
+
+// stages.cl coarse_merge on 8 pixels of a row per work-item (a band's row y, global row
+// y + row0): the same tests and sums, in the same order, on lanes; a lane is written only
+// where a plane takes the coarse value, as coarse_merge writes it.
+__kernel void merge8(__global float4* filt, __global const float4* cfilt,
+                     __global const float4* cgeo0, __global const float4* cgeo1,
+                     __global const float4* geo0, __global const float4* geo1, int width,
+                     int height, int row0, int cwidth, int cheight, int F, __constant float* P) {
+  const int x0 = get_global_id(0) * 8, y = get_global_id(1);
+  if (x0 >= width || y >= height) return;
+  const int npix = width * height, cpix = cwidth * cheight;
+  const int count = min(8, width - x0), full = count == 8;
+  const float tau_n = P[P_TAU_N], tau_x = P[P_TAU_X], starved = P[P_STARVED];
+  const int8 lane = (int8)(0, 1, 2, 3, 4, 5, 6, 7) + x0, in = lane < width;
+  const float8 zero = 0.0f;
+  // Whether any lane takes a coarse value: every lane of a level-1 plane, else where a
+  // plane's window was starved (and not exactly zero) or its sample unusable.
+  int8 need = (int8)(0);
+  for (int c = 0; c < NPLANES; ++c) {
+    if (plane_is_colour[c] || plane_level[c] >= 2) continue;
+    if (plane_level[c] == 1) {
+      need = (int8)(-1);
+      break;
+    }
+    float8 fr, fg, fb, fw;
+    px8(filt + c * npix + y * width, x0, full, in, &fr, &fg, &fb, &fw);
+    need |= (fw == 0.0f) | ((fw < starved) & ((fr != 0.0f) | (fg != 0.0f) | (fb != 0.0f)));
+  }
+  if (!ANY8(need & in)) return;
+  float8 pnx, pny, pnz, pk, pvx, pvy, pvz, pfp;
+  px8(geo0 + y * width, x0, full, in, &pnx, &pny, &pnz, &pk);
+  px8(geo1 + y * width, x0, full, in, &pvx, &pvy, &pvz, &pfp);
+  const float8 fx = (convert_float8(lane) + 0.5f) / (float)F - 0.5f;
+  const float fy = ((float)(y + row0) + 0.5f) / (float)F - 0.5f;
+  const int8 ix = convert_int8(floor(fx));
+  const int iy = (int)floor(fy);
+  const float8 kb = select(pk, floor(pk), pk - floor(pk) >= 0.5f);  // kind_base
+  // The 2 x 2 coarse pixels around each lane; one outside the grid weighs 0 (its index 0).
+  float8 wt[4];
+  int8 ok[4], idx[4];
+  for (int t = 0; t < 4; ++t) {
+    const int8 qx = ix + (t & 1);
+    const int qy = iy + (t >> 1);
+    const int8 inside = (qx >= 0) & (qx < cwidth) & (int8)(qy >= 0 && qy < cheight ? -1 : 0);
+    const float8 ex = fabs(fx - convert_float8(qx));
+    const float ey = fabs(fy - (float)qy);
+    idx[t] = select((int8)(0), qy * cwidth + qx, inside);
+    wt[t] = select(zero, (1.0f - ex) * (1.0f - ey), inside);
+    float8 qnx, qny, qnz, qk, qvx, qvy, qvz, qfp;
+    gather8(cgeo0, idx[t], &qnx, &qny, &qnz, &qk);
+    gather8(cgeo1, idx[t], &qvx, &qvy, &qvz, &qfp);
+    // stages.cl geometry_agrees, lane by lane.
+    int8 g = (int8)(-1);
+#if HAS_NORMAL
+    g &= !(1.0f - (pnx * qnx + pny * qny + pnz * qnz) > tau_n * tau_n);
+#endif
+#if HAS_VERTEX
+    const float8 dx = qvx - pvx, dy = qvy - pvy, dz = qvz - pvz;
+    const float8 bound = tau_x * pfp * (1.0f + (float)F * sqrt(ex * ex + ey * ey));
+    g &= !(dx * dx + dy * dy + dz * dz > bound * bound);
+#endif
+    const int8 kind = (fabs(qk - pk) <= TAU_K) | (qk == kb);
+    ok[t] = inside & kind & ((pk == 0.0f) | g);
+  }
+  for (int c = 0; c < NPLANES; ++c) {
+    if (plane_is_colour[c] || plane_level[c] >= 2) continue;
+    __global float4* row = filt + c * npix + y * width;
+    float8 fr, fg, fb, fw;
+    px8(row, x0, full, in, &fr, &fg, &fb, &fw);
+    const int8 blend = (fw < starved) & ((fr != 0.0f) | (fg != 0.0f) | (fb != 0.0f));
+    int8 take = in & (plane_level[c] == 1 ? (int8)(-1) : (fw == 0.0f) | blend);
+    if (!ANY8(take)) continue;  // every lane keeps its value
+    float8 agr = zero, agg = zero, agb = zero, aar = zero, aag = zero, aab = zero;
+    float8 wg = zero, wa = zero;
+    for (int t = 0; t < 4; ++t) {
+      float8 vr, vg, vb, vw;
+      gather8(cfilt + c * cpix, idx[t], &vr, &vg, &vb, &vw);
+      const int8 use = (wt[t] != 0.0f) & (vw != 0.0f), good = use & ok[t];
+      const float8 w = wt[t];
+      aar = select(aar, aar + w * vr, use), aag = select(aag, aag + w * vg, use);
+      aab = select(aab, aab + w * vb, use), wa = select(wa, wa + w, use);
+      agr = select(agr, agr + w * vr, good), agg = select(agg, agg + w * vg, good);
+      agb = select(agb, agb + w * vb, good), wg = select(wg, wg + w, good);
+    }
+    take &= wa != 0.0f;  // no coarse value here: the filtered one stays
+    if (!ANY8(take)) continue;
+    const int8 some = wg > 0.0f;
+    float8 ur = select(aar / wa, agr / wg, some), ug = select(aag / wa, agg / wg, some);
+    float8 ub = select(aab / wa, agb / wg, some);
+    if (plane_level[c] != 1) {  // a starved window blends by accepted / P_STARVED
+      const int8 mix = fw != 0.0f;
+      const float8 a = fw / starved;
+      ur = select(ur, a * fr + (1.0f - a) * ur, mix);
+      ug = select(ug, a * fg + (1.0f - a) * ug, mix);
+      ub = select(ub, a * fb + (1.0f - a) * ub, mix);
+    }
+    float lr[8], lg[8], lb[8];
+    int lt[8];
+    vstore8(ur, 0, lr), vstore8(ug, 0, lg), vstore8(ub, 0, lb), vstore8(take, 0, lt);
+    for (int l = 0; l < count; ++l)
+      if (lt[l]) row[x0 + l] = (float4)(lr[l], lg[l], lb[l], 1.0f);
+  }
+}

@@ -408,13 +408,17 @@ void Denoiser::Impl::download(const detail::Prepared& prep, const Params& P,
   if (prep.coarse) {  // the coarse level's result (on the device since coarseLevel), merged
     const detail::Coarse& co = *prep.coarse;
     const CoarseBuffers& C = coarse;
-    const cl::Program ps = rt.program("stages.cl", defs);
-    cl::Kernel km = kernel(ps, "coarse_merge", B.filt, C.cplanes, C.dgeo0, C.dgeo1, B.geo0, B.geo1,
-                           cl_int(prep.width), cl_int(prep.height), cl_int(prep.rowOffset),
-                           cl_int(co.width), cl_int(co.height), cl_int(co.factor), B.tol);
+    // The fast kernels' 8 pixels per work-item, else one.
+    const cl::Program ps = rt.program(fast ? "fast.cl" : "stages.cl", defs);
+    cl::Kernel km =
+        kernel(ps, fast ? "merge8" : "coarse_merge", B.filt, C.cplanes, C.dgeo0, C.dgeo1, B.geo0,
+               B.geo1, cl_int(prep.width), cl_int(prep.height), cl_int(prep.rowOffset),
+               cl_int(co.width), cl_int(co.height), cl_int(co.factor), B.tol);
+    const std::size_t items = fast ? (std::size_t(prep.width) + 7) / 8 : std::size_t(prep.width);
+    const std::size_t group = fast ? kGroup8 : kGroup;
     q.enqueueNDRangeKernel(km, cl::NullRange,
-                           cl::NDRange(roundUp(std::size_t(prep.width), kGroup), prep.height),
-                           cl::NDRange(kGroup, 1), nullptr, ev("merge"));
+                           cl::NDRange(roundUp(items, group), std::size_t(prep.height)),
+                           cl::NDRange(group, 1), nullptr, ev("merge"));
   }
   if (refine) refine();
   // The edge blend, last, from the filtered planes into the input planes' buffer (they are
