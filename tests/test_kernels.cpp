@@ -237,6 +237,35 @@ TEST_CASE("Kernels match the reference on synthetic stacks", "[kernels]") {
   }
 }
 
+// The indirect light takes the coarse level's value at every pixel (level 1), from the 2 x 2
+// coarse pixels around it that pass the geometric test: across a depth step and a turn of
+// the normal at x = 18, inside a coarse block of 4, the coarse pixels across it refuse.
+TEST_CASE("The coarse level's merge tests each coarse pixel's geometry", "[kernels]") {
+  const int w = 37, h = 29;
+  AovStack s = noisyFlat(w, h, 1.0f, 0.3f);
+  for (Role r : {Role::DiffuseLight, Role::DiffuseIndirect, Role::DiffuseColor}) {
+    Plane& pl = s.set(r, 3);
+    for (std::size_t i = 0; i < pl.data.size(); ++i) {
+      const bool far = (i / 3) % std::size_t(w) >= 18;
+      const float v = s.at(Role::Beauty).data[i];
+      pl.data[i] = r == Role::DiffuseColor   ? 0.5f
+                   : r == Role::DiffuseLight ? 0.3f * v
+                                             : (far ? 2.8f : 0.7f) * v;
+    }
+  }
+  for (int y = 0; y < h; ++y)
+    for (int x = 18; x < w; ++x) {
+      const std::size_t i = std::size_t(y) * w + x;
+      s.planes[Role::Depth].data[i] = 3.0f;
+      s.planes[Role::Normal].data[3 * i] = 0.6f;
+      s.planes[Role::Normal].data[3 * i + 2] = 0.8f;
+    }
+  agree(s, Params{}, "direct and indirect diffuse light across a depth step");
+  Params three;
+  three.coarseScale = 3;  // the step inside a block of 3 too, and a grid that does not divide
+  agree(s, three, "the same on a coarse grid of 3");
+}
+
 TEST_CASE("Kernels match the reference on suite crops, every variant", "[kernels]") {
   for (const char* name :
        {"room_1spp_s0.exr", "cornell-box_1spp_s0.exr", "veach-mis_1spp_s0.exr"}) {
