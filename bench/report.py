@@ -104,9 +104,21 @@ def machine(bin_):
     devices = run([bin_, "devices"]).strip()
     return cpu, os.cpu_count(), devices, run([bin_, "--version"]).strip()
 
+def header_of(docs):
+    """The provenance of the quality figures in an existing benchmarks.md written before the
+    JSON held it: its date, machine and device lines, and the OIDN status."""
+    lines = open(os.path.join(docs, "benchmarks.md")).read().split("\n")
+    date = next(re.search(r" on (\d{4}-\d\d-\d\d)", l).group(1) for l in lines
+                if l.startswith("Written by") and re.search(r" on \d{4}-", l))
+    i = next(k for k, l in enumerate(lines) if l.startswith("- machine:"))
+    j = next(k for k in range(i + 1, len(lines)) if lines[k] == "```" and
+             sum(1 for l in lines[i:k + 1] if l == "```") == 2)
+    status = next(l.split(": ", 1)[1] for l in lines if l.startswith("- Intel Open Image Denoise:"))
+    return {"date": date, "lines": lines[i:j + 1], "oidn_status": status}
+
 def main():
     ap = argparse.ArgumentParser()
-    ap.add_argument("--suite", required=True)
+    ap.add_argument("--suite")
     ap.add_argument("--frames", help="cache of bench/render_frames.sh (SCENE/1spp_s<k>.exr)")
     ap.add_argument("--frames16", help="cache of bench/render_frames.sh SCENE 16spp (SCENE/16spp_s0.exr) for "
                     "the scenes whose suite folder has no 16-sample frame")
@@ -117,107 +129,120 @@ def main():
     ap.add_argument("--max-spp", type=int, default=64)
     ap.add_argument("--docs", default="docs")
     ap.add_argument("--bench-runs", type=int, default=7)
+    ap.add_argument("--speed-only", action="store_true",
+                    help="measure the speed alone; the quality tables, curves and images stay "
+                    "those of the last full run (DOCS/benchmarks-data.json)")
     a = ap.parse_args()
+    if not a.suite and not a.speed_only:
+        ap.error("--suite is required without --speed-only")
     tmp = tempfile.mkdtemp(prefix="fhd-report-")
     img_dir = os.path.join(a.docs, "images")
     os.makedirs(img_dir, exist_ok=True)
-    systems = ["noisy"] + [v[0] for v in VARIANTS] + (["OIDN"] if a.oidn_python else [])
-    table = {}
-    for scene in SCENES:
-        d = os.path.join(a.suite, scene)
-        ref_path, spp = find_ref(d)
-        ref = read_rgb(ref_path, "ViewLayer.Combined")
-        noisy = os.path.join(d, "1spp_s0.exr")
-        res = {"noisy": dict(metrics(read_rgb(noisy, "ViewLayer.Combined"), ref), ms=float("nan")),
-               "ref_spp": spp}
-        outs = {}
-        for name, args, _ in VARIANTS:
-            out = os.path.join(tmp, f"{scene}-{len(outs)}.exr")
-            ms = fhd(a.bin, [noisy], out, args)
-            res[name] = dict(metrics(read_rgb(out, ""), ref), ms=ms)
-            outs[name] = out
-            print(f"{scene} {name}: {res[name]['ssim']:.4f}", file=sys.stderr, flush=True)
-        if a.oidn_python:
-            out = os.path.join(tmp, f"{scene}-oidn.exr")
-            ms = oidn(a.oidn_python, [noisy], out)
-            res["OIDN"] = dict(metrics(read_rgb(out, ""), ref), ms=ms)
-            outs["OIDN"] = out
-        for name in outs:
-            res[name]["luminance_ratio"] = luminance_ratio(read_rgb(outs[name], ""), ref)
-        res["noisy"]["luminance_ratio"] = luminance_ratio(read_rgb(noisy, "ViewLayer.Combined"), ref)
-        table[scene] = res
-        x, y, w, h = CROPS[scene]
-        tiles = [read_rgb(noisy, "ViewLayer.Combined"), read_rgb(outs["fhdenoise"], "")]
-        if "OIDN" in outs:
-            tiles.append(read_rgb(outs["OIDN"], ""))
-        tiles.append(ref)
-        write_png(os.path.join(img_dir, f"crops_{scene}.png"), [srgb(t[y:y + h, x:x + w]) for t in tiles])
-
-    # 16 samples per pixel: the interiors' 16-sample frames, and for the other scenes the ones
-    # `bench/render_frames.sh SCENE 16spp` rendered (the same seed and settings).
-    table16 = {}
-    for scene in SCENES:
-        d = os.path.join(a.suite, scene)
-        f16 = os.path.join(d, "16spp_s0.exr")
-        if not os.path.exists(f16) and a.frames16:
-            f16 = os.path.join(a.frames16, scene, "16spp_s0.exr")
-        if not os.path.exists(f16):
-            continue
-        ref = read_rgb(find_ref(d)[0], "ViewLayer.Combined")
-        res = {"noisy": metrics(read_rgb(f16, "ViewLayer.Combined"), ref)}
-        for name, args in SYSTEMS_16:
-            out = os.path.join(tmp, f"{scene}-16-{name}.exr")
-            fhd(a.bin, [f16], out, args)
-            res[name] = metrics(read_rgb(out, ""), ref)
-        if a.oidn_python:
-            out = os.path.join(tmp, f"{scene}-16-oidn.exr")
-            oidn(a.oidn_python, [f16], out)
-            res["OIDN"] = metrics(read_rgb(out, ""), ref)
-        table16[scene] = res
-        print(f"{scene} 16 spp: {res['fhdenoise']['ssim']:.4f}", file=sys.stderr, flush=True)
-
-    curves = {}
-    for scene in [s for s in a.curve_scenes.split(",") if s] if a.frames else []:
-        fdir = os.path.join(a.frames, scene)
-        count = 0
-        while count < a.max_spp and os.path.exists(os.path.join(fdir, f"1spp_s{count}.exr")):
-            count += 1
-        if count < 2:
-            continue
-        files = [os.path.join(fdir, f"1spp_s{k}.exr") for k in range(count)]
-        ref = read_rgb(find_ref(os.path.join(a.suite, scene))[0], "ViewLayer.Combined")
-        snap = os.path.join(tmp, f"curve-{scene}")
-        os.makedirs(snap)
-        subprocess.run([a.bin, *files, "-o", os.path.join(snap, "final.exr"), "--no-passthrough",
-                        "--progressive", "--write-doublings", snap], check=True, stdout=subprocess.DEVNULL)
-        rows, n = [], 1
-        while n <= count:
-            row = {"spp": n,
-                   "accumulated": metrics(read_rgb(os.path.join(snap, f"accumulated_{n}.exr"), ""), ref),
-                   "fhdenoise progressive": metrics(read_rgb(os.path.join(snap, f"progressive_{n}.exr"), ""), ref)}
+    data_path = os.path.join(a.docs, "benchmarks-data.json")
+    if a.speed_only:  # the quality figures, curves and images of the last full run
+        with open(data_path) as f:
+            old = json.load(f)
+        table, table16, curves = old["quality"], old["quality_16spp"], old["curves"]
+        quality_meta = old.get("meta", {}).get("quality") or header_of(a.docs)
+    else:
+        systems = ["noisy"] + [v[0] for v in VARIANTS] + (["OIDN"] if a.oidn_python else [])
+        table = {}
+        for scene in SCENES:
+            d = os.path.join(a.suite, scene)
+            ref_path, spp = find_ref(d)
+            ref = read_rgb(ref_path, "ViewLayer.Combined")
+            noisy = os.path.join(d, "1spp_s0.exr")
+            res = {"noisy": dict(metrics(read_rgb(noisy, "ViewLayer.Combined"), ref), ms=float("nan")),
+                   "ref_spp": spp}
+            outs = {}
+            for name, args, _ in VARIANTS:
+                out = os.path.join(tmp, f"{scene}-{len(outs)}.exr")
+                ms = fhd(a.bin, [noisy], out, args)
+                res[name] = dict(metrics(read_rgb(out, ""), ref), ms=ms)
+                outs[name] = out
+                print(f"{scene} {name}: {res[name]['ssim']:.4f}", file=sys.stderr, flush=True)
             if a.oidn_python:
-                out = os.path.join(snap, f"oidn_{n}.exr")
-                oidn(a.oidn_python, files[:n], out)
-                row["OIDN on the accumulated frames"] = metrics(read_rgb(out, ""), ref)
-            rows.append(row)
-            print(f"curve {scene} n={n}", file=sys.stderr, flush=True)
-            n *= 2
-        curves[scene] = rows
-        import matplotlib
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-        fig, ax = plt.subplots(figsize=(5.5, 4))
-        for key in [k for k in rows[0] if k != "spp"]:
-            ax.loglog([r["spp"] for r in rows], [r[key]["relmse"] for r in rows], "o-", label=key)
-        ax.set_xlabel("accumulated samples per pixel")
-        ax.set_ylabel("relMSE against the reference")
-        ax.set_title(scene)
-        ax.grid(True, which="both", alpha=0.3)
-        ax.legend()
-        fig.tight_layout()
-        fig.savefig(os.path.join(img_dir, f"progressive_{scene}.png"), dpi=100)
-        plt.close(fig)
+                out = os.path.join(tmp, f"{scene}-oidn.exr")
+                ms = oidn(a.oidn_python, [noisy], out)
+                res["OIDN"] = dict(metrics(read_rgb(out, ""), ref), ms=ms)
+                outs["OIDN"] = out
+            for name in outs:
+                res[name]["luminance_ratio"] = luminance_ratio(read_rgb(outs[name], ""), ref)
+            res["noisy"]["luminance_ratio"] = luminance_ratio(read_rgb(noisy, "ViewLayer.Combined"), ref)
+            table[scene] = res
+            x, y, w, h = CROPS[scene]
+            tiles = [read_rgb(noisy, "ViewLayer.Combined"), read_rgb(outs["fhdenoise"], "")]
+            if "OIDN" in outs:
+                tiles.append(read_rgb(outs["OIDN"], ""))
+            tiles.append(ref)
+            write_png(os.path.join(img_dir, f"crops_{scene}.png"), [srgb(t[y:y + h, x:x + w]) for t in tiles])
 
+        # 16 samples per pixel: the interiors' 16-sample frames, and for the other scenes the ones
+        # `bench/render_frames.sh SCENE 16spp` rendered (the same seed and settings).
+        table16 = {}
+        for scene in SCENES:
+            d = os.path.join(a.suite, scene)
+            f16 = os.path.join(d, "16spp_s0.exr")
+            if not os.path.exists(f16) and a.frames16:
+                f16 = os.path.join(a.frames16, scene, "16spp_s0.exr")
+            if not os.path.exists(f16):
+                continue
+            ref = read_rgb(find_ref(d)[0], "ViewLayer.Combined")
+            res = {"noisy": metrics(read_rgb(f16, "ViewLayer.Combined"), ref)}
+            for name, args in SYSTEMS_16:
+                out = os.path.join(tmp, f"{scene}-16-{name}.exr")
+                fhd(a.bin, [f16], out, args)
+                res[name] = metrics(read_rgb(out, ""), ref)
+            if a.oidn_python:
+                out = os.path.join(tmp, f"{scene}-16-oidn.exr")
+                oidn(a.oidn_python, [f16], out)
+                res["OIDN"] = metrics(read_rgb(out, ""), ref)
+            table16[scene] = res
+            print(f"{scene} 16 spp: {res['fhdenoise']['ssim']:.4f}", file=sys.stderr, flush=True)
+
+        curves = {}
+        for scene in [s for s in a.curve_scenes.split(",") if s] if a.frames else []:
+            fdir = os.path.join(a.frames, scene)
+            count = 0
+            while count < a.max_spp and os.path.exists(os.path.join(fdir, f"1spp_s{count}.exr")):
+                count += 1
+            if count < 2:
+                continue
+            files = [os.path.join(fdir, f"1spp_s{k}.exr") for k in range(count)]
+            ref = read_rgb(find_ref(os.path.join(a.suite, scene))[0], "ViewLayer.Combined")
+            snap = os.path.join(tmp, f"curve-{scene}")
+            os.makedirs(snap)
+            subprocess.run([a.bin, *files, "-o", os.path.join(snap, "final.exr"), "--no-passthrough",
+                            "--progressive", "--write-doublings", snap], check=True, stdout=subprocess.DEVNULL)
+            rows, n = [], 1
+            while n <= count:
+                row = {"spp": n,
+                       "accumulated": metrics(read_rgb(os.path.join(snap, f"accumulated_{n}.exr"), ""), ref),
+                       "fhdenoise progressive": metrics(read_rgb(os.path.join(snap, f"progressive_{n}.exr"), ""), ref)}
+                if a.oidn_python:
+                    out = os.path.join(snap, f"oidn_{n}.exr")
+                    oidn(a.oidn_python, files[:n], out)
+                    row["OIDN on the accumulated frames"] = metrics(read_rgb(out, ""), ref)
+                rows.append(row)
+                print(f"curve {scene} n={n}", file=sys.stderr, flush=True)
+                n *= 2
+            curves[scene] = rows
+            import matplotlib
+            matplotlib.use("Agg")
+            import matplotlib.pyplot as plt
+            fig, ax = plt.subplots(figsize=(5.5, 4))
+            for key in [k for k in rows[0] if k != "spp"]:
+                ax.loglog([r["spp"] for r in rows], [r[key]["relmse"] for r in rows], "o-", label=key)
+            ax.set_xlabel("accumulated samples per pixel")
+            ax.set_ylabel("relMSE against the reference")
+            ax.set_title(scene)
+            ax.grid(True, which="both", alpha=0.3)
+            ax.legend()
+            fig.tight_layout()
+            fig.savefig(os.path.join(img_dir, f"progressive_{scene}.png"), dpi=100)
+            plt.close(fig)
+
+        quality_meta = None  # this run's, below
     # Speed: the bundled 1280x720 stack, both kernel sets in one process; then the memory of
     # a 4K and an 8K pass (the stack resampled), one run each.
     speed = {}
@@ -241,22 +266,39 @@ def main():
         print(f"bench {size} done", file=sys.stderr, flush=True)
 
     cpu, ncpu, devices, version = machine(a.bin)
-    with open(os.path.join(a.docs, "benchmarks-data.json"), "w") as f:
-        json.dump({"quality": table, "quality_16spp": table16, "curves": curves, "speed": speed},
-                  f, indent=1)
-    L = []
-    L += ["# Benchmarks", "",
-          f"Written by `bench/run_all.sh` on {datetime.date.today()}; do not edit by hand.", "",
-          f"- machine: {cpu}, {ncpu} cores, {platform.system()} {platform.release()}",
-          f"- {version}; OpenCL devices:", "", "```", devices, "```", "",
+    this_run = {"date": str(datetime.date.today()),
+                "lines": [f"- machine: {cpu}, {ncpu} cores, {platform.system()} {platform.release()}",
+                          f"- {version}; OpenCL devices:", "", "```", devices, "```"],
+                "oidn_status": a.oidn_status or "not run"}
+    quality_meta = quality_meta or this_run
+    with open(data_path, "w") as f:
+        json.dump({"quality": table, "quality_16spp": table16, "curves": curves, "speed": speed,
+                   "meta": {"quality": quality_meta, "speed": this_run}}, f, indent=1)
+    # The systems as the tables hold them (noisy, the variants, OIDN when it ran).
+    systems = [k for k in next(iter(table.values())) if k != "ref_spp"]
+    have_oidn = "OIDN" in systems
+    L = ["# Benchmarks", ""]
+    if quality_meta is this_run:
+        L += [f"Written by `bench/run_all.sh` on {this_run['date']}; do not edit by hand.", ""]
+    else:  # a speed-only run: both machines named
+        L += [f"Written by `bench/run_all.sh` on {quality_meta['date']} (the quality tables, the "
+              "per-scene times, the crops and the curves), on this machine:", ""]
+    L += quality_meta["lines"]
+    if quality_meta is not this_run:
+        L += ["", f"The Speed section by `bench/run_all.sh --speed-only` on {this_run['date']}, "
+              "on this machine (the filter's output is the same to the bit as the full run's, "
+              "so its quality figures stand):", ""] + this_run["lines"] + [
+              "", "Do not edit by hand."]
+    L += ["",
           "- metrics as [quality.md](quality.md) defines them (SSIM and PSNR on clamped sRGB, "
           "relMSE on linear values), computed with scikit-image's SSIM",
-          f"- Intel Open Image Denoise: {a.oidn_status or 'not run'}", "",
+          f"- Intel Open Image Denoise: {quality_meta['oidn_status']}", "",
           "## Every system on every scene, 1 sample per pixel", "",
           "SSIM, higher is better (relMSE below it, lower is better). Columns after `fhdenoise` "
           "change one choice from its defaults:", ""]
     for name, args, what in VARIANTS[1:]:
-        L.append(f"- **{name}** (`{args}`): {what}")
+        if name in systems:
+            L.append(f"- **{name}** (`{args}`): {what}")
     L += ["", "| scene | " + " | ".join(systems) + " |", "|---" * (len(systems) + 1) + "|"]
     for scene, res in table.items():
         L.append(f"| {scene} ({res['ref_spp']} spp ref) | " +
@@ -275,7 +317,7 @@ def main():
     for scene, res in table.items():
         L.append(f"| {scene} | " + " | ".join(f"{res[s]['luminance_ratio']:.3f}" for s in systems) + " |")
     if table16:
-        sys16 = ["noisy"] + [n for n, _ in SYSTEMS_16] + (["OIDN"] if a.oidn_python else [])
+        sys16 = list(next(iter(table16.values())))
         L += ["", "## 16 samples per pixel", "",
               "One 16-sample frame per scene (seed 116: the interiors' shipped frames, the others "
               "rendered by `bench/render_frames.sh SCENE 16spp` with the suite's settings), SSIM (relMSE). "
@@ -294,7 +336,7 @@ def main():
           "| scene | " + " | ".join(timed) + " |", "|---" * (len(timed) + 1) + "|"]
     for scene, res in table.items():
         L.append(f"| {scene} | " + " | ".join(f"{res[s]['ms']:.0f}" for s in timed) + " |")
-    L += ["", "## Crops", "", "Noisy input, fhdenoise, " + ("OIDN, " if a.oidn_python else "") +
+    L += ["", "## Crops", "", "Noisy input, fhdenoise, " + ("OIDN, " if have_oidn else "") +
           "reference, left to right (sRGB, clamped).", ""]
     for scene in table:
         L += [f"**{scene}**", "", f"![{scene}](images/crops_{scene}.png)", ""]
@@ -365,7 +407,7 @@ def main():
                  f"memory {r['peak_host_bytes'] / 2**30:.2f} GiB (PoCL's buffers are host memory "
                  "and count in it).")
     L += ["- No GPU was at hand for these figures; docs/speed.md says what runs on one.", ""]
-    if a.oidn_python:
+    if have_oidn:
         L += ["## Where fhdenoise loses", ""]
         for label, tab in [("1 spp", table), ("16 spp", table16)]:
             for scene, res in tab.items():

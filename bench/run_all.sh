@@ -2,6 +2,8 @@
 # SPDX-License-Identifier: Apache-2.0
 # Runs every quality benchmark and rewrites docs/benchmarks.md and docs/images/:
 #   bash bench/run_all.sh [SUITE_DIR]
+#   bash bench/run_all.sh --speed-only   # the Speed section alone (a few minutes): the kernels
+#                                        # changed, the filter's output did not
 # Installs what it needs (Debian: the build deps, blender, python3-matplotlib; PyPI: pyoidn in
 # a virtual environment), builds fhdenoise, renders 64 one-sample frames of room and
 # cornell-box and a 16-sample frame of each directly lit scene into a cache outside the
@@ -9,11 +11,16 @@
 # then runs bench/report.py. Takes about 30 minutes on 2 cores.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+speed_only=0
+[ "${1:-}" = --speed-only ] && { speed_only=1; shift; }
 suite=${1:-${FHD_SUITE:-data/suite}}
-[ -d "$suite/room" ] || { echo "run_all: no scene suite at $suite (pass its folder)" >&2; exit 66; }
+[ $speed_only = 1 ] || [ -d "$suite/room" ] ||
+  { echo "run_all: no scene suite at $suite (pass its folder)" >&2; exit 66; }
 bash scripts/install-deps.sh
 SUDO=""; [ "$(id -u)" -eq 0 ] || SUDO=sudo
-for p in blender python3-matplotlib python3-venv; do
+pkgs="blender python3-matplotlib python3-venv"
+[ $speed_only = 1 ] && pkgs="python3-matplotlib python3-venv"
+for p in $pkgs; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" ||
     { $SUDO apt-get update -qq && DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq "$p"; }
 done
@@ -29,6 +36,10 @@ if [ -x "$venv/bin/python" ] || /usr/bin/python3 -m venv --system-site-packages 
   else
     oidn_status="pyoidn could not be installed from PyPI on this machine, so OIDN is missing from every table"
   fi
+fi
+if [ $speed_only = 1 ]; then
+  exec /usr/bin/python3 bench/report.py --speed-only --bin build/fhdenoise \
+    --oidn-python "$oidn_py" --oidn-status "$oidn_status" --docs docs
 fi
 for scene in room cornell-box; do
   bash bench/render_frames.sh "$scene" 0 63 "$cache/frames" >/dev/null
