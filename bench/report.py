@@ -379,10 +379,14 @@ def main():
     L += [f"- Against the previous defaults (`fhdenoise bench --runs {bp['runs']} --baseline "
           f"previous`, interleaved runs in one process): engine pass "
           f"{bp['engine_ms']['median']:.0f} ms against {bp['baseline']['engine_ms']['median']:.0f}"
-          f" ms, **{bp['ratio_to_baseline']:.2f}x** the time (coarse level "
+          f" ms, **{bp['ratio_to_baseline']:.2f}x** the time" +
+          (f"; run by run (each run over the baseline's beside it) "
+           f"{bp['paired_ratio']['median']:.2f}x, {bp['paired_ratio']['min']:.2f}x to "
+           f"{bp['paired_ratio']['max']:.2f}x" if "paired_ratio" in bp else "") +
+          "; coarse level "
           f"{bp['stages_ms'].get('coarse level', {}).get('median', 0):.0f} ms, pixel filter "
           f"{bp['stages_ms'].get('pixel filter', {}).get('median', 0):.0f} ms, merge "
-          f"{bp['stages_ms'].get('merge', {}).get('median', 0):.0f} ms)."]
+          f"{bp['stages_ms'].get('merge', {}).get('median', 0):.0f} ms."]
     if "720p_oidn_ms" in speed:
         o = speed["720p_oidn_ms"]
         L += [f"- Intel Open Image Denoise on the same stack in the same session (`pyoidn.denoise`, "

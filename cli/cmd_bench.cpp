@@ -207,12 +207,21 @@ int runBench(const BenchOptions& b, Options& o) {
       << ", \"params\": " << io::jsonString(baseParams.describe()) << ", "
       << report(tb, (b.baseline + " (ms)").c_str()).substr(1);
     const double ratio = stats(tf.total).median / stats(tb.total).median;
+    // Each run's ratio to the baseline's run beside it: a machine whose speed drifts moves
+    // both runs of a pair together.
+    std::vector<double> pairs;
+    for (std::size_t i = 0; i < tf.total.size(); ++i) pairs.push_back(tf.total[i] / tb.total[i]);
+    const Stats pr = stats(pairs);
     std::printf("\nbaseline %s: %s\n", b.baseline.c_str(), baseParams.describe().c_str());
     std::printf(
         "these parameters take %.2fx the time of the baseline %s (median engine pass "
-        "%.2f ms against %.2f ms)\n",
-        ratio, b.baseline.c_str(), stats(tf.total).median, stats(tb.total).median);
-    j << ", \"ratio_to_baseline\": " << io::jsonNumber(ratio);
+        "%.2f ms against %.2f ms); run by run, %.2fx (%.2fx to %.2fx)\n",
+        ratio, b.baseline.c_str(), stats(tf.total).median, stats(tb.total).median, pr.median,
+        pr.min, pr.max);
+    j << ", \"ratio_to_baseline\": " << io::jsonNumber(ratio)
+      << ", \"paired_ratio\": {\"min\": " << io::jsonNumber(pr.min)
+      << ", \"median\": " << io::jsonNumber(pr.median) << ", \"max\": " << io::jsonNumber(pr.max)
+      << "}";
   }
   if (naive) {
     j << ", \"naive\": " << report(tn, "naive (ms)");
