@@ -396,6 +396,11 @@ void Denoiser::Impl::download(const detail::Prepared& prep, const Params& P,
   const std::size_t n = std::size_t(prep.width) * prep.height, f4 = sizeof(F4);
   const cl::Program pc = rt.program("combine.cl", defs);
   const std::size_t np = prep.plan.entries.size();
+  // The merge and the edge blend: in the fast kernels 8 pixels of a row per work-item (the
+  // program fast.cl), else one (stages.cl).
+  const char* stagesFile = fast ? "fast.cl" : "stages.cl";
+  const std::size_t items = fast ? (std::size_t(prep.width) + 7) / 8 : std::size_t(prep.width);
+  const std::size_t group = fast ? kGroup8 : kGroup;
   if (detail::pixelFilter(P) && !fast) {
     // The colour planes, copied through by the filter, from their unfiltered values.
     const cl::Program ps = rt.program("stages.cl", defs);
@@ -408,14 +413,11 @@ void Denoiser::Impl::download(const detail::Prepared& prep, const Params& P,
   if (prep.coarse) {  // the coarse level's result (on the device since coarseLevel), merged
     const detail::Coarse& co = *prep.coarse;
     const CoarseBuffers& C = coarse;
-    // The fast kernels' 8 pixels per work-item, else one.
-    const cl::Program ps = rt.program(fast ? "fast.cl" : "stages.cl", defs);
+    const cl::Program ps = rt.program(stagesFile, defs);
     cl::Kernel km =
         kernel(ps, fast ? "merge8" : "coarse_merge", B.filt, C.cplanes, C.dgeo0, C.dgeo1, B.geo0,
                B.geo1, cl_int(prep.width), cl_int(prep.height), cl_int(prep.rowOffset),
                cl_int(co.width), cl_int(co.height), cl_int(co.factor), B.tol);
-    const std::size_t items = fast ? (std::size_t(prep.width) + 7) / 8 : std::size_t(prep.width);
-    const std::size_t group = fast ? kGroup8 : kGroup;
     q.enqueueNDRangeKernel(km, cl::NullRange,
                            cl::NDRange(roundUp(items, group), std::size_t(prep.height)),
                            cl::NDRange(group, 1), nullptr, ev("merge"));
@@ -426,12 +428,9 @@ void Denoiser::Impl::download(const detail::Prepared& prep, const Params& P,
   const bool blend = detail::edgeBlend(P, prep);
   const cl::Buffer& result = blend ? B.planes : B.filt;
   if (blend) {
-    // The fast kernels' 8 pixels per work-item, else one.
-    const cl::Program ps = rt.program(fast ? "fast.cl" : "stages.cl", defs);
+    const cl::Program ps = rt.program(stagesFile, defs);
     cl::Kernel ke = kernel(ps, fast ? "edge_blend8" : "edge_blend", B.filt, B.planes,
                            cl_int(prep.width), cl_int(prep.height), B.tol);
-    const std::size_t items = fast ? (std::size_t(prep.width) + 7) / 8 : std::size_t(prep.width);
-    const std::size_t group = fast ? kGroup8 : kGroup;
     q.enqueueNDRangeKernel(ke, cl::NullRange,
                            cl::NDRange(roundUp(items, group), std::size_t(prep.height), np),
                            cl::NDRange(group, 1, 1), nullptr, ev("edge blend"));
