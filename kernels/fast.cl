@@ -77,23 +77,34 @@ inline void load_px8(__global const float4* row, float8* r, float8* g, float8* b
   *b = (float8)(a.s26ae, c.s26ae), *w = (float8)(a.s37bf, c.s37bf);
 }
 
+// The pixels q of a float4 array, one per lane (each lane's own load), as channels.
+inline void gather8(__global const float4* a, int8 q, float8* r, float8* g, float8* b, float8* w) {
+  int lq[8];
+  float lr[8], lg[8], lb[8], lw[8];
+  vstore8(q, 0, lq);
+  for (int l = 0; l < 8; ++l) {
+    const float4 v = a[lq[l]];
+    lr[l] = v.x, lg[l] = v.y, lb[l] = v.z, lw[l] = v.w;
+  }
+  *r = vload8(0, lr), *g = vload8(0, lg), *b = vload8(0, lb), *w = vload8(0, lw);
+}
+
 // The 8 pixels of a float4 row from x0 whose lanes `in` lie inside the image, as channels,
-// 0 in the others; `full`: all 8 inside.
+// 0 in the others (which read the row's first pixel instead); `full`: all 8 inside.
 inline void px8(__global const float4* row, int x0, int full, int8 in, float8* r, float8* g,
                 float8* b, float8* w) {
   if (full) {
     load_px8(row + x0, r, g, b, w);
     return;
   }
-  float lr[8], lg[8], lb[8], lw[8];
-  int li[8];
-  vstore8(in, 0, li);
-  for (int l = 0; l < 8; ++l) {
-    const float4 v = li[l] ? row[x0 + l] : (float4)(0.0f);
-    lr[l] = v.x, lg[l] = v.y, lb[l] = v.z, lw[l] = v.w;
-  }
-  *r = vload8(0, lr), *g = vload8(0, lg), *b = vload8(0, lb), *w = vload8(0, lw);
+  gather8(row, select((int8)(0), (int8)(0, 1, 2, 3, 4, 5, 6, 7) + x0, in), r, g, b, w);
+  const float8 zero = 0.0f;
+  *r = select(zero, *r, in), *g = select(zero, *g, in), *b = select(zero, *b, in);
+  *w = select(zero, *w, in);
 }
+
+// kind_base of common.cl on 8 kinds: a settled pixel's (K + 0.5) plain kind K.
+inline float8 kind_base8(float8 k) { return select(k, floor(k), k - floor(k) >= 0.5f); }
 
 // One work-item per 8 padded pixels of a row (PW is a multiple of 8).
 __kernel void pack8(__global const float4* planes, __global const float4* beauty,
@@ -734,7 +745,7 @@ __kernel void filter8(__global const float* G, __global const float* V, __global
     const float8 vx = LD8(ARR(G, 4) + o), vy = LD8(ARR(G, 5) + o), vz = LD8(ARR(G, 6) + o);
     const float8 bnd = tau_x * LD8(ARR(G, 7) + o), bnd2 = bnd * bnd;
     const int8 hit = kp != 0.0f;
-    const float8 kb = select(kp, floor(kp), kp - floor(kp) >= 0.5f);  // kind_takes' base
+    const float8 kb = kind_base8(kp);  // kind_takes' base
     int t = 0;
     for (int dy = -RADIUS; dy <= RADIUS; ++dy) {
 #pragma clang loop vectorize(disable)
@@ -1010,7 +1021,7 @@ __kernel void pixel8(__global const float* G, __global const float* V, __global 
   const float8 vx = LD8(ARR(G, 4) + o), vy = LD8(ARR(G, 5) + o), vz = LD8(ARR(G, 6) + o);
   const float8 bnd = tau_x * LD8(ARR(G, 7) + o), bnd2 = bnd * bnd;
   const int8 hit = kp != 0.0f;
-  const float8 kb = select(kp, floor(kp), kp - floor(kp) >= 0.5f);
+  const float8 kb = kind_base8(kp);
   int8 pm[9];
   for (int t = 0; t < 9; ++t) {
     const int dx = t % 3 - 1, dy = t / 3 - 1;
@@ -1024,18 +1035,6 @@ __kernel void pixel8(__global const float* G, __global const float* V, __global 
   }
 }
 #endif
-
-// The coarse pixels q of a float4 array, one per lane (each lane's own load), as channels.
-inline void gather8(__global const float4* a, int8 q, float8* r, float8* g, float8* b, float8* w) {
-  int lq[8];
-  float lr[8], lg[8], lb[8], lw[8];
-  vstore8(q, 0, lq);
-  for (int l = 0; l < 8; ++l) {
-    const float4 v = a[lq[l]];
-    lr[l] = v.x, lg[l] = v.y, lb[l] = v.z, lw[l] = v.w;
-  }
-  *r = vload8(0, lr), *g = vload8(0, lg), *b = vload8(0, lb), *w = vload8(0, lw);
-}
 
 // stages.cl coarse_merge on 8 pixels of a row per work-item (a band's row y, global row
 // y + row0): the same tests and sums, in the same order, on lanes; a lane is written only
@@ -1072,7 +1071,7 @@ __kernel void merge8(__global float4* filt, __global const float4* cfilt,
   const float fy = ((float)(y + row0) + 0.5f) / (float)F - 0.5f;
   const int8 ix = convert_int8(floor(fx));
   const int iy = (int)floor(fy);
-  const float8 kb = select(pk, floor(pk), pk - floor(pk) >= 0.5f);  // kind_base
+  const float8 kb = kind_base8(pk);
   // The 2 x 2 coarse pixels around each lane; one outside the grid weighs 0 (its index 0).
   float8 wt[4];
   int8 ok[4], idx[4];
