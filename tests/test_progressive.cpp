@@ -136,3 +136,53 @@ TEST_CASE("Progressive: frames without noise converge to their mean, not to the 
   for (float v : p.blendWeights()) REQUIRE(v == 0.0f);
   for (std::size_t i = 0; i < a.data.size(); ++i) REQUIRE(r.beauty.data[i] == Approx(a.data[i]));
 }
+
+TEST_CASE("Progressive: the running mean of a light is weighted by its colour, as a renderer's",
+          "[progressive]") {
+  // Two frames of a pixel whose colour changes from frame to frame (a texture within the
+  // pixel): colour 0.2 with light 5, then colour 0.8 with light 1. The mean contribution is
+  // (0.2 * 5 + 0.8 * 1) / 2 = 0.9; the mean colour is 0.5, so the mean light must be 1.8
+  // (= (0.2 * 5 + 0.8 * 1) / (0.2 + 0.8)), where the plain mean of the lights (3) would
+  // make the contribution 1.5. Pixel 1 has colour 0 in both frames (nothing to weight by):
+  // its light is the plain mean. The glossy light has no colour plane: a plain mean.
+  auto frame = [](float col, float light, float gloss) {
+    AovStack s = planeStack(
+        2, 1, [&](int, int, int) { return col * light + gloss; }, [](int, int) { return 2.0f; });
+    Plane& c = s.set(Role::DiffuseColor, 3);
+    Plane& l = s.set(Role::DiffuseLight, 3);
+    Plane& g = s.set(Role::GlossyLight, 3);
+    for (int k = 0; k < 3; ++k) {
+      c.data[k] = col, l.data[k] = light, g.data[k] = gloss;
+      c.data[3 + k] = 0.0f, l.data[3 + k] = light, g.data[3 + k] = gloss;
+    }
+    return s;
+  };
+  ProgressiveParams pp;
+  pp.mode = ProgressiveMode::Mean;
+  Progressive p(testDevice(), Params{}, pp);
+  CHECK_THROWS_AS(p.meanStack(), Error);
+  p.add(frame(0.2f, 5.0f, 0.5f));
+  p.add(frame(0.8f, 1.0f, 1.5f));
+  const AovStack m = p.meanStack();
+  CHECK(m.samples == 2);
+  for (int k = 0; k < 3; ++k) {
+    CHECK(m.at(Role::DiffuseColor).data[k] == Approx(0.5));
+    CHECK(m.at(Role::DiffuseLight).data[k] == Approx(1.8));
+    CHECK(m.at(Role::DiffuseColor).data[k] * m.at(Role::DiffuseLight).data[k] == Approx(0.9));
+    CHECK(m.at(Role::DiffuseLight).data[3 + k] == Approx(3.0));
+    CHECK(m.at(Role::GlossyLight).data[k] == Approx(1.0));
+    CHECK(m.at(Role::Beauty).data[k] == Approx(0.5 * (1.0 + 0.5 + 0.8 + 1.5)));
+  }
+  // Unfiltered (radius 0), Mean mode's result is that stack recombined: the frames' mean
+  // beauty, with nothing left over in the residual.
+  Params id;
+  id.radius = 0;
+  Progressive q(testDevice(), id, pp);
+  q.add(frame(0.2f, 5.0f, 0.5f));
+  q.add(frame(0.8f, 1.0f, 1.5f));
+  const Result r = q.result();
+  for (int k = 0; k < 3; ++k) {
+    CHECK(r.beauty.data[k] == Approx(0.9 + 1.0));
+    CHECK(r.residual.data[k] == Approx(0.0).margin(1e-6));
+  }
+}

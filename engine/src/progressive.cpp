@@ -50,6 +50,16 @@ namespace {
 void addPlane(std::vector<float>& dst, const std::vector<float>& src) {
   for (std::size_t i = 0; i < dst.size(); ++i) dst[i] += src[i];
 }
+// The colour a light plane is multiplied by in the beauty (prepare.cpp's plan), if any.
+bool colourOf(Role light, Role& colour) {
+  switch (light) {
+    case Role::DiffuseLight:
+    case Role::DiffuseIndirect: colour = Role::DiffuseColor; return true;
+    case Role::GlossyLight: colour = Role::GlossyColor; return true;
+    case Role::TransmissionLight: colour = Role::TransmissionColor; return true;
+    default: return false;
+  }
+}
 }  // namespace
 
 void Progressive::add(const AovStack& frame) {
@@ -64,6 +74,11 @@ void Progressive::add(const AovStack& frame) {
       first_.planes[role].channels = plane.channels;
       sum_[role].assign(plane.data.size(), 0.0);
       count_[role].assign(plane.data.size(), 0);
+      Role col = Role::Beauty;
+      if (colourOf(role, col) && frame.has(col) && frame.at(col).channels == plane.channels) {
+        sumCL_[role].assign(plane.data.size(), 0.0);
+        sumC_[role].assign(plane.data.size(), 0.0);
+      }
     }
     sumSq_.assign(frame.at(Role::Beauty).data.size(), 0.0);
   } else {
@@ -84,6 +99,20 @@ void Progressive::add(const AovStack& frame) {
     std::vector<int>& cnt = count_[role];
     for (std::size_t i = 0; i < sums.size(); ++i)
       if (std::isfinite(v[i])) sums[i] += v[i], ++cnt[i];
+  }
+  // A light's mean weighted by its colour: Cycles accumulates colour x light and the colour
+  // over the samples and writes their ratio as the light pass, so a pixel's mean colour x
+  // mean light is its mean contribution only this way (a plain mean of the lights is not,
+  // where the colour changes from frame to frame: a texture or an edge within the pixel).
+  for (auto& [role, cl] : sumCL_) {
+    Role col = Role::Beauty;
+    colourOf(role, col);
+    const std::vector<float>& l = frame.at(role).data;
+    const std::vector<float>& c = frame.at(col).data;
+    std::vector<double>& cs = sumC_[role];
+    for (std::size_t i = 0; i < cl.size(); ++i)
+      if (std::isfinite(l[i]) && std::isfinite(c[i]) && c[i] > 0.0f)
+        cl[i] += double(c[i]) * l[i], cs[i] += c[i];
   }
   const std::vector<float>& b = frame.at(Role::Beauty).data;
   for (std::size_t i = 0; i < sumSq_.size(); ++i)
@@ -113,16 +142,7 @@ Result Progressive::result() {
   if (n_ == 0) throw Error(ErrorCode::InvalidArgument, "no frames were added");
   Result r;
   if (pp_.mode == ProgressiveMode::Mean) {
-    AovStack mean = first_;
-    mean.samples = first_.samples * n_;  // the running mean holds n frames' samples
-    for (auto& [role, plane] : mean.planes) {
-      const auto& s = sum_.at(role);
-      const auto& c = count_.at(role);
-      plane.data.resize(s.size());
-      for (std::size_t i = 0; i < s.size(); ++i)
-        plane.data[i] = c[i] > 0 ? float(s[i] / c[i]) : std::nanf("");
-    }
-    r = filterWith(mean, n_);
+    r = filterWith(meanStack(), n_);
   } else {
     r = filteredSum_;
     const float inv = 1.0f / float(n_);
@@ -135,12 +155,26 @@ Result Progressive::result() {
   return r;
 }
 
-std::vector<float> Progressive::meanOf(Role role) const {
+std::vector<float> Progressive::meanOf(Role role, float unusable) const {
   const auto& s = sum_.at(role);
   const auto& c = count_.at(role);
   std::vector<float> m(s.size());
-  for (std::size_t i = 0; i < s.size(); ++i) m[i] = c[i] > 0 ? float(s[i] / c[i]) : 0.0f;
+  for (std::size_t i = 0; i < s.size(); ++i) m[i] = c[i] > 0 ? float(s[i] / c[i]) : unusable;
+  const auto w = sumCL_.find(role);
+  if (w != sumCL_.end()) {  // where no frame had a colour, the plain mean of the light
+    const std::vector<double>& cs = sumC_.at(role);
+    for (std::size_t i = 0; i < m.size(); ++i)
+      if (cs[i] > 0.0) m[i] = float(w->second[i] / cs[i]);
+  }
   return m;
+}
+
+AovStack Progressive::meanStack() const {
+  if (n_ == 0) throw Error(ErrorCode::InvalidArgument, "no frames were added");
+  AovStack mean = first_;
+  mean.samples = first_.samples * n_;  // the running mean holds n frames' samples
+  for (auto& [role, plane] : mean.planes) plane.data = meanOf(role, std::nanf(""));
+  return mean;
 }
 
 // Per tile T, with A the running mean and F the filtered estimate of the beauty:

@@ -50,6 +50,11 @@ class Progressive {
   Result result();
   // The unfiltered running mean of the beauty (RGB), for comparison.
   Plane accumulatedBeauty() const;
+  // The unfiltered running mean of every plane: what Mean mode filters. A light plane whose
+  // colour plane is in the frames is the mean of colour x light over the mean colour (as a
+  // renderer accumulates it over samples), so that mean colour x mean light is the mean of
+  // the frames' contributions; a value no frame could use is NaN.
+  AovStack meanStack() const;
   // The filtered estimate's share per blend tile in the last result() (row-major tiles);
   // empty before the second frame or without blending.
   const std::vector<float>& blendWeights() const { return weights_; }
@@ -59,7 +64,7 @@ class Progressive {
  private:
   Result filterWith(const AovStack& stack, int n);
   void blend(Result& r);
-  std::vector<float> meanOf(Role role) const;
+  std::vector<float> meanOf(Role role, float unusable = 0.0f) const;
 
   std::unique_ptr<Denoiser> dn_;
   Params base_;
@@ -69,6 +74,8 @@ class Progressive {
   std::map<Role, std::vector<double>> sum_;  // per role, sums of usable samples
   std::map<Role, std::vector<int>> count_;   // per role and pixel, usable samples
   std::vector<double> sumSq_;                // beauty: sums of squares, for its variance
+  // Per light role with a colour role: sums of colour x light and of the colour, per value.
+  std::map<Role, std::vector<double>> sumCL_, sumC_;
   Result filteredSum_;                       // Frames mode: sums of the filtered frames
   std::vector<float> weights_;
 };
