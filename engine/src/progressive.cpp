@@ -54,10 +54,17 @@ void addPlane(std::vector<float>& dst, const std::vector<float>& src) {
 bool colourOf(Role light, Role& colour) {
   switch (light) {
     case Role::DiffuseLight:
-    case Role::DiffuseIndirect: colour = Role::DiffuseColor; return true;
-    case Role::GlossyLight: colour = Role::GlossyColor; return true;
-    case Role::TransmissionLight: colour = Role::TransmissionColor; return true;
-    default: return false;
+    case Role::DiffuseIndirect:
+      colour = Role::DiffuseColor;
+      return true;
+    case Role::GlossyLight:
+      colour = Role::GlossyColor;
+      return true;
+    case Role::TransmissionLight:
+      colour = Role::TransmissionColor;
+      return true;
+    default:
+      return false;
   }
 }
 }  // namespace

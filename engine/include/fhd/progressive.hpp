@@ -76,7 +76,7 @@ class Progressive {
   std::vector<double> sumSq_;                // beauty: sums of squares, for its variance
   // Per light role with a colour role: sums of colour x light and of the colour, per value.
   std::map<Role, std::vector<double>> sumCL_, sumC_;
-  Result filteredSum_;                       // Frames mode: sums of the filtered frames
+  Result filteredSum_;  // Frames mode: sums of the filtered frames
   std::vector<float> weights_;
 };
 
