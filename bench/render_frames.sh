@@ -10,9 +10,12 @@
 #   bench/render_frames.sh SCENE 16spp [CACHE]   ->  CACHE/SCENE/16spp_s0.exr
 # renders one 16-sample frame instead, as the interiors ship theirs (seed 116, sample index
 # 0 included, so Depth and Position are its own).
+#   bench/render_frames.sh SCENE halves8 [CACHE]  ->  CACHE/SCENE/8spp_A.exr, 8spp_B.exr
+# renders the two halves of one 16-sample frame for bench/two_inputs.py: samples 0..7 of seed
+# 300 and samples 8..15 of seed 301, B with A's Depth and Position. dining-room too.
 set -euo pipefail
 scene=$1 first=$2
-if [ "$first" = 16spp ]; then
+if [ "$first" = 16spp ] || [ "$first" = halves8 ]; then
   last=-1 cache=${3:-${XDG_CACHE_HOME:-$HOME/.cache}/fhdenoise/frames16}
 else
   last=$3 cache=${4:-${XDG_CACHE_HOME:-$HOME/.cache}/fhdenoise/frames}
@@ -27,7 +30,7 @@ case $scene in
   room-dof) script=(render_scene.py --res 640x360 --dof) ;;
   room-motion) script=(render_scene.py --res 640x360 --motion-blur) ;;
   cornell-box) script=(mitsuba_to_blender.py --xml "$tools/scenes/$scene/scene.xml" --width 512) ;;
-  veach-mis) script=(mitsuba_to_blender.py --xml "$tools/scenes/$scene/scene.xml" --width 640) ;;
+  veach-mis|dining-room) script=(mitsuba_to_blender.py --xml "$tools/scenes/$scene/scene.xml" --width 640) ;;
   *) echo "render_frames: unknown scene $scene" >&2; exit 64 ;;
 esac
 render() {  # render OUT extra-options...
@@ -37,6 +40,17 @@ render() {  # render OUT extra-options...
     || { echo "render_frames: blender failed, see $out/render.log" >&2; exit 70; }
   mv "$o.tmp.exr" "$o"
 }
+if [ "$first" = halves8 ]; then
+  a="$out/8spp_A.exr" b="$out/8spp_B.exr"
+  [ -s "$a" ] || render "$a" --spp 8 --seed 300 --sample-offset 0
+  if [ ! -s "$b" ]; then
+    render "$b.new.exr" --spp 8 --seed 301 --sample-offset 8
+    /usr/bin/python3 "$tools/merge_data_passes.py" "$a" "$b.new.exr" >/dev/null
+    mv "$b.new.exr" "$b"
+  fi
+  echo "$a $b"
+  exit 0
+fi
 if [ "$first" = 16spp ]; then
   f="$out/16spp_s0.exr"
   [ -s "$f" ] || render "$f" --spp 16 --seed 116 --sample-offset 0
