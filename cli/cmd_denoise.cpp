@@ -288,8 +288,11 @@ int runProgressive(const Options& o, const std::vector<std::string>& files,
     ms += results[k].totalMs;
   }
   progs.clear();
-  const std::string text = " progressive=" + nameOf(o.progressive.mode) +
-                           " alpha=" + std::to_string(o.progressive.alpha) +
+  const ProgressiveParams pp = resolved(o.progressive);
+  char alpha[32];
+  std::snprintf(alpha, sizeof alpha, "%g", pp.alpha);
+  const std::string text = " progressive=" + nameOf(pp.mode) + " alpha=" + alpha +
+                           " blend_from=" + std::to_string(pp.blendFrom) +
                            " frames=" + std::to_string(files.size());
   writeOutput(first, o, written(beauties, true, text), dev, out);
   if (!o.quiet)

@@ -322,11 +322,40 @@ int main(int argc, char** argv) {
   app.add_flag("--progressive", o.useProgressive,
                "accumulate the INPUT frames with tolerances tau(n) = tau(1) n^-alpha")
       ->group(pg);
-  app.add_option("--alpha", o.progressive.alpha, "schedule exponent alpha")->group(pg);
+  // "auto" for the engine's automatic value (a negative alpha, blendFrom 0), else a number
+  // in [lo, hi].
+  auto autoOr = [](const char* automatic, double lo, double hi) {
+    return CLI::Validator(
+        [=](std::string& v) -> std::string {
+          if (v == "auto") {
+            v = automatic;
+            return {};
+          }
+          char* end = nullptr;
+          const double x = std::strtod(v.c_str(), &end);
+          if (v.empty() || *end != '\0' || !(x >= lo && x <= hi))
+            return "'" + v + "' is not auto or a number in [" + CLI::detail::to_string(lo) + ", " +
+                   CLI::detail::to_string(hi) + "]";
+          return {};
+        },
+        "");
+  };
+  app.add_option("--alpha", o.progressive.alpha,
+                 "schedule exponent alpha, >= 0; auto = 0 with --progressive-mode mean, 0.25 "
+                 "with frames")
+      ->transform(autoOr("-1", 0, 8))
+      ->default_str("auto")
+      ->group(pg);
   app.add_option("--blend-tile", o.progressive.blendTile,
                  "blend towards the running mean per NxN tile by the estimated error "
                  "(0 = off)")
       ->check(CLI::Range(0, 4096))
+      ->group(pg);
+  app.add_option("--blend-from", o.progressive.blendFrom,
+                 "the blend from this many frames on, >= 2; auto = 8 with --progressive-mode "
+                 "mean, 2 with frames")
+      ->transform(autoOr("0", 2, 100000))
+      ->default_str("auto")
       ->group(pg);
   app.add_option("--stop-tau-d", o.progressive.stopTauD,
                  "filtering switches off once tau_d(n) falls below this")
@@ -340,7 +369,7 @@ int main(int argc, char** argv) {
       ->option_text("FOLDER")
       ->group(pg);
   addEnum(app, "--progressive-mode", o.progressive.mode,
-          "frames: filter each frame, average; mean: filter the running mean", pg);
+          "mean: filter the running mean of every plane; frames: filter each frame, average", pg);
   app.add_option("--write-accumulated", o.writeAccumulated,
                  "also write the unfiltered running mean to this EXR")
       ->option_text("FILE")
@@ -409,8 +438,8 @@ int main(int argc, char** argv) {
     }
     // Options this run ignores are said to be ignored.
     if (!o.useProgressive)
-      for (const char* opt :
-           {"--alpha", "--blend-tile", "--stop-tau-d", "--schedule-geometry", "--progressive-mode"})
+      for (const char* opt : {"--alpha", "--blend-tile", "--blend-from", "--stop-tau-d",
+                              "--schedule-geometry", "--progressive-mode"})
         if (app.count(opt))
           std::cerr << "fhdenoise: warning: " << opt << " has no effect without --progressive\n";
     if (!o.frames.empty() &&

@@ -103,9 +103,15 @@ cli_test(alpha_without_progressive 0 "warning: --alpha has no effect without --p
 cli_test(frames_without_pattern 0 "warning: --frames has no effect: no INPUT is a frame pattern" ${CLI_DIR}/good.exr -o OUT --frames 1-3 EXPECT_OUTPUT)
 set(FRAMES ${PROJECT_SOURCE_DIR}/data/frames)
 cli_test(progressive_pattern 0 "frame 4 .*room_frame_s3.exr: tolerance scale 0.7071"
+         ${FRAMES}/room_frame_s@.exr --frames 0-3 --progressive --progressive-mode frames -o OUT -v EXPECT_OUTPUT)
+cli_test(progressive_mean_scale 0 "frame 4 .*room_frame_s3.exr: tolerance scale 1.0000"
          ${FRAMES}/room_frame_s@.exr --frames 0-3 --progressive -o OUT -v EXPECT_OUTPUT)
 cli_test(progressive_list 0 "" ${FRAMES}/room_frame_s0.exr ${FRAMES}/room_frame_s1.exr
-         --progressive --progressive-mode mean --alpha 0.25 -o OUT EXPECT_OUTPUT)
+         --progressive --progressive-mode mean --alpha 0.25 --blend-from 2 -o OUT EXPECT_OUTPUT)
+cli_test(progressive_alpha_negative 64 "--alpha: '-0.5' is not auto or a number in \\[0, 8\\]"
+         ${FRAMES}/room_frame_s0.exr ${FRAMES}/room_frame_s1.exr --progressive --alpha -0.5 -o OUT)
+cli_test(progressive_blend_from_one 64 "--blend-from: '1' is not auto or a number in \\[2, 100000\\]"
+         ${FRAMES}/room_frame_s0.exr ${FRAMES}/room_frame_s1.exr --progressive --blend-from 1 -o OUT)
 cli_test(progressive_no_match 66 "no file matches the pattern" "${CLI_DIR}/nothing.####.exr" --progressive -o OUT)
 cli_test(progressive_bad_frames 64 "--frames 1-x" ${FRAMES}/room_frame_s@.exr --frames 1-x --progressive -o OUT)
 cli_test(frames_float 64 "--frames 1e3: '1e3' is not a frame" ${FRAMES}/room_frame_s@.exr --frames 1e3 -o ${CLI_DIR}/seq.@.exr)

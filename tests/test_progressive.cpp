@@ -42,9 +42,8 @@ TEST_CASE("Progressive: relMSE falls at each doubling and stays below the runnin
       const double mean = relMSE(prog.accumulatedBeauty().data, ref);
       INFO("mode " << nameOf(mode) << ", n = " << n << ": filtered " << filtered
                    << ", running mean " << mean);
-      // The default mode converges monotonically; filtering the running mean is a variant
-      // that only has to beat the running mean (docs/quality.md has both curves).
-      if (mode == ProgressiveMode::Frames) CHECK(filtered < last);
+      // Both modes converge monotonically (docs/quality.md has both curves, to 64 frames).
+      CHECK(filtered < last);
       CHECK(filtered < mean);
       last = filtered;
     }
@@ -69,6 +68,38 @@ TEST_CASE("Progressive: the schedule tightens as n^-alpha and switches filtering
   for (std::size_t i = 0; i < acc.size(); ++i) REQUIRE(acc[i] == Approx(b[i]).epsilon(1e-5));
 }
 
+TEST_CASE("Progressive: automatic schedule and blend by mode; no blend before blendFrom frames",
+          "[progressive]") {
+  ProgressiveParams pp;  // Mean, alpha and blendFrom automatic
+  CHECK(resolved(pp).alpha == 0.0f);
+  CHECK(resolved(pp).blendFrom == 8);
+  pp.mode = ProgressiveMode::Frames;
+  CHECK(resolved(pp).alpha == 0.25f);
+  CHECK(resolved(pp).blendFrom == 2);
+  pp.alpha = 0.5f, pp.blendFrom = 3;
+  CHECK(resolved(pp).alpha == 0.5f);
+  CHECK(resolved(pp).blendFrom == 3);
+  pp.alpha = std::nanf("");
+  CHECK_THROWS_AS(Progressive(testDevice(), Params{}, pp), Error);
+  // Mean mode: frames 2 and 3 filtered as they are, blended from the third on when asked.
+  ProgressiveParams late, early;
+  late.blendFrom = 4;
+  early.blendFrom = 3;
+  Progressive pl(testDevice(), Params{}, late), pe(testDevice(), Params{}, early);
+  CHECK(pl.params().alpha == 0.0f);
+  CHECK(pl.scale(64) == 1.0f);  // alpha 0: the tolerances stay tau(1)
+  for (int k = 0; k < 3; ++k) {
+    const AovStack f = load(dataDir() + "/frames/room_frame_s" + std::to_string(k) + ".exr");
+    pl.add(f);
+    pe.add(f);
+    const Result rl = pl.result(), re = pe.result();
+    CHECK(pl.blendWeights().empty());
+    CHECK(pe.blendWeights().empty() == (k < 2));
+    if (k < 2) CHECK(rl.beauty.data == re.beauty.data);
+    if (k == 2) CHECK(rl.beauty.data != re.beauty.data);
+  }
+}
+
 TEST_CASE("Progressive: frames of another size or with fewer planes are refused", "[progressive]") {
   Progressive prog(testDevice(), Params{}, ProgressiveParams{});
   AovStack f = load(dataDir() + "/frames/room_frame_s0.exr");
@@ -88,6 +119,7 @@ TEST_CASE("Progressive: the blend is w F + (1 - w) A per tile, w from the measur
   plain.blendTile = 0;
   ProgressiveParams blended;
   blended.blendTile = 16;
+  blended.blendFrom = 2;  // from the second frame on (Mean's own default waits for 8)
   Progressive pf(testDevice(), Params{}, plain), pb(testDevice(), Params{}, blended);
   for (std::size_t k = 0; k < frames.size(); ++k) {
     pf.add(frames[k]);
@@ -128,7 +160,9 @@ TEST_CASE("Progressive: frames without noise converge to their mean, not to the 
   const AovStack s = load(dataDir() + "/frames/room_frame_s0.exr");
   auto dn = std::make_unique<Denoiser>(testDevice());
   dn->setParams(Params{});
-  Progressive p(std::move(dn), ProgressiveParams{});
+  ProgressiveParams pp;
+  pp.blendFrom = 2;
+  Progressive p(std::move(dn), pp);
   p.add(s);
   p.add(s);
   const Result r = p.result();

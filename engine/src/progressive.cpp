@@ -14,6 +14,14 @@ const std::vector<std::pair<std::string, ProgressiveMode>>& enumNames() {
   return t;
 }
 
+ProgressiveParams resolved(const ProgressiveParams& pp) {
+  ProgressiveParams r = pp;
+  const bool mean = pp.mode == ProgressiveMode::Mean;
+  if (r.alpha < 0.0f) r.alpha = mean ? 0.0f : 0.25f;
+  if (r.blendFrom <= 0) r.blendFrom = mean ? 8 : 2;
+  return r;
+}
+
 Progressive::Progressive(const DeviceInfo& device, const Params& params,
                          const ProgressiveParams& pp)
     : Progressive(std::make_unique<Denoiser>(device), pp) {
@@ -22,11 +30,12 @@ Progressive::Progressive(const DeviceInfo& device, const Params& params,
 }
 
 Progressive::Progressive(std::unique_ptr<Denoiser> denoiser, const ProgressiveParams& pp)
-    : dn_(std::move(denoiser)), pp_(pp) {
+    : dn_(std::move(denoiser)), pp_(resolved(pp)) {
   if (!dn_) throw Error(ErrorCode::InvalidArgument, "Progressive: no Denoiser given");
   base_ = dn_->params();
-  if (!(pp_.alpha >= 0.0f) || !std::isfinite(pp_.alpha))
-    throw Error(ErrorCode::InvalidArgument, "ProgressiveParams::alpha must be finite and >= 0");
+  if (!std::isfinite(pp.alpha))
+    throw Error(ErrorCode::InvalidArgument,
+                "ProgressiveParams::alpha must be finite (>= 0, or negative for automatic)");
 }
 
 Progressive::~Progressive() = default;
@@ -189,10 +198,12 @@ AovStack Progressive::meanStack() const {
 //   B = max(0, mean over T of |F - A|^2 - V), the filter's squared bias,
 // and out = w F + (1 - w) A with w = V / (V + B): the weight that minimises w^2 B +
 // (1 - w)^2 V, the error of the blend when F's own variance is small against A's. At n = 1
-// there is no variance to measure and w = 1. The components blend with the same weight.
+// there is no variance to measure and w = 1, and so up to blendFrom frames, whose sample
+// variance is too noisy to weigh by (docs/quality.md). The components blend with the same
+// weight.
 void Progressive::blend(Result& r) {
   weights_.clear();
-  if (pp_.blendTile <= 0 || n_ < 2) return;
+  if (pp_.blendTile <= 0 || n_ < std::max(2, pp_.blendFrom)) return;
   const int W = first_.width, H = first_.height, T = pp_.blendTile;
   const int tx = (W + T - 1) / T, ty = (H + T - 1) / T;
   const Plane acc = accumulatedBeauty();

@@ -9,23 +9,30 @@
 namespace fhd {
 
 enum class ProgressiveMode {
-  Frames,  // filter frame n with tau(n) = tau(1) n^-alpha, keep the running mean (default)
-  Mean,    // keep the running mean of every plane, filter it with tau(n)
+  Frames,  // filter frame n with tau(n) = tau(1) n^-alpha, keep the running mean
+  Mean,    // keep the running mean of every plane, filter it with tau(n) (default)
 };
 template <>
 const std::vector<std::pair<std::string, ProgressiveMode>>& enumNames();
 
 struct ProgressiveParams {
-  float alpha = 0.25f;     // tau(n) = tau(1) * n^-alpha (docs/quality.md: 0.25 against 0.5)
+  // tau(n) = tau(1) * n^-alpha. Negative: automatic, 0 with Mean (the filter of an n-sample
+  // mean already knows n, docs/quality.md), 0.25 with Frames (0.25 against 0.5).
+  float alpha = -1.0f;
   float stopTauD = 0.02f;  // filtering switches off once tau_d(n) falls below this
-  ProgressiveMode mode = ProgressiveMode::Frames;
+  ProgressiveMode mode = ProgressiveMode::Mean;
   bool scheduleGeometry = false;  // also tighten tau_n and tau_x (off: tau_d alone)
   // Blend the estimate towards the unfiltered running mean, with the weight that minimises
   // the error estimated per tile of blendTile^2 pixels, interpolated between tile centres
   // (docs/algorithm.md, docs/quality.md):
   // the filter's bias stops falling, the running mean's variance does not. 0: no blending.
   int blendTile = 16;
+  // The blend from this many frames on (the frames' variance is too noisy a measure before).
+  // 0: automatic, 8 with Mean, 2 with Frames.
+  int blendFrom = 0;
 };
+// The parameters with their automatic values resolved for their mode.
+ProgressiveParams resolved(const ProgressiveParams& pp);
 
 class Progressive {
  public:
@@ -58,6 +65,8 @@ class Progressive {
   // The filtered estimate's share per blend tile in the last result() (row-major tiles);
   // empty before the second frame or without blending.
   const std::vector<float>& blendWeights() const { return weights_; }
+  // Its parameters, automatic values resolved.
+  const ProgressiveParams& params() const { return pp_; }
   // The filtered estimate's share at pixel (x, y): bilinear between the tile centres.
   float blendWeightAt(int x, int y) const;
 
