@@ -116,6 +116,52 @@ def header_of(docs):
     status = next(l.split(": ", 1)[1] for l in lines if l.startswith("- Intel Open Image Denoise:"))
     return {"date": date, "lines": lines[i:j + 1], "oidn_status": status}
 
+def measure_curves(a, tmp, img_dir):
+    """The progressive curves: fhdenoise --progressive with its defaults at n = 1, 2, 4, ...
+    frames, the running mean and OIDN on it, and their plots."""
+    curves = {}
+    for scene in [s for s in a.curve_scenes.split(",") if s] if a.frames else []:
+        fdir = os.path.join(a.frames, scene)
+        count = 0
+        while count < a.max_spp and os.path.exists(os.path.join(fdir, f"1spp_s{count}.exr")):
+            count += 1
+        if count < 2:
+            continue
+        files = [os.path.join(fdir, f"1spp_s{k}.exr") for k in range(count)]
+        ref = read_rgb(find_ref(os.path.join(a.suite, scene))[0], "ViewLayer.Combined")
+        snap = os.path.join(tmp, f"curve-{scene}")
+        os.makedirs(snap)
+        subprocess.run([a.bin, *files, "-o", os.path.join(snap, "final.exr"), "--no-passthrough",
+                        "--progressive", "--write-doublings", snap], check=True, stdout=subprocess.DEVNULL)
+        rows, n = [], 1
+        while n <= count:
+            row = {"spp": n,
+                   "accumulated": metrics(read_rgb(os.path.join(snap, f"accumulated_{n}.exr"), ""), ref),
+                   "fhdenoise progressive": metrics(read_rgb(os.path.join(snap, f"progressive_{n}.exr"), ""), ref)}
+            if a.oidn_python:
+                out = os.path.join(snap, f"oidn_{n}.exr")
+                oidn(a.oidn_python, files[:n], out)
+                row["OIDN on the accumulated frames"] = metrics(read_rgb(out, ""), ref)
+            rows.append(row)
+            print(f"curve {scene} n={n}", file=sys.stderr, flush=True)
+            n *= 2
+        curves[scene] = rows
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+        fig, ax = plt.subplots(figsize=(5.5, 4))
+        for key in [k for k in rows[0] if k != "spp"]:
+            ax.loglog([r["spp"] for r in rows], [r[key]["relmse"] for r in rows], "o-", label=key)
+        ax.set_xlabel("accumulated samples per pixel")
+        ax.set_ylabel("relMSE against the reference")
+        ax.set_title(scene)
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend()
+        fig.tight_layout()
+        fig.savefig(os.path.join(img_dir, f"progressive_{scene}.png"), dpi=100)
+        plt.close(fig)
+    return curves
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--suite")
@@ -132,18 +178,27 @@ def main():
     ap.add_argument("--speed-only", action="store_true",
                     help="measure the speed alone; the quality tables, curves and images stay "
                     "those of the last full run (DOCS/benchmarks-data.json)")
+    ap.add_argument("--curves", action="store_true",
+                    help="with --speed-only: measure the progressive curves again as well")
     a = ap.parse_args()
     if not a.suite and not a.speed_only:
         ap.error("--suite is required without --speed-only")
+    if a.curves and not (a.speed_only and a.suite and a.frames):
+        ap.error("--curves goes with --speed-only and needs --suite and --frames")
     tmp = tempfile.mkdtemp(prefix="fhd-report-")
     img_dir = os.path.join(a.docs, "images")
     os.makedirs(img_dir, exist_ok=True)
     data_path = os.path.join(a.docs, "benchmarks-data.json")
+    curves_meta = None  # where the curves were measured, when not with the quality tables
     if a.speed_only:  # the quality figures, curves and images of the last full run
         with open(data_path) as f:
             old = json.load(f)
         table, table16, curves = old["quality"], old["quality_16spp"], old["curves"]
         quality_meta = old.get("meta", {}).get("quality") or header_of(a.docs)
+        curves_meta = old.get("meta", {}).get("curves")
+        if a.curves:
+            curves = measure_curves(a, tmp, img_dir)
+            curves_meta = "this run"
     else:
         systems = ["noisy"] + [v[0] for v in VARIANTS] + (["OIDN"] if a.oidn_python else [])
         table = {}
@@ -200,48 +255,7 @@ def main():
             table16[scene] = res
             print(f"{scene} 16 spp: {res['fhdenoise']['ssim']:.4f}", file=sys.stderr, flush=True)
 
-        curves = {}
-        for scene in [s for s in a.curve_scenes.split(",") if s] if a.frames else []:
-            fdir = os.path.join(a.frames, scene)
-            count = 0
-            while count < a.max_spp and os.path.exists(os.path.join(fdir, f"1spp_s{count}.exr")):
-                count += 1
-            if count < 2:
-                continue
-            files = [os.path.join(fdir, f"1spp_s{k}.exr") for k in range(count)]
-            ref = read_rgb(find_ref(os.path.join(a.suite, scene))[0], "ViewLayer.Combined")
-            snap = os.path.join(tmp, f"curve-{scene}")
-            os.makedirs(snap)
-            subprocess.run([a.bin, *files, "-o", os.path.join(snap, "final.exr"), "--no-passthrough",
-                            "--progressive", "--write-doublings", snap], check=True, stdout=subprocess.DEVNULL)
-            rows, n = [], 1
-            while n <= count:
-                row = {"spp": n,
-                       "accumulated": metrics(read_rgb(os.path.join(snap, f"accumulated_{n}.exr"), ""), ref),
-                       "fhdenoise progressive": metrics(read_rgb(os.path.join(snap, f"progressive_{n}.exr"), ""), ref)}
-                if a.oidn_python:
-                    out = os.path.join(snap, f"oidn_{n}.exr")
-                    oidn(a.oidn_python, files[:n], out)
-                    row["OIDN on the accumulated frames"] = metrics(read_rgb(out, ""), ref)
-                rows.append(row)
-                print(f"curve {scene} n={n}", file=sys.stderr, flush=True)
-                n *= 2
-            curves[scene] = rows
-            import matplotlib
-            matplotlib.use("Agg")
-            import matplotlib.pyplot as plt
-            fig, ax = plt.subplots(figsize=(5.5, 4))
-            for key in [k for k in rows[0] if k != "spp"]:
-                ax.loglog([r["spp"] for r in rows], [r[key]["relmse"] for r in rows], "o-", label=key)
-            ax.set_xlabel("accumulated samples per pixel")
-            ax.set_ylabel("relMSE against the reference")
-            ax.set_title(scene)
-            ax.grid(True, which="both", alpha=0.3)
-            ax.legend()
-            fig.tight_layout()
-            fig.savefig(os.path.join(img_dir, f"progressive_{scene}.png"), dpi=100)
-            plt.close(fig)
-
+        curves = measure_curves(a, tmp, img_dir)
         quality_meta = None  # this run's, below
     # Speed: the bundled 1280x720 stack, both kernel sets in one process; then the memory of
     # a 4K and an 8K pass (the stack resampled), one run each.
@@ -271,9 +285,14 @@ def main():
                           f"- {version}; OpenCL devices:", "", "```", devices, "```"],
                 "oidn_status": a.oidn_status or "not run"}
     quality_meta = quality_meta or this_run
+    if curves_meta == "this run":
+        curves_meta = this_run
+    meta = {"quality": quality_meta, "speed": this_run}
+    if curves_meta:
+        meta["curves"] = curves_meta
     with open(data_path, "w") as f:
         json.dump({"quality": table, "quality_16spp": table16, "curves": curves, "speed": speed,
-                   "meta": {"quality": quality_meta, "speed": this_run}}, f, indent=1)
+                   "meta": meta}, f, indent=1)
     # The systems as the tables hold them (noisy, the variants, OIDN when it ran).
     systems = [k for k in next(iter(table.values())) if k != "ref_spp"]
     have_oidn = "OIDN" in systems
@@ -281,13 +300,19 @@ def main():
     if quality_meta is this_run:
         L += [f"Written by `bench/run_all.sh` on {this_run['date']}; do not edit by hand.", ""]
     else:  # a speed-only run: both machines named
+        what = "the crops" if curves_meta else "the crops and the curves"
         L += [f"Written by `bench/run_all.sh` on {quality_meta['date']} (the quality tables, the "
-              "per-scene times, the crops and the curves), on this machine:", ""]
+              f"per-scene times, {what}), on this machine:", ""]
     L += quality_meta["lines"]
     if quality_meta is not this_run:
-        L += ["", f"The Speed section by `bench/run_all.sh --speed-only` on {this_run['date']}, "
-              "on this machine (the filter's output is the same to the bit as the full run's, "
-              "so its quality figures stand):", ""] + this_run["lines"] + [
+        if curves_meta and curves_meta is not this_run:
+            L += ["", f"The progressive curves by `bench/run_all.sh --speed-only --curves` on "
+                  f"{curves_meta['date']}, on this machine:", ""] + curves_meta["lines"]
+        both = curves_meta is this_run
+        L += ["", f"The Speed section{' and the progressive curves' if both else ''} by "
+              f"`bench/run_all.sh --speed-only{' --curves' if both else ''}` on {this_run['date']}, "
+              "on this machine (the filter's output for one input is the same to the bit as the "
+              "full run's, so its quality figures stand):", ""] + this_run["lines"] + [
               "", "Do not edit by hand."]
     L += ["",
           "- metrics as [quality.md](quality.md) defines them (SSIM and PSNR on clamped sRGB, "

@@ -4,6 +4,8 @@
 #   bash bench/run_all.sh [SUITE_DIR]
 #   bash bench/run_all.sh --speed-only   # the Speed section alone (a few minutes): the kernels
 #                                        # changed, the filter's output did not
+#   bash bench/run_all.sh --speed-only --curves [SUITE_DIR]   # and the progressive curves:
+#                                        # --progressive changed, one input's filter did not
 # Installs what it needs (Debian: the build deps, blender, python3-matplotlib; PyPI: pyoidn in
 # a virtual environment), builds fhdenoise, renders 64 one-sample frames of room and
 # cornell-box and a 16-sample frame of each directly lit scene into a cache outside the
@@ -11,15 +13,16 @@
 # then runs bench/report.py. Takes about 30 minutes on 2 cores.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-speed_only=0
+speed_only=0 curves=0
 [ "${1:-}" = --speed-only ] && { speed_only=1; shift; }
+[ $speed_only = 1 ] && [ "${1:-}" = --curves ] && { curves=1; shift; }
 suite=${1:-${FHD_SUITE:-data/suite}}
-[ $speed_only = 1 ] || [ -d "$suite/room" ] ||
+[ $speed_only = 1 ] && [ $curves = 0 ] || [ -d "$suite/room" ] ||
   { echo "run_all: no scene suite at $suite (pass its folder)" >&2; exit 66; }
 bash scripts/install-deps.sh
 SUDO=""; [ "$(id -u)" -eq 0 ] || SUDO=sudo
 pkgs="blender python3-matplotlib python3-venv"
-[ $speed_only = 1 ] && pkgs="python3-matplotlib python3-venv"
+[ $speed_only = 1 ] && [ $curves = 0 ] && pkgs="python3-matplotlib python3-venv"
 for p in $pkgs; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" ||
     { $SUDO apt-get update -qq && DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq "$p"; }
@@ -37,13 +40,16 @@ if [ -x "$venv/bin/python" ] || /usr/bin/python3 -m venv --system-site-packages 
     oidn_status="pyoidn could not be installed from PyPI on this machine, so OIDN is missing from every table"
   fi
 fi
-if [ $speed_only = 1 ]; then
+[ $speed_only = 1 ] && [ $curves = 0 ] &&
   exec /usr/bin/python3 bench/report.py --speed-only --bin build/fhdenoise \
     --oidn-python "$oidn_py" --oidn-status "$oidn_status" --docs docs
-fi
 for scene in room cornell-box; do
   bash bench/render_frames.sh "$scene" 0 63 "$cache/frames" >/dev/null
 done
+[ $curves = 1 ] &&
+  exec /usr/bin/python3 bench/report.py --speed-only --curves --suite "$suite" \
+    --frames "$cache/frames" --bin build/fhdenoise \
+    --oidn-python "$oidn_py" --oidn-status "$oidn_status" --docs docs
 for scene in room room-dof room-motion cornell-box veach-mis; do  # the interiors ship theirs
   bash bench/render_frames.sh "$scene" 16spp "$cache/frames16" >/dev/null
 done
