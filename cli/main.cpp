@@ -352,7 +352,7 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0, 4096))
       ->group(pg);
   app.add_option("--blend-from", o.progressive.blendFrom,
-                 "the blend from this many frames on, >= 2; auto = 8 with --progressive-mode "
+                 "the blend from this many frames on, >= 2; auto = 16 with --progressive-mode "
                  "mean, 2 with frames")
       ->transform(autoOr("0", 2, 100000))
       ->default_str("auto")

@@ -72,7 +72,7 @@ TEST_CASE("Progressive: automatic schedule and blend by mode; no blend before bl
           "[progressive]") {
   ProgressiveParams pp;  // Mean, alpha and blendFrom automatic
   CHECK(resolved(pp).alpha == 0.0f);
-  CHECK(resolved(pp).blendFrom == 8);
+  CHECK(resolved(pp).blendFrom == 16);
   pp.mode = ProgressiveMode::Frames;
   CHECK(resolved(pp).alpha == 0.25f);
   CHECK(resolved(pp).blendFrom == 2);
@@ -119,7 +119,7 @@ TEST_CASE("Progressive: the blend is w F + (1 - w) A per tile, w from the measur
   plain.blendTile = 0;
   ProgressiveParams blended;
   blended.blendTile = 16;
-  blended.blendFrom = 2;  // from the second frame on (Mean's own default waits for 8)
+  blended.blendFrom = 2;  // from the second frame on (Mean's own default waits for 16)
   Progressive pf(testDevice(), Params{}, plain), pb(testDevice(), Params{}, blended);
   for (std::size_t k = 0; k < frames.size(); ++k) {
     pf.add(frames[k]);

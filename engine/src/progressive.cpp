@@ -18,7 +18,7 @@ ProgressiveParams resolved(const ProgressiveParams& pp) {
   ProgressiveParams r = pp;
   const bool mean = pp.mode == ProgressiveMode::Mean;
   if (r.alpha < 0.0f) r.alpha = mean ? 0.0f : 0.25f;
-  if (r.blendFrom <= 0) r.blendFrom = mean ? 8 : 2;
+  if (r.blendFrom <= 0) r.blendFrom = mean ? 16 : 2;
   return r;
 }
 

@@ -28,7 +28,7 @@ struct ProgressiveParams {
   // the filter's bias stops falling, the running mean's variance does not. 0: no blending.
   int blendTile = 16;
   // The blend from this many frames on (the frames' variance is too noisy a measure before).
-  // 0: automatic, 8 with Mean, 2 with Frames.
+  // 0: automatic, 16 with Mean, 2 with Frames.
   int blendFrom = 0;
 };
 // The parameters with their automatic values resolved for their mode.
