@@ -100,11 +100,17 @@ TEST_CASE("Progressive: automatic schedule and blend by mode; no blend before bl
   }
 }
 
-TEST_CASE("Progressive: frames of another size or with fewer planes are refused", "[progressive]") {
+TEST_CASE("Progressive: frames of another size, with fewer planes or channels are refused",
+          "[progressive]") {
   Progressive prog(testDevice(), Params{}, ProgressiveParams{});
   AovStack f = load(dataDir() + "/frames/room_frame_s0.exr");
   prog.add(f);
   CHECK_THROWS_AS(prog.add(noisyFlat(32, 32, 1.0f, 0.1f)), fhd::Error);
+  AovStack g = f;  // a plane of fewer channels than frame 1's: refused, not read past its end
+  Plane& d = g.planes.at(Role::DiffuseColor);
+  d.channels = 1;
+  d.data.resize(d.data.size() / 3);
+  CHECK_THROWS_WITH(prog.add(g), Catch::Contains("frame 2's diffuse_color plane has 1 channels"));
   f.planes.erase(Role::GlossyLight);
   CHECK_THROWS_AS(prog.add(f), fhd::Error);
   CHECK(prog.frames() == 1);

@@ -103,10 +103,17 @@ void Progressive::add(const AovStack& frame) {
                   "frame " + std::to_string(n_ + 1) + " is " + std::to_string(frame.width) + "x" +
                       std::to_string(frame.height) + ", frame 1 is " +
                       std::to_string(first_.width) + "x" + std::to_string(first_.height));
-    for (const auto& kv : first_.planes)
+    for (const auto& kv : first_.planes) {
       if (!frame.has(kv.first))
         throw Error(ErrorCode::BadInput, "frame " + std::to_string(n_ + 1) + " has no " +
                                              roleName(kv.first) + " plane, frame 1 has one");
+      const Plane& p = frame.at(kv.first);
+      if (p.channels != kv.second.channels || p.data.size() != sum_.at(kv.first).size())
+        throw Error(ErrorCode::BadInput,
+                    "frame " + std::to_string(n_ + 1) + "'s " + roleName(kv.first) + " plane has " +
+                        std::to_string(p.channels) + " channels, frame 1's has " +
+                        std::to_string(kv.second.channels));
+    }
   }
   ++n_;
   // Unfiltered running mean of every plane, each value over the frames where it was usable.
