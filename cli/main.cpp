@@ -81,6 +81,11 @@ void addFilterOptions(CLI::App& app, Options& o) {
                  "from 8 spp: the direct diffuse light scaled back to the input's energy, "
                  "blurred by a Gaussian of this many pixels, >= 0; 0 = off")
       ->group(g);
+  app.add_option("--seen-albedo", p.seenAlbedo,
+                 "from 8 spp, mirrors and glass: on a pixel with no diffuse colour the glossy or "
+                 "transmission light is divided by the albedo seen through it (Denoising Albedo) "
+                 "where that leaves its local variation below this times its own, >= 0; 0 = off")
+      ->group(g);
   app.add_option("--kappa", p.kappa, "interval floor kappa*IQR/2; 0 = the literal |median-mean|")
       ->group(g);
   app.add_option("--eps-rel", p.epsRel, "interval floor relative to |median|")->group(g);

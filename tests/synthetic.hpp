@@ -176,4 +176,42 @@ inline AovStack rareLampStack(int samples, int period, float peak, int w = 96, i
   return s;
 }
 
+// A mirror at `samples` spp (no diffuse colour, glossy colour 0.9) showing a checker of albedo
+// 0.2 and 0.8 in blocks of 4 x 4 pixels, lit by 2, all on the glossy light (the beauty is the
+// glossy contribution); every path hits (unit Denoising Normal). The glossy light is
+// albedo x 2 times a multiplicative noise of deviation `noise` (seed 11). The Denoising Albedo
+// is 0.9 x the checker's albedo, or with `rough` 0.9 x 0.5 or 0.9 on a coin toss per pixel
+// (a rough plate, whose albedo seen is noise, not the light's texture).
+inline AovStack mirrorCheckerStack(int samples, float noise, bool rough = false, int w = 96,
+                                   int h = 80) {
+  std::mt19937 rng(11);
+  std::normal_distribution<float> g(1.0f, noise);
+  std::bernoulli_distribution coin(0.5);
+  auto albedo = [](int x, int y) { return (x / 4 + y / 4) % 2 ? 0.2f : 0.8f; };
+  std::vector<float> light(std::size_t(w) * h), seen(light.size());
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      const std::size_t i = std::size_t(y) * w + x;
+      light[i] = albedo(x, y) * 2.0f * (noise > 0.0f ? std::max(g(rng), 0.0f) : 1.0f);
+      seen[i] = 0.9f * (rough ? (coin(rng) ? 0.5f : 1.0f) : albedo(x, y));
+    }
+  AovStack s = planeStack(
+      w, h, [&](int x, int y, int) { return 0.9f * light[std::size_t(y) * w + x]; },
+      [](int, int) { return 2.0f; });
+  s.samples = samples;
+  Plane& l = s.set(Role::GlossyLight, 3);
+  Plane& c = s.set(Role::GlossyColor, 3);
+  Plane& a = s.set(Role::Albedo, 3);
+  Plane& n = s.set(Role::DenoisingNormal, 3);
+  for (std::size_t i = 0; i < light.size(); ++i) {
+    for (int k = 0; k < 3; ++k) {
+      l.data[3 * i + k] = light[i];
+      c.data[3 * i + k] = 0.9f;
+      a.data[3 * i + k] = seen[i];
+    }
+    n.data[3 * i + 2] = 1.0f;
+  }
+  return s;
+}
+
 }  // namespace fhd::test

@@ -685,6 +685,89 @@ TEST_CASE("From 8 spp the direct light keeps the energy that the outlier clamp d
   CHECK(detail::restorePlane(geo, prep) == -1);
 }
 
+TEST_CASE("From 8 spp a mirror's glossy light is divided by the albedo seen in it", "[reference]") {
+  auto planeOf = [](const detail::Prepared& p, Role role) {
+    for (std::size_t c = 0; c < p.plan.entries.size(); ++c)
+      if (p.plan.entries[c].role == role) return p.planes.data() + c * p.width * p.height;
+    return static_cast<const detail::F4*>(nullptr);
+  };
+  Params on;
+  REQUIRE(on.seenAlbedo > 0.0f);
+  // Without noise the light over the albedo seen is 2 everywhere: flat, where the light itself
+  // is the checker, so every pixel takes the albedo whole. The product is kept.
+  {
+    const AovStack s = mirrorCheckerStack(16, 0.0f);
+    const detail::Prepared p = detail::prepare(s, on);
+    const detail::F4* light = planeOf(p, Role::GlossyLight);
+    const detail::F4* colour = planeOf(p, Role::GlossyColor);
+    REQUIRE(light);
+    REQUIRE(colour);
+    const auto& a = s.at(Role::Albedo).data;
+    const auto& l = s.at(Role::GlossyLight).data;
+    // Away from the frame's corners, where the local variation of the light is 0 as well (no
+    // decision to take) and the Gaussian of radius 24 carries it.
+    const int W = s.width, H = s.height;
+    for (std::size_t i = 0; i < std::size_t(s.pixels()); i += 37) {
+      const int x = int(i) % W, y = int(i) / W;
+      if (std::min(x, W - 1 - x) <= 24 && std::min(y, H - 1 - y) <= 24) continue;
+      INFO("pixel " << x << ", " << y);
+      CHECK(colour[i].x == Approx(a[3 * i]).epsilon(1e-5));
+      CHECK(light[i].x == Approx(2.0f).epsilon(1e-5));
+      CHECK(colour[i].y * light[i].y == Approx(0.9f * l[3 * i + 1]).epsilon(1e-5));
+    }
+    // Below 8 spp, with seenAlbedo 0 and in the geometry-only baseline the planes stay.
+    AovStack s4 = s;
+    s4.samples = 4;
+    Params off = on;
+    off.seenAlbedo = 0.0f;
+    Params geo = on;
+    geo.similarity = Similarity::Geometry;
+    for (const auto& [stack, params] :
+         {std::pair<const AovStack&, const Params&>{s4, on}, {s, off}, {s, geo}}) {
+      const detail::Prepared q = detail::prepare(stack, params);
+      CHECK(planeOf(q, Role::GlossyColor)[100].x == 0.9f);
+      CHECK(planeOf(q, Role::GlossyLight)[100].x == l[300]);
+    }
+    // A diffuse colour at the pixel: not a mirror, left alone.
+    AovStack d = s;
+    Plane& dc = d.set(Role::DiffuseColor, 3);
+    std::fill(dc.data.begin(), dc.data.end(), 0.5f);
+    d.set(Role::DiffuseLight, 3);
+    const detail::Prepared q = detail::prepare(d, on);
+    CHECK(planeOf(q, Role::GlossyColor)[100].x == 0.9f);
+  }
+  // A rough plate: the albedo seen is a coin toss per pixel, and dividing by it would make the
+  // light noisier than it is: no pixel takes it.
+  {
+    const AovStack s = mirrorCheckerStack(16, 0.0f, true);
+    const detail::Prepared p = detail::prepare(s, on);
+    const detail::F4* colour = planeOf(p, Role::GlossyColor);
+    const detail::F4* light = planeOf(p, Role::GlossyLight);
+    const auto& l = s.at(Role::GlossyLight).data;
+    for (std::size_t i = 0; i < std::size_t(s.pixels()); ++i) {
+      CHECK(colour[i].x == 0.9f);
+      CHECK(light[i].x == l[3 * i]);
+    }
+  }
+  // With noise the filter keeps the checker that the mirror shows: the error against the
+  // noise-free image is far lower with the albedo than without it.
+  {
+    const AovStack s = mirrorCheckerStack(16, 0.1f), truth = mirrorCheckerStack(16, 0.0f);
+    Params off = on;
+    off.seenAlbedo = 0.0f;
+    auto rms = [&](const Result& r) {
+      double e = 0;
+      const auto& t = truth.at(Role::Beauty).data;
+      for (std::size_t i = 0; i < t.size(); ++i)
+        e += (r.beauty.data[i] - t[i]) * (r.beauty.data[i] - t[i]);
+      return std::sqrt(e / double(t.size()));
+    };
+    const double e1 = rms(referenceDenoise(s, on)), e0 = rms(referenceDenoise(s, off));
+    INFO("rms error with the albedo seen " << e1 << ", without " << e0);
+    CHECK(e1 < 0.5 * e0);
+  }
+}
+
 TEST_CASE("The second pass evens out the first's result within a surface, up to 2 spp",
           "[reference]") {
   // Light that the first pass leaves blotchy: blocks of 6 x 6 pixels at 0.5 and 1.5, which

@@ -99,13 +99,14 @@ std::string Params::describe() const {
   std::ostringstream s;
   s << "radius=" << radius << " kappa=" << kappa << " eps_rel=" << epsRel << " eps_abs=" << epsAbs
     << " tau_d=" << tauD << " tau_n=" << tauN << " tau_h=" << tauH << " cover_ratio=" << coverRatio
-    << " dark_run=" << darkRun << " restore_sigma=" << restoreSigma << " tau_x=" << tauX
-    << " k_out=" << kOut << " k_out_escaped=" << kOutEscaped << " similarity=" << nameOf(similarity)
-    << " descriptor=" << nameOf(descriptor) << " weights=" << nameOf(weights)
-    << " outliers=" << nameOf(outliers) << " outlier_bound=" << nameOf(outlierBound)
-    << " color_filter=" << nameOf(colorFilter) << " descriptor_source=" << nameOf(descriptorSource)
-    << " vertex=" << nameOf(vertex) << " escaped=" << nameOf(escaped)
-    << " coarse_scale=" << coarseScale << " indirect=" << nameOf(indirect) << " starved=" << starved
+    << " dark_run=" << darkRun << " restore_sigma=" << restoreSigma << " seen_albedo=" << seenAlbedo
+    << " tau_x=" << tauX << " k_out=" << kOut << " k_out_escaped=" << kOutEscaped
+    << " similarity=" << nameOf(similarity) << " descriptor=" << nameOf(descriptor)
+    << " weights=" << nameOf(weights) << " outliers=" << nameOf(outliers)
+    << " outlier_bound=" << nameOf(outlierBound) << " color_filter=" << nameOf(colorFilter)
+    << " descriptor_source=" << nameOf(descriptorSource) << " vertex=" << nameOf(vertex)
+    << " escaped=" << nameOf(escaped) << " coarse_scale=" << coarseScale
+    << " indirect=" << nameOf(indirect) << " starved=" << starved
     << " refine_radius=" << refineRadius << " refine_indirect_radius=" << refineIndirectRadius;
   if (samples > 0) s << " spp=" << samples;
   if (colorFilter == ColorFilter::Pixel)
@@ -133,6 +134,7 @@ void validateParams(const Params& p) {
   nonneg(p.coverRatio, "Params::coverRatio");
   if (p.darkRun < 0 || p.darkRun > 2) bad("Params::darkRun must be in 0..2");
   nonneg(p.restoreSigma, "Params::restoreSigma");
+  nonneg(p.seenAlbedo, "Params::seenAlbedo");
   nonneg(p.tauX, "Params::tauX");
   nonneg(p.kOut, "Params::kOut");
   if (!std::isfinite(p.kOutEscaped)) bad("Params::kOutEscaped must be finite (negative: off)");

@@ -158,6 +158,193 @@ void addPlane(const StackView& s, Role r, F4* dst, std::map<Role, InputStats>& s
 
 bool isHitDepth(float z) { return std::isfinite(z) && z > 0.0f && z < 1e9f; }
 
+// f(y0, y1) over contiguous ranges of the rows [0, H) of a W-pixel-wide image, on the host's
+// threads as parallelRanges shares its pixels.
+template <class F>
+void parallelRows(int W, int H, F&& f) {
+  const std::size_t w = std::size_t(std::max(W, 1));
+  parallelRanges(std::size_t(H) * w, [&](std::size_t i0, std::size_t i1, unsigned) {
+    f(int((i0 + w - 1) / w), int((i1 + w - 1) / w));
+  });
+}
+
+// A box mean of radius r over src (W x H), the window clipped to the frame.
+std::vector<float> boxMean(const std::vector<float>& src, int W, int H, int r) {
+  std::vector<float> tmp(src.size()), out(src.size());
+  parallelRows(W, H, [&](int y0, int y1) {
+    for (int y = y0; y < y1; ++y)
+      for (int x = 0; x < W; ++x) {
+        float s = 0.0f;
+        const int x0 = std::max(x - r, 0), x1 = std::min(x + r, W - 1);
+        for (int xx = x0; xx <= x1; ++xx) s += src[std::size_t(y) * W + xx];
+        tmp[std::size_t(y) * W + x] = s / float(x1 - x0 + 1);
+      }
+  });
+  parallelRows(W, H, [&](int ya, int yb) {
+    for (int y = ya; y < yb; ++y) {
+      const int y0 = std::max(y - r, 0), y1 = std::min(y + r, H - 1);
+      for (int x = 0; x < W; ++x) {
+        float s = 0.0f;
+        for (int yy = y0; yy <= y1; ++yy) s += tmp[std::size_t(yy) * W + x];
+        out[std::size_t(y) * W + x] = s / float(y1 - y0 + 1);
+      }
+    }
+  });
+  return out;
+}
+
+// The local variation of a luminance image: the 5x5 mean of its distance from its 3x3 mean,
+// over its 5x5 mean (Params::seenAlbedo).
+std::vector<float> localVariation(const std::vector<float>& l, int W, int H) {
+  const std::vector<float> m3 = boxMean(l, W, H, 1);
+  std::vector<float> d(l.size());
+  for (std::size_t i = 0; i < l.size(); ++i) d[i] = std::fabs(l[i] - m3[i]);
+  std::vector<float> v = boxMean(d, W, H, 2);
+  const std::vector<float> m5 = boxMean(l, W, H, 2);
+  for (std::size_t i = 0; i < l.size(); ++i) v[i] /= m5[i] + kSeenVariationFloor;
+  return v;
+}
+
+// A Gaussian blur of standard deviation sigma of src, truncated at 3 sigma and normalised over
+// the taps inside the frame, at the pixels where `need` is set (0 elsewhere).
+std::vector<float> gaussianAt(const std::vector<float>& src, const std::vector<char>& need, int W,
+                              int H, float sigma) {
+  const int r = int(std::ceil(3.0f * sigma));
+  std::vector<float> k(std::size_t(2 * r + 1));
+  for (int i = -r; i <= r; ++i)
+    k[std::size_t(i + r)] = std::exp(-0.5f * float(i * i) / (sigma * sigma));
+  std::vector<float> tmp(src.size(), 0.0f), out(src.size(), 0.0f);
+  parallelRows(W, H, [&](int y0, int y1) {
+    for (int y = y0; y < y1; ++y) {
+      const float* row = src.data() + std::size_t(y) * W;
+      if (std::none_of(row, row + W, [](float v) { return v != 0.0f; })) continue;
+      for (int x = 0; x < W; ++x) {
+        float s = 0.0f, ws = 0.0f;
+        for (int xx = std::max(x - r, 0); xx <= std::min(x + r, W - 1); ++xx)
+          s += k[std::size_t(xx - x + r)] * row[xx], ws += k[std::size_t(xx - x + r)];
+        tmp[std::size_t(y) * W + x] = s / ws;
+      }
+    }
+  });
+  parallelRows(W, H, [&](int ya, int yb) {
+    for (int y = ya; y < yb; ++y)
+      for (int x = 0; x < W; ++x) {
+        if (!need[std::size_t(y) * W + x]) continue;
+        float s = 0.0f, ws = 0.0f;
+        for (int yy = std::max(y - r, 0); yy <= std::min(y + r, H - 1); ++yy)
+          s += k[std::size_t(yy - y + r)] * tmp[std::size_t(yy) * W + x],
+              ws += k[std::size_t(yy - y + r)];
+        out[std::size_t(y) * W + x] = s / ws;
+      }
+  });
+  return out;
+}
+
+// Mirrors and glass from kSeenAlbedoSamples (Params::seenAlbedo; docs/algorithm.md, Mirrors
+// and glass at 8 spp and above). On a pixel with no diffuse colour, the glossy or the
+// transmission component, whichever has the larger colour, shows another surface: its light is
+// that surface's albedo times the light there, and the window filter, which sees one smooth
+// mirror, averages the texture away. The albedo seen, A = Denoising Albedo + (1 - h) C (the
+// share 1 - h of the samples that escaped keeps the component's own colour C), takes a weight
+// w of the colour, C' = C + w (A - C), and the light becomes light C / C', so that the product
+// is kept. w is 1 where dividing by A leaves the light's local variation below seenAlbedo
+// times its own (the albedo explains the light's texture), 0 elsewhere (a rough plate's
+// highlight, which dividing makes noisier), blurred by a Gaussian of kSeenAlbedoSigma pixels
+// so that the light's scale changes smoothly along a surface: the window averages lights of
+// one scale.
+void seeThroughMirrors(const StackView& stack, const Params& params, Prepared& prep) {
+  if (!(params.seenAlbedo > 0.0f) || prep.samples < kSeenAlbedoSamples ||
+      prep.plan.demodulateBeauty || params.similarity != Similarity::Full ||
+      !stack.has(Role::Albedo))
+    return;
+  const auto& entries = prep.plan.entries;
+  int diffuse = -1;
+  std::vector<std::pair<int, int>> specular;  // (light, colour) planes
+  for (std::size_t c = 0; c < entries.size(); ++c) {
+    const auto& e = entries[c];
+    if (e.isColour && e.role == Role::DiffuseColor) diffuse = int(c);
+    if (!e.isColour && e.colour >= 0 &&
+        (e.role == Role::GlossyLight || e.role == Role::TransmissionLight))
+      specular.emplace_back(int(c), e.colour);
+  }
+  if (specular.empty()) return;
+  const int W = prep.width, H = prep.height;
+  const std::size_t n = stack.pixels();
+  std::vector<F4> albedo(n);
+  std::map<Role, InputStats> unused;  // its non-finite samples are unusable, and not counted
+  uploadPlane(stack, Role::Albedo, albedo.data(), unused);
+  std::vector<float> hit(n, 1.0f);
+  if (stack.has(Role::DenoisingNormal)) {
+    const Reader D(stack, Role::DenoisingNormal);
+    parallelRanges(n, [&](std::size_t i0, std::size_t i1, unsigned) {
+      for (std::size_t i = i0; i < i1; ++i) {
+        const float x = D(i, 0), y = D(i, 1), z = D(i, 2);
+        const float h = std::sqrt(x * x + y * y + z * z);
+        hit[i] = std::isfinite(h) ? std::min(h, 1.0f) : 0.0f;
+      }
+    });
+  }
+  F4* planes = prep.planes.data();
+  // The component each pixel may take the albedo for: no diffuse colour, a usable albedo
+  // above kMinColour in every channel, and the larger specular colour, the first on a tie.
+  std::vector<int> owner(n, -1);
+  for (std::size_t i = 0; i < n; ++i) {
+    if (diffuse >= 0 && planes[std::size_t(diffuse) * n + i].w != 0.0f &&
+        luminance(planes[std::size_t(diffuse) * n + i]) >= kSeenNoDiffuse)
+      continue;
+    const F4 a = albedo[i];
+    if (a.w == 0.0f || std::min({a.x, a.y, a.z}) <= kMinColour) continue;
+    float best = kSeenMinColour;
+    for (std::size_t s = 0; s < specular.size(); ++s) {
+      const F4 c = planes[std::size_t(specular[s].second) * n + i];
+      const F4 l = planes[std::size_t(specular[s].first) * n + i];
+      if (c.w != 0.0f && l.w != 0.0f && luminance(c) > best) best = luminance(c), owner[i] = int(s);
+    }
+  }
+  for (std::size_t s = 0; s < specular.size(); ++s) {
+    F4* light = planes + std::size_t(specular[s].first) * n;
+    F4* colour = planes + std::size_t(specular[s].second) * n;
+    auto seen = [&](std::size_t i) {
+      const F4 a = albedo[i], c = colour[i];
+      const float e = 1.0f - hit[i];
+      return F4{a.x + e * c.x, a.y + e * c.y, a.z + e * c.z, 1.0f};
+    };
+    // The light's luminance, and the same divided by A (0 where either is unusable).
+    std::vector<float> l(n, 0.0f), l2(n, 0.0f);
+    std::vector<char> mine(n, 0);
+    bool any = false;
+    for (std::size_t i = 0; i < n; ++i) {
+      if (light[i].w == 0.0f) continue;
+      l[i] = luminance(light[i]);
+      if (colour[i].w == 0.0f || albedo[i].w == 0.0f) continue;
+      l2[i] = l[i] * luminance(colour[i]) / std::max(luminance(seen(i)), kMinColour);
+      mine[i] = owner[i] == int(s);
+      any |= mine[i] != 0;
+    }
+    if (!any) continue;
+    const std::vector<float> vl = localVariation(l, W, H), vl2 = localVariation(l2, W, H);
+    std::vector<float> w(n, 0.0f);
+    for (std::size_t i = 0; i < n; ++i)
+      w[i] = mine[i] && vl2[i] < params.seenAlbedo * vl[i] ? 1.0f : 0.0f;
+    w = gaussianAt(w, mine, W, H, kSeenAlbedoSigma);
+    parallelRanges(n, [&](std::size_t i0, std::size_t i1, unsigned) {
+      for (std::size_t i = i0; i < i1; ++i) {
+        if (!mine[i] || !(w[i] > 0.0f)) continue;
+        const F4 a = seen(i);
+        F4& c = colour[i];
+        F4& v = light[i];
+        auto take = [&](float& cc, float& vv, float aa) {
+          const float cn = cc + w[i] * (aa - cc);
+          if (!(cn > kSeenMinChannel)) return;
+          vv = vv * cc / cn;
+          cc = cn;
+        };
+        take(c.x, v.x, a.x), take(c.y, v.y, a.y), take(c.z, v.z, a.z);
+      }
+    });
+  }
+}
+
 }  // namespace
 
 float estimatePixelAngle(const StackView& stack, float fovDegrees) {
@@ -317,6 +504,7 @@ Prepared prepare(const StackView& stack, const Params& params, Prepared* reuse) 
         addPlane(stack, Role::DiffuseIndirect, prep.planes.data() + c * n, prep.stats);
     }
   }
+  seeThroughMirrors(stack, params, prep);
 
   // Guides. A pixel is a hit when its depth is finite and short of the far plane; without
   // depth, when its position or normal is non-zero.

@@ -185,6 +185,16 @@ std::string kernelDefines(const Params& params, const Prepared& prep);
 // Components).
 inline constexpr float kMinColour = 1e-3f;
 
+// Mirrors and glass (Params::seenAlbedo, prepare.cpp seeThroughMirrors): a pixel has no diffuse
+// colour below kSeenNoDiffuse (luminance), a specular component counts from kSeenMinColour;
+// the decision's Gaussian (pixels), the local variation's floor, and the smallest colour
+// channel the light is divided by.
+inline constexpr float kSeenNoDiffuse = 0.005f;
+inline constexpr float kSeenMinColour = 0.01f;
+inline constexpr float kSeenAlbedoSigma = 8.0f;
+inline constexpr float kSeenVariationFloor = 1e-4f;
+inline constexpr float kSeenMinChannel = 1e-4f;
+
 // Below this 1 - |Denoising Normal| is rounding, not escaped samples (Prepared::geo0).
 // The hit fraction counts from this many samples per pixel: at 2 and 4 it is a coin toss of
 // few samples, and splitting by it cost SSIM on room and veach-mis (docs/quality.md).

@@ -46,6 +46,7 @@ inline constexpr int kAutoCoarseSamples = 4;
 inline constexpr int kRefineSamples = 2;      // Params::refineRadius: the second pass up to here
 inline constexpr int kEdgeSamples = 8;        // Params::edgeSigma: its full width up to here
 inline constexpr int kRestoreSamples = 8;     // Params::restoreSigma: from here
+inline constexpr int kSeenAlbedoSamples = 8;  // Params::seenAlbedo: from here
 enum class Vertex { Auto, Position, Depth };  // what the vertex-distance test compares
 // Surface pixels whose path left the scene after mirror or glass bounces (their
 // Role::DenoisingNormal is zero: a mirror showing the sky or a lamp): a kind of pixel of
@@ -128,6 +129,16 @@ struct Params {
   // this standard deviation in pixels, give a ratio (1 to 2) that the output is scaled by
   // (docs/algorithm.md, Energy of the direct light). 0: off.
   float restoreSigma = 32.0f;
+  // From 8 spp (kSeenAlbedoSamples), mirrors and glass: on a pixel with no diffuse colour, the
+  // light of its glossy (or transmission) component is what the mirror (glass) shows, whose
+  // texture is in that light, not in the component's colour, so the window averages it away.
+  // Where the stack has the albedo seen through the mirror (Blender's Denoising Albedo), that
+  // albedo becomes the component's colour and the light is divided by it (the product is
+  // kept), wherever the division leaves the light smoother: its local variation below this
+  // times the light's own (a mirror showing a texture), not where it makes it noisier (a rough
+  // reflection of a lamp, which the albedo does not explain). docs/algorithm.md, Mirrors and
+  // glass at 8 spp and above. 0: off.
+  float seenAlbedo = 0.7f;
   float kOut = 8.0f;  // outlier bound hi + kOut * (hi - lo)
   // On a pixel of the escaped kind (its path left the scene after mirror or glass bounces: what
   // a mirror shows, exact but at edges), the outlier bound is at most hi + kOutEscaped *
