@@ -69,6 +69,7 @@ SYSTEMS_16 = [("fhdenoise", ""), ("previous", PREVIOUS), ("indirect second pass 
               ("energy restore off", "--restore-sigma 0"),
               ("emission window", "--emission-sigma 0"), ("emission edge off", "--emission-edge 0"),
               ("tolerances before", TOLERANCES_BEFORE), ("bound interval", "--outlier-bound interval"),
+              ("seen albedo off", "--seen-albedo 0"),
               ("geometry-only", "--similarity geometry")]
 
 def luminance_ratio(x, r):
@@ -162,6 +163,31 @@ def measure_curves(a, tmp, img_dir):
         plt.close(fig)
     return curves
 
+def measure_16spp(a, tmp):
+    # 16 samples per pixel: the interiors' 16-sample frames, and for the other scenes the ones
+    # `bench/render_frames.sh SCENE 16spp` rendered (the same seed and settings).
+    table16 = {}
+    for scene in SCENES:
+        d = os.path.join(a.suite, scene)
+        f16 = os.path.join(d, "16spp_s0.exr")
+        if not os.path.exists(f16) and a.frames16:
+            f16 = os.path.join(a.frames16, scene, "16spp_s0.exr")
+        if not os.path.exists(f16):
+            continue
+        ref = read_rgb(find_ref(d)[0], "ViewLayer.Combined")
+        res = {"noisy": metrics(read_rgb(f16, "ViewLayer.Combined"), ref)}
+        for name, args in SYSTEMS_16:
+            out = os.path.join(tmp, f"{scene}-16-{name}.exr")
+            fhd(a.bin, [f16], out, args)
+            res[name] = metrics(read_rgb(out, ""), ref)
+        if a.oidn_python:
+            out = os.path.join(tmp, f"{scene}-16-oidn.exr")
+            oidn(a.oidn_python, [f16], out)
+            res["OIDN"] = metrics(read_rgb(out, ""), ref)
+        table16[scene] = res
+        print(f"{scene} 16 spp: {res['fhdenoise']['ssim']:.4f}", file=sys.stderr, flush=True)
+    return table16
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--suite")
@@ -178,6 +204,9 @@ def main():
     ap.add_argument("--speed-only", action="store_true",
                     help="measure the speed alone; the quality tables, curves and images stay "
                     "those of the last full run (DOCS/benchmarks-data.json)")
+    ap.add_argument("--sixteen", action="store_true",
+                    help="with --speed-only: measure the 16 samples per pixel table again as well "
+                    "(needs --suite and --frames16)")
     ap.add_argument("--curves", action="store_true",
                     help="with --speed-only: measure the progressive curves again as well")
     a = ap.parse_args()
@@ -185,20 +214,27 @@ def main():
         ap.error("--suite is required without --speed-only")
     if a.curves and not (a.speed_only and a.suite and a.frames):
         ap.error("--curves goes with --speed-only and needs --suite and --frames")
+    if a.sixteen and not (a.speed_only and a.suite and a.frames16):
+        ap.error("--sixteen goes with --speed-only and needs --suite and --frames16")
     tmp = tempfile.mkdtemp(prefix="fhd-report-")
     img_dir = os.path.join(a.docs, "images")
     os.makedirs(img_dir, exist_ok=True)
     data_path = os.path.join(a.docs, "benchmarks-data.json")
     curves_meta = None  # where the curves were measured, when not with the quality tables
+    sixteen_meta = None  # where the 16 spp table was, likewise
     if a.speed_only:  # the quality figures, curves and images of the last full run
         with open(data_path) as f:
             old = json.load(f)
         table, table16, curves = old["quality"], old["quality_16spp"], old["curves"]
         quality_meta = old.get("meta", {}).get("quality") or header_of(a.docs)
         curves_meta = old.get("meta", {}).get("curves")
+        sixteen_meta = old.get("meta", {}).get("sixteen")
         if a.curves:
             curves = measure_curves(a, tmp, img_dir)
             curves_meta = "this run"
+        if a.sixteen:
+            table16 = measure_16spp(a, tmp)
+            sixteen_meta = "this run"
     else:
         systems = ["noisy"] + [v[0] for v in VARIANTS] + (["OIDN"] if a.oidn_python else [])
         table = {}
@@ -232,29 +268,7 @@ def main():
             tiles.append(ref)
             write_png(os.path.join(img_dir, f"crops_{scene}.png"), [srgb(t[y:y + h, x:x + w]) for t in tiles])
 
-        # 16 samples per pixel: the interiors' 16-sample frames, and for the other scenes the ones
-        # `bench/render_frames.sh SCENE 16spp` rendered (the same seed and settings).
-        table16 = {}
-        for scene in SCENES:
-            d = os.path.join(a.suite, scene)
-            f16 = os.path.join(d, "16spp_s0.exr")
-            if not os.path.exists(f16) and a.frames16:
-                f16 = os.path.join(a.frames16, scene, "16spp_s0.exr")
-            if not os.path.exists(f16):
-                continue
-            ref = read_rgb(find_ref(d)[0], "ViewLayer.Combined")
-            res = {"noisy": metrics(read_rgb(f16, "ViewLayer.Combined"), ref)}
-            for name, args in SYSTEMS_16:
-                out = os.path.join(tmp, f"{scene}-16-{name}.exr")
-                fhd(a.bin, [f16], out, args)
-                res[name] = metrics(read_rgb(out, ""), ref)
-            if a.oidn_python:
-                out = os.path.join(tmp, f"{scene}-16-oidn.exr")
-                oidn(a.oidn_python, [f16], out)
-                res["OIDN"] = metrics(read_rgb(out, ""), ref)
-            table16[scene] = res
-            print(f"{scene} 16 spp: {res['fhdenoise']['ssim']:.4f}", file=sys.stderr, flush=True)
-
+        table16 = measure_16spp(a, tmp)
         curves = measure_curves(a, tmp, img_dir)
         quality_meta = None  # this run's, below
     # Speed: the bundled 1280x720 stack, both kernel sets in one process; then the memory of
@@ -287,9 +301,13 @@ def main():
     quality_meta = quality_meta or this_run
     if curves_meta == "this run":
         curves_meta = this_run
+    if a.speed_only and sixteen_meta == "this run":
+        sixteen_meta = this_run
     meta = {"quality": quality_meta, "speed": this_run}
     if curves_meta:
         meta["curves"] = curves_meta
+    if a.speed_only and sixteen_meta:
+        meta["sixteen"] = sixteen_meta
     with open(data_path, "w") as f:
         json.dump({"quality": table, "quality_16spp": table16, "curves": curves, "speed": speed,
                    "meta": meta}, f, indent=1)
@@ -301,18 +319,27 @@ def main():
         L += [f"Written by `bench/run_all.sh` on {this_run['date']}; do not edit by hand.", ""]
     else:  # a speed-only run: both machines named
         what = "the crops" if curves_meta else "the crops and the curves"
-        L += [f"Written by `bench/run_all.sh` on {quality_meta['date']} (the quality tables, the "
+        tables = "the 1 spp tables" if sixteen_meta else "the quality tables"
+        L += [f"Written by `bench/run_all.sh` on {quality_meta['date']} ({tables}, the "
               f"per-scene times, {what}), on this machine:", ""]
     L += quality_meta["lines"]
     if quality_meta is not this_run:
         if curves_meta and curves_meta is not this_run:
             L += ["", f"The progressive curves by `bench/run_all.sh --speed-only --curves` on "
                   f"{curves_meta['date']}, on this machine:", ""] + curves_meta["lines"]
-        both = curves_meta is this_run
-        L += ["", f"The Speed section{' and the progressive curves' if both else ''} by "
-              f"`bench/run_all.sh --speed-only{' --curves' if both else ''}` on {this_run['date']}, "
-              "on this machine (the filter's output for one input is the same to the bit as the "
-              "full run's, so its quality figures stand):", ""] + this_run["lines"] + [
+        if sixteen_meta and sixteen_meta is not this_run:
+            L += ["", f"The 16 samples per pixel table by `bench/run_all.sh --speed-only --sixteen` "
+                  f"on {sixteen_meta['date']}, on this machine:", ""] + sixteen_meta["lines"]
+        parts = ["the Speed section"] + (["the progressive curves"] if curves_meta is this_run else []) + (
+            ["the 16 samples per pixel table"] if sixteen_meta is this_run else [])
+        flags = (" --curves" if curves_meta is this_run else "") + (" --sixteen" if sixteen_meta is this_run else "")
+        stands = ("the filter's output at 1 spp is the same to the bit as the full run's, so its 1 spp "
+                  "figures stand" if sixteen_meta else "the filter's output for one input is the same "
+                  "to the bit as the full run's, so its quality figures stand")
+        what_now = ", ".join(parts[:-1]) + " and " + parts[-1] if len(parts) > 1 else parts[0]
+        L += ["", f"{what_now[0].upper() + what_now[1:]} by "
+              f"`bench/run_all.sh --speed-only{flags}` on {this_run['date']}, "
+              f"on this machine ({stands}):", ""] + this_run["lines"] + [
               "", "Do not edit by hand."]
     L += ["",
           "- metrics as [quality.md](quality.md) defines them (SSIM and PSNR on clamped sRGB, "
