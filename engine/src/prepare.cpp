@@ -205,20 +205,28 @@ std::vector<float> localVariation(const std::vector<float>& l, int W, int H) {
   return v;
 }
 
+// A pixel rectangle [x0, x1] x [y0, y1].
+struct Box {
+  int x0, y0, x1, y1;
+};
+
 // A Gaussian blur of standard deviation sigma of src, truncated at 3 sigma and normalised over
-// the taps inside the frame, at the pixels where `need` is set (0 elsewhere).
+// the taps inside the frame, at the pixels where `need` is set (0 elsewhere), all of which lie
+// in the box `at`.
 std::vector<float> gaussianAt(const std::vector<float>& src, const std::vector<char>& need, int W,
-                              int H, float sigma) {
+                              int H, float sigma, Box at) {
   const int r = int(std::ceil(3.0f * sigma));
   std::vector<float> k(std::size_t(2 * r + 1));
   for (int i = -r; i <= r; ++i)
     k[std::size_t(i + r)] = std::exp(-0.5f * float(i * i) / (sigma * sigma));
   std::vector<float> tmp(src.size(), 0.0f), out(src.size(), 0.0f);
-  parallelRows(W, H, [&](int y0, int y1) {
-    for (int y = y0; y < y1; ++y) {
+  // The horizontal pass where the vertical one reads it: the box's columns, r rows around it.
+  const int ya = std::max(at.y0 - r, 0), yb = std::min(at.y1 + r, H - 1);
+  parallelRows(W, yb - ya + 1, [&](int r0, int r1) {
+    for (int y = ya + r0; y < ya + r1; ++y) {
       const float* row = src.data() + std::size_t(y) * W;
       if (std::none_of(row, row + W, [](float v) { return v != 0.0f; })) continue;
-      for (int x = 0; x < W; ++x) {
+      for (int x = at.x0; x <= at.x1; ++x) {
         float s = 0.0f, ws = 0.0f;
         for (int xx = std::max(x - r, 0); xx <= std::min(x + r, W - 1); ++xx)
           s += k[std::size_t(xx - x + r)] * row[xx], ws += k[std::size_t(xx - x + r)];
@@ -226,9 +234,9 @@ std::vector<float> gaussianAt(const std::vector<float>& src, const std::vector<c
       }
     }
   });
-  parallelRows(W, H, [&](int ya, int yb) {
-    for (int y = ya; y < yb; ++y)
-      for (int x = 0; x < W; ++x) {
+  parallelRows(W, at.y1 - at.y0 + 1, [&](int r0, int r1) {
+    for (int y = at.y0 + r0; y < at.y0 + r1; ++y)
+      for (int x = at.x0; x <= at.x1; ++x) {
         if (!need[std::size_t(y) * W + x]) continue;
         float s = 0.0f, ws = 0.0f;
         for (int yy = std::max(y - r, 0); yy <= std::min(y + r, H - 1); ++yy)
@@ -288,19 +296,22 @@ void seeThroughMirrors(const StackView& stack, const Params& params, Prepared& p
   // The component each pixel may take the albedo for: no diffuse colour, a usable albedo
   // above kMinColour in every channel, and the larger specular colour, the first on a tie.
   std::vector<int> owner(n, -1);
-  for (std::size_t i = 0; i < n; ++i) {
-    if (diffuse >= 0 && planes[std::size_t(diffuse) * n + i].w != 0.0f &&
-        luminance(planes[std::size_t(diffuse) * n + i]) >= kSeenNoDiffuse)
-      continue;
-    const F4 a = albedo[i];
-    if (a.w == 0.0f || std::min({a.x, a.y, a.z}) <= kMinColour) continue;
-    float best = kSeenMinColour;
-    for (std::size_t s = 0; s < specular.size(); ++s) {
-      const F4 c = planes[std::size_t(specular[s].second) * n + i];
-      const F4 l = planes[std::size_t(specular[s].first) * n + i];
-      if (c.w != 0.0f && l.w != 0.0f && luminance(c) > best) best = luminance(c), owner[i] = int(s);
+  parallelRanges(n, [&](std::size_t i0, std::size_t i1, unsigned) {
+    for (std::size_t i = i0; i < i1; ++i) {
+      if (diffuse >= 0 && planes[std::size_t(diffuse) * n + i].w != 0.0f &&
+          luminance(planes[std::size_t(diffuse) * n + i]) >= kSeenNoDiffuse)
+        continue;
+      const F4 a = albedo[i];
+      if (a.w == 0.0f || std::min({a.x, a.y, a.z}) <= kMinColour) continue;
+      float best = kSeenMinColour;
+      for (std::size_t s = 0; s < specular.size(); ++s) {
+        const F4 c = planes[std::size_t(specular[s].second) * n + i];
+        const F4 l = planes[std::size_t(specular[s].first) * n + i];
+        if (c.w != 0.0f && l.w != 0.0f && luminance(c) > best)
+          best = luminance(c), owner[i] = int(s);
+      }
     }
-  }
+  });
   for (std::size_t s = 0; s < specular.size(); ++s) {
     F4* light = planes + std::size_t(specular[s].first) * n;
     F4* colour = planes + std::size_t(specular[s].second) * n;
@@ -312,21 +323,45 @@ void seeThroughMirrors(const StackView& stack, const Params& params, Prepared& p
     // The light's luminance, and the same divided by A (0 where either is unusable).
     std::vector<float> l(n, 0.0f), l2(n, 0.0f);
     std::vector<char> mine(n, 0);
-    bool any = false;
-    for (std::size_t i = 0; i < n; ++i) {
-      if (light[i].w == 0.0f) continue;
-      l[i] = luminance(light[i]);
-      if (colour[i].w == 0.0f || albedo[i].w == 0.0f) continue;
-      l2[i] = l[i] * luminance(colour[i]) / std::max(luminance(seen(i)), kMinColour);
-      mine[i] = owner[i] == int(s);
-      any |= mine[i] != 0;
-    }
-    if (!any) continue;
-    const std::vector<float> vl = localVariation(l, W, H), vl2 = localVariation(l2, W, H);
+    parallelRanges(n, [&](std::size_t i0, std::size_t i1, unsigned) {
+      for (std::size_t i = i0; i < i1; ++i) {
+        if (light[i].w == 0.0f) continue;
+        l[i] = luminance(light[i]);
+        if (colour[i].w == 0.0f || albedo[i].w == 0.0f) continue;
+        l2[i] = l[i] * luminance(colour[i]) / std::max(luminance(seen(i)), kMinColour);
+        mine[i] = owner[i] == int(s);
+      }
+    });
+    // The pixels it may apply to lie in `box`; the local variation there reads the light 3
+    // pixels around them at most, so it is computed on the box grown by 3 (the same values:
+    // the windows are clipped only where the frame clips them).
+    Box box{W, H, -1, -1};
+    for (int y = 0; y < H; ++y)
+      for (int x = 0; x < W; ++x)
+        if (mine[std::size_t(y) * W + x])
+          box = Box{std::min(box.x0, x), std::min(box.y0, y), std::max(box.x1, x),
+                    std::max(box.y1, y)};
+    if (box.x1 < 0) continue;
+    const Box grown{std::max(box.x0 - 3, 0), std::max(box.y0 - 3, 0), std::min(box.x1 + 3, W - 1),
+                    std::min(box.y1 + 3, H - 1)};
+    const int gw = grown.x1 - grown.x0 + 1, gh = grown.y1 - grown.y0 + 1;
+    auto crop = [&](const std::vector<float>& v) {
+      std::vector<float> c(std::size_t(gw) * gh);
+      for (int y = 0; y < gh; ++y)
+        std::copy_n(v.begin() + std::ptrdiff_t(std::size_t(grown.y0 + y) * W + grown.x0), gw,
+                    c.begin() + std::ptrdiff_t(std::size_t(y) * gw));
+      return c;
+    };
+    const std::vector<float> vl = localVariation(crop(l), gw, gh);
+    const std::vector<float> vl2 = localVariation(crop(l2), gw, gh);
     std::vector<float> w(n, 0.0f);
-    for (std::size_t i = 0; i < n; ++i)
-      w[i] = mine[i] && vl2[i] < params.seenAlbedo * vl[i] ? 1.0f : 0.0f;
-    w = gaussianAt(w, mine, W, H, kSeenAlbedoSigma);
+    for (int y = box.y0; y <= box.y1; ++y)
+      for (int x = box.x0; x <= box.x1; ++x) {
+        const std::size_t i = std::size_t(y) * W + x;
+        const std::size_t j = std::size_t(y - grown.y0) * gw + std::size_t(x - grown.x0);
+        w[i] = mine[i] && vl2[j] < params.seenAlbedo * vl[j] ? 1.0f : 0.0f;
+      }
+    w = gaussianAt(w, mine, W, H, kSeenAlbedoSigma, box);
     parallelRanges(n, [&](std::size_t i0, std::size_t i1, unsigned) {
       for (std::size_t i = i0; i < i1; ++i) {
         if (!mine[i] || !(w[i] > 0.0f)) continue;
