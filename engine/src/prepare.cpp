@@ -281,17 +281,6 @@ void seeThroughMirrors(const StackView& stack, const Params& params, Prepared& p
   std::vector<F4> albedo(n);
   std::map<Role, InputStats> unused;  // its non-finite samples are unusable, and not counted
   uploadPlane(stack, Role::Albedo, albedo.data(), unused);
-  std::vector<float> hit(n, 1.0f);
-  if (stack.has(Role::DenoisingNormal)) {
-    const Reader D(stack, Role::DenoisingNormal);
-    parallelRanges(n, [&](std::size_t i0, std::size_t i1, unsigned) {
-      for (std::size_t i = i0; i < i1; ++i) {
-        const float x = D(i, 0), y = D(i, 1), z = D(i, 2);
-        const float h = std::sqrt(x * x + y * y + z * z);
-        hit[i] = std::isfinite(h) ? std::min(h, 1.0f) : 0.0f;
-      }
-    });
-  }
   F4* planes = prep.planes.data();
   // The component each pixel may take the albedo for: no diffuse colour, a usable albedo
   // above kMinColour in every channel, and the larger specular colour, the first on a tie.
@@ -312,6 +301,19 @@ void seeThroughMirrors(const StackView& stack, const Params& params, Prepared& p
       }
     }
   });
+  if (std::all_of(owner.begin(), owner.end(), [](int o) { return o < 0; })) return;
+  // The share of each pixel's samples that hit a surface (1 without a denoising normal).
+  std::vector<float> hit(n, 1.0f);
+  if (stack.has(Role::DenoisingNormal)) {
+    const Reader D(stack, Role::DenoisingNormal);
+    parallelRanges(n, [&](std::size_t i0, std::size_t i1, unsigned) {
+      for (std::size_t i = i0; i < i1; ++i) {
+        const float x = D(i, 0), y = D(i, 1), z = D(i, 2);
+        const float h = std::sqrt(x * x + y * y + z * z);
+        hit[i] = std::isfinite(h) ? std::min(h, 1.0f) : 0.0f;
+      }
+    });
+  }
   for (std::size_t s = 0; s < specular.size(); ++s) {
     F4* light = planes + std::size_t(specular[s].first) * n;
     F4* colour = planes + std::size_t(specular[s].second) * n;
