@@ -13,7 +13,7 @@ from quality import SCENES, find_ref, metrics, read_rgb, srgb
 # The defaults before the coarse level (and before the tolerances and the outlier bound of
 # docs/quality.md, "Tolerances and the outlier bound, chosen again").
 PREVIOUS = ("--indirect summed --coarse-scale 1 --color-filter none --escaped ignore --refine-radius 0"
-            " --kappa 1 --tau-n 0.3 --tau-x 2 --outlier-bound interval")
+            " --kappa 1 --tau-n 0.3 --tau-x 2 --outlier-bound interval --tau-p 0")
 TOLERANCES_BEFORE = "--kappa 1 --tau-n 0.3 --tau-x 2"
 VARIANTS = [  # (column, fhdenoise options, what it changes)
     ("fhdenoise", "", "defaults"),
@@ -44,6 +44,8 @@ VARIANTS = [  # (column, fhdenoise options, what it changes)
      "filter like any light pixel, not spread over its 5x5"),
     ("no edge blend", "--edge-sigma 0", "no 3x3 Gaussian across edges at the end: each pixel at a "
      "geometric edge keeps the side its sample landed on"),
+    ("plane test off", "--tau-p 0", "no plane test: a sample off the pixel's tangent plane "
+     "by a few footprints (a ledge, a frame before a wall) passes the vertex test"),
     ("tolerances before", TOLERANCES_BEFORE, "the earlier interval floor and geometric "
      "tolerances (kappa 1, tau_n 0.3, tau_x 2)"),
     ("bound loo", "--outlier-bound loo", "the outlier bound leaving the window's largest sample "
@@ -69,7 +71,7 @@ SYSTEMS_16 = [("fhdenoise", ""), ("previous", PREVIOUS), ("indirect second pass 
               ("energy restore off", "--restore-sigma 0"),
               ("emission window", "--emission-sigma 0"), ("emission edge off", "--emission-edge 0"),
               ("tolerances before", TOLERANCES_BEFORE), ("bound interval", "--outlier-bound interval"),
-              ("seen albedo off", "--seen-albedo 0"),
+              ("seen albedo off", "--seen-albedo 0"), ("plane test off", "--tau-p 0"),
               ("geometry-only", "--similarity geometry")]
 
 def luminance_ratio(x, r):

@@ -64,6 +64,11 @@ void addFilterOptions(CLI::App& app, Options& o) {
   app.add_option("--tau-n", p.tauN, "normal divergence tolerance, sqrt(1 - n.n'), >= 0")->group(g);
   app.add_option("--tau-x", p.tauX, "vertex distance tolerance in pixel footprints, >= 0")
       ->group(g);
+  app.add_option("--tau-p", p.tauP,
+                 "with a Position pass: plane tolerance, q's distance from p's tangent plane in "
+                 "pixel footprints (plus 4 times p's own neighbours' distance from it), >= 0; "
+                 "0 = off")
+      ->group(g);
   app.add_option("--tau-h", p.tauH,
                  "from 8 spp: hit-fraction tolerance (|Denoising Normal|, the share of a pixel's "
                  "samples that did not escape after a mirror), >= 0; 0 = off")

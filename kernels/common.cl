@@ -46,6 +46,9 @@
 #ifndef TAU_K
 #define TAU_K 0.0f  // kinds within this agree (Params::tauH, engine/src/prepare.hpp kindTakes)
 #endif
+#ifndef HAS_PLANE
+#define HAS_PLANE 0  // the plane test (Params::tauP; prepare.cpp planeTest)
+#endif
 #ifndef COVER_PLANE
 #define COVER_PLANE -1  // the glossy light's plane for the covered-share test, -1: none
 #endif
@@ -90,6 +93,10 @@
 #define P_EDGE_W2 15
 // The outlier bound's k_out on a pixel of the escaped kind (Params::kOutEscaped), < 0: off.
 #define P_K_OUT_ESC 16
+// The plane test's tolerance in pixel footprints (Params::tauP), and how many times the
+// residual of p's own plane it adds (engine/src/prepare.hpp kPlaneResidual).
+#define P_TAU_P 17
+#define PLANE_RESIDUAL 4.0f
 
 // Below this a colour channel does not demodulate (engine/src/prepare.hpp kMinColour).
 #define MIN_COLOUR 1e-3f
@@ -116,6 +123,39 @@ __constant int plane_edge[NPLANES] = PLANE_EDGE;
 // a settled pixel (K + 0.5), the plain kind K it was settled into.
 inline float kind_base(float k) { return k - floor(k) >= 0.5f ? floor(k) : k; }
 inline int kind_takes(float kp, float kq) { return fabs(kq - kp) <= TAU_K || kq == kind_base(kp); }
+
+// The plane test (docs/algorithm.md, similarity step 4): q's distance from p's tangent plane,
+// |n_p . (x_q - x_p)|, at most tau_p s_p + PLANE_RESIDUAL r_p. r_p is how far p's own
+// neighbours lie off that plane along the line through p where they lie closest: of the
+// four lines (the row, the column, the two diagonals) the one whose farther neighbour is
+// nearest, counting only neighbours of p's kind that hit (others: infinitely far; outside the
+// image: none). A flat surface has r_p 0; a pixel whose positions scatter (motion blur)
+// widens its own bound.
+inline float plane_offset(float4 g0p, float4 g1p, float4 g0q, float4 g1q) {
+  if (!(fabs(g0q.w - g0p.w) <= TAU_K && g0q.w > 0.0f)) return INFINITY;
+  return fabs(fma(g0p.z, g1q.z - g1p.z, fma(g0p.y, g1q.y - g1p.y, g0p.x * (g1q.x - g1p.x))));
+}
+// The squared bound at pixel (x, y) of float4 guide planes geo0, geo1.
+inline float plane_bound2(__global const float4* geo0, __global const float4* geo1, int x, int y,
+                          int width, int height, float tau_p) {
+  const int p = y * width + x;
+  const float4 g0p = geo0[p], g1p = geo1[p];
+  float r = INFINITY;
+  const int lx[4] = {1, 0, 1, 1}, ly[4] = {0, 1, 1, -1};
+  for (int i = 0; i < 4; ++i) {
+    float far = 0.0f;
+    for (int s = -1; s <= 1; s += 2) {
+      const int xx = x + s * lx[i], yy = y + s * ly[i];
+      const float d = xx < 0 || xx >= width || yy < 0 || yy >= height
+                          ? 0.0f
+                          : plane_offset(g0p, g1p, geo0[yy * width + xx], geo1[yy * width + xx]);
+      far = fmax(far, d);
+    }
+    r = fmin(r, far);
+  }
+  const float b = fma(PLANE_RESIDUAL, r, tau_p * g1p.w);
+  return b * b;
+}
 
 // The kind of a pixel whose path left the scene after mirror or glass bounces (not settled).
 #define KIND_ESCAPED 2.0f

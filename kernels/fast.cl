@@ -672,7 +672,7 @@ inline float8 escaped_bound8(float8 bound, float8 lo, float8 hi, float8 kp, __co
 // the vertex bound squared bnd2.
 inline int8 geometry8(__global const float* G, ulong PN, long q, int dx, int dy, float8 kp,
                       float8 kb, int8 hit, float8 nx, float8 ny, float8 nz, float8 vx, float8 vy,
-                      float8 vz, float8 bnd2, float tau_n2) {
+                      float8 vz, float8 bnd2, float tau_n2, float8 pb2) {
   const float8 kq = LD8(ARR(G, 0) + q);
   int8 m = (fabs(kq - kp) <= TAU_K) | (kq == kb);
   int8 g = (int8)(-1);
@@ -686,8 +686,44 @@ inline int8 geometry8(__global const float* G, ulong PN, long q, int dx, int dy,
                ez = LD8(ARR(G, 6) + q) - vz;
   const float fx = (float)dx, fy = (float)dy, s = 1.0f + sqrt(fx * fx + fy * fy);
   g &= fma(ez, ez, fma(ey, ey, ex * ex)) <= bnd2 * (s * s);
+#if HAS_PLANE
+  const float8 dpl = fma(nz, ez, fma(ny, ey, nx * ex));
+  g &= dpl * dpl <= pb2;
+#endif
 #endif
   return m & (g | ~hit);
+}
+
+#if HAS_PLANE
+// common.cl plane_offset on 8 lanes: q's distance from the lanes' tangent planes, 0 outside
+// the image (the padding's kind, -1).
+inline float8 plane_offset8(__global const float* G, ulong PN, long q, float8 kp, float8 nx,
+                            float8 ny, float8 nz, float8 vx, float8 vy, float8 vz) {
+  const float8 kq = LD8(ARR(G, 0) + q);
+  const float8 d = fabs(fma(nz, LD8(ARR(G, 6) + q) - vz,
+                            fma(ny, LD8(ARR(G, 5) + q) - vy, nx * (LD8(ARR(G, 4) + q) - vx))));
+  const float8 far = select((float8)(INFINITY), d, (fabs(kq - kp) <= TAU_K) & (kq > 0.0f));
+  return select(far, (float8)(0.0f), kq < 0.0f);
+}
+#endif
+// common.cl plane_bound2 on the 8 lanes at o (outside the image the padded kind is -1);
+// INFINITY without the plane test.
+inline float8 plane_bound8(__global const float* G, ulong PN, long o, int PW, float8 kp,
+                           float8 nx, float8 ny, float8 nz, float8 vx, float8 vy, float8 vz,
+                           __constant float* P) {
+#if HAS_PLANE
+  float8 r = (float8)(INFINITY);
+  const int lx[4] = {1, 0, 1, 1}, ly[4] = {0, 1, 1, -1};
+  for (int i = 0; i < 4; ++i) {
+    const long d = (long)ly[i] * PW + lx[i];
+    r = fmin(r, fmax(plane_offset8(G, PN, o - d, kp, nx, ny, nz, vx, vy, vz),
+                     plane_offset8(G, PN, o + d, kp, nx, ny, nz, vx, vy, vz)));
+  }
+  const float8 b = fma((float8)(PLANE_RESIDUAL), r, P[P_TAU_P] * LD8(ARR(G, 7) + o));
+  return b * b;
+#else
+  return (float8)(INFINITY);
+#endif
 }
 
 // The filter of 8 pixels (docs/algorithm.md, Similarity), as filter() in filter.cl: per
@@ -744,6 +780,7 @@ __kernel void filter8(__global const float* G, __global const float* V, __global
     const float8 nx = LD8(ARR(G, 1) + o), ny = LD8(ARR(G, 2) + o), nz = LD8(ARR(G, 3) + o);
     const float8 vx = LD8(ARR(G, 4) + o), vy = LD8(ARR(G, 5) + o), vz = LD8(ARR(G, 6) + o);
     const float8 bnd = tau_x * LD8(ARR(G, 7) + o), bnd2 = bnd * bnd;
+    const float8 pb2 = plane_bound8(G, PN, o, PW, kp, nx, ny, nz, vx, vy, vz, P);
     const int8 hit = kp != 0.0f;
     const float8 kb = kind_base8(kp);  // kind_takes' base
     int t = 0;
@@ -751,7 +788,8 @@ __kernel void filter8(__global const float* G, __global const float* V, __global
 #pragma clang loop vectorize(disable)
       for (int dx = -RADIUS; dx <= RADIUS; ++dx, ++t) {
         const long q = o + (long)dy * PW + dx;
-        int8 m = geometry8(G, PN, q, dx, dy, kp, kb, hit, nx, ny, nz, vx, vy, vz, bnd2, tau_n2);
+        int8 m = geometry8(G, PN, q, dx, dy, kp, kb, hit, nx, ny, nz, vx, vy, vz, bnd2, tau_n2,
+                           pb2);
 #if MASK_OUT && FUSED
         if (abs(dx) <= MASK_OUT && abs(dy) <= MASK_OUT)
           tap_bit(&tlo, &thi, (dy + MASK_OUT) * (2 * MASK_OUT + 1) + dx + MASK_OUT, m);
@@ -1020,13 +1058,14 @@ __kernel void pixel8(__global const float* G, __global const float* V, __global 
   const float8 nx = LD8(ARR(G, 1) + o), ny = LD8(ARR(G, 2) + o), nz = LD8(ARR(G, 3) + o);
   const float8 vx = LD8(ARR(G, 4) + o), vy = LD8(ARR(G, 5) + o), vz = LD8(ARR(G, 6) + o);
   const float8 bnd = tau_x * LD8(ARR(G, 7) + o), bnd2 = bnd * bnd;
+  const float8 pb2 = plane_bound8(G, PN, o, PW, kp, nx, ny, nz, vx, vy, vz, P);
   const int8 hit = kp != 0.0f;
   const float8 kb = kind_base8(kp);
   int8 pm[9];
   for (int t = 0; t < 9; ++t) {
     const int dx = t % 3 - 1, dy = t / 3 - 1;
     pm[t] = geometry8(G, PN, o + (long)dy * PW + dx, dx, dy, kp, kb, hit, nx, ny, nz, vx, vy, vz,
-                      bnd2, tau_n2);
+                      bnd2, tau_n2, pb2);
   }
   for (int c = 0; c < NPLANES; ++c) {
     if (!plane_is_colour[c] && plane_level[c] != 3) continue;

@@ -13,6 +13,9 @@ __kernel void filter(__global const float4* planes, __global const float4* intv,
   const float tau_d2 = P[P_TAU_D] * P[P_TAU_D];
   const float tau_n = P[P_TAU_N], tau_x = P[P_TAU_X];
   const float4 g0p = geo0[p], g1p = geo1[p];
+#if HAS_PLANE
+  const float pb2 = plane_bound2(geo0, geo1, x, y, width, height, P[P_TAU_P]);
+#endif
 
   // Sums of (v_q - v_p): a window of equal values averages to exactly v_p.
   float4 base[NPLANES];
@@ -65,6 +68,11 @@ __kernel void filter(__global const float4* planes, __global const float4* intv,
         float dx = (float)(xx - x), dy = (float)(yy - y);
         float bound = tau_x * g1p.w * (1.0f + sqrt(dx * dx + dy * dy));
         if (length(g1q.xyz - g1p.xyz) > bound) continue;
+#endif
+#if HAS_PLANE
+        const float dpl =
+            fma(g0p.z, g1q.z - g1p.z, fma(g0p.y, g1q.y - g1p.y, g0p.x * (g1q.x - g1p.x)));
+        if (dpl * dpl > pb2) continue;
 #endif
       }
       for (int c = 0; c < NPLANES; ++c) {

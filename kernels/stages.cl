@@ -5,9 +5,10 @@
 // w = 1 for a usable sample.
 
 // The geometric test of the filter (docs/algorithm.md, similarity steps 2 to 4) between pixel p and
-// a sample q `dist` pixels away.
+// a sample q `dist` pixels away; pb2: the plane test's squared bound at p (common.cl
+// plane_bound2), INFINITY for none.
 inline int geometry_agrees(float4 g0p, float4 g1p, float4 g0q, float4 g1q, float dist, float tau_n,
-                           float tau_x) {
+                           float tau_x, float pb2) {
   if (!kind_takes(g0p.w, g0q.w)) return 0;
   if (g0p.w == 0.0f) return 1;
     // Squared, as the fast kernels test: sqrt(max(0, 1 - n.n')) <= tau_n, |x' - x| <= bound.
@@ -18,6 +19,10 @@ inline int geometry_agrees(float4 g0p, float4 g1p, float4 g0q, float4 g1q, float
   const float ex = g1q.x - g1p.x, ey = g1q.y - g1p.y, ez = g1q.z - g1p.z;
   const float bound = tau_x * g1p.w * (1.0f + dist);
   if (ex * ex + ey * ey + ez * ez > bound * bound) return 0;
+#if HAS_PLANE
+  const float dpl = fma(g0p.z, ez, fma(g0p.y, ey, g0p.x * ex));
+  if (dpl * dpl > pb2) return 0;
+#endif
 #endif
   return 1;
 }
@@ -81,6 +86,11 @@ __kernel void pixel_filter(__global const float4* planes, __global const float4*
   const float w1 = P[P_PIXEL_W1], w2 = P[P_PIXEL_W2], e1 = P[P_EMIT_W1], e2 = P[P_EMIT_W2];
   const float l1 = P[P_LIGHT_W1], l2 = P[P_LIGHT_W2];
   const float4 g0p = geo0[p], g1p = geo1[p];
+#if HAS_PLANE
+  const float pb2 = plane_bound2(geo0, geo1, x, y, width, height, P[P_TAU_P]);
+#else
+  const float pb2 = INFINITY;
+#endif
   // Without branches, so that the work-items of a row run as vector lanes: taps outside the
   // image read a clamped address with weight 0.
   float wt[9], wa[9], wl[9];  // wa: the emission's, without the geometric tests; wl: lit
@@ -92,7 +102,7 @@ __kernel void pixel_filter(__global const float4* planes, __global const float4*
     const int diagonal = dx != 0 && dy != 0;
     tap[t] = yy * width + xx;
     const int agree = geometry_agrees(g0p, g1p, geo0[tap[t]], geo1[tap[t]],
-                                      diagonal ? M_SQRT2_F : 1.0f, tau_n, tau_x);
+                                      diagonal ? M_SQRT2_F : 1.0f, tau_n, tau_x, pb2);
     wt[t] = t == 4 ? 1.0f : (inside && agree ? (diagonal ? w2 : w1) : 0.0f);
     wa[t] = t == 4 ? 1.0f : (inside ? (diagonal ? e2 : e1) : 0.0f);
     wl[t] = t == 4 ? 1.0f : (inside ? (diagonal ? l2 : l1) : 0.0f);
@@ -302,7 +312,7 @@ __kernel void coarse_merge(__global float4* filt, __global const float4* cfilt,
     idx[t] = q;
     wt[t] = (1.0f - ex) * (1.0f - ey);
     ok[t] = geometry_agrees(g0p, g1p, cgeo0[q], cgeo1[q], (float)F * sqrt(ex * ex + ey * ey), tau_n,
-                            tau_x);
+                            tau_x, INFINITY);  // the coarse pixels' planes are not p's
   }
   for (int c = 0; c < NPLANES; ++c) {
     if (plane_is_colour[c] || plane_level[c] >= 2) continue;

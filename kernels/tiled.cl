@@ -44,6 +44,9 @@ __kernel __attribute__((reqd_work_group_size(TILE, TILE, 1))) void filter_tiled(
   const float tau_n = P[P_TAU_N], tau_x = P[P_TAU_X];
   const float4 g0p = geo0[p], g1p = geo1[p];
   const int c0 = (ly + RADIUS) * SPAN + lx + RADIUS;  // p in the local arrays
+#if HAS_PLANE
+  const float pb2 = plane_bound2(geo0, geo1, x, y, width, height, P[P_TAU_P]);
+#endif
 #if COVER_PLANE >= 0
   // The covered-share test on the glossy light (common.cl cover_edge): p's four neighbours,
   // -1 outside the image as in the local arrays.
@@ -85,6 +88,11 @@ __kernel __attribute__((reqd_work_group_size(TILE, TILE, 1))) void filter_tiled(
           const float fx = (float)dx, fy = (float)dy;
           const float bound = tau_x * g1p.w * (1.0f + sqrt(fx * fx + fy * fy));
           if (length((float3)(lvx[l], lvy[l], lvz[l]) - g1p.xyz) > bound) continue;
+#endif
+#if HAS_PLANE
+          const float dpl =
+              fma(g0p.z, lvz[l] - g1p.z, fma(g0p.y, lvy[l] - g1p.y, g0p.x * (lvx[l] - g1p.x)));
+          if (dpl * dpl > pb2) continue;
 #endif
         }
         const int q = p + dy * width + dx;

@@ -27,6 +27,30 @@ AovStack planeStack(int w, int h, F beauty, Z depth, bool withNormal = true) {
   return s;
 }
 
+// A wall facing the camera with a Position pass (40 x 30, 40 degrees: a footprint of 0.036 at
+// depth 2): for x >= 20 a ledge `ledge` in front of it, lit `right` where the wall is lit
+// `left`, and the pixel (10, 15) lifted off the wall by `lift` and lit `spot`.
+inline AovStack ledgeStack(float ledge, float left, float right, float lift = 0.0f,
+                           float spot = 1.0f) {
+  auto depth = [=](int x, int y) {
+    return 2.0f - (x >= 20 ? ledge : 0.0f) - (x == 10 && y == 15 ? lift : 0.0f);
+  };
+  AovStack s = planeStack(
+      40, 30, [=](int x, int y, int) { return x == 10 && y == 15 ? spot
+                                              : x >= 20          ? right
+                                                                 : left; },
+      depth);
+  Plane& pos = s.set(Role::Position, 3);
+  const float step = 2.0f * std::tan(20.0f * 3.14159265f / 180.0f) / 40.0f;
+  for (int y = 0; y < 30; ++y)
+    for (int x = 0; x < 40; ++x) {
+      float* v = &pos.data[3 * (std::size_t(y) * 40 + x)];
+      const float z = depth(x, y);
+      v[0] = (float(x) - 20.0f) * step * z, v[1] = (float(y) - 15.0f) * step * z, v[2] = z;
+    }
+  return s;
+}
+
 // Gaussian noise around `mean` (clamped at 0), the same for every call with this seed.
 inline AovStack noisyFlat(int w, int h, float mean, float sigma, unsigned seed = 7) {
   std::mt19937 rng(seed);

@@ -229,6 +229,19 @@ TEST_CASE("Kernels match the reference on synthetic stacks", "[kernels]") {
     agree(straightLightStack(transposed, 4.0f), Params{},
           "an uneven light's edge along a " + along);
   }
+  // The plane test: a ledge that only it keeps apart, and a pixel off the wall's plane
+  // (its own bound widened by its neighbours' residual), under the full filter's tests.
+  Params plane;
+  plane.tauP = 0.5f;
+  agree(ledgeStack(0.1f, 1.0f, 9.0f), plane, "a ledge in front of a wall, plane test");
+  agree(ledgeStack(0.0f, 1.0f, 1.0f, 0.05f, 10.0f), plane, "a pixel off the wall, plane test");
+  AovStack ledgeNoisy = ledgeStack(0.1f, 1.0f, 9.0f);
+  {
+    const AovStack n = noisyFlat(40, 30, 1.0f, 0.4f);
+    for (std::size_t i = 0; i < ledgeNoisy.planes[Role::Beauty].data.size(); ++i)
+      ledgeNoisy.planes[Role::Beauty].data[i] *= n.planes.at(Role::Beauty).data[i];
+  }
+  agree(ledgeNoisy, plane, "a noisy ledge, plane test");
   const AovStack fire = fireflyStack();
   for (auto b : {OutlierBound::Interval, OutlierBound::LeaveOneOut}) {
     Params fp;
@@ -334,6 +347,12 @@ TEST_CASE("Kernels match the reference on suite crops, every variant", "[kernels
     variants.push_back({"outlier bound leaving the largest sample out", v});
     v.descriptorSource = DescriptorSource::Shared;  // the fast kernels' fused tests
     variants.push_back({"outlier bound leaving the largest sample out, shared descriptor", v});
+    v = Params{};
+    v.tauP = 0.5f;
+    variants.push_back({"plane test", v});
+    v.descriptorSource = DescriptorSource::Shared;  // the fast kernels' fused tests
+    v.vertex = Vertex::Position;
+    variants.push_back({"plane test, shared descriptor", v});
     for (const auto& [what, p] : variants) agree(s, p, std::string(name) + ", " + what);
   }
 }

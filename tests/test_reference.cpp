@@ -169,6 +169,50 @@ TEST_CASE("A depth step and a normal step are never crossed", "[reference]") {
   }
 }
 
+TEST_CASE("The plane test keeps a ledge apart that the vertex test lets through", "[reference]") {
+  // A ledge 0.1 in front of the wall (2.7 footprints): within the vertex test's bound at every
+  // distance, far outside the plane test's (half a footprint where the wall is flat).
+  Params p;
+  p.similarity = Similarity::Geometry;
+  p.outliers = Outliers::None;
+  p.coarseScale = 1, p.refineRadius = 0, p.edgeSigma = 0.0f;
+  const AovStack s = ledgeStack(0.1f, 1.0f, 9.0f);
+  auto at = [](const Result& r, int x, int y) { return r.beauty.data[3 * (y * 40 + x)]; };
+  p.tauP = 0.0f;
+  const Result off = referenceDenoise(s, p);
+  CHECK(at(off, 19, 15) > 2.0f);  // without it, the ledge's light reaches the wall
+  p.tauP = 0.5f;
+  const Result on = referenceDenoise(s, p);
+  for (int y = 0; y < 30; ++y)
+    for (int x = 0; x < 40; ++x) {
+      INFO("x " << x << " y " << y);
+      REQUIRE(at(on, x, y) == (x < 20 ? 1.0f : 9.0f));
+    }
+}
+
+TEST_CASE("A pixel whose neighbours all lie off its plane widens its own plane bound",
+          "[reference]") {
+  // (10, 15) lies 0.05 in front of the wall (1.4 footprints): each of its neighbours is that
+  // far off its plane, so its residual is 0.05 and its bound 0.018 + 4 x 0.05; it takes its
+  // whole 5x5. Every other pixel's wall is flat along some line through it (residual 0):
+  // they refuse (10, 15) and keep the wall's 1 exactly.
+  Params p;
+  p.similarity = Similarity::Geometry;
+  p.outliers = Outliers::None;
+  p.coarseScale = 1, p.refineRadius = 0, p.edgeSigma = 0.0f;
+  p.radius = 2;
+  p.tauP = 0.5f;
+  const Result r = referenceDenoise(ledgeStack(0.0f, 1.0f, 1.0f, 0.05f, 10.0f), p);
+  auto at = [&](int x, int y) { return r.beauty.data[3 * (y * 40 + x)]; };
+  CHECK(at(10, 15) == Approx((10.0f + 24.0f) / 25.0f).epsilon(1e-6));
+  for (int y = 12; y <= 18; ++y)
+    for (int x = 7; x <= 13; ++x)
+      if (x != 10 || y != 15) {
+        INFO("x " << x << " y " << y);
+        CHECK(at(x, y) == 1.0f);
+      }
+}
+
 TEST_CASE("A flat noisy region: variance drops 10x at radius 10, mean kept", "[reference]") {
   const AovStack s = noisyFlat(64, 64, 1.0f, 0.25f);
   Params p;

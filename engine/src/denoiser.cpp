@@ -100,13 +100,13 @@ std::string Params::describe() const {
   s << "radius=" << radius << " kappa=" << kappa << " eps_rel=" << epsRel << " eps_abs=" << epsAbs
     << " tau_d=" << tauD << " tau_n=" << tauN << " tau_h=" << tauH << " cover_ratio=" << coverRatio
     << " dark_run=" << darkRun << " restore_sigma=" << restoreSigma << " seen_albedo=" << seenAlbedo
-    << " tau_x=" << tauX << " k_out=" << kOut << " k_out_escaped=" << kOutEscaped
-    << " similarity=" << nameOf(similarity) << " descriptor=" << nameOf(descriptor)
-    << " weights=" << nameOf(weights) << " outliers=" << nameOf(outliers)
-    << " outlier_bound=" << nameOf(outlierBound) << " color_filter=" << nameOf(colorFilter)
-    << " descriptor_source=" << nameOf(descriptorSource) << " vertex=" << nameOf(vertex)
-    << " escaped=" << nameOf(escaped) << " coarse_scale=" << coarseScale
-    << " indirect=" << nameOf(indirect) << " starved=" << starved
+    << " tau_x=" << tauX << " tau_p=" << tauP << " k_out=" << kOut
+    << " k_out_escaped=" << kOutEscaped << " similarity=" << nameOf(similarity)
+    << " descriptor=" << nameOf(descriptor) << " weights=" << nameOf(weights)
+    << " outliers=" << nameOf(outliers) << " outlier_bound=" << nameOf(outlierBound)
+    << " color_filter=" << nameOf(colorFilter) << " descriptor_source=" << nameOf(descriptorSource)
+    << " vertex=" << nameOf(vertex) << " escaped=" << nameOf(escaped)
+    << " coarse_scale=" << coarseScale << " indirect=" << nameOf(indirect) << " starved=" << starved
     << " refine_radius=" << refineRadius << " refine_indirect_radius=" << refineIndirectRadius;
   if (samples > 0) s << " spp=" << samples;
   if (colorFilter == ColorFilter::Pixel)
@@ -136,6 +136,7 @@ void validateParams(const Params& p) {
   nonneg(p.restoreSigma, "Params::restoreSigma");
   nonneg(p.seenAlbedo, "Params::seenAlbedo");
   nonneg(p.tauX, "Params::tauX");
+  nonneg(p.tauP, "Params::tauP");
   nonneg(p.kOut, "Params::kOut");
   if (!std::isfinite(p.kOutEscaped)) bad("Params::kOutEscaped must be finite (negative: off)");
   nonneg(p.fovDegrees, "Params::fovDegrees");

@@ -946,7 +946,12 @@ std::vector<float> toleranceBlock(const Params& p, const Prepared& prep) {
           std::exp(-2.0f * linv),
           x1,
           x2,
-          p.kOutEscaped};
+          p.kOutEscaped,
+          p.tauP * g};
+}
+
+bool planeTest(const Params& p, const Prepared& prep) {
+  return p.tauP > 0.0f && prep.hasNormal && prep.hasVertex && prep.vertexSource == "position";
 }
 
 bool planeActive(const Params& p, const Prepared& prep, std::size_t c) {
@@ -1018,7 +1023,7 @@ Prepared shapeOf(const Prepared& prep, int level) {
   Prepared s;
   s.width = prep.width, s.height = prep.height;
   s.plan = prep.plan, s.level = level;
-  s.hasNormal = prep.hasNormal, s.hasVertex = prep.hasVertex;
+  s.hasNormal = prep.hasNormal, s.hasVertex = prep.hasVertex, s.vertexSource = prep.vertexSource;
   s.samples = prep.samples, s.kindTol = prep.kindTol;
   return s;
 }
@@ -1078,8 +1083,9 @@ std::string kernelDefines(const Params& p, const Prepared& prep) {
     << " -DOUTLIERS=" << int(p.outliers) << " -DOUTLIER_LOO=" << (leaveOneOut(p, prep) ? 1 : 0)
     << " -DSHARED_DESC=" << (p.descriptorSource == DescriptorSource::Shared ? 1 : 0)
     << " -DDEMODULATE=" << (prep.plan.demodulateBeauty ? 1 : 0)
-    << " -DHAS_NORMAL=" << (prep.hasNormal ? 1 : 0) << " -DHAS_VERTEX="
-    << (prep.hasVertex ? 1 : 0)
+    << " -DHAS_NORMAL=" << (prep.hasNormal ? 1 : 0) << " -DHAS_VERTEX=" << (prep.hasVertex ? 1 : 0)
+    << " -DHAS_PLANE="
+    << (planeTest(p, prep) ? 1 : 0)
     // The second pass writes its planes alone: the others already hold the first's result.
     << " -DKEEP_INACTIVE="
     << (prep.level == 2 ? 1 : 0)

@@ -133,6 +133,14 @@ void parallelRanges(std::size_t n, F&& f) {
 // The pixel filter's width there is params.pixelSigma / sqrt(prep.samples).
 std::vector<float> toleranceBlock(const Params& params, const Prepared& prep);
 
+// The plane test (Params::tauP) runs: on, with normals and a Position pass (with
+// `--vertex depth` a pixel has no position to take a plane through).
+bool planeTest(const Params& params, const Prepared& prep);
+// Its bound adds this many times the residual of p's own plane (kernels/common.cl
+// PLANE_RESIDUAL): 2 and 4 measured alike, 0 left a motion-blurred sphere speckled, since its
+// positions scatter off every plane (docs/quality.md).
+inline constexpr float kPlaneResidual = 4.0f;
+
 // A Result for the prepared stack, every plane zero: the one place both the device path
 // and the reference build their results.
 void beginResult(Result& r, const Prepared& prep);

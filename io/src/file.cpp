@@ -37,6 +37,7 @@ std::string withOptionNames(std::string m, const std::string& prefix, char separ
       {"Params::tauD", "tau-d"},
       {"Params::tauN", "tau-n"},
       {"Params::tauX", "tau-x"},
+      {"Params::tauP", "tau-p"},
       {"Params::kOutEscaped", "k-out-escaped"},
       {"Params::kOut", "k-out"},
       {"Params::fovDegrees", "fov"},

@@ -105,6 +105,12 @@ struct Params {
   float tauD = 2.0f;     // descriptor distance tolerance
   float tauN = 0.4f;     // normal divergence tolerance, sqrt(1 - n_p.n_q)
   float tauX = 3.0f;     // vertex distance tolerance, in pixel footprints
+  // The plane test, with a Position pass: q's distance from p's tangent plane, |n_p.(x_q - x_p)|,
+  // at most tauP footprints plus kPlaneResidual times how far p's own neighbours lie off that
+  // plane (docs/algorithm.md, Similarity step 4). Two parallel surfaces a few footprints apart
+  // (a ledge, a frame in front of a wall) pass the vertex test, whose bound grows with the
+  // distance, and not this one. 0: off.
+  float tauP = 0.5f;
   // From 8 spp (kHitFractionSamples), with the escaped kinds: hit-fraction tolerance. A pixel's
   // Denoising Normal is the mean over its samples, zero on those that left the scene after a
   // mirror, so its length is the fraction h that hit; pixels whose h differ by more than tauH are

@@ -176,6 +176,42 @@ std::vector<F4> combine(const detail::Prepared& prep, const std::vector<F4>& f,
   return out;
 }
 
+namespace {
+// kernels/common.cl plane_offset: q's distance from p's tangent plane; infinite where q is not
+// of p's kind or did not hit.
+float planeOffset(const F4& g0p, const F4& g1p, const F4& g0q, const F4& g1q, float kindTol) {
+  if (!(std::fabs(g0q.w - g0p.w) <= kindTol && g0q.w > 0.0f)) return INFINITY;
+  return std::fabs(
+      std::fma(g0p.z, g1q.z - g1p.z, std::fma(g0p.y, g1q.y - g1p.y, g0p.x * (g1q.x - g1p.x))));
+}
+}  // namespace
+
+std::vector<float> planeBounds(const detail::Prepared& prep, float tauP) {
+  const int W = prep.width, H = prep.height;
+  std::vector<float> b(std::size_t(W) * H, INFINITY);
+  const int lx[4] = {1, 0, 1, 1}, ly[4] = {0, 1, 1, -1};
+  for (int y = 0; y < H; ++y)
+    for (int x = 0; x < W; ++x) {
+      const std::size_t p = std::size_t(y) * W + x;
+      float r = INFINITY;  // along the line whose farther neighbour lies nearest the plane
+      for (int i = 0; i < 4; ++i) {
+        float far = 0.0f;
+        for (int s = -1; s <= 1; s += 2) {
+          const int xx = x + s * lx[i], yy = y + s * ly[i];
+          const std::size_t q = std::size_t(yy) * W + xx;
+          far = std::max(far, xx < 0 || xx >= W || yy < 0 || yy >= H
+                                  ? 0.0f  // outside the image: no neighbour
+                                  : planeOffset(prep.geo0[p], prep.geo1[p], prep.geo0[q],
+                                                prep.geo1[q], prep.kindTol));
+        }
+        r = std::min(r, far);
+      }
+      const float bound = std::fma(detail::kPlaneResidual, r, tauP * prep.geo1[p].w);
+      b[p] = bound * bound;
+    }
+  return b;
+}
+
 std::vector<F4> filter(const detail::Prepared& prep, const Params& P,
                        const std::vector<Interval>& intv, const std::vector<Descriptor>& desc,
                        const Flags* in, const Flags* descIn, Flags* out) {
@@ -186,6 +222,8 @@ std::vector<F4> filter(const detail::Prepared& prep, const Params& P,
   const bool shared = P.descriptorSource == DescriptorSource::Shared;
   const float s = P.scheduleScale, g = P.scheduleGeometry ? s : 1.0f;
   const float tauD2 = (P.tauD * s) * (P.tauD * s), tauN = P.tauN * g, tauX = P.tauX * g;
+  const bool plane = detail::planeTest(P, prep);
+  const std::vector<float> pb2 = plane ? planeBounds(prep, P.tauP * g) : std::vector<float>{};
   std::vector<F4> res(n * np);
   if (out) out->assign(n * np, 0);
   std::vector<F4> acc(np), base(np);  // sums of w (v_q - v_p), as every kernel set
@@ -264,6 +302,11 @@ std::vector<F4> filter(const detail::Prepared& prep, const Params& P,
                 const float dist = std::sqrt(ex * ex + ey * ey + ez * ez);
                 geoNear |= track && near(dist, bound);
                 if (dist > bound) continue;
+                if (plane) {  // kernels/common.cl plane_offset's arithmetic
+                  const float d = std::fma(g0p.z, ez, std::fma(g0p.y, ey, g0p.x * ex));
+                  geoNear |= track && std::isfinite(pb2[p]) && near(d * d, pb2[p]);
+                  if (d * d > pb2[p]) continue;
+                }
               }
             }
             for (std::size_t c = 0; c < np; ++c) {
@@ -333,7 +376,7 @@ namespace {
 // stages.cl geometry_agrees.
 // *nearThreshold (when given) is set if a test it made is near.
 bool geometryAgrees(const detail::Prepared& prep, const F4& g0p, const F4& g1p, const F4& g0q,
-                    const F4& g1q, float dist, float tauN, float tauX,
+                    const F4& g1q, float dist, float tauN, float tauX, float pb2,
                     bool* nearThreshold = nullptr) {
   if (!detail::kindTakes(g0p.w, g0q.w, prep.kindTol)) return false;
   if (g0p.w == 0.0f) return true;
@@ -348,6 +391,9 @@ bool geometryAgrees(const detail::Prepared& prep, const F4& g0p, const F4& g1p, 
     const float d2 = ex * ex + ey * ey + ez * ez;
     if (nearThreshold && near(d2, bound * bound)) *nearThreshold = true;
     if (d2 > bound * bound) return false;
+    const float d = std::fma(g0p.z, ez, std::fma(g0p.y, ey, g0p.x * ex));  // the plane test
+    if (nearThreshold && std::isfinite(pb2) && near(d * d, pb2)) *nearThreshold = true;
+    if (d * d > pb2) return false;
   }
   return true;
 }
@@ -397,6 +443,9 @@ std::vector<F4> pixelFilter(const detail::Prepared& prep, const Params& P, Flags
   const std::vector<float> tb = detail::toleranceBlock(P, prep);
   const float tauN = tb[1], tauX = tb[2], w1 = tb[7], w2 = tb[8], e1 = tb[10], e2 = tb[11];
   const float l1 = tb[12], l2 = tb[13];
+  const std::vector<float> pb2 = detail::planeTest(P, prep)
+                                     ? planeBounds(prep, tb[17])
+                                     : std::vector<float>(std::size_t(W) * H, INFINITY);
   std::vector<F4> out = prep.planes;
   if (flags) flags->assign(out.size(), 0);
   for (int y = 0; y < H; ++y)
@@ -415,7 +464,7 @@ std::vector<F4> pixelFilter(const detail::Prepared& prep, const Params& P, Flags
         if (q == p)
           wt[t] = 1.0f;
         else if (geometryAgrees(prep, prep.geo0[p], prep.geo1[p], prep.geo0[q], prep.geo1[q],
-                                diagonal ? float(M_SQRT2) : 1.0f, tauN, tauX,
+                                diagonal ? float(M_SQRT2) : 1.0f, tauN, tauX, pb2[p],
                                 flags ? &nearTest : nullptr))
           wt[t] = diagonal ? w2 : w1;
       }
@@ -561,7 +610,7 @@ void merge(const detail::Prepared& fine, const Params& P, std::vector<F4>& filt,
         idx[t] = q;
         wt[t] = (1.0f - ex) * (1.0f - ey);
         ok[t] = geometryAgrees(fine, fine.geo0[p], fine.geo1[p], co.geo0[q], co.geo1[q],
-                               float(F) * std::sqrt(ex * ex + ey * ey), tauN, tauX,
+                               float(F) * std::sqrt(ex * ex + ey * ey), tauN, tauX, INFINITY,
                                flags ? &nearTest : nullptr);
       }
       for (std::size_t c = 0; c < fine.plan.entries.size(); ++c) {

@@ -63,6 +63,10 @@ std::vector<detail::F4> residual(const detail::Prepared& prep);
 std::vector<detail::F4> combine(const detail::Prepared& prep, const std::vector<detail::F4>& f,
                                 const std::vector<detail::F4>& res, const Flags* in = nullptr,
                                 Flags* pixels = nullptr);
+// kernels/common.cl plane_bound2 at every pixel: the plane test's squared bound, tau_p
+// footprints plus kPlaneResidual times the residual of the pixel's own plane.
+std::vector<float> planeBounds(const detail::Prepared& prep, float tauP);
+
 // filter.cl: every plane, with intv/desc per plane (or one shared plane).
 // With `out`: a value is flagged where a test it depends on is near, or it averages a flagged
 // input sample (`in`, per plane) or reads a flagged descriptor (`descIn`, per descriptor).
