@@ -312,7 +312,7 @@ __kernel void coarse_merge(__global float4* filt, __global const float4* cfilt,
     idx[t] = q;
     wt[t] = (1.0f - ex) * (1.0f - ey);
     ok[t] = geometry_agrees(g0p, g1p, cgeo0[q], cgeo1[q], (float)F * sqrt(ex * ex + ey * ey), tau_n,
-                            tau_x, INFINITY);  // the coarse pixels' planes are not p's
+                            tau_x, INFINITY);  // no plane test: a coarse position is a block's mean
   }
   for (int c = 0; c < NPLANES; ++c) {
     if (plane_is_colour[c] || plane_level[c] >= 2) continue;

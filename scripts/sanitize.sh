@@ -10,13 +10,19 @@
 # the test failing, and it is known upstream (google/sanitizers#1353). A failed test whose output
 # carries that signature, and only such a test, is run again, at most twice; a leak, an ASan or
 # UBSan report, or any other failure fails the run at once.
+#
+# intercept_tls_get_addr=0: LeakSanitizer then does not record the dynamic TLS blocks of
+# libraries loaded with dlopen (PoCL loads each compiled kernel so), whose recorded ranges it
+# read as bogus addresses at exit ("DTLS 36 at 0x2de5-0x800003ee7", then the tracer's signal 11)
+# on every run of one round-trip test; glibc allocates those blocks with malloc, which
+# LeakSanitizer still tracks, and a leak is still reported (a test program leaking one block).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/install-deps.sh
 build=${FHD_SANITIZE_BUILD_DIR:-build-asan}
 cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DFHD_SANITIZE=ON -DFHD_BUILD_TESTS=ON >/dev/null
 cmake --build "$build" -j"$(nproc)"
-export ASAN_OPTIONS=detect_leaks=1:abort_on_error=0:exitcode=99
+export ASAN_OPTIONS=detect_leaks=1:abort_on_error=0:exitcode=99:intercept_tls_get_addr=0
 export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
 export LSAN_OPTIONS=suppressions=$PWD/tests/sanitizer/lsan.supp
 
