@@ -708,8 +708,8 @@ inline float8 plane_offset8(__global const float* G, ulong PN, long q, float8 kp
 #endif
 // common.cl plane_bound2 on the 8 lanes at o (outside the image the padded kind is -1);
 // INFINITY without the plane test.
-inline float8 plane_bound8(__global const float* G, ulong PN, long o, int PW, float8 kp,
-                           float8 nx, float8 ny, float8 nz, float8 vx, float8 vy, float8 vz,
+inline float8 plane_bound8(__global const float* G, ulong PN, long o, int PW, float8 kp, float8 nx,
+                           float8 ny, float8 nz, float8 vx, float8 vy, float8 vz,
                            __constant float* P) {
 #if HAS_PLANE
   float8 r = (float8)(INFINITY);
@@ -788,8 +788,8 @@ __kernel void filter8(__global const float* G, __global const float* V, __global
 #pragma clang loop vectorize(disable)
       for (int dx = -RADIUS; dx <= RADIUS; ++dx, ++t) {
         const long q = o + (long)dy * PW + dx;
-        int8 m = geometry8(G, PN, q, dx, dy, kp, kb, hit, nx, ny, nz, vx, vy, vz, bnd2, tau_n2,
-                           pb2);
+        int8 m =
+            geometry8(G, PN, q, dx, dy, kp, kb, hit, nx, ny, nz, vx, vy, vz, bnd2, tau_n2, pb2);
 #if MASK_OUT && FUSED
         if (abs(dx) <= MASK_OUT && abs(dy) <= MASK_OUT)
           tap_bit(&tlo, &thi, (dy + MASK_OUT) * (2 * MASK_OUT + 1) + dx + MASK_OUT, m);
