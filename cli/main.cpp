@@ -69,6 +69,11 @@ void addFilterOptions(CLI::App& app, Options& o) {
                  "pixel footprints (plus 4 times p's own neighbours' distance from it), >= 0; "
                  "0 = off")
       ->group(g);
+  app.add_option("--kind-stats", p.kindStats,
+                 "below 8 spp: the glossy and transmission light's 5x5 interval and descriptor "
+                 "over the neighbours of the pixel's own kind (surface, escaped after a mirror, "
+                 "light), as its window's samples, 0 or 1; 0 = off")
+      ->group(g);
   app.add_option("--tau-h", p.tauH,
                  "from 8 spp: hit-fraction tolerance (|Denoising Normal|, the share of a pixel's "
                  "samples that did not escape after a mirror), >= 0; 0 = off")

@@ -22,10 +22,11 @@ __kernel void row_sums(__global const float4* planes, __global float2* out, int 
 
 // intv: (lo, hi, luminance at p, 1) or all 0 when the window has no usable sample.
 // desc: D_0..D_6 (docs/algorithm.md, Descriptor), s7 the outlier bound (the k_out rule).
-// planes + src is the plane to describe; intv + dst and desc + dst receive the result.
+// planes + src is the plane to describe; intv + dst and desc + dst receive the result. With
+// bykind (Params::kindStats) a tap counts only where its kind is p's (geo0's w, kind_takes).
 __kernel void descriptor(__global const float4* planes, int src, __global float4* intv,
                          __global float8* desc, int dst, int width, int height, float eps_abs,
-                         __constant float* P) {
+                         __constant float* P, __global const float4* geo0, int bykind) {
   int x = get_global_id(0), y = get_global_id(1);
   if (x >= width || y >= height) return;
   __global const float4* plane = planes + src;
@@ -46,7 +47,7 @@ __kernel void descriptor(__global const float4* planes, int src, __global float4
     float v = INFINITY;
     if (xx >= 0 && xx < width && yy >= 0 && yy < height) {
       float4 s = plane[yy * width + xx];
-      if (s.w != 0.0f) {
+      if (s.w != 0.0f && (!bykind || kind_takes(geo0[p].w, geo0[yy * width + xx].w))) {
         v = lum(s);
         sum += v;
         ++n;

@@ -325,18 +325,29 @@ inline void expi8(float8 theta, float8* re, float8* im) {
 }
 
 // Descriptor plane k of 8 pixels (docs/algorithm.md, Descriptor), as descriptor() in
-// descriptor.cl.
+// descriptor.cl; with bykind (Params::kindStats) over the taps of each lane's kind (G's kinds,
+// kind_takes), the others as unusable.
 __kernel void descriptor8(__global const float* L, __global float* D, int k, int W, int H, int M,
-                          int PW, ulong PN, float eps_abs, __constant float* P) {
+                          int PW, ulong PN, float eps_abs, __constant float* P,
+                          __global const float* G, int bykind) {
   const int x0 = get_global_id(0) * 8, y = get_global_id(1);
   if (x0 >= W || y >= H) return;
   __global const float* lp = ARR(L, k);
   const long o = (long)(y + M) * PW + x0 + M;
   float8 a[25];
+  int8 mine[25];  // the taps of the lane's kind
   float8 sum = 0.0f, n = 0.0f;
+  const float8 kp = bykind ? LD8(ARR(G, 0) + o) : 0.0f, kb = kind_base8(kp);
 #pragma unroll
   for (int t = 0; t < 25; ++t) {
-    a[t] = LD8(lp + o + (t / 5 - 2) * PW + (t % 5 - 2));
+    const long q = o + (t / 5 - 2) * PW + (t % 5 - 2);
+    a[t] = LD8(lp + q);
+    mine[t] = (int8)(-1);
+    if (bykind) {
+      const float8 kq = LD8(ARR(G, 0) + q);
+      mine[t] = (fabs(kq - kp) <= TAU_K) | (kq == kb);
+      a[t] = select((float8)(INFINITY), a[t], mine[t]);
+    }
     const int8 fin = a[t] < INFINITY;
     sum += select((float8)(0.0f), a[t], fin);
     n += select((float8)(0.0f), (float8)(1.0f), fin);
@@ -404,7 +415,7 @@ __kernel void descriptor8(__global const float* L, __global float* D, int k, int
     int8 in = (int8)(-1);
     if (!zeros) {
       const float8 v = LD8(lp + o + (t / 5 - 2) * PW + (t % 5 - 2));
-      in = v >= lo && v <= hi;
+      in = mine[t] & (v >= lo && v <= hi);
       expi8((v - lo) * scale, &re, &im);
     }
     const float8 zx = select((float8)(0.0f), re, in), zy = select((float8)(0.0f), im, in);

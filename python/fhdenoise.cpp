@@ -35,6 +35,7 @@ const std::vector<std::string>& paramNames() {
                                              "tau_n",
                                              "tau_x",
                                              "tau_p",
+                                             "kind_stats",
                                              "tau_h",
                                              "cover_ratio",
                                              "dark_run",
@@ -85,6 +86,8 @@ bool setParam(Params& p, const std::string& key, const py::handle& v) {
     p.tauX = py::cast<float>(v);
   else if (key == "tau_p")
     p.tauP = py::cast<float>(v);
+  else if (key == "kind_stats")
+    p.kindStats = py::cast<int>(v);
   else if (key == "tau_h")
     p.tauH = py::cast<float>(v);
   else if (key == "cover_ratio")
@@ -286,7 +289,7 @@ Denoiser(device=None, **params)
 
 device: None (the first GPU, else the first CPU, or $FHD_DEVICE), an index from
     fhdenoise.devices(), "cpu", "gpu" or part of a device name.
-params: radius=10, tau_d=2, tau_n=0.4, tau_x=3, tau_p=0.5, tau_h=0.15, cover_ratio=32, dark_run=2, restore_sigma=32, seen_albedo=0.7,
+params: radius=10, tau_d=2, tau_n=0.4, tau_x=3, tau_p=0.5, kind_stats=1, tau_h=0.15, cover_ratio=32, dark_run=2, restore_sigma=32, seen_albedo=0.7,
     kappa=0.5, eps_rel=0.01, eps_abs=1e-4, k_out=8, k_out_escaped=0, similarity="full"|"geometry", descriptor, weights, outliers,
     outlier_bound="auto"|"interval"|"loo", color_filter,
     pixel_sigma=0.6, emission_sigma=0.4, emission_sigma_light=0, emission_edge=2,

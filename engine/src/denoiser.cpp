@@ -100,7 +100,7 @@ std::string Params::describe() const {
   s << "radius=" << radius << " kappa=" << kappa << " eps_rel=" << epsRel << " eps_abs=" << epsAbs
     << " tau_d=" << tauD << " tau_n=" << tauN << " tau_h=" << tauH << " cover_ratio=" << coverRatio
     << " dark_run=" << darkRun << " restore_sigma=" << restoreSigma << " seen_albedo=" << seenAlbedo
-    << " tau_x=" << tauX << " tau_p=" << tauP << " k_out=" << kOut
+    << " tau_x=" << tauX << " tau_p=" << tauP << " kind_stats=" << kindStats << " k_out=" << kOut
     << " k_out_escaped=" << kOutEscaped << " similarity=" << nameOf(similarity)
     << " descriptor=" << nameOf(descriptor) << " weights=" << nameOf(weights)
     << " outliers=" << nameOf(outliers) << " outlier_bound=" << nameOf(outlierBound)
@@ -133,6 +133,7 @@ void validateParams(const Params& p) {
   nonneg(p.tauH, "Params::tauH");
   nonneg(p.coverRatio, "Params::coverRatio");
   if (p.darkRun < 0 || p.darkRun > 2) bad("Params::darkRun must be in 0..2");
+  if (p.kindStats < 0 || p.kindStats > 1) bad("Params::kindStats must be 0 or 1");
   nonneg(p.restoreSigma, "Params::restoreSigma");
   nonneg(p.seenAlbedo, "Params::seenAlbedo");
   nonneg(p.tauX, "Params::tauX");
@@ -491,7 +492,8 @@ void Denoiser::Impl::runNaive(const detail::Prepared& prep, const Params& P,
       const float frameMean = means ? (*means)[c] : cnt > 0 ? float(s / cnt) : 0.0f;
       const float epsAbs = std::max(P.epsAbs * frameMean, 1e-8f);
       cl::Kernel kd = kernel(pd, "descriptor", src, cl_int(c * n), B.intv, B.desc, cl_int(c * n),
-                             cl_int(W), cl_int(H), cl_float(epsAbs), B.tol);
+                             cl_int(W), cl_int(H), cl_float(epsAbs), B.tol, B.geo0,
+                             cl_int(!shared && detail::kindStats(P, prep, c)));
       q.enqueueNDRangeKernel(kd, cl::NullRange, g2, l2, nullptr, ev("descriptor"));
     }
   }
@@ -523,7 +525,8 @@ void Denoiser::Impl::runNaive(const detail::Prepared& prep, const Params& P,
       if (!detail::planeActive(P2, s2, c)) continue;
       const float epsAbs = std::max(P2.epsAbs * means2[c], 1e-8f);
       cl::Kernel kd = kernel(pd2, "descriptor", B.planes, cl_int(c * n), B.intv, B.desc,
-                             cl_int(c * n), cl_int(W), cl_int(H), cl_float(epsAbs), B.tol);
+                             cl_int(c * n), cl_int(W), cl_int(H), cl_float(epsAbs), B.tol, B.geo0,
+                             cl_int(detail::kindStats(P2, s2, c)));
       q.enqueueNDRangeKernel(kd, cl::NullRange, g2, l2, nullptr, ev("second pass"));
     }
     filter(pf2, "second pass");
@@ -575,7 +578,8 @@ void Denoiser::Impl::runFast(const detail::Prepared& prep, const Params& P, cons
       while (!shared && slot[c] != int(k)) ++c;
       cl::Kernel kd = kernel(pk, "descriptor8", B.L, B.D, cl_int(k), cl_int(L.W), cl_int(L.H),
                              cl_int(L.M), cl_int(L.PW), cl_ulong(L.PN),
-                             cl_float(std::max(P.epsAbs * means[c], 1e-8f)), B.tol);
+                             cl_float(std::max(P.epsAbs * means[c], 1e-8f)), B.tol, B.G,
+                             cl_int(!shared && detail::kindStats(P, prep, c)));
       q.enqueueNDRangeKernel(kd, cl::NullRange, g8, l8, nullptr, ev("descriptor"));
     }
   }
@@ -605,7 +609,8 @@ void Denoiser::Impl::runFast(const detail::Prepared& prep, const Params& P, cons
       if (slot2[c] < 0) continue;
       cl::Kernel kd = kernel(pk2, "descriptor8", B.L, B.D, cl_int(slot2[c]), cl_int(L.W),
                              cl_int(L.H), cl_int(L.M), cl_int(L.PW), cl_ulong(L.PN),
-                             cl_float(std::max(P2.epsAbs * means2[c], 1e-8f)), B.tol);
+                             cl_float(std::max(P2.epsAbs * means2[c], 1e-8f)), B.tol, B.G,
+                             cl_int(detail::kindStats(P2, s2, c)));
       q.enqueueNDRangeKernel(kd, cl::NullRange, g8, l8, nullptr, ev("second pass"));
     }
     cl::Kernel kf = kernel(pk2, "filter8", B.G, B.V, B.D, B.filt, B.T, cl_int(L.W), cl_int(L.H),

@@ -968,6 +968,13 @@ bool planeActive(const Params& p, const Prepared& prep, std::size_t c) {
   return true;
 }
 
+bool kindStats(const Params& p, const Prepared& prep, std::size_t c) {
+  const Role r = prep.plan.entries[c].role;
+  return p.kindStats > 0 && p.descriptorSource == DescriptorSource::PerComponent &&
+         prep.samples < kHitFractionSamples &&
+         (r == Role::GlossyLight || r == Role::TransmissionLight);
+}
+
 bool coarseLevel(const Params& p, const Prepared& prep) {
   if (p.coarseScale < 2 || p.radius == 0 || p.similarity != Similarity::Full) return false;
   bool light = false, alone = false;

@@ -63,6 +63,10 @@ struct Coarse {
 // (colour planes only with their own descriptor tests); on the coarse level's, every light
 // plane but those of level 2.
 bool planeActive(const Params& params, const Prepared& prep, std::size_t c);
+// Whether plane c's 5x5 interval and descriptor count only the neighbours of the pixel's own
+// kind (Params::kindStats): the glossy and transmission light below kHitFractionSamples, with
+// a descriptor per component.
+bool kindStats(const Params& params, const Prepared& prep, std::size_t c);
 // Whether this stack has a coarse level: a grid of 2 or more, the full filter (the geometry-
 // only baseline stays the plain filter), and a plane that is filtered there alone or may
 // fall back to it.

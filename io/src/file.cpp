@@ -38,6 +38,7 @@ std::string withOptionNames(std::string m, const std::string& prefix, char separ
       {"Params::tauN", "tau-n"},
       {"Params::tauX", "tau-x"},
       {"Params::tauP", "tau-p"},
+      {"Params::kindStats", "kind-stats"},
       {"Params::kOutEscaped", "k-out-escaped"},
       {"Params::kOut", "k-out"},
       {"Params::fovDegrees", "fov"},

@@ -111,6 +111,12 @@ struct Params {
   // (a ledge, a frame in front of a wall) pass the vertex test, whose bound grows with the
   // distance, and not this one. 0: off.
   float tauP = 0.5f;
+  // Below 8 spp (kHitFractionSamples), with the escaped kinds: the glossy and transmission
+  // light's 5x5 interval and descriptor are taken over the neighbours of the pixel's own kind,
+  // as its window's samples are (docs/algorithm.md, Descriptor step 1). A mirror's pixel whose
+  // reflection hits the window frame then does not take the 5x5 statistics of the sky beside
+  // it, whose wide interval let the frame's rare bright samples in. 0: off, 1: on.
+  int kindStats = 1;
   // From 8 spp (kHitFractionSamples), with the escaped kinds: hit-fraction tolerance. A pixel's
   // Denoising Normal is the mean over its samples, zero on those that left the scene after a
   // mirror, so its length is the fraction h that hit; pixels whose h differ by more than tauH are

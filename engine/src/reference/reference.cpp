@@ -91,7 +91,7 @@ float frameMean(const F4* plane, int W, int H) {
 
 void descriptors(const F4* plane, int W, int H, const Params& P, std::vector<Interval>& intv,
                  std::vector<Descriptor>& desc, const F4* meanOf, const unsigned char* in,
-                 Flags* out) {
+                 Flags* out, const F4* kinds, float kindTol) {
   const float epsAbs = std::max(P.epsAbs * frameMean(meanOf ? meanOf : plane, W, H), 1e-8f);
   const std::size_t n = std::size_t(W) * H;
   intv.assign(n, Interval{});
@@ -107,6 +107,8 @@ void descriptors(const F4* plane, int W, int H, const Params& P, std::vector<Int
         if (xx < 0 || xx >= W || yy < 0 || yy >= H) continue;
         const std::size_t q = std::size_t(yy) * W + xx;
         const F4& s = plane[q];
+        if (kinds && !detail::kindTakes(kinds[std::size_t(y) * W + x].w, kinds[q].w, kindTol))
+          continue;
         if (s.w != 0.0f) vals[m++] = luminance(s), flagged |= in && in[q];
       }
       const std::size_t p = std::size_t(y) * W + x;
@@ -687,8 +689,10 @@ PassOut referencePass(detail::Prepared& prep, const Params& P, bool track,
       const detail::F4* src = shared ? prep.beauty.data() : planes.data() + c * n;
       const detail::F4* mean = meanOf && !shared ? meanOf->data() + c * n : nullptr;
       const unsigned char* fi = fin && !shared ? fin->data() + c * n : nullptr;
+      const bool byKind = !shared && detail::kindStats(Q, pr, c);
       reference::descriptors(src, prep.width, prep.height, Q, i1, d1, mean, fi,
-                             track ? &f1 : nullptr);
+                             track ? &f1 : nullptr, byKind ? prep.geo0.data() : nullptr,
+                             prep.kindTol);
       std::copy(i1.begin(), i1.end(), intv.begin() + c * n);
       std::copy(d1.begin(), d1.end(), desc.begin() + c * n);
       if (track) std::copy(f1.begin(), f1.end(), dflags.begin() + c * n);

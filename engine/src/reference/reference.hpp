@@ -49,11 +49,12 @@ float frameMean(const detail::F4* plane, int width, int height);
 // descriptor.cl: intervals and descriptors of one plane.
 // eps_abs is relative to the frame-mean luminance of `meanOf` (the plane itself when null).
 // With `out`, a pixel is flagged where its window reads a flagged sample (`in`, per pixel of
-// this plane) or its magnitude is near.
+// this plane) or its magnitude is near. With `kinds` (geo0, Params::kindStats) a pixel's
+// window counts only the neighbours of its kind (detail::kindTakes within kindTol).
 void descriptors(const detail::F4* plane, int width, int height, const Params& params,
                  std::vector<Interval>& intv, std::vector<Descriptor>& desc,
                  const detail::F4* meanOf = nullptr, const unsigned char* in = nullptr,
-                 Flags* out = nullptr);
+                 Flags* out = nullptr, const detail::F4* kinds = nullptr, float kindTol = 0.0f);
 
 // combine.cl demodulate, in place on prep.planes.
 void demodulate(detail::Prepared& prep);
