@@ -181,6 +181,25 @@ inline AovStack escapedLineStack(bool surface = false) {
   return s;
 }
 
+// A mirror at 1 spp, all on the glossy light (the beauty is the glossy light), reflecting a
+// window frame's bar two pixels wide (x = 20, 21: the paths hit it, glossy 0.05) across the
+// sky (the paths escaped: zero denoising normal, glossy 30). Beside it, at x = 26 and 27, a
+// sunlit glazing bar the paths hit (glossy 30): samples of the bar's kind as bright as the
+// sky, beyond the bar's 5x5.
+inline AovStack mirroredBarStack() {
+  auto bar = [](int x) { return x == 20 || x == 21; };
+  auto glazing = [](int x, int) { return x == 26 || x == 27; };
+  AovStack s = planeStack(
+      40, 30, [&](int x, int, int) { return bar(x) ? 0.05f : 30.0f; },
+      [](int, int) { return 2.0f; });
+  s.set(Role::GlossyLight, 3).data = s.at(Role::Beauty).data;
+  Plane& n = s.set(Role::DenoisingNormal, 3);
+  for (int y = 0; y < 30; ++y)
+    for (int x = 0; x < 40; ++x)
+      if (bar(x) || glazing(x, y)) n.data[3 * (std::size_t(y) * 40 + x) + 2] = 1.0f;
+  return s;
+}
+
 // A flat wall at `samples` spp lit directly (DiffuseLight, colour 0.5): 1 everywhere but on
 // every `period`-th pixel along a diagonal pattern, where a rare bright sample gives `peak`
 // (a small lamp's light, sampled rarely).

@@ -166,6 +166,10 @@ TEST_CASE("Kernels match the reference on synthetic stacks", "[kernels]") {
   escapedShared.kOutEscaped = 1.0f;
   agree(mirror, escapedShared, "escaped paths, the escaped kind's bound at 1, shared descriptor");
   agree(escapedLineStack(), Params{}, "a bright line one pixel wide in a mirror");
+  agree(mirroredBarStack(), Params{}, "a mirrored bar across the sky, statistics by kind");
+  Params kindOff;
+  kindOff.kindStats = 0;
+  agree(mirroredBarStack(), kindOff, "a mirrored bar across the sky, statistics of every kind");
   Params giving;
   giving.escaped = Escaped::SplitGiving;
   agree(mirror, giving, "escaped paths, settled pixels giving");

@@ -321,6 +321,69 @@ TEST_CASE("A frame reflected in a mirror is kept apart from the sky it crosses",
   }
 }
 
+TEST_CASE("The 5x5 statistics count the neighbours of the pixel's kind alone", "[reference]") {
+  // A 5 x 5 plane: p's kind (1) holds 0.1 on the left two columns and the centre, the other
+  // kind (2) 30 elsewhere. Over p's kind alone the window is 11 samples of 0.1: median and
+  // mean 0.1, IQR 0, so h is the floor eps_abs (1e-8 with Params::epsAbs 0) + 0.01 x 0.1.
+  std::vector<detail::F4> plane(25), kinds(25);
+  for (int i = 0; i < 25; ++i) {
+    const bool mine = i % 5 < 2 || i == 12;
+    plane[i] = {mine ? 0.1f : 30.0f, mine ? 0.1f : 30.0f, mine ? 0.1f : 30.0f, 1.0f};
+    kinds[i] = {0.0f, 0.0f, 1.0f, mine ? 1.0f : 2.0f};
+  }
+  Params p;
+  p.epsAbs = 0.0f;
+  std::vector<reference::Interval> iv, all;
+  std::vector<reference::Descriptor> d, dall;
+  reference::descriptors(plane.data(), 5, 5, p, iv, d, nullptr, nullptr, nullptr, kinds.data());
+  reference::descriptors(plane.data(), 5, 5, p, all, dall);
+  const float h = 1e-8f + 0.01f * 0.1f;
+  CHECK(iv[12].lo == Approx(0.1f - h).epsilon(1e-6));
+  CHECK(iv[12].hi == Approx(0.1f + h).epsilon(1e-6));
+  CHECK(iv[12].centre == Approx(0.1f));
+  // Every sample of the kind in the interval: the histogram is one spike, |c_1| = 1.
+  CHECK(d[12][0] == Approx(1.0f).epsilon(1e-5));
+  // Without the kinds the other kind's 14 samples of 30 make the median 30.
+  CHECK(all[12].lo > 1.0f);
+  // A pixel of the other kind, (2, 1): 11 samples of 30 in its window, h = 0.01 x 30.
+  CHECK(iv[7].lo == Approx(30.0f - 0.3f).epsilon(1e-5));
+}
+
+TEST_CASE("A mirrored bar across the sky keeps the bright samples of its kind out below 8 spp",
+          "[reference]") {
+  // The bar's pixels (x = 20, 21) take the 5x5 statistics of the bar alone: an interval at
+  // 0.05, which the glazing bar's samples (30, at x = 26, 27) do not overlap. Without the rule the
+  // sky's 30s in the bar's 5x5 widen its interval over them, and the clamp lets them in.
+  const AovStack s = mirroredBarStack();
+  for (int on : {1, 0}) {
+    Params p;
+    p.kindStats = on;
+    p.edgeSigma = 0.0f;  // the filter's tests (the edge blend mixes an edge's pixels by design)
+    const Result r = referenceDenoise(s, p);
+    float barMax = 0.0f, glazingMin = 1e30f;
+    for (int y = 8; y < 22; ++y) {
+      for (int x = 20; x <= 21; ++x) barMax = std::max(barMax, beautyAt40(r, x, y));
+      for (int x = 26; x <= 27; ++x) glazingMin = std::min(glazingMin, beautyAt40(r, x, y));
+    }
+    INFO("kind stats " << on << ": the bar at most " << barMax << ", the glazing at least "
+                       << glazingMin);
+    if (on) {
+      CHECK(barMax == Approx(0.05f).epsilon(1e-5));
+      CHECK(glazingMin == Approx(30.0f).epsilon(1e-5));
+    } else {  // the two bars averaged together: (0.05 + 30) / 2
+      CHECK(barMax > 10.0f);
+      CHECK(glazingMin < 20.0f);
+    }
+  }
+  // From 8 spp the rule is off (the hit fraction tells the bar from the sky's hits).
+  AovStack s8 = s;
+  s8.samples = 8;
+  Params a, b;
+  a.edgeSigma = b.edgeSigma = 0.0f;
+  b.kindStats = 0;
+  CHECK(referenceDenoise(s8, a).beauty.data == referenceDenoise(s8, b).beauty.data);
+}
+
 TEST_CASE("A light seen directly is a kind of its own, its edge through the emission's filter",
           "[reference]") {
   const AovStack s = lightSilhouetteStack();
