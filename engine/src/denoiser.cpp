@@ -576,10 +576,10 @@ void Denoiser::Impl::runFast(const detail::Prepared& prep, const Params& P, cons
       // means[] is per plane (or the beauty's alone when shared); slot k's first plane.
       std::size_t c = 0;
       while (!shared && slot[c] != int(k)) ++c;
-      cl::Kernel kd = kernel(pk, "descriptor8", B.L, B.D, cl_int(k), cl_int(L.W), cl_int(L.H),
-                             cl_int(L.M), cl_int(L.PW), cl_ulong(L.PN),
-                             cl_float(std::max(P.epsAbs * means[c], 1e-8f)), B.tol, B.G,
-                             cl_int(!shared && detail::kindStats(P, prep, c)));
+      cl::Kernel kd =
+          kernel(pk, "descriptor8", B.L, B.D, cl_int(k), cl_int(L.W), cl_int(L.H), cl_int(L.M),
+                 cl_int(L.PW), cl_ulong(L.PN), cl_float(std::max(P.epsAbs * means[c], 1e-8f)),
+                 B.tol, B.G, cl_int(!shared && detail::kindStats(P, prep, c)));
       q.enqueueNDRangeKernel(kd, cl::NullRange, g8, l8, nullptr, ev("descriptor"));
     }
   }
