@@ -111,9 +111,10 @@ struct Params {
   // (a ledge, a frame in front of a wall) pass the vertex test, whose bound grows with the
   // distance, and not this one. 0: off.
   float tauP = 0.5f;
-  // Below 8 spp (kHitFractionSamples), with the escaped kinds: the glossy and transmission
-  // light's 5x5 interval and descriptor are taken over the neighbours of the pixel's own kind,
-  // as its window's samples are (docs/algorithm.md, Descriptor step 1). A mirror's pixel whose
+  // Below 8 spp (kHitFractionSamples): the glossy and transmission light's 5x5 interval and
+  // descriptor are taken over the neighbours of the pixel's own kind (background, surface,
+  // escaped after a mirror, light), as its window's samples are (docs/algorithm.md,
+  // Descriptor step 1). A mirror's pixel whose
   // reflection hits the window frame then does not take the 5x5 statistics of the sky beside
   // it, whose wide interval let the frame's rare bright samples in. 0: off, 1: on.
   int kindStats = 1;
