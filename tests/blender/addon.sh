@@ -17,7 +17,7 @@ for how in module cli; do
     || { cat "$d/log"; echo "FAIL ($how): the add-on did not denoise the frame"; exit 1; }
   "$exe" info --json "$d/frame_0001.exr" | /usr/bin/python3 -c \
     "import json,sys; d=json.load(sys.stdin); assert d['denoised']==['ViewLayer.Combined'], d['denoised']"
-  oiiotool --info -v "$d/frame_0001.exr" | grep -q 'fhdenoise:params.*radius=6' \
+  grep -q 'fhdenoise:params.*radius=6' <<<"$(oiiotool --info -v "$d/frame_0001.exr")" \
     || { echo "FAIL ($how): the add-on's radius did not reach the filter"; exit 1; }
   echo "ok ($how): the saved frame was denoised in place"
 done

@@ -15,7 +15,7 @@ for f in "$exe" "$man" "$comp"; do [ -s "$f" ] || { echo "FAIL: $f not installed
 grep -q '^\.TH FHDENOISE 1' "$man" || { echo "FAIL: $man is not a man page"; exit 1; }
 grep -qF -- '--view-layer NAME' "$man" || { echo "FAIL: the man page lacks the help's options"; exit 1; }
 grep -q '^\.SH "FHDENOISE BENCH"' "$man" || { echo "FAIL: the man page lacks the subcommands"; exit 1; }
-"$exe" --version | grep -q '^fhdenoise ' || { echo "FAIL: the installed binary does not run"; exit 1; }
+grep -q '^fhdenoise ' <<<"$("$exe" --version)" || { echo "FAIL: the installed binary does not run"; exit 1; }
 # Completion, as bash calls it.
 complete_line() {  # words...: prints the completions of the last word
   bash -c 'source "$1"; shift; COMP_WORDS=("$@"); COMP_CWORD=$(($# - 1)); _fhdenoise; printf "%s\n" "${COMPREPLY[@]}"' _ "$comp" "$@"

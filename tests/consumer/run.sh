@@ -33,7 +33,7 @@ awk '/^## C\+\+: denoise an image/ {f=1} f && /^```cpp/ {c=1; next} c && /^```/ 
   "$src/docs/api.md" > "$d/api_example.cpp"
 grep -q 'int main' "$d/api_example.cpp" || { echo "FAIL: no C++ example found in docs/api.md"; exit 1; }
 g++ -std=c++17 "$d/api_example.cpp" -o "$d/api_example" $flags
-FHD_DEVICE=cpu "$d/api_example" | grep -q "filtered in" || { echo "FAIL: docs/api.md's example"; exit 1; }
+grep -q "filtered in" <<<"$(FHD_DEVICE=cpu "$d/api_example")" || { echo "FAIL: docs/api.md's example"; exit 1; }
 cmake -S "$src/tests/consumer" -B "$d/sub" -DMODE=subdirectory -DFHD_SOURCE="$src" > /dev/null
 cmake --build "$d/sub" -j2 --target denoise_flat > /dev/null
 "$d/sub/denoise_flat"

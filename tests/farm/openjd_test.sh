@@ -21,7 +21,7 @@ log=$("$venv/bin/openjd" run "$src/farm/fhdenoise.openjd.yaml" \
   -p InputPattern="$work/in.####.exr" -p OutputPattern="$work/farm.####.exr" \
   -p FirstFrame=1 -p LastFrame=6 -p ChunkSize=2 -p Fhdenoise="$bin" 2>&1) ||
   { echo "$log"; echo "FAIL: openjd run"; exit 1; }
-echo "$log" | grep -q "Chunks run: 3" || { echo "$log"; echo "FAIL: expected 3 chunks"; exit 1; }
+grep -q "Chunks run: 3" <<<"$log" || { echo "$log"; echo "FAIL: expected 3 chunks"; exit 1; }
 "$bin" "$work/in.####.exr" -o "$work/direct.####.exr" --frames 1-6 >/dev/null
 for k in 0001 0002 0003 0004 0005 0006; do
   [ -s "$work/farm.$k.exr" ] || { echo "FAIL: no farm.$k.exr"; exit 1; }
