@@ -491,9 +491,9 @@ void Denoiser::Impl::runNaive(const detail::Prepared& prep, const Params& P,
         for (int y = 0; y < H; ++y) s += sums[2 * (c * H + y)], cnt += sums[2 * (c * H + y) + 1];
       const float frameMean = means ? (*means)[c] : cnt > 0 ? float(s / cnt) : 0.0f;
       const float epsAbs = std::max(P.epsAbs * frameMean, 1e-8f);
-      cl::Kernel kd = kernel(pd, "descriptor", src, cl_int(c * n), B.intv, B.desc, cl_int(c * n),
-                             cl_int(W), cl_int(H), cl_float(epsAbs), B.tol, B.geo0,
-                             cl_int(!shared && detail::kindStats(P, prep, c)));
+      cl::Kernel kd =
+          kernel(pd, "descriptor", src, cl_int(c * n), B.intv, B.desc, cl_int(c * n), cl_int(W),
+                 cl_int(H), cl_float(epsAbs), B.tol, B.geo0, cl_int(detail::kindStats(P, prep, c)));
       q.enqueueNDRangeKernel(kd, cl::NullRange, g2, l2, nullptr, ev("descriptor"));
     }
   }
@@ -579,7 +579,7 @@ void Denoiser::Impl::runFast(const detail::Prepared& prep, const Params& P, cons
       cl::Kernel kd =
           kernel(pk, "descriptor8", B.L, B.D, cl_int(k), cl_int(L.W), cl_int(L.H), cl_int(L.M),
                  cl_int(L.PW), cl_ulong(L.PN), cl_float(std::max(P.epsAbs * means[c], 1e-8f)),
-                 B.tol, B.G, cl_int(!shared && detail::kindStats(P, prep, c)));
+                 B.tol, B.G, cl_int(detail::kindStats(P, prep, c)));
       q.enqueueNDRangeKernel(kd, cl::NullRange, g8, l8, nullptr, ev("descriptor"));
     }
   }

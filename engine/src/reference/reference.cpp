@@ -689,7 +689,7 @@ PassOut referencePass(detail::Prepared& prep, const Params& P, bool track,
       const detail::F4* src = shared ? prep.beauty.data() : planes.data() + c * n;
       const detail::F4* mean = meanOf && !shared ? meanOf->data() + c * n : nullptr;
       const unsigned char* fi = fin && !shared ? fin->data() + c * n : nullptr;
-      const bool byKind = !shared && detail::kindStats(Q, pr, c);
+      const bool byKind = detail::kindStats(Q, pr, c);  // never with the shared descriptor
       reference::descriptors(src, prep.width, prep.height, Q, i1, d1, mean, fi,
                              track ? &f1 : nullptr, byKind ? prep.geo0.data() : nullptr,
                              prep.kindTol);
