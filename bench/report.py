@@ -13,7 +13,8 @@ from quality import SCENES, find_ref, metrics, read_rgb, srgb
 # The defaults before the coarse level (and before the tolerances and the outlier bound of
 # docs/quality.md, "Tolerances and the outlier bound, chosen again").
 PREVIOUS = ("--indirect summed --coarse-scale 1 --color-filter none --escaped ignore --refine-radius 0"
-            " --kappa 1 --tau-n 0.3 --tau-x 2 --outlier-bound interval --tau-p 0 --kind-stats 0")
+            " --kappa 1 --tau-n 0.3 --tau-x 2 --outlier-bound interval --tau-p 0 --kind-stats 0"
+            " --restore-margin -1")
 TOLERANCES_BEFORE = "--kappa 1 --tau-n 0.3 --tau-x 2"
 VARIANTS = [  # (column, fhdenoise options, what it changes)
     ("fhdenoise", "", "defaults"),
@@ -48,6 +49,8 @@ VARIANTS = [  # (column, fhdenoise options, what it changes)
      "by a few footprints (a ledge, a frame before a wall) passes the vertex test"),
     ("kind stats off", "--kind-stats 0", "below 8 spp the glossy and transmission light's 5x5 "
      "statistics over every neighbour, not over the pixel's own kind"),
+    ("restore margin off", "--restore-margin -1", "below 8 spp no energy restore of the "
+     "direct light (the default restores, over a wider support, what the clamp took beyond 20%)"),
     ("tolerances before", TOLERANCES_BEFORE, "the earlier interval floor and geometric "
      "tolerances (kappa 1, tau_n 0.3, tau_x 2)"),
     ("bound loo", "--outlier-bound loo", "the outlier bound leaving the window's largest sample "

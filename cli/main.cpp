@@ -91,6 +91,11 @@ void addFilterOptions(CLI::App& app, Options& o) {
                  "from 8 spp: the direct diffuse light scaled back to the input's energy, "
                  "blurred by a Gaussian of this many pixels, >= 0; 0 = off")
       ->group(g);
+  app.add_option("--restore-margin", p.restoreMargin,
+                 "below 8 spp: the same over a Gaussian three times as wide, putting back only "
+                 "the share the clamp took beyond this (0.2: what is more than 1.2 times the "
+                 "output's light); negative = off below 8 spp")
+      ->group(g);
   app.add_option("--seen-albedo", p.seenAlbedo,
                  "from 8 spp, mirrors and glass: on a pixel with no diffuse colour the glossy or "
                  "transmission light is divided by the albedo seen through it (Denoising Albedo) "

@@ -780,16 +780,57 @@ TEST_CASE("From 8 spp the direct light keeps the energy that the outlier clamp d
   f.samples = 16;
   f.set(Role::DiffuseLight, 3).data = f.at(Role::Beauty).data;
   CHECK(referenceDenoise(f, on).beauty.data == referenceDenoise(f, off).beauty.data);
-  // Below 8 spp, without the clamp, and in the geometry-only baseline it is off.
+  // Below 8 spp only with a margin (Params::restoreMargin, negative: off); without the clamp
+  // and in the geometry-only baseline it is off.
   AovStack s4 = s;
   s4.samples = 4;
-  CHECK(detail::restorePlane(on, detail::prepare(s4, on)) == -1);
+  CHECK(detail::restorePlane(on, detail::prepare(s4, on)) >= 0);
+  Params noMargin = on;
+  noMargin.restoreMargin = -1.0f;
+  CHECK(detail::restorePlane(noMargin, detail::prepare(s4, noMargin)) == -1);
   Params none = on;
   none.outliers = Outliers::None;
   CHECK(detail::restorePlane(none, prep) == -1);
   Params geo = on;
   geo.similarity = Similarity::Geometry;
   CHECK(detail::restorePlane(geo, prep) == -1);
+}
+
+TEST_CASE("Below 8 spp the direct light gets back what the clamp took beyond the margin",
+          "[reference]") {
+  auto mean = [](const std::vector<float>& v) {
+    double m = 0;
+    for (std::size_t i = 0; i < v.size(); i += 3) m += v[i];
+    return m / double(v.size() / 3);
+  };
+  Params on;  // the margin 0.2 by default
+  Params off = on;
+  off.restoreMargin = -1.0f;
+  // The wall of the test above at 1 spp: the clamp drops 43% of the light, the same share in
+  // every cell, so the factor is input / clamped everywhere, and less the margin the light
+  // comes back to input - margin x clamped.
+  const AovStack s = rareLampStack(1, 41, 100.0f);
+  const Result a1 = referenceDenoise(s, on), a0 = referenceDenoise(s, off);
+  const double in = mean(s.at(Role::DiffuseLight).data);
+  const double lit0 = mean(a0.components.at(Role::DiffuseLight).data);
+  const double lit1 = mean(a1.components.at(Role::DiffuseLight).data);
+  INFO("input " << in << ", clamped " << lit0 << ", restored " << lit1);
+  CHECK(lit0 < 0.6 * in);
+  CHECK(lit1 == Approx(in - 0.2 * lit0).epsilon(1e-3));
+  Params half = on;
+  half.restoreMargin = 0.5f;
+  CHECK(mean(referenceDenoise(s, half).components.at(Role::DiffuseLight).data) ==
+        Approx(in - 0.5 * lit0).epsilon(1e-3));
+  // Rarer, dimmer samples (every 97th pixel at 3): the clamp takes less than the margin, and
+  // the result is the one without the restore to the bit.
+  const AovStack r = rareLampStack(1, 97, 3.0f);
+  const double rin = mean(r.at(Role::DiffuseLight).data);
+  const Result r0 = referenceDenoise(r, off);
+  const double rl0 = mean(r0.components.at(Role::DiffuseLight).data);
+  INFO("input " << rin << ", clamped " << rl0);
+  REQUIRE(rl0 < rin);
+  REQUIRE(rin < 1.2 * rl0);
+  CHECK(referenceDenoise(r, on).beauty.data == r0.beauty.data);
 }
 
 TEST_CASE("From 8 spp a mirror's glossy light is divided by the albedo seen in it", "[reference]") {

@@ -99,8 +99,9 @@ std::string Params::describe() const {
   std::ostringstream s;
   s << "radius=" << radius << " kappa=" << kappa << " eps_rel=" << epsRel << " eps_abs=" << epsAbs
     << " tau_d=" << tauD << " tau_n=" << tauN << " tau_h=" << tauH << " cover_ratio=" << coverRatio
-    << " dark_run=" << darkRun << " restore_sigma=" << restoreSigma << " seen_albedo=" << seenAlbedo
-    << " tau_x=" << tauX << " tau_p=" << tauP << " kind_stats=" << kindStats << " k_out=" << kOut
+    << " dark_run=" << darkRun << " restore_sigma=" << restoreSigma
+    << " restore_margin=" << restoreMargin << " seen_albedo=" << seenAlbedo << " tau_x=" << tauX
+    << " tau_p=" << tauP << " kind_stats=" << kindStats << " k_out=" << kOut
     << " k_out_escaped=" << kOutEscaped << " similarity=" << nameOf(similarity)
     << " descriptor=" << nameOf(descriptor) << " weights=" << nameOf(weights)
     << " outliers=" << nameOf(outliers) << " outlier_bound=" << nameOf(outlierBound)
@@ -135,6 +136,7 @@ void validateParams(const Params& p) {
   if (p.darkRun < 0 || p.darkRun > 2) bad("Params::darkRun must be in 0..2");
   if (p.kindStats < 0 || p.kindStats > 1) bad("Params::kindStats must be 0 or 1");
   nonneg(p.restoreSigma, "Params::restoreSigma");
+  if (!std::isfinite(p.restoreMargin)) bad("Params::restoreMargin must be finite");
   nonneg(p.seenAlbedo, "Params::seenAlbedo");
   nonneg(p.tauX, "Params::tauX");
   nonneg(p.tauP, "Params::tauP");

@@ -735,8 +735,9 @@ void spreadLoneLights(Result& r, const Prepared& prep, const Params& params) {
 }
 
 int restorePlane(const Params& p, const Prepared& prep) {
-  if (!(p.restoreSigma > 0.0f) || prep.samples < kRestoreSamples || prep.plan.demodulateBeauty ||
-      p.radius == 0 || p.similarity != Similarity::Full || p.outliers != Outliers::Clamp)
+  if (!(p.restoreSigma > 0.0f) || (prep.samples < kRestoreSamples && p.restoreMargin < 0.0f) ||
+      prep.plan.demodulateBeauty || p.radius == 0 || p.similarity != Similarity::Full ||
+      p.outliers != Outliers::Clamp)
     return -1;
   for (std::size_t c = 0; c < prep.plan.entries.size(); ++c) {
     const auto& e = prep.plan.entries[c];
@@ -808,12 +809,16 @@ void restoreDirect(Result& r, const Prepared& prep, const Params& p,
     const float l = luminance(F4{light[3 * i], light[3 * i + 1], light[3 * i + 2], 0.0f});
     return std::isfinite(l) ? l : 0.0f;
   });
-  const float sigma = p.restoreSigma / float(kRestoreCell);
+  // Below kRestoreSamples a wider Gaussian, and the factor less Params::restoreMargin.
+  const bool low = prep.samples < kRestoreSamples;
+  const float sigma = (low ? kRestoreWiden : 1.0f) * p.restoreSigma / float(kRestoreCell);
+  const double margin = low ? double(p.restoreMargin) : 0.0;
   const std::vector<double> bi = blurCells(input, gw, gh, sigma),
                             bo = blurCells(out, gw, gh, sigma);
   std::vector<float> ratio(bi.size(), 1.0f);
   for (std::size_t i = 0; i < ratio.size(); ++i)
-    if (bo[i] > 0.0) ratio[i] = float(std::clamp(bi[i] / bo[i], 1.0, double(kRestoreCap)));
+    if (bo[i] > 0.0)
+      ratio[i] = float(std::max(std::clamp(bi[i] / bo[i], 1.0, double(kRestoreCap)) - margin, 1.0));
   float* beauty = r.beauty.data.data();
   // Bilinear between cell centres, clamped at the frame's edges: each column's two cells and
   // weight once.

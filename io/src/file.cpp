@@ -58,6 +58,7 @@ std::string withOptionNames(std::string m, const std::string& prefix, char separ
       {"Params::coverRatio", "cover-ratio"},
       {"Params::darkRun", "dark-run"},
       {"Params::restoreSigma", "restore-sigma"},
+      {"Params::restoreMargin", "restore-margin"},
       {"Params::seenAlbedo", "seen-albedo"},
       {"Params::kernels", "kernels"},
       {"Params::deviceMemoryMB", "device-memory"},

@@ -46,6 +46,7 @@ inline constexpr int kAutoCoarseSamples = 4;
 inline constexpr int kRefineSamples = 2;      // Params::refineRadius: the second pass up to here
 inline constexpr int kEdgeSamples = 8;        // Params::edgeSigma: its full width up to here
 inline constexpr int kRestoreSamples = 8;     // Params::restoreSigma: from here
+inline constexpr float kRestoreWiden = 3.0f;  // Params::restoreMargin: the wider Gaussian below 8
 inline constexpr int kSeenAlbedoSamples = 8;  // Params::seenAlbedo: from here
 enum class Vertex { Auto, Position, Depth };  // what the vertex-distance test compares
 // Surface pixels whose path left the scene after mirror or glass bounces (their
@@ -142,6 +143,11 @@ struct Params {
   // this standard deviation in pixels, give a ratio (1 to 2) that the output is scaled by
   // (docs/algorithm.md, Energy of the direct light). 0: off.
   float restoreSigma = 32.0f;
+  // Below 8 spp the same, over a Gaussian kRestoreWiden times as wide, and only the factor's
+  // part above 1 + restoreMargin: a 1 spp input's cells are noisy, so only a large share taken
+  // by the clamp (the small lamp's light on veach-mis's wall) is put back, and a few percent
+  // is left alone (docs/algorithm.md, Energy of the direct light). Negative: off below 8 spp.
+  float restoreMargin = 0.2f;
   // From 8 spp (kSeenAlbedoSamples), mirrors and glass: on a pixel with no diffuse colour, the
   // light of its glossy (or transmission) component is what the mirror (glass) shows, whose
   // texture is in that light, not in the component's colour, so the window averages it away.
