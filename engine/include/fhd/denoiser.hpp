@@ -136,9 +136,10 @@ struct Params {
   // and of a lower hit fraction, refuses every sample that bright (docs/algorithm.md,
   // Similarity step 5). 0..2; 0: off.
   int darkRun = 2;
-  // From 8 spp (kRestoreSamples), the direct diffuse light's energy: the outlier clamp keeps
-  // a window's rare bright samples out, and where they carry a share of the light (a small
-  // lamp's, sampled rarely) the light comes out darker than it is. The input's and the
+  // From 8 spp (kRestoreSamples; below it see restoreMargin), the direct diffuse light's
+  // energy: the outlier clamp keeps a window's rare bright samples out, and where they carry
+  // a share of the light (a small lamp's, sampled rarely) the light comes out darker than it
+  // is. The input's and the
   // output's light, each summed over cells of 16 x 16 pixels and blurred by a Gaussian of
   // this standard deviation in pixels, give a ratio (1 to 2) that the output is scaled by
   // (docs/algorithm.md, Energy of the direct light). 0: off.
