@@ -14,7 +14,7 @@ from quality import SCENES, find_ref, metrics, read_rgb, srgb
 # docs/quality.md, "Tolerances and the outlier bound, chosen again").
 PREVIOUS = ("--indirect summed --coarse-scale 1 --color-filter none --escaped ignore --refine-radius 0"
             " --kappa 1 --tau-n 0.3 --tau-x 2 --outlier-bound interval --tau-p 0 --kind-stats 0"
-            " --restore-margin -1")
+            " --restore-margin -1 --emission-unlit 1")
 TOLERANCES_BEFORE = "--kappa 1 --tau-n 0.3 --tau-x 2"
 VARIANTS = [  # (column, fhdenoise options, what it changes)
     ("fhdenoise", "", "defaults"),
@@ -41,6 +41,9 @@ VARIANTS = [  # (column, fhdenoise options, what it changes)
      "Gaussian, not the mean of the pixel's run along the edge"),
     ("emission lit 1", "--emission-sigma-light 1", "the emission's Gaussian of sigma 1 where the "
      "pixel's own sample is lit (the light's edge from more neighbours)"),
+    ("emission unlit kept", "--emission-unlit 1", "an unlit pixel beside a light's jagged "
+     "edge (at most one lit 4-neighbour) keeps all the emission its filter gave it, not half "
+     "of it"),
     ("lone lights kept", "--lone-light-sigma 0", "a light's lone sample through the emission's "
      "filter like any light pixel, not spread over its 5x5"),
     ("no edge blend", "--edge-sigma 0", "no 3x3 Gaussian across edges at the end: each pixel at a "
@@ -75,6 +78,7 @@ SYSTEMS_16 = [("fhdenoise", ""), ("previous", PREVIOUS), ("indirect second pass 
               ("dark lines off", "--dark-run 0"), ("escaped bound off", "--k-out-escaped -1"),
               ("energy restore off", "--restore-sigma 0"),
               ("emission window", "--emission-sigma 0"), ("emission edge off", "--emission-edge 0"),
+              ("emission unlit kept", "--emission-unlit 1"),
               ("tolerances before", TOLERANCES_BEFORE), ("bound interval", "--outlier-bound interval"),
               ("seen albedo off", "--seen-albedo 0"), ("plane test off", "--tau-p 0"),
               ("geometry-only", "--similarity geometry")]

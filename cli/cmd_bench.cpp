@@ -152,7 +152,7 @@ int runBench(const BenchOptions& b, Options& o) {
       baseParams.refineRadius = 0, baseParams.refineIndirectRadius = 0;
       baseParams.kappa = 1.0f, baseParams.tauN = 0.3f, baseParams.tauX = 2.0f;
       baseParams.tauP = 0.0f, baseParams.kindStats = 0;
-      baseParams.restoreMargin = -1.0f;
+      baseParams.restoreMargin = -1.0f, baseParams.emissionUnlit = 1.0f;
       baseParams.outlierBound = OutlierBound::Interval;
     } else {
       baseParams.similarity = Similarity::Geometry;

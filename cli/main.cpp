@@ -145,6 +145,11 @@ void addFilterOptions(CLI::App& app, Options& o) {
                  "spread over its 5x5 by a Gaussian of this deviation, its energy kept; 0 = "
                  "through the emission's filter")
       ->group(g);
+  app.add_option("--emission-unlit", p.emissionUnlit,
+                 "with --emission-sigma: a pixel none of whose samples hit a light, with at most "
+                 "one lit 4-neighbour, keeps this share of the emission its filter gave it, the "
+                 "rest going back to the lit pixels beside it (energy kept), 0..1; 1 = off")
+      ->group(g);
   app.add_option("--edge-sigma", p.edgeSigma,
                  "with --color-filter pixel: last, the light and colour planes (not the "
                  "emission) through a 3x3 Gaussian of this deviation across edges, the "

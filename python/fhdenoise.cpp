@@ -45,6 +45,7 @@ const std::vector<std::string>& paramNames() {
                                              "emission_sigma_light",
                                              "emission_edge",
                                              "lone_light_sigma",
+                                             "emission_unlit",
                                              "edge_sigma",
                                              "kappa",
                                              "eps_rel",
@@ -107,6 +108,8 @@ bool setParam(Params& p, const std::string& key, const py::handle& v) {
     p.emissionEdge = py::cast<int>(v);
   else if (key == "lone_light_sigma")
     p.loneLightSigma = py::cast<float>(v);
+  else if (key == "emission_unlit")
+    p.emissionUnlit = py::cast<float>(v);
   else if (key == "edge_sigma")
     p.edgeSigma = py::cast<float>(v);
   else if (key == "kappa")
@@ -296,7 +299,7 @@ params: radius=10, tau_d=2, tau_n=0.4, tau_x=3, tau_p=0.5, kind_stats=1, tau_h=0
     restore_margin=0.2, seen_albedo=0.7, kappa=0.5, eps_rel=0.01, eps_abs=1e-4, k_out=8, k_out_escaped=0, similarity="full"|"geometry", descriptor, weights, outliers,
     outlier_bound="auto"|"interval"|"loo", color_filter,
     pixel_sigma=0.6, emission_sigma=0.4, emission_sigma_light=0, emission_edge=2,
-    lone_light_sigma=1,
+    lone_light_sigma=1, emission_unlit=0.5,
     edge_sigma=0.4, spp=0 (samples per pixel; 0: 1), coarse_scale=4, indirect, starved=16,
     refine_radius=3, refine_indirect_radius=1, descriptor_source, vertex,
     escaped="split"|"split-giving"|"ignore", fov=0, kernels="auto", tile_rows=0,

@@ -388,7 +388,8 @@ TEST_CASE("A light seen directly is a kind of its own, its edge through the emis
           "[reference]") {
   const AovStack s = lightSilhouetteStack();
   Params p;
-  p.edgeSigma = 0.0f;  // the filter's tests (the edge blend mixes an edge's pixels by design)
+  p.edgeSigma = 0.0f;      // the filter's tests (the edge blend mixes an edge's pixels by design)
+  p.emissionUnlit = 1.0f;  // the emission's filter alone (the unlit pixels' share: below)
   const detail::Prepared prep = detail::prepare(s, p);
   auto kind = [&](int x, int y) { return prep.geo0[std::size_t(y) * 40 + x].w; };
   CHECK(kind(5, 5) == 3.0f);     // the light
@@ -445,7 +446,8 @@ TEST_CASE("A light seen directly is a kind of its own, its edge through the emis
 
 TEST_CASE("At a light's straight edge the emission is the mean of the pixel's run", "[reference]") {
   Params p;
-  p.edgeSigma = 0.0f;  // the emission's own filter alone (the edge blend leaves it anyway)
+  p.edgeSigma = 0.0f;      // the emission's own filter alone (the edge blend leaves it anyway)
+  p.emissionUnlit = 1.0f;  // and not the unlit pixels' share (the next case)
   const double e1 = std::exp(-1 / (2 * 0.16)), e2 = std::exp(-2 / (2 * 0.16));
   const double norm = 1 + 4 * e1 + 4 * e2;
   for (bool transposed : {false, true}) {
@@ -518,6 +520,50 @@ TEST_CASE("At a light's straight edge the emission is the mean of the pixel's ru
   CHECK(edge(2, {"#*.#.", "##...", "#*#..", "##...", "##.#."}) == 1);
   CHECK(edge(2, {"++.#.", "##...", "#+#..", "##...", "##.#."}) == 0);
   CHECK(edge(2, {"#+.#.", "##...", "#+#..", "##...", "##.#."}) == 1);  // the one 2 across is
+}
+
+TEST_CASE("An unlit pixel beside one lit pixel keeps its share, the rest going to the lit side",
+          "[reference]") {
+  // Lit up to column 14, column 15 on every third row (9 and 12 among them): (16, 9) is unlit
+  // with one lit 4-neighbour, (16, 10) with none (its diagonal (15, 9) lit), (15, 10) with
+  // two, and (17, 10) gets no emission from the filter.
+  const AovStack s = straightLightStack(false);
+  Params off;
+  off.edgeSigma = 0.0f;
+  off.emissionUnlit = 1.0f;
+  const Result r0 = referenceDenoise(s, off);
+  auto at = [](const Result& r, int x, int y) {
+    return r.components.at(Role::Emission).data[3 * (std::size_t(y) * 40 + x)];
+  };
+  auto total = [](const Result& r, bool emission) {
+    const std::vector<float>& d = emission ? r.components.at(Role::Emission).data : r.beauty.data;
+    return std::accumulate(d.begin(), d.end(), 0.0);
+  };
+  const double e1 = std::exp(-1 / (2 * 0.16)), e2 = std::exp(-2 / (2 * 0.16));
+  REQUIRE(at(r0, 16, 9) == Approx(10 * e1 / (1 + 4 * e1 + 4 * e2)).epsilon(1e-5));
+  for (float share : {0.5f, 0.25f, 0.0f}) {
+    INFO("share " << share);
+    Params p = off;
+    p.emissionUnlit = share;
+    const Result r = referenceDenoise(s, p);
+    CHECK(at(r, 16, 9) == Approx(share * at(r0, 16, 9)).epsilon(1e-5));
+    CHECK(at(r, 16, 10) == Approx(share * at(r0, 16, 10)).epsilon(1e-5));
+    CHECK(at(r, 15, 10) == at(r0, 15, 10));  // two lit neighbours: left as it was
+    CHECK(at(r, 17, 10) == 0.0f);
+    // What they gave went to the lit pixels of their 5x5s: the tooth (15, 9) and (14, 9)
+    // behind it take some, (12, 9), out of every giver's reach, none.
+    CHECK(at(r, 15, 9) > at(r0, 15, 9));
+    CHECK(at(r, 14, 9) > at(r0, 14, 9));
+    CHECK(at(r, 12, 9) == at(r0, 12, 9));
+    // The emission's total and the beauty's are kept.
+    CHECK(total(r, true) == Approx(total(r0, true)).epsilon(1e-6));
+    CHECK(total(r, false) == Approx(total(r0, false)).epsilon(1e-6));
+    // The rest of the frame, away from the teeth, is unchanged to the bit.
+    CHECK(at(r, 5, 5) == at(r0, 5, 5));
+    CHECK(at(r, 30, 20) == at(r0, 30, 20));
+  }
+  // The default is 0.5.
+  CHECK(Params{}.emissionUnlit == 0.5f);
 }
 
 TEST_CASE("A pixel settled at a clean edge gives its sample to no pixel of its new kind",

@@ -113,7 +113,8 @@ std::string Params::describe() const {
   if (colorFilter == ColorFilter::Pixel)
     s << " pixel_sigma=" << pixelSigma << " emission_sigma=" << emissionSigma
       << " emission_sigma_light=" << emissionSigmaLight << " emission_edge=" << emissionEdge
-      << " lone_light_sigma=" << loneLightSigma << " edge_sigma=" << edgeSigma;
+      << " lone_light_sigma=" << loneLightSigma << " emission_unlit=" << emissionUnlit
+      << " edge_sigma=" << edgeSigma;
   if (fovDegrees > 0) s << " fov=" << fovDegrees;
   if (scheduleScale != 1.0f)
     s << " schedule_scale=" << scheduleScale << (scheduleGeometry ? "" : " (tau_d only)");
@@ -163,6 +164,8 @@ void validateParams(const Params& p) {
   if (p.emissionEdge < 0 || p.emissionEdge > 2) bad("Params::emissionEdge must be in 0..2");
   if (!(p.loneLightSigma >= 0.0f) || !std::isfinite(p.loneLightSigma))
     bad("Params::loneLightSigma must be finite and >= 0");
+  if (!(p.emissionUnlit >= 0.0f && p.emissionUnlit <= 1.0f))
+    bad("Params::emissionUnlit must be in 0..1");
   if (!(p.scheduleScale > 0.0f) || !std::isfinite(p.scheduleScale))
     bad("the schedule scale must be > 0");
 }
@@ -873,6 +876,8 @@ Result Denoiser::execute(const StackView& stack) {
     res.deviceBytes = std::max(res.deviceBytes, impl_->bufs[0].bytes + impl_->bufs[1].bytes);
     // The input's direct light by cells, for restoreDirect once the result is built.
     const std::vector<double> restoreIn = detail::restoreInput(P, prep);
+    // And the emission's lit pixels, for shareUnlitEmission.
+    const std::vector<std::uint8_t> emissionLit = detail::emissionLit(P, prep);
     // The prepared planes are no longer needed. A frame filtered whole keeps their storage
     // for the next one, up to 1 GiB; a larger or banded frame frees it before its result is
     // built (at 8K the planes are gigabytes).
@@ -889,6 +894,7 @@ Result Denoiser::execute(const StackView& stack) {
       std::vector<F4>().swap(prep.geo0), std::vector<F4>().swap(prep.geo1);
     }
     if (res.tiles <= 1) detail::fillResult(res, prep, filt, resid, out);
+    detail::shareUnlitEmission(res, prep, P, emissionLit);
     detail::spreadLoneLights(res, prep, P);
     detail::restoreDirect(res, prep, P, restoreIn);
     if (res.tiles <= 1 &&

@@ -734,6 +734,83 @@ void spreadLoneLights(Result& r, const Prepared& prep, const Params& params) {
   }
 }
 
+namespace {
+// The emission plane with its own pixel filter (level 3), else -1.
+int emissionPlane(const Prepared& prep) {
+  for (std::size_t c = 0; c < prep.plan.entries.size(); ++c)
+    if (prep.plan.entries[c].role == Role::Emission && prep.plan.entries[c].level == 3)
+      return int(c);
+  return -1;
+}
+}  // namespace
+
+std::vector<std::uint8_t> emissionLit(const Params& p, const Prepared& prep) {
+  const int c = emissionPlane(prep);
+  if (c < 0 || !(p.emissionUnlit < 1.0f) || prep.planes.empty()) return {};
+  const std::size_t n = std::size_t(prep.width) * prep.height;
+  std::vector<std::uint8_t> lit(n);
+  const F4* v = prep.planes.data() + std::size_t(c) * n;
+  for (std::size_t i = 0; i < n; ++i)
+    lit[i] = v[i].w == 0.0f ? 2 : v[i].x > 0.0f || v[i].y > 0.0f || v[i].z > 0.0f ? 1 : 0;
+  return lit;
+}
+
+void shareUnlitEmission(Result& r, const Prepared& prep, const Params& p,
+                        const std::vector<std::uint8_t>& lit) {
+  if (lit.empty()) return;
+  const int W = prep.width, H = prep.height;
+  float* e = r.components.at(Role::Emission).data.data();
+  float* o = r.beauty.data.data();
+  auto state = [&](int x, int y) {
+    return x < 0 || y < 0 || x >= W || y >= H ? 2 : int(lit[std::size_t(y) * W + x]);
+  };
+  float w[3][3];  // by |dx| and |dy|
+  for (int a = 0; a < 3; ++a)
+    for (int b = 0; b < 3; ++b)
+      w[a][b] = std::exp(-float(a * a + b * b) / (2.0f * kUnlitShareSigma * kUnlitShareSigma));
+  // The lit pixels' shares from the filter's result, before any pixel gives or receives.
+  std::vector<float> lum(lit.size(), 0.0f);
+  for (std::size_t i = 0; i < lit.size(); ++i)
+    if (lit[i] == 1)
+      lum[i] = std::max(luminance(F4{e[3 * i], e[3 * i + 1], e[3 * i + 2], 0.0f}), 0.0f);
+  std::vector<std::pair<std::size_t, F4>> given;
+  for (int y = 0; y < H; ++y)
+    for (int x = 0; x < W; ++x) {
+      if (state(x, y) != 0) continue;
+      const int litNeighbours = (state(x - 1, y) == 1) + (state(x + 1, y) == 1) +
+                                (state(x, y - 1) == 1) + (state(x, y + 1) == 1);
+      const std::size_t q = 3 * (std::size_t(y) * W + x);
+      if (litNeighbours > 1 || !(e[q] > 0.0f || e[q + 1] > 0.0f || e[q + 2] > 0.0f)) continue;
+      const float k = 1.0f - p.emissionUnlit;
+      given.emplace_back(std::size_t(y) * W + x, F4{k * e[q], k * e[q + 1], k * e[q + 2], 0.0f});
+    }
+  std::vector<float> share(25);
+  for (const auto& [i, v] : given) {
+    const int x = int(i % std::size_t(W)), y = int(i / std::size_t(W));
+    float sum = 0.0f;
+    for (int dy = -2; dy <= 2; ++dy)
+      for (int dx = -2; dx <= 2; ++dx) {
+        float& s = share[std::size_t((dy + 2) * 5 + dx + 2)];
+        s = 0.0f;
+        if (state(x + dx, y + dy) != 1) continue;
+        s = w[std::abs(dx)][std::abs(dy)] * lum[std::size_t(y + dy) * W + x + dx];
+        sum += s;
+      }
+    if (!(sum > 0.0f) || !std::isfinite(sum)) continue;  // no lit pixel to take it: kept
+    const std::size_t p3 = 3 * i;
+    e[p3] -= v.x, e[p3 + 1] -= v.y, e[p3 + 2] -= v.z;
+    o[p3] -= v.x, o[p3 + 1] -= v.y, o[p3 + 2] -= v.z;
+    for (int dy = -2; dy <= 2; ++dy)
+      for (int dx = -2; dx <= 2; ++dx) {
+        const float a = share[std::size_t((dy + 2) * 5 + dx + 2)] / sum;
+        if (a == 0.0f) continue;
+        const std::size_t q = 3 * (std::size_t(y + dy) * W + x + dx);
+        e[q] += a * v.x, e[q + 1] += a * v.y, e[q + 2] += a * v.z;
+        o[q] += a * v.x, o[q + 1] += a * v.y, o[q + 2] += a * v.z;
+      }
+  }
+}
+
 int restorePlane(const Params& p, const Prepared& prep) {
   if (!(p.restoreSigma > 0.0f) || (prep.samples < kRestoreSamples && p.restoreMargin < 0.0f) ||
       prep.plan.demodulateBeauty || p.radius == 0 || p.similarity != Similarity::Full ||

@@ -159,6 +159,22 @@ void fillResult(Result& r, const Prepared& prep, const std::vector<F4>& filtered
 // each spread over its 5x5 by Params::loneLightSigma's Gaussian, normalised over the taps
 // inside the image: the sample's energy is kept.
 void spreadLoneLights(Result& r, const Prepared& prep, const Params& params);
+// The emission's input by pixel for shareUnlitEmission (Params::emissionUnlit): 1 where lit
+// (a usable sample with a channel above 0, the lights' lone samples already taken out), 0
+// where usable and unlit, 2 where unusable; empty where the rule is off. Taken before the
+// prepared planes are released.
+std::vector<std::uint8_t> emissionLit(const Params& params, const Prepared& prep);
+// An unlit pixel with at most one lit 4-neighbour keeps Params::emissionUnlit of the emission
+// its filter gave it. The rest goes to the lit pixels of its 5x5, in proportion to their
+// filtered emission's luminance times exp(-d^2 / (2 kUnlitShareSigma^2)), d their distance
+// (as the filter left them, before any pixel gives): the emission's total is kept. The
+// beauty moves with it. A pixel with no lit pixel in its 5x5 keeps what it has.
+void shareUnlitEmission(Result& r, const Prepared& prep, const Params& params,
+                        const std::vector<std::uint8_t>& lit);
+// Wide enough that what is given back spreads over the lit side of the edge rather than onto
+// the one lit neighbour (sigma 0.4, the emission's own filter, raised dining-room's relMSE;
+// docs/quality.md).
+inline constexpr float kUnlitShareSigma = 2.0f;
 // The direct diffuse light's energy (Params::restoreSigma, docs/algorithm.md): the plane it
 // applies to (the full-resolution DiffuseLight of a stack with light and colour planes,
 // from kRestoreSamples samples per pixel, with the outlier clamp), else -1.

@@ -53,6 +53,7 @@ std::string withOptionNames(std::string m, const std::string& prefix, char separ
       {"Params::emissionSigmaLight", "emission-sigma-light"},
       {"Params::emissionEdge", "emission-edge"},
       {"Params::loneLightSigma", "lone-light-sigma"},
+      {"Params::emissionUnlit", "emission-unlit"},
       {"Params::edgeSigma", "edge-sigma"},
       {"Params::tauH", "tau-h"},
       {"Params::coverRatio", "cover-ratio"},

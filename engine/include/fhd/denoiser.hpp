@@ -196,6 +196,13 @@ struct Params {
   // standard deviation (over sqrt(samples)), its energy kept. 0: through the emission's
   // pixel filter like any light pixel.
   float loneLightSigma = 1.0f;
+  // With the emission's own pixel filter: a pixel none of whose samples hit a light, with at
+  // most one lit 4-neighbour (a light's jagged edge, a tooth of it), keeps this share of the
+  // emission its filter gave it; the rest goes back to the lit pixels beside it, the
+  // emission's total kept (prepare.cpp shareUnlitEmission). Such a pixel's true share of
+  // the light is mostly small, and where it is dark the relative error is largest
+  // (docs/quality.md). 0..1; 1: off.
+  float emissionUnlit = 0.5f;
   // ColorFilter::Pixel: last, every light and colour plane but the emission through a 3x3
   // Gaussian of this standard deviation over every neighbour, across edges (the renderer's
   // pixel filter): at a geometric edge a pixel's few samples each landed on one side, and the

@@ -768,6 +768,7 @@ Result denoise(const AovStack& stack, const Params& params, Flags* pixels) {
   PassOut o = referencePass(prep, P, track, nullptr, track && prep.coarse ? &coarseFlags : nullptr);
   Result r;
   detail::fillResult(r, prep, o.filt, o.res, o.out);
+  detail::shareUnlitEmission(r, prep, P, detail::emissionLit(P, prep));
   detail::spreadLoneLights(r, prep, P);
   detail::restoreDirect(r, prep, P, detail::restoreInput(P, prep));
   if (pixels) *pixels = std::move(o.pixelFlags);
