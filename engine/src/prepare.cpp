@@ -768,41 +768,45 @@ void shareUnlitEmission(Result& r, const Prepared& prep, const Params& p,
   for (int a = 0; a < 3; ++a)
     for (int b = 0; b < 3; ++b)
       w[a][b] = std::exp(-float(a * a + b * b) / (2.0f * kUnlitShareSigma * kUnlitShareSigma));
-  // The lit pixels' shares from the filter's result, before any pixel gives or receives.
-  std::vector<float> lum(lit.size(), 0.0f);
-  for (std::size_t i = 0; i < lit.size(); ++i)
-    if (lit[i] == 1)
-      lum[i] = std::max(luminance(F4{e[3 * i], e[3 * i + 1], e[3 * i + 2], 0.0f}), 0.0f);
+  // The givers, in raster order: what each gives, from the filter's result.
   std::vector<std::pair<std::size_t, F4>> given;
+  const float k = 1.0f - p.emissionUnlit;
   for (int y = 0; y < H; ++y)
     for (int x = 0; x < W; ++x) {
-      if (state(x, y) != 0) continue;
+      const std::size_t i = std::size_t(y) * W + x, q = 3 * i;
+      if (lit[i] != 0 || !(e[q] > 0.0f || e[q + 1] > 0.0f || e[q + 2] > 0.0f)) continue;
       const int litNeighbours = (state(x - 1, y) == 1) + (state(x + 1, y) == 1) +
                                 (state(x, y - 1) == 1) + (state(x, y + 1) == 1);
-      const std::size_t q = 3 * (std::size_t(y) * W + x);
-      if (litNeighbours > 1 || !(e[q] > 0.0f || e[q + 1] > 0.0f || e[q + 2] > 0.0f)) continue;
-      const float k = 1.0f - p.emissionUnlit;
-      given.emplace_back(std::size_t(y) * W + x, F4{k * e[q], k * e[q + 1], k * e[q + 2], 0.0f});
+      if (litNeighbours <= 1) given.emplace_back(i, F4{k * e[q], k * e[q + 1], k * e[q + 2], 0.0f});
     }
-  std::vector<float> share(25);
-  for (const auto& [i, v] : given) {
+  // Every giver's shares of its 5x5, from the filter's result before any pixel receives.
+  std::vector<float> shares(25 * given.size(), 0.0f);
+  for (std::size_t g = 0; g < given.size(); ++g) {
+    const std::size_t i = given[g].first;
     const int x = int(i % std::size_t(W)), y = int(i / std::size_t(W));
+    float* s = shares.data() + 25 * g;
     float sum = 0.0f;
     for (int dy = -2; dy <= 2; ++dy)
       for (int dx = -2; dx <= 2; ++dx) {
-        float& s = share[std::size_t((dy + 2) * 5 + dx + 2)];
-        s = 0.0f;
         if (state(x + dx, y + dy) != 1) continue;
-        s = w[std::abs(dx)][std::abs(dy)] * lum[std::size_t(y + dy) * W + x + dx];
-        sum += s;
+        const std::size_t q = 3 * (std::size_t(y + dy) * W + x + dx);
+        const float l = std::max(luminance(F4{e[q], e[q + 1], e[q + 2], 0.0f}), 0.0f);
+        s[(dy + 2) * 5 + dx + 2] = w[std::abs(dx)][std::abs(dy)] * l;
+        sum += s[(dy + 2) * 5 + dx + 2];
       }
-    if (!(sum > 0.0f) || !std::isfinite(sum)) continue;  // no lit pixel to take it: kept
+    const bool none = !(sum > 0.0f) || !std::isfinite(sum);  // no lit pixel to take it: kept
+    for (int t = 0; t < 25; ++t) s[t] = none ? 0.0f : s[t] / sum;
+    if (none) given[g].second = F4{};
+  }
+  for (std::size_t g = 0; g < given.size(); ++g) {
+    const auto& [i, v] = given[g];
+    const int x = int(i % std::size_t(W)), y = int(i / std::size_t(W));
     const std::size_t p3 = 3 * i;
     e[p3] -= v.x, e[p3 + 1] -= v.y, e[p3 + 2] -= v.z;
     o[p3] -= v.x, o[p3 + 1] -= v.y, o[p3 + 2] -= v.z;
     for (int dy = -2; dy <= 2; ++dy)
       for (int dx = -2; dx <= 2; ++dx) {
-        const float a = share[std::size_t((dy + 2) * 5 + dx + 2)] / sum;
+        const float a = shares[25 * g + std::size_t((dy + 2) * 5 + dx + 2)];
         if (a == 0.0f) continue;
         const std::size_t q = 3 * (std::size_t(y + dy) * W + x + dx);
         e[q] += a * v.x, e[q + 1] += a * v.y, e[q + 2] += a * v.z;
