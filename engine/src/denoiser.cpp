@@ -877,7 +877,7 @@ Result Denoiser::execute(const StackView& stack) {
     // The input's direct light by cells, for restoreDirect once the result is built.
     const std::vector<double> restoreIn = detail::restoreInput(P, prep);
     // And the emission's lit pixels, for shareUnlitEmission.
-    const std::vector<std::uint8_t> emissionLit = detail::emissionLit(P, prep);
+    const std::vector<std::uint8_t> lit = detail::emissionLit(P, prep);
     // The prepared planes are no longer needed. A frame filtered whole keeps their storage
     // for the next one, up to 1 GiB; a larger or banded frame frees it before its result is
     // built (at 8K the planes are gigabytes).
@@ -894,7 +894,7 @@ Result Denoiser::execute(const StackView& stack) {
       std::vector<F4>().swap(prep.geo0), std::vector<F4>().swap(prep.geo1);
     }
     if (res.tiles <= 1) detail::fillResult(res, prep, filt, resid, out);
-    detail::shareUnlitEmission(res, prep, P, emissionLit);
+    detail::shareUnlitEmission(res, prep, P, lit);
     detail::spreadLoneLights(res, prep, P);
     detail::restoreDirect(res, prep, P, restoreIn);
     if (res.tiles <= 1 &&
