@@ -34,9 +34,6 @@
 #ifndef SHARED_DESC
 #define SHARED_DESC 0
 #endif
-#ifndef DEMODULATE
-#define DEMODULATE 0  // planes 0 and 1 are the beauty and the albedo it is demodulated by
-#endif
 #ifndef HAS_NORMAL
 #define HAS_NORMAL 1
 #endif

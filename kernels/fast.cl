@@ -1057,13 +1057,25 @@ __kernel void edge_blend8(__global const float4* in, __global float4* out, int w
 
 #if PIXEL_FILTER
 // The colour planes' and the emission's pixel filter (pixel_filter8) on 8 pixels, after
-// filter8, which leaves those planes alone: the 3x3's geometric tests as filter8's.
-__kernel void pixel8(__global const float* G, __global const float* V, __global float4* out, int W,
-                     int H, int M, int PW, ulong PN, __constant float* P) {
+// filter8, which leaves those planes alone: the 3x3's geometric tests as filter8's. Where
+// filter8 has left its taps' bits for the second pass (MASK_OUT, 1 to 3), the 3x3's are read
+// from them, not tested again (pixel_filter8 reads no test of the pixel itself).
+__kernel void pixel8(__global const float* G, __global const float* V, __global float4* out,
+                     __global const uint* T, int W, int H, int M, int PW, ulong PN,
+                     __constant float* P) {
   const int x0 = get_global_id(0) * 8, y = get_global_id(1);
   if (x0 >= W || y >= H) return;
   const long o = (long)(y + M) * PW + x0 + M;
   const int npix = W * H, p = y * W + x0, count = min(8, W - x0);
+  int8 pm[9];
+#if MASK_OUT >= 1
+  const uint8 lo = vload8(0, T + o), hi = vload8(0, T + PN + o);
+  for (int t = 0; t < 9; ++t) {
+    const int b = (t / 3 - 1 + MASK_OUT) * (2 * MASK_OUT + 1) + t % 3 - 1 + MASK_OUT;
+    const uint8 bit = (b < 32 ? lo >> (uint)b : hi >> (uint)(b - 32)) & 1u;
+    pm[t] = -as_int8(bit);
+  }
+#else
   const float tau_n2 = P[P_TAU_N] * P[P_TAU_N], tau_x = P[P_TAU_X];
   const float8 kp = LD8(ARR(G, 0) + o);
   const float8 nx = LD8(ARR(G, 1) + o), ny = LD8(ARR(G, 2) + o), nz = LD8(ARR(G, 3) + o);
@@ -1072,12 +1084,12 @@ __kernel void pixel8(__global const float* G, __global const float* V, __global 
   const float8 pb2 = plane_bound8(G, PN, o, PW, kp, nx, ny, nz, vx, vy, vz, P);
   const int8 hit = kp != 0.0f;
   const float8 kb = kind_base8(kp);
-  int8 pm[9];
   for (int t = 0; t < 9; ++t) {
     const int dx = t % 3 - 1, dy = t / 3 - 1;
     pm[t] = geometry8(G, PN, o + (long)dy * PW + dx, dx, dy, kp, kb, hit, nx, ny, nz, vx, vy, vz,
                       bnd2, tau_n2, pb2);
   }
+#endif
   for (int c = 0; c < NPLANES; ++c) {
     if (!plane_is_colour[c] && plane_level[c] != 3) continue;
     pixel_filter8(ARR(V, 3 * c), ARR(V, 3 * c + 1), ARR(V, 3 * c + 2), o, PW, pm,

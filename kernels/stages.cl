@@ -1,8 +1,8 @@
 // SPDX-License-Identifier: Apache-2.0
 // stages.cl: the stages around the similarity filter that every kernel set shares
-// (docs/algorithm.md): the colour planes' pixel filter, and the coarse level (coarse_down
-// before its pass, coarse_merge after the full-resolution filter). Planes are float4 with
-// w = 1 for a usable sample.
+// (docs/algorithm.md): the colour planes' pixel filter, and the coarse level's merge after the
+// full-resolution filter (coarse_merge; its grid is made on the host, prepare.cpp downsample).
+// Planes are float4 with w = 1 for a usable sample.
 
 // The geometric test of the filter (docs/algorithm.md, similarity steps 2 to 4) between pixel p and
 // a sample q `dist` pixels away; pb2: the plane test's squared bound at p (common.cl
@@ -189,83 +189,6 @@ __kernel void edge_blend(__global const float4* in, __global float4* out, int wi
   float4 r = own.w != 0.0f ? own + acc / wsum : own;
   r.w = own.w;
   out[c * npix + y * width + x] = r;
-}
-
-// The coarse grid: one work-item per coarse pixel, the mean of the F x F block of full-
-// resolution pixels below it (clipped at the border). `planes` holds the light planes alone,
-// in plane order; each becomes the mean of its usable samples (no energy is lost); the
-// colour planes of `cplanes` are left unusable (that pass does not read them), except the
-// albedo of a beauty-and-albedo stack, which the coarse pass demodulates by (plane 0 holds
-// the beauty until then): with DEMODULATE `planes` holds both. The beauty too, which a
-// shared descriptor is computed from. Guides: a hit
-// when at least half the block is, with the normalised sum of the hits' normals, the mean of
-// their vertices, and F times their mean footprint (a coarse pixel is F pixels wide).
-__kernel void coarse_down(__global const float4* planes, __global const float4* beauty,
-                          __global const float4* geo0, __global const float4* geo1,
-                          __global float4* cplanes, __global float4* cbeauty,
-                          __global float4* cgeo0, __global float4* cgeo1, int width, int height,
-                          int npix, int cwidth, int cheight, int cy0, int F) {
-  // A band of `height` rows (`npix` pixels apart from plane to plane) whose first row is the
-  // first of coarse row cy0; y counts the band's block rows.
-  const int x = get_global_id(0), y = get_global_id(1);
-  if (x >= cwidth || y * F >= height || cy0 + y >= cheight) return;
-  const int cpix = cwidth * cheight, p = (cy0 + y) * cwidth + x;
-  const int x0 = x * F, y0 = y * F, x1 = min(x0 + F, width), y1 = min(y0 + F, height);
-  int hits = 0, escaped = 0, lights = 0, total = 0;
-  float4 ns = (float4)(0.0f), xs = (float4)(0.0f);
-  for (int yy = y0; yy < y1; ++yy)
-    for (int xx = x0; xx < x1; ++xx) {
-      const int q = yy * width + xx;
-      const float4 g0 = geo0[q];
-      ++total;
-      if (g0.w == 0.0f) continue;
-      ++hits;
-      escaped += floor(g0.w) == 2.0f;
-      lights += floor(g0.w) == 3.0f;
-      ns += g0;
-      xs += geo1[q];
-    }
-  float4 c0 = (float4)(0.0f), c1 = (float4)(0.0f);
-  if (hits > 0 && 2 * hits >= total) {
-    const float len = sqrt(ns.x * ns.x + ns.y * ns.y + ns.z * ns.z);
-    if (len > 1e-6f) c0 = (float4)(ns.x / len, ns.y / len, ns.z / len, 0.0f);
-    // The kind of most hits (prepare.cpp), the lower one on a tie.
-    const int surfaces = hits - escaped - lights;
-    c0.w = escaped > surfaces ? 2.0f : 1.0f;
-    if (lights > max(surfaces, escaped)) c0.w = 3.0f;
-    const float inv = 1.0f / (float)hits;
-    c1 = (float4)(xs.x * inv, xs.y * inv, xs.z * inv, xs.w * inv * (float)F);
-  }
-  cgeo0[p] = c0;
-  cgeo1[p] = c1;
-  int k = 0;
-  for (int c = 0; c <= NPLANES; ++c) {  // the planes, then the beauty
-#if DEMODULATE
-    const int skip = c < NPLANES && plane_level[c] >= 2;  // the albedo goes down too
-#else
-    const int skip = c < NPLANES && (plane_is_colour[c] || plane_level[c] >= 2);
-#endif
-    if (skip) {
-      cplanes[c * cpix + p] = (float4)(0.0f);
-      continue;
-    }
-    __global const float4* src = c < NPLANES ? planes + (k++) * npix : beauty;
-    float4 acc = (float4)(0.0f);
-    float cnt = 0.0f;
-    for (int yy = y0; yy < y1; ++yy)
-      for (int xx = x0; xx < x1; ++xx) {
-        const float4 v = src[yy * width + xx];
-        if (v.w == 0.0f) continue;
-        acc += v;
-        cnt += 1.0f;
-      }
-    float4 r = cnt > 0.0f ? acc / cnt : (float4)(0.0f);
-    r.w = cnt > 0.0f ? 1.0f : 0.0f;
-    if (c < NPLANES)
-      cplanes[c * cpix + p] = r;
-    else
-      cbeauty[p] = r;  // the shared descriptor's source
-  }
 }
 
 // Back to full resolution, after the filter (one work-item per pixel of a band starting at

@@ -246,12 +246,11 @@ struct Denoiser::Impl {
   };
   // One set for the full-resolution pass, one for the coarse level's.
   Buffers bufs[2];
-  // The coarse level's own: a band of the frame going down, and the coarse grid: its planes
-  // (coarse_down's, then the coarse pass's result, which coarse_merge reads) and guides.
+  // The coarse level's own: the coarse pass's result, which coarse_merge reads, and the
+  // grid's guides.
   struct CoarseBuffers {
-    std::size_t n = 0, m = 0, nl = 0;           // a band's pixels, coarse pixels, planes going down
-    cl::Buffer planes, beauty, geo0, geo1;      // a band going down
-    cl::Buffer cplanes, cbeauty, dgeo0, dgeo1;  // the coarse grid
+    std::size_t m = 0, np = 0;  // coarse pixels, planes
+    cl::Buffer cplanes, dgeo0, dgeo1;
   } coarse;
   Buffers* cur = &bufs[0];
 
@@ -315,7 +314,7 @@ struct Denoiser::Impl {
   void runFast(const detail::Prepared& prep, const Params& P, const std::string& defs,
                const std::vector<float>& means, const std::vector<float>& means2,
                std::vector<F4>& filt, std::vector<F4>& resid, std::vector<F4>& out, Events& events);
-  void coarseLevel(detail::Prepared& prep, const std::string& defs, KernelSet set, Events& events);
+  void coarseLevel(detail::Prepared& prep, KernelSet set, Events& events);
   // Device memory a pass may use: --device-memory, else 3/4 of the device, at most 4 GiB.
   std::uint64_t memoryBudget() const {
     const std::uint64_t mb = 1024 * 1024;
@@ -593,8 +592,8 @@ void Denoiser::Impl::runFast(const detail::Prepared& prep, const Params& P, cons
                           cl_int(L.M), cl_int(L.PW), cl_ulong(L.PN), B.tol);
     q.enqueueNDRangeKernel(k, cl::NullRange, g8, l8, nullptr, ev("filter"));
     if (detail::pixelFilter(P) && prep.level == 0) {  // the planes filter8 leaves alone
-      cl::Kernel kx = kernel(pk, "pixel8", B.G, B.V, B.filt, cl_int(L.W), cl_int(L.H), cl_int(L.M),
-                             cl_int(L.PW), cl_ulong(L.PN), B.tol);
+      cl::Kernel kx = kernel(pk, "pixel8", B.G, B.V, B.filt, B.T, cl_int(L.W), cl_int(L.H),
+                             cl_int(L.M), cl_int(L.PW), cl_ulong(L.PN), B.tol);
       q.enqueueNDRangeKernel(kx, cl::NullRange, g8, l8, nullptr, ev("pixel filter"));
     }
   } else {
@@ -627,71 +626,31 @@ void Denoiser::Impl::runFast(const detail::Prepared& prep, const Params& P, cons
 }
 
 // The coarse level (docs/algorithm.md): the light planes box-averaged by coarseScale on the
-// device, the pass of `set` on that grid, its result kept in prep.coarse for the full-
-// resolution pass to merge. Its events go into `events` under one stage.
-void Denoiser::Impl::coarseLevel(detail::Prepared& prep, const std::string& defs, KernelSet set,
-                                 Events& events) {
+// host (detail::downsample, as the reference), the pass of `set` on that grid, its result
+// kept in prep.coarse and on the device for the full-resolution pass to merge. Its events go
+// into `events` under one stage.
+void Denoiser::Impl::coarseLevel(detail::Prepared& prep, KernelSet set, Events& events) {
   const Params& P = params;
-  const int F = P.coarseScale, W = prep.width, H = prep.height;
-  const int w = (W + F - 1) / F, h = (H + F - 1) / F;
-  const std::size_t n = std::size_t(W) * H, m = std::size_t(w) * h, f4 = sizeof(F4);
+  const int F = P.coarseScale;
+  detail::Prepared low = detail::downsample(prep, F);
+  const int w = low.width, h = low.height;
+  const std::size_t m = std::size_t(w) * h, f4 = sizeof(F4);
   const std::size_t np = prep.plan.entries.size();
-  std::size_t nl = 0;                                   // the planes coarse_down reads
-  auto goesDown = [&](const ComponentPlan::Entry& e) {  // as coarse_down skips them
-    return (!e.isColour || prep.plan.demodulateBeauty) && e.level < 2;
-  };
-  for (const auto& e : prep.plan.entries) nl += goesDown(e);
   auto& q = rt.queue();
-  const cl::Program ps = rt.program("stages.cl", defs);
-  // The frame goes down in bands of whole blocks, each within an eighth of the memory budget
-  // (a 4K or 8K frame would otherwise hold its light planes on the device twice).
-  const std::uint64_t rowBytes = std::uint64_t(W) * (nl + 3) * f4;
-  const int bandRows = std::min(h * F, std::max(F, int(memoryBudget() / 8 / rowBytes) / F * F));
-  const std::size_t bn = std::size_t(W) * bandRows;
   CoarseBuffers& B = coarse;
-  if (B.n != bn || B.m != m || B.nl != nl) {  // kept while the shape is the same
+  if (B.m != m || B.np != np) {  // kept while the shape is the same
     auto buffer = [&](std::size_t bytes) {
       return cl::Buffer(rt.context(), CL_MEM_READ_WRITE, std::max<std::size_t>(bytes, 16));
     };
-    B.planes = buffer(bn * nl * f4), B.beauty = buffer(bn * f4);
-    B.geo0 = buffer(bn * f4), B.geo1 = buffer(bn * f4);
-    B.cplanes = buffer(m * np * f4), B.cbeauty = buffer(m * f4);
-    B.dgeo0 = buffer(m * f4), B.dgeo1 = buffer(m * f4);
-    B.n = bn, B.m = m, B.nl = nl;
+    B.cplanes = buffer(m * np * f4), B.dgeo0 = buffer(m * f4), B.dgeo1 = buffer(m * f4);
+    B.m = m, B.np = np;
   }
   Events ev;
   auto e = [&] { return stageEvent(ev, "coarse level"); };
-  for (int y0 = 0; y0 < H; y0 += bandRows) {
-    const int rows = std::min(bandRows, H - y0);
-    const std::size_t off = std::size_t(W) * y0, len = std::size_t(W) * rows;
-    // Only the planes it reads (each contiguous in the plane-major layout) and the guides.
-    std::size_t k = 0;
-    for (std::size_t c = 0; c < np; ++c)
-      if (goesDown(prep.plan.entries[c]))
-        q.enqueueWriteBuffer(B.planes, CL_FALSE, (k++) * bn * f4, len * f4,
-                             prep.planes.data() + c * n + off, nullptr, e());
-    q.enqueueWriteBuffer(B.beauty, CL_FALSE, 0, len * f4, prep.beauty.data() + off, nullptr, e());
-    q.enqueueWriteBuffer(B.geo0, CL_FALSE, 0, len * f4, prep.geo0.data() + off, nullptr, e());
-    q.enqueueWriteBuffer(B.geo1, CL_FALSE, 0, len * f4, prep.geo1.data() + off, nullptr, e());
-    const int ch = (rows + F - 1) / F;
-    cl::Kernel kd = kernel(ps, "coarse_down", B.planes, B.beauty, B.geo0, B.geo1, B.cplanes,
-                           B.cbeauty, B.dgeo0, B.dgeo1, cl_int(W), cl_int(rows), cl_int(bn),
-                           cl_int(w), cl_int(h), cl_int(y0 / F), cl_int(F));
-    q.enqueueNDRangeKernel(kd, cl::NullRange, cl::NDRange(roundUp(w, kGroup), ch),
-                           cl::NDRange(kGroup, 1), nullptr, e());
-    q.finish();  // the band's buffers are written again next
-  }
-  detail::Prepared low;
-  low.width = w, low.height = h, low.plan = prep.plan, low.level = 1, low.samples = prep.samples;
-  low.kindTol = prep.kindTol;
-  low.hasNormal = prep.hasNormal, low.hasVertex = prep.hasVertex;
-  low.pixelAngle = prep.pixelAngle * float(F), low.vertexSource = prep.vertexSource;
-  low.planes.resize(m * np), low.beauty.resize(m), low.geo0.resize(m), low.geo1.resize(m);
-  q.enqueueReadBuffer(B.cplanes, CL_FALSE, 0, m * np * f4, low.planes.data(), nullptr, e());
-  q.enqueueReadBuffer(B.cbeauty, CL_FALSE, 0, m * f4, low.beauty.data(), nullptr, e());
-  q.enqueueReadBuffer(B.dgeo0, CL_FALSE, 0, m * f4, low.geo0.data(), nullptr, e());
-  q.enqueueReadBuffer(B.dgeo1, CL_FALSE, 0, m * f4, low.geo1.data(), nullptr, e());
-  q.finish();
+  // The grid's guides, for every band's merge (blocking: nothing of `low` is read by a
+  // command still queued if the pass below throws).
+  q.enqueueWriteBuffer(B.dgeo0, CL_TRUE, 0, m * f4, low.geo0.data(), nullptr, e());
+  q.enqueueWriteBuffer(B.dgeo1, CL_TRUE, 0, m * f4, low.geo1.data(), nullptr, e());
 
   // The pass on the coarse grid, with its own buffers (a sequence keeps both levels').
   const Params lowP = detail::coarseParams(P);
@@ -710,13 +669,12 @@ void Denoiser::Impl::coarseLevel(detail::Prepared& prep, const std::string& defs
     throw;
   }
   cur = &bufs[0];
-  if (bandRows < H) {  // a large frame: its coarse level's buffers are not kept for the next
-    bufs[1] = Buffers{};
-    B.planes = B.beauty = B.geo0 = B.geo1 = cl::Buffer();
-    B.n = 0;
-  }
+  // A large frame (as execute keeps its prepared planes) does not keep its coarse pass's
+  // buffers for the next: the full-resolution pass needs the room.
+  if (detail::preparedBytes(prep) > detail::kKeepBytes) bufs[1] = Buffers{};
   // The result goes back up once, for every band's coarse_merge.
   q.enqueueWriteBuffer(B.cplanes, CL_FALSE, 0, m * np * f4, co->filt.data(), nullptr, e());
+  q.finish();  // co's planes are read by the write above until then
   for (auto& [stage, event] : inner) ev.emplace_back("coarse level", event);
   co->width = w, co->height = h, co->factor = F;
   co->geo0.swap(low.geo0), co->geo1.swap(low.geo1);
@@ -786,7 +744,7 @@ Result Denoiser::execute(const StackView& stack) {
     if (refine) means2 = detail::frameMeans(prep, P2, detail::descriptorSlots(P2, s2));
     impl_->report(0.05);
     if (coarse) {
-      impl_->coarseLevel(prep, defs, set, events);
+      impl_->coarseLevel(prep, set, events);
       impl_->report(0.3);
     }
     {
@@ -881,9 +839,7 @@ Result Denoiser::execute(const StackView& stack) {
     // The prepared planes are no longer needed. A frame filtered whole keeps their storage
     // for the next one, up to 1 GiB; a larger or banded frame frees it before its result is
     // built (at 8K the planes are gigabytes).
-    const std::size_t preparedBytes = sizeof(F4) * (prep.beauty.size() + prep.planes.size() +
-                                                    prep.geo0.size() + prep.geo1.size());
-    if (res.tiles <= 1 && preparedBytes <= (std::size_t(1) << 30)) {
+    if (res.tiles <= 1 && detail::preparedBytes(prep) <= detail::kKeepBytes) {
       impl_->scratch.beauty.swap(prep.beauty), impl_->scratch.planes.swap(prep.planes);
       impl_->scratch.geo0.swap(prep.geo0), impl_->scratch.geo1.swap(prep.geo1);
     } else {
@@ -898,7 +854,7 @@ Result Denoiser::execute(const StackView& stack) {
     detail::spreadLoneLights(res, prep, P);
     detail::restoreDirect(res, prep, P, restoreIn);
     if (res.tiles <= 1 &&
-        sizeof(F4) * (filt.size() + resid.size() + out.size()) <= (std::size_t(1) << 30))
+        sizeof(F4) * (filt.size() + resid.size() + out.size()) <= detail::kKeepBytes)
       impl_->filt.swap(filt), impl_->resid.swap(resid), impl_->out.swap(out);
     if (rt.profiling())
       for (auto& [stage, e] : events) {

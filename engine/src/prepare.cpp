@@ -6,7 +6,9 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <exception>
 #include <fhd/error.hpp>
+#include <iterator>
 #include <optional>
 #include <sstream>
 #include <thread>
@@ -451,40 +453,43 @@ void settleEscaped(Prepared& prep, bool giving) {
   auto at = [&](int x, int y) {
     return x < 0 || y < 0 || x >= W || y >= H ? -1.0f : kind[std::size_t(y) * W + x];
   };
-  for (int y = 0; y < H; ++y)
-    for (int x = 0; x < W; ++x) {
-      const float k = at(x, y);
-      if (k == 0.0f) continue;
-      const float l = at(x - 1, y), r = at(x + 1, y), u = at(x, y - 1), d = at(x, y + 1);
-      auto same = [k](float v) { return v == k || v < 0.0f; };
-      if ((same(l) && same(r)) || (same(u) && same(d))) continue;
-      int esc = 0, hit = 0, other = 0;  // other: background or light neighbours
-      for (float v : {l, r, u, d}) esc += v == 2.0f, hit += v == 1.0f, other += v == 0 || v == 3;
-      float& out = prep.geo0[std::size_t(y) * W + x].w;
-      if (k == 3.0f) {  // a light only where every neighbour is a surface or escaped
-        if (other != 0) continue;
-        // Lone where no diagonal neighbour is a light either (K + 0.75, spreadLoneLights).
-        const bool lone = at(x - 1, y - 1) != 3.0f && at(x + 1, y - 1) != 3.0f &&
-                          at(x - 1, y + 1) != 3.0f && at(x + 1, y + 1) != 3.0f;
-        out = (esc > hit ? 2.0f : 1.0f) + (lone ? 0.75f : 0.5f);
-        continue;
-      }
-      const float to = esc > hit ? 2.0f : hit > esc ? 1.0f : k;
-      if (to == k) continue;
-      int pairs = 0, first = 0;  // unlike surface pairs in the 5x5; first-kind 8-neighbours
-      auto surface = [](float v) { return v == 1.0f || v == 2.0f; };
-      for (int yy = y - 2; yy <= y + 2; ++yy)
-        for (int xx = x - 2; xx <= x + 2; ++xx) {
-          const float a = at(xx, yy);
-          if (std::abs(xx - x) <= 1 && std::abs(yy - y) <= 1 && (xx != x || yy != y))
-            first += a == k;
-          if (!surface(a)) continue;
-          const float b = xx < x + 2 ? at(xx + 1, yy) : -1.0f;
-          const float c = yy < y + 2 ? at(xx, yy + 1) : -1.0f;
-          pairs += (surface(b) && b != a) + (surface(c) && c != a);
+  // Each pixel reads the kinds as they were (`kind`) and writes its own: rows in parallel.
+  parallelRows(W, H, [&](int ya, int yb) {
+    for (int y = ya; y < yb; ++y)
+      for (int x = 0; x < W; ++x) {
+        const float k = at(x, y);
+        if (k == 0.0f) continue;
+        const float l = at(x - 1, y), r = at(x + 1, y), u = at(x, y - 1), d = at(x, y + 1);
+        auto same = [k](float v) { return v == k || v < 0.0f; };
+        if ((same(l) && same(r)) || (same(u) && same(d))) continue;
+        int esc = 0, hit = 0, other = 0;  // other: background or light neighbours
+        for (float v : {l, r, u, d}) esc += v == 2.0f, hit += v == 1.0f, other += v == 0 || v == 3;
+        float& out = prep.geo0[std::size_t(y) * W + x].w;
+        if (k == 3.0f) {  // a light only where every neighbour is a surface or escaped
+          if (other != 0) continue;
+          // Lone where no diagonal neighbour is a light either (K + 0.75, spreadLoneLights).
+          const bool lone = at(x - 1, y - 1) != 3.0f && at(x + 1, y - 1) != 3.0f &&
+                            at(x - 1, y + 1) != 3.0f && at(x + 1, y + 1) != 3.0f;
+          out = (esc > hit ? 2.0f : 1.0f) + (lone ? 0.75f : 0.5f);
+          continue;
         }
-      out = to + (!giving && pairs <= kCleanEdgePairs && first >= 2 ? 0.5f : 0.0f);
-    }
+        const float to = esc > hit ? 2.0f : hit > esc ? 1.0f : k;
+        if (to == k) continue;
+        int pairs = 0, first = 0;  // unlike surface pairs in the 5x5; first-kind 8-neighbours
+        auto surface = [](float v) { return v == 1.0f || v == 2.0f; };
+        for (int yy = y - 2; yy <= y + 2; ++yy)
+          for (int xx = x - 2; xx <= x + 2; ++xx) {
+            const float a = at(xx, yy);
+            if (std::abs(xx - x) <= 1 && std::abs(yy - y) <= 1 && (xx != x || yy != y))
+              first += a == k;
+            if (!surface(a)) continue;
+            const float b = xx < x + 2 ? at(xx + 1, yy) : -1.0f;
+            const float c = yy < y + 2 ? at(xx, yy + 1) : -1.0f;
+            pairs += (surface(b) && b != a) + (surface(c) && c != a);
+          }
+        out = to + (!giving && pairs <= kCleanEdgePairs && first >= 2 ? 0.5f : 0.0f);
+      }
+  });
 }
 }  // namespace
 
@@ -668,22 +673,36 @@ Prepared prepare(const StackView& stack, const Params& params, Prepared* reuse) 
 
 namespace {}  // namespace
 
-void beginResult(Result& r, const Prepared& prep) {
-  const std::size_t n = std::size_t(prep.width) * prep.height;
-  auto plane = [n] {
-    Plane p;
-    p.channels = 3;
-    p.data.assign(n * 3, 0.0f);
-    return p;
-  };
+namespace {
+// The result's fields but its planes' pixels.
+void resultShape(Result& r, const Prepared& prep) {
   r.width = prep.width;
   r.height = prep.height;
-  r.beauty = plane();
-  r.residual = plane();
-  for (const auto& e : prep.plan.entries) r.components[e.role] = plane();
+  r.beauty = Plane{}, r.residual = Plane{};
+  r.beauty.channels = r.residual.channels = 3;
+  for (const auto& e : prep.plan.entries)
+    r.components[e.role] = Plane{}, r.components[e.role].channels = 3;
   r.inputStats = prep.stats;
   r.pixelAngle = prep.pixelAngle;
   r.vertexSource = prep.vertexSource;
+}
+
+// A Plane's data built from a run of F4 pixels in one pass (no zero fill first).
+void assignRgb(Plane& p, const F4* src, std::size_t n) {
+  std::vector<float>& d = p.data;
+  d.clear();
+  d.reserve(3 * n);
+  for (std::size_t i = 0; i < n; ++i)
+    d.push_back(src[i].x), d.push_back(src[i].y), d.push_back(src[i].z);
+}
+}  // namespace
+
+void beginResult(Result& r, const Prepared& prep) {
+  const std::size_t n = std::size_t(prep.width) * prep.height;
+  resultShape(r, prep);
+  r.beauty.data.assign(n * 3, 0.0f);
+  r.residual.data.assign(n * 3, 0.0f);
+  for (const auto& e : prep.plan.entries) r.components[e.role].data.assign(n * 3, 0.0f);
 }
 
 void putRows(Result& r, const Prepared& prep, int y0, int rows, const F4* filtered,
@@ -704,9 +723,31 @@ void putRows(Result& r, const Prepared& prep, int y0, int rows, const F4* filter
 
 void fillResult(Result& r, const Prepared& prep, const std::vector<F4>& filtered,
                 const std::vector<F4>& residual, const std::vector<F4>& out) {
-  beginResult(r, prep);
+  // Each plane built straight from its source in one pass, the planes shared among the
+  // host's threads: at 1280x720 the planes are 11 MB each, and a zero fill before the copy
+  // (beginResult's) faults every page in on one thread and writes it twice.
+  resultShape(r, prep);
   const std::size_t n = std::size_t(prep.width) * prep.height;
-  putRows(r, prep, 0, prep.height, filtered.data(), residual.data(), out.data(), n, 0);
+  std::vector<std::pair<Plane*, const F4*>> jobs = {{&r.beauty, out.data()},
+                                                    {&r.residual, residual.data()}};
+  for (std::size_t c = 0; c < prep.plan.entries.size(); ++c)
+    jobs.emplace_back(&r.components[prep.plan.entries[c].role], filtered.data() + c * n);
+  const unsigned t = std::min<unsigned>(hostThreads(n), unsigned(jobs.size()));
+  std::vector<std::exception_ptr> failed(t);  // an allocation that fails, for this thread
+  auto build = [&](unsigned first) {
+    try {
+      for (std::size_t j = first; j < jobs.size(); j += t)
+        assignRgb(*jobs[j].first, jobs[j].second, n);
+    } catch (...) {
+      failed[first] = std::current_exception();
+    }
+  };
+  std::vector<std::thread> pool;
+  for (unsigned i = 1; i < t; ++i) pool.emplace_back(build, i);
+  build(0);
+  for (auto& th : pool) th.join();
+  for (const auto& e : failed)
+    if (e) std::rethrow_exception(e);
 }
 
 void spreadLoneLights(Result& r, const Prepared& prep, const Params& params) {
@@ -1112,6 +1153,84 @@ Params refineParams(const Params& p, const Prepared& prep) {
   return r;
 }
 
+Prepared downsample(const Prepared& prep, int F, std::vector<float>* normalLength) {
+  const int W = prep.width, H = prep.height;
+  Prepared low;
+  low.width = (W + F - 1) / F, low.height = (H + F - 1) / F;
+  low.plan = prep.plan;
+  low.hasNormal = prep.hasNormal, low.hasVertex = prep.hasVertex;
+  low.pixelAngle = prep.pixelAngle * float(F), low.vertexSource = prep.vertexSource;
+  low.stats = prep.stats;
+  low.level = 1, low.samples = prep.samples, low.kindTol = prep.kindTol;
+  const std::size_t n = std::size_t(W) * H, m = std::size_t(low.width) * low.height;
+  const std::size_t np = prep.plan.entries.size();
+  low.planes.resize(m * np), low.beauty.resize(m), low.geo0.resize(m), low.geo1.resize(m);
+  if (normalLength) normalLength->assign(m, 0.0f);
+  // The planes that go down: the light planes of levels 0 and 1, and the albedo of a
+  // demodulated beauty (the coarse pass demodulates by it).
+  std::vector<char> down(np);
+  for (std::size_t c = 0; c < np; ++c)
+    down[c] = !(prep.plan.entries[c].isColour && !prep.plan.demodulateBeauty) &&
+              prep.plan.entries[c].level < 2;
+  auto band = [&](int cy0, int cy1) {
+    for (int y = cy0; y < cy1; ++y)
+      for (int x = 0; x < low.width; ++x) {
+        const std::size_t p = std::size_t(y) * low.width + x;
+        const int x0 = x * F, y0 = y * F, x1 = std::min(x0 + F, W), y1 = std::min(y0 + F, H);
+        int hits = 0, escaped = 0, lights = 0, total = 0;
+        F4 ns, xs;
+        for (int yy = y0; yy < y1; ++yy)
+          for (int xx = x0; xx < x1; ++xx) {
+            const std::size_t q = std::size_t(yy) * W + xx;
+            ++total;
+            if (prep.geo0[q].w == 0.0f) continue;
+            ++hits;
+            escaped += std::floor(prep.geo0[q].w) == 2.0f;
+            lights += std::floor(prep.geo0[q].w) == 3.0f;
+            const F4 &a = prep.geo0[q], &b = prep.geo1[q];
+            ns.x += a.x, ns.y += a.y, ns.z += a.z;
+            xs.x += b.x, xs.y += b.y, xs.z += b.z, xs.w += b.w;
+          }
+        F4 c0, c1;
+        if (hits > 0 && 2 * hits >= total) {
+          const float len = std::sqrt(ns.x * ns.x + ns.y * ns.y + ns.z * ns.z);
+          if (normalLength) (*normalLength)[p] = len;
+          if (len > 1e-6f) c0 = F4{ns.x / len, ns.y / len, ns.z / len, 0.0f};
+          // The kind of most hits (settleEscaped's kinds), the lower one on a tie.
+          const int surfaces = hits - escaped - lights;
+          c0.w = escaped > surfaces ? 2.0f : 1.0f;
+          if (lights > std::max(surfaces, escaped)) c0.w = 3.0f;
+          const float inv = 1.0f / float(hits);
+          c1 = F4{xs.x * inv, xs.y * inv, xs.z * inv, xs.w * inv * float(F)};
+        }
+        low.geo0[p] = c0, low.geo1[p] = c1;
+        for (std::size_t c = 0; c <= np; ++c) {  // the planes, then the beauty
+          if (c < np && !down[c]) continue;      // unusable (F4{}): that pass skips it
+          const F4* src = c < np ? prep.planes.data() + c * n : prep.beauty.data();
+          F4 acc;
+          float cnt = 0.0f;
+          for (int yy = y0; yy < y1; ++yy)
+            for (int xx = x0; xx < x1; ++xx) {
+              const F4& v = src[std::size_t(yy) * W + xx];
+              const bool use = v.w != 0.0f;  // without a branch: adding 0 changes no sum
+              acc.x += use ? v.x : 0.0f, acc.y += use ? v.y : 0.0f, acc.z += use ? v.z : 0.0f;
+              cnt += use ? 1.0f : 0.0f;
+            }
+          (c < np ? low.planes[c * m + p] : low.beauty[p]) =
+              cnt > 0.0f ? F4{acc.x / cnt, acc.y / cnt, acc.z / cnt, 1.0f} : F4{};
+        }
+      }
+  };
+  // Rows of blocks on the host's threads, as many as the fine pixels (F rows of W each) call for.
+  parallelRows(W * F, low.height, band);
+  return low;
+}
+
+std::size_t preparedBytes(const Prepared& prep) {
+  return sizeof(F4) *
+         (prep.planes.size() + prep.beauty.size() + prep.geo0.size() + prep.geo1.size());
+}
+
 Prepared shapeOf(const Prepared& prep, int level) {
   Prepared s;
   s.width = prep.width, s.height = prep.height;
@@ -1175,7 +1294,6 @@ std::string kernelDefines(const Params& p, const Prepared& prep) {
     << " -DWEIGHTS_SMOOTH=" << (p.weights == Weights::Smooth ? 1 : 0)
     << " -DOUTLIERS=" << int(p.outliers) << " -DOUTLIER_LOO=" << (leaveOneOut(p, prep) ? 1 : 0)
     << " -DSHARED_DESC=" << (p.descriptorSource == DescriptorSource::Shared ? 1 : 0)
-    << " -DDEMODULATE=" << (prep.plan.demodulateBeauty ? 1 : 0)
     << " -DHAS_NORMAL=" << (prep.hasNormal ? 1 : 0) << " -DHAS_VERTEX=" << (prep.hasVertex ? 1 : 0)
     << " -DHAS_PLANE="
     << (planeTest(p, prep) ? 1 : 0)

@@ -90,6 +90,17 @@ Params coarseParams(const Params& params);
 // kRefineSamples the diffuse indirect light alone.
 bool refinePass(const Params& params, const Prepared& prep);
 Params refineParams(const Params& params, const Prepared& prep);
+// The coarse level's grid (docs/algorithm.md, Coarse level): `factor` x `factor` blocks of
+// prep, at level 1, on the host for every kernel set and the reference. Each light plane and
+// the beauty the mean of the block's usable samples (the colour planes unusable, but for the
+// albedo a demodulated beauty needs); the guides those of the block's hits, where at least
+// half of it is. With `normalLength`, each coarse pixel's length of its hits' summed normals
+// (for the kernel tests' flags near the length test).
+Prepared downsample(const Prepared& prep, int factor, std::vector<float>* normalLength = nullptr);
+// The bytes of prep's planes, beauty and guides; and the most a pass keeps of such storage
+// on the host for the next frame (a larger frame, 8K say, frees it as soon as it can).
+std::size_t preparedBytes(const Prepared& prep);
+constexpr std::size_t kKeepBytes = std::size_t(1) << 30;
 // A Prepared with prep's plan and guide flags and no planes, at `level`: what kernelDefines
 // and descriptorSlots read.
 Prepared shapeOf(const Prepared& prep, int level);
@@ -152,7 +163,8 @@ void beginResult(Result& r, const Prepared& prep);
 // pixels apart), the residual and the output, starting `skip` pixels into each: a band.
 void putRows(Result& r, const Prepared& prep, int y0, int rows, const F4* filtered,
              const F4* residual, const F4* out, std::size_t planeStride, std::size_t skip);
-// beginResult, then every row.
+// The whole frame at once: what beginResult and then putRows over every row give, each plane
+// built in one pass, the planes shared among the host's threads.
 void fillResult(Result& r, const Prepared& prep, const std::vector<F4>& filtered,
                 const std::vector<F4>& residual, const std::vector<F4>& out);
 // The lights' lone samples (Prepared::loneLights) added to the result's emission and beauty,

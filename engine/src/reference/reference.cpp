@@ -519,70 +519,15 @@ std::vector<F4> pixelFilter(const detail::Prepared& prep, const Params& P, Flags
 }
 
 detail::Prepared downsample(const detail::Prepared& prep, int F, Flags* flags) {
-  const int W = prep.width, H = prep.height;
-  detail::Prepared low;
-  low.width = (W + F - 1) / F, low.height = (H + F - 1) / F;
-  low.plan = prep.plan;
-  low.hasNormal = prep.hasNormal, low.hasVertex = prep.hasVertex;
-  low.pixelAngle = prep.pixelAngle * float(F), low.vertexSource = prep.vertexSource;
-  low.stats = prep.stats;
-  low.level = 1, low.samples = prep.samples, low.kindTol = prep.kindTol;
-  const std::size_t n = std::size_t(W) * H, m = std::size_t(low.width) * low.height;
-  const std::size_t np = prep.plan.entries.size();
-  low.planes.resize(m * np), low.beauty.resize(m), low.geo0.resize(m), low.geo1.resize(m);
-  if (flags) flags->assign(m * np, 0);
-  for (int y = 0; y < low.height; ++y)
-    for (int x = 0; x < low.width; ++x) {
-      const std::size_t p = std::size_t(y) * low.width + x;
-      const int x0 = x * F, y0 = y * F, x1 = std::min(x0 + F, W), y1 = std::min(y0 + F, H);
-      int hits = 0, escaped = 0, lights = 0, total = 0;
-      F4 ns, xs;
-      for (int yy = y0; yy < y1; ++yy)
-        for (int xx = x0; xx < x1; ++xx) {
-          const std::size_t q = std::size_t(yy) * W + xx;
-          ++total;
-          if (prep.geo0[q].w == 0.0f) continue;
-          ++hits;
-          escaped += std::floor(prep.geo0[q].w) == 2.0f;
-          lights += std::floor(prep.geo0[q].w) == 3.0f;
-          const F4 &a = prep.geo0[q], &b = prep.geo1[q];
-          ns.x += a.x, ns.y += a.y, ns.z += a.z;
-          xs.x += b.x, xs.y += b.y, xs.z += b.z, xs.w += b.w;
-        }
-      F4 c0, c1;
-      if (hits > 0 && 2 * hits >= total) {
-        const float len = std::sqrt(ns.x * ns.x + ns.y * ns.y + ns.z * ns.z);
-        if (flags && near(len, 1e-6f))
-          for (std::size_t c = 0; c < np; ++c) (*flags)[c * m + p] = 1;
-        if (len > 1e-6f) c0 = F4{ns.x / len, ns.y / len, ns.z / len, 0.0f};
-        // The kind of most hits (prepare.cpp), the lower one on a tie.
-        const int surfaces = hits - escaped - lights;
-        c0.w = escaped > surfaces ? 2.0f : 1.0f;
-        if (lights > std::max(surfaces, escaped)) c0.w = 3.0f;
-        const float inv = 1.0f / float(hits);
-        c1 = F4{xs.x * inv, xs.y * inv, xs.z * inv, xs.w * inv * float(F)};
-      }
-      low.geo0[p] = c0, low.geo1[p] = c1;
-      for (std::size_t c = 0; c <= np; ++c) {  // the planes, then the beauty
-        // Colour planes are left unusable (that pass skips them), but for the albedo that
-        // the coarse pass demodulates the beauty by.
-        if (c < np && ((prep.plan.entries[c].isColour && !prep.plan.demodulateBeauty) ||
-                       prep.plan.entries[c].level >= 2))
-          continue;
-        const F4* src = c < np ? prep.planes.data() + c * n : prep.beauty.data();
-        F4 acc;
-        float cnt = 0.0f;
-        for (int yy = y0; yy < y1; ++yy)
-          for (int xx = x0; xx < x1; ++xx) {
-            const F4& v = src[std::size_t(yy) * W + xx];
-            if (v.w == 0.0f) continue;
-            acc.x += v.x, acc.y += v.y, acc.z += v.z;
-            cnt += 1.0f;
-          }
-        (c < np ? low.planes[c * m + p] : low.beauty[p]) =
-            cnt > 0.0f ? F4{acc.x / cnt, acc.y / cnt, acc.z / cnt, 1.0f} : F4{};
-      }
-    }
+  std::vector<float> len;
+  detail::Prepared low = detail::downsample(prep, F, flags ? &len : nullptr);
+  if (flags) {  // every plane of a block whose summed normal is near the length test
+    const std::size_t m = len.size(), np = prep.plan.entries.size();
+    flags->assign(m * np, 0);
+    for (std::size_t p = 0; p < m; ++p)
+      if (len[p] != 0.0f && near(len[p], 1e-6f))
+        for (std::size_t c = 0; c < np; ++c) (*flags)[c * m + p] = 1;
+  }
   return low;
 }
 

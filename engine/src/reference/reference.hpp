@@ -85,9 +85,9 @@ std::vector<detail::F4> pixelFilter(const detail::Prepared& prep, const Params& 
 // plane becomes the OR of its 3x3's.
 std::vector<detail::F4> edgeBlend(const detail::Prepared& prep, const Params& params,
                                   const std::vector<detail::F4>& f, Flags* flags = nullptr);
-// stages.cl coarse_down: the coarse grid of `factor` x `factor` blocks, at level 1: the
-// light planes, the beauty and the guides (the colour planes unusable).
-// With `out`, every plane of a block whose mean normal is near the length test is flagged.
+// The coarse grid of `factor` x `factor` blocks (prepare.cpp detail::downsample, which the
+// engine runs on the host too), with `out`: every plane of a block whose mean normal is near
+// the length test flagged.
 detail::Prepared downsample(const detail::Prepared& prep, int factor, Flags* out = nullptr);
 // stages.cl coarse_merge: the coarse level's result (prep.coarse) into the filtered planes.
 // With `flags` (the fine planes', updated) and `coarseIn` (the coarse pass's): a merged value
