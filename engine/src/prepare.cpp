@@ -8,7 +8,7 @@
 #include <cstring>
 #include <exception>
 #include <fhd/error.hpp>
-#include <iterator>
+#include <limits>
 #include <optional>
 #include <sstream>
 #include <thread>
@@ -83,6 +83,7 @@ struct Reader {
   std::ptrdiff_t ps = 0, rs = 0;
   std::size_t width = 0;
   bool half = false;
+  bool dense = false;  // rows one after another: pixel i at i * ps
   Reader(const StackView& s, Role r) {
     const ImageView& v = s.planes.at(r);
     const std::size_t size = v.type == PixelType::Float16 ? 2 : 4;
@@ -91,20 +92,26 @@ struct Reader {
     rs = v.rowStride ? v.rowStride : ps * s.width;
     width = std::size_t(s.width);
     half = v.type == PixelType::Float16;
+    dense = rs == ps * std::ptrdiff_t(width);
   }
-  float operator()(std::size_t i, int c) const {
+  // Pixel i's first channel.
+  const unsigned char* at(std::size_t i) const {
+    if (dense) return base + std::ptrdiff_t(i) * ps;
     const std::size_t y = i / width, x = i - y * width;
-    const unsigned char* p =
-        base + std::ptrdiff_t(y) * rs + std::ptrdiff_t(x) * ps + c * (half ? 2 : 4);
+    return base + std::ptrdiff_t(y) * rs + std::ptrdiff_t(x) * ps;
+  }
+  // Channel c of the pixel at p.
+  float channel(const unsigned char* p, int c) const {
     if (half) {
       std::uint16_t h;
-      std::memcpy(&h, p, 2);
+      std::memcpy(&h, p + 2 * c, 2);
       return halfToFloat(h);
     }
     float f;
-    std::memcpy(&f, p, 4);
+    std::memcpy(&f, p + 4 * c, 4);
     return f;
   }
+  float operator()(std::size_t i, int c) const { return channel(at(i), c); }
 };
 
 // A sample is usable when every channel is finite and none is negative.
@@ -135,11 +142,17 @@ void uploadPlane(const StackView& s, Role r, F4* dst, std::map<Role, InputStats>
   std::vector<InputStats> part(hostThreads(s.pixels()));
   parallelRanges(s.pixels(), [&](std::size_t i0, std::size_t i1, unsigned t) {
     for (std::size_t i = i0; i < i1; ++i) {
+      const unsigned char* p = read.at(i);
       float c[3];
-      c[0] = read(i, 0);
-      c[1] = nc > 1 ? read(i, 1) : c[0];
-      c[2] = nc > 2 ? read(i, 2) : c[0];
-      dst[i] = sanitize(c, part[t]);
+      c[0] = read.channel(p, 0);
+      c[1] = nc > 1 ? read.channel(p, 1) : c[0];
+      c[2] = nc > 2 ? read.channel(p, 2) : c[0];
+      // The common case first: every channel finite and none negative (NaN fails each test).
+      constexpr float big = std::numeric_limits<float>::max();
+      if (c[0] >= 0.0f && c[1] >= 0.0f && c[2] >= 0.0f && c[0] <= big && c[1] <= big && c[2] <= big)
+        dst[i] = F4{c[0], c[1], c[2], 1.0f};
+      else
+        dst[i] = sanitize(c, part[t]);
     }
   });
   InputStats& st = stats[r];
