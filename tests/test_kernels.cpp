@@ -145,6 +145,10 @@ TEST_CASE("Kernels match the reference on synthetic stacks", "[kernels]") {
   agree(lights, wide, "direct and indirect diffuse light, second pass of radius 5");
   narrow.radius = 2;
   agree(lights, narrow, "direct and indirect diffuse light, radius 2 and a second pass of 3");
+  // A second pass wider than the first: the padded arrays' margin is the wider radius (a
+  // margin of the first's read outside them, and could crash).
+  narrow.radius = 1;
+  agree(lights, narrow, "direct and indirect diffuse light, radius 1 and a second pass of 3");
   // At 16 spp: the second pass over the indirect light alone.
   lights.samples = 16;
   agree(lights, Params{}, "direct and indirect diffuse light at 16 spp");

@@ -215,6 +215,13 @@ std::uint64_t fastBytes(int W, int h, int radius, std::size_t np, std::size_t nd
          std::uint64_t(4) * (10 + 3 * np + 12 * nd) * L.PN;
 }
 
+// The padded arrays' margin radius: the first pass's, or the second pass's where that is
+// wider (--radius 1 or 2 beside --refine-radius 3), so that no tap of either reads outside.
+int padRadius(const Params& P, const detail::Prepared& prep) {
+  return detail::refinePass(P, prep) ? std::max(P.radius, detail::refineParams(P, prep).radius)
+                                     : P.radius;
+}
+
 }  // namespace
 
 struct Denoiser::Impl {
@@ -559,7 +566,7 @@ void Denoiser::Impl::runFast(const detail::Prepared& prep, const Params& P, cons
   const std::vector<int> slot2 = detail::descriptorSlots(P2, s2);
   if (refine)
     for (int s : slot2) nd = std::max<std::size_t>(nd, std::size_t(s + 1));
-  const Layout L(W, H, P.radius);
+  const Layout L(W, H, padRadius(P, prep));
   auto& q = rt.queue();
   cl::Program pk = rt.program("fast.cl", defs);
   const std::size_t f4 = sizeof(F4);
@@ -600,8 +607,8 @@ void Denoiser::Impl::runFast(const detail::Prepared& prep, const Params& P, cons
     q.enqueueCopyBuffer(B.planes, B.filt, 0, 0, n * np * f4, nullptr, ev("filter"));
   }
   // The second pass: the first pass's result packed into the same padded arrays (their
-  // margin, the first pass's radius, covers the smaller one), described and filtered by the
-  // level-2 programs back into the result.
+  // margin covers both passes' radii, padRadius), described and filtered by the level-2
+  // programs back into the result.
   auto second = [&] {
     cl::Program pk2 = rt.program("fast.cl", detail::secondDefines(P, prep));
     cl::Kernel kp =
@@ -760,8 +767,8 @@ Result Denoiser::execute(const StackView& stack) {
       auto need = [&](int rows) -> Need {
         const std::uint64_t px = std::uint64_t(W) * rows;
         if (fastSet) {
-          const Layout L(W, rows, P.radius);
-          return {fastBytes(W, rows, P.radius, np, nd),
+          const Layout L(W, rows, padRadius(P, prep));
+          return {fastBytes(W, rows, padRadius(P, prep), np, nd),
                   std::max({std::uint64_t(16) * np * px, std::uint64_t(40) * nd * L.PN,
                             std::uint64_t(12) * np * L.PN})};
         }
