@@ -128,6 +128,11 @@ TEST_CASE("Kernels match the reference on synthetic stacks", "[kernels]") {
   Params geo;
   geo.similarity = Similarity::Geometry;
   agree(steps, geo, "depth step, geometry only");
+  // The geometric tests alone have no descriptor, shared or not (the fast kernels once
+  // wrote the shared one's luminance into a buffer sized for none).
+  geo.descriptorSource = DescriptorSource::Shared;
+  agree(steps, geo, "depth step, geometry only, shared descriptor");
+  agree(noisyFlat(70, 45, 1.0f, 0.3f), geo, "noisy flat, geometry only, shared descriptor");
   // Blender-like planes on a size no coarse grid divides: the coarse level's clipped blocks.
   AovStack lights = noisyFlat(37, 29, 1.0f, 0.3f);
   for (Role r : {Role::DiffuseLight, Role::DiffuseIndirect, Role::DiffuseColor}) {

@@ -1299,6 +1299,10 @@ std::vector<int> descriptorSlots(const Params& p, const Prepared& prep) {
 }
 
 std::string kernelDefines(const Params& p, const Prepared& prep) {
+  // One descriptor for every plane, where there are descriptors at all (descriptorSlots):
+  // the geometric tests alone have none, and no buffer for one.
+  const bool sharedDesc = p.descriptorSource == DescriptorSource::Shared &&
+                          p.similarity == Similarity::Full && p.radius > 0;
   std::ostringstream d;
   const auto& e = prep.plan.entries;
   d << " -DRADIUS=" << p.radius << " -DNPLANES=" << e.size()
@@ -1306,9 +1310,8 @@ std::string kernelDefines(const Params& p, const Prepared& prep) {
     << " -DDESC_LITERAL=" << (p.descriptor == DescriptorVariant::Literal ? 1 : 0)
     << " -DWEIGHTS_SMOOTH=" << (p.weights == Weights::Smooth ? 1 : 0)
     << " -DOUTLIERS=" << int(p.outliers) << " -DOUTLIER_LOO=" << (leaveOneOut(p, prep) ? 1 : 0)
-    << " -DSHARED_DESC=" << (p.descriptorSource == DescriptorSource::Shared ? 1 : 0)
-    << " -DHAS_NORMAL=" << (prep.hasNormal ? 1 : 0) << " -DHAS_VERTEX=" << (prep.hasVertex ? 1 : 0)
-    << " -DHAS_PLANE="
+    << " -DSHARED_DESC=" << (sharedDesc ? 1 : 0) << " -DHAS_NORMAL=" << (prep.hasNormal ? 1 : 0)
+    << " -DHAS_VERTEX=" << (prep.hasVertex ? 1 : 0) << " -DHAS_PLANE="
     << (planeTest(p, prep) ? 1 : 0)
     // The second pass writes its planes alone: the others already hold the first's result.
     << " -DKEEP_INACTIVE="
