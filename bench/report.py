@@ -14,7 +14,7 @@ from quality import SCENES, find_ref, metrics, read_rgb, srgb
 # docs/quality.md, "Tolerances and the outlier bound, chosen again").
 PREVIOUS = ("--indirect summed --coarse-scale 1 --color-filter none --escaped ignore --refine-radius 0"
             " --kappa 1 --tau-n 0.3 --tau-x 2 --outlier-bound interval --tau-p 0 --kind-stats 0"
-            " --restore-margin -1 --emission-unlit 1")
+            " --restore-margin -1 --emission-unlit 1 --orient-sigma 0")
 TOLERANCES_BEFORE = "--kappa 1 --tau-n 0.3 --tau-x 2"
 VARIANTS = [  # (column, fhdenoise options, what it changes)
     ("fhdenoise", "", "defaults"),
@@ -29,6 +29,8 @@ VARIANTS = [  # (column, fhdenoise options, what it changes)
      "the coarse level as the starved windows' fallback alone"),
     ("starved 0", "--starved 0", "the coarse level for the indirect light alone"),
     ("no second pass", "--refine-radius 0", "no second pass over the diffuse light"),
+    ("orient off", "--orient-sigma 0", "no oriented estimate of the direct light: the window's "
+     "box mean alone, also across stripes of sun and along a shadow's edge"),
     ("escaped ignore", "--escaped ignore", "pixels that see the sky or a lamp through a mirror, "
      "or a light directly, treated like any surface (the kinds of pixel of their own off)"),
     ("escaped bound off", "--k-out-escaped -1", "on a pixel whose path escaped after a mirror, "
@@ -74,6 +76,7 @@ CROPS = {"room": (300, 150, 200, 150), "room-dof": (300, 150, 200, 150),
          "veach-mis": (220, 60, 200, 150), "dining-room": (40, 60, 200, 150),
          "bathroom": (380, 20, 200, 150), "living-room-2": (220, 120, 200, 150)}
 SYSTEMS_16 = [("fhdenoise", ""), ("previous", PREVIOUS), ("indirect second pass off", "--refine-indirect-radius 0"),
+              ("orient off", "--orient-sigma 0"),
               ("escaped ignore", "--escaped ignore"), ("hit fraction off", "--tau-h 0"), ("covered share off", "--cover-ratio 0"),
               ("dark lines off", "--dark-run 0"), ("escaped bound off", "--k-out-escaped -1"),
               ("energy restore off", "--restore-sigma 0"),

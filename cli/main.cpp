@@ -179,6 +179,15 @@ void addFilterOptions(CLI::App& app, Options& o) {
                  "above 2 spp, the second pass over the diffuse indirect light alone, with this "
                  "radius, 0..16 (0 = none)")
       ->group(g);
+  app.add_option("--orient-sigma", p.orientSigma,
+                 "the direct diffuse light's oriented estimate where its structure is coherent "
+                 "within a surface (sun through blinds, a shadow's edge): the accepted samples "
+                 "weighted by a Gaussian of this deviation in pixels along it, blended in where "
+                 "the window's mean is off it by more than its noise, >= 0; 0 = off")
+      ->group(g);
+  app.add_option("--orient-across", p.orientAcross,
+                 "with --orient-sigma: the oriented Gaussian's deviation across the structure, > 0")
+      ->group(g);
   addEnum(app, "--descriptor-source", p.descriptorSource,
           "component (one descriptor per component) or shared (beauty luminance)", g);
   addEnum(app, "--vertex", p.vertex, "vertex test: auto, position or depth", g);

@@ -54,3 +54,13 @@ __kernel void combine(__global const float4* filtered, __global const float4* re
   float4 s = sum_components(filtered, npix, i, &ok) + res[i];
   out[i] = (float4)(fmax(s.x, 0.0f), fmax(s.y, 0.0f), fmax(s.z, 0.0f), 0.0f);
 }
+
+// The oriented estimate of plane c blended in by its weight (A.w).
+__kernel void orient_blend(__global float4* filt, __global const float4* A, int c, int npix) {
+  int i = get_global_id(0);
+  if (i >= npix) return;
+  const float4 a = A[i];
+  if (!(a.w > 0.0f)) return;
+  const float4 f = filt[c * npix + i];
+  filt[c * npix + i] = (float4)(f.xyz + a.w * (a.xyz - f.xyz), f.w);
+}

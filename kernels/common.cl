@@ -93,6 +93,19 @@
 // The plane test's tolerance in pixel footprints (Params::tauP), and how many times the
 // residual of p's own plane it adds (engine/src/prepare.hpp kPlaneResidual).
 #define P_TAU_P 17
+// The oriented estimate's Gaussian (engine/src/prepare.hpp orientation): 1 / (2 sigma^2)
+// across the structure and along it.
+#define P_ORIENT_AN 18
+#define P_ORIENT_AT 19
+// Its gates (prepare.hpp kOrientMinWeight, kOrientZ0, kOrientZ1): the oriented weight sum at
+// which it starts to count (in full at twice that), and the ramp of the box mean's distance
+// from it, in units of its standard error.
+#define ORIENT_MIN_WEIGHT 20.0f
+#define ORIENT_Z0 1.5f
+#define ORIENT_Z1 3.0f
+#define ORIENT_SE_FLOOR 1e-3f
+// The oriented Gaussian's exponent beyond which a sample is left out (weight below 1.3e-4).
+#define ORIENT_CUT 9.0f
 #define PLANE_RESIDUAL 4.0f
 
 // Below this a colour channel does not demodulate (engine/src/prepare.hpp kMinColour).
@@ -267,4 +280,25 @@ inline float photometric_weight(float4* v, float4 ip, float8 dp, float4 iq, floa
 // Complex multiply on float2 (re, im).
 inline float2 cmul(float2 a, float2 b) {
   return (float2)(a.x * b.x - a.y * b.y, a.x * b.y + a.y * b.x);
+}
+
+// The oriented estimate's value and weight (docs/algorithm.md, Oriented estimate; reference.cpp
+// orientResult in the same order of operations): b the pixel's own sample (0 if unusable), a
+// and ws the box's sums and weight, oa, ows, ow2, ol, ol2 the oriented sums (of w (v - b), w,
+// w^2, w l and w l^2 over the accepted samples), ot the host's weight. *t is 0 where the
+// window is starved or the oriented weight below ORIENT_MIN_WEIGHT.
+inline float4 orient_result(float4 b, float4 a, float ws, int usable, float4 oa, float ows,
+                            float ow2, float ol, float ol2, float ot, float starved, float* t) {
+  const float wo = ows + (usable ? 1.0f : 0.0f);
+  const float4 m = wo > 0.0f ? b + oa / wo : b;
+  const float lb = ws > 0.0f ? lum(b + a / ws) : 0.0f;
+  const float os = fmax(ows, 1e-30f);
+  const float mean = ol / os, var = fmax(ol2 / os - mean * mean, 0.0f);
+  const float neff = fmax(ows * ows / fmax(ow2, 1e-30f), 1.0f);
+  const float se = sqrt(var / neff) + ORIENT_SE_FLOOR * fabs(lb) + 1e-6f;
+  const float z = fabs(lum(m) - lb) / se;
+  const float tw = clamp(ows / ORIENT_MIN_WEIGHT - 1.0f, 0.0f, 1.0f);
+  const float tz = clamp((z - ORIENT_Z0) / (ORIENT_Z1 - ORIENT_Z0), 0.0f, 1.0f);
+  *t = ws >= starved && ows >= ORIENT_MIN_WEIGHT ? ot * tw * tz : 0.0f;
+  return m;
 }

@@ -737,12 +737,41 @@ inline float8 plane_bound8(__global const float* G, ulong PN, long o, int PW, fl
 #endif
 }
 
+#if ORIENT_PLANE >= 0
+// common.cl orient_result on 8 lanes, in its order of operations.
+inline void orient_result8(float8 br, float8 bg, float8 bb, float8 ar, float8 ag, float8 ab,
+                           float8 ws, int8 usable, float8 oar, float8 oag, float8 oab, float8 ows,
+                           float8 ow2, float8 ol, float8 ol2, float8 ot, float starved, float8* mr,
+                           float8* mg, float8* mb, float8* t) {
+  const float8 zero = 0.0f;
+  const float8 wo = ows + select(zero, (float8)(1.0f), usable);
+  const int8 has = wo > 0.0f;
+  *mr = select(br, br + oar / wo, has), *mg = select(bg, bg + oag / wo, has);
+  *mb = select(bb, bb + oab / wo, has);
+  const int8 some = ws > 0.0f;
+  const float8 lb = select(zero, lum8(br + ar / ws, bg + ag / ws, bb + ab / ws), some);
+  const float8 os = fmax(ows, 1e-30f);
+  const float8 mean = ol / os, var = fmax(ol2 / os - mean * mean, 0.0f);
+  const float8 neff = fmax(ows * ows / fmax(ow2, 1e-30f), 1.0f);
+  const float8 se = sqrt(var / neff) + ORIENT_SE_FLOOR * fabs(lb) + 1e-6f;
+  const float8 z = fabs(lum8(*mr, *mg, *mb) - lb) / se;
+  const float8 tw = clamp(ows / ORIENT_MIN_WEIGHT - 1.0f, 0.0f, 1.0f);
+  const float8 tz = clamp((z - ORIENT_Z0) / (ORIENT_Z1 - ORIENT_Z0), 0.0f, 1.0f);
+  *t = select(zero, ot * tw * tz, (ws >= starved) & (ows >= ORIENT_MIN_WEIGHT));
+}
+#endif
+
 // The filter of 8 pixels (docs/algorithm.md, Similarity), as filter() in filter.cl: per
 // plane, the average of the usable samples of the window that pass the tests,
 // base + sum(w (v - base)) / sum(w), summed in the reference's order.
 __kernel void filter8(__global const float* G, __global const float* V, __global const float* D,
                       __global float4* out, __global uint* T, int W, int H, int M, int PW, ulong PN,
-                      __constant float* P) {
+                      __constant float* P
+#if ORIENT_PLANE >= 0
+                      ,
+                      __global const float4* O, __global float4* A
+#endif
+) {
   const int x0 = get_global_id(0) * 8, y = get_global_id(1);
   if (x0 >= W || y >= H) return;
   const long o = (long)(y + M) * PW + x0 + M;
@@ -901,6 +930,18 @@ __kernel void filter8(__global const float* G, __global const float* V, __global
   }
 }
 #else
+#if ORIENT_PLANE >= 0
+    // The oriented estimate of ORIENT_PLANE (docs/algorithm.md, Oriented estimate): sums over
+    // the same accepted samples, each weighted by a Gaussian along the structure (onx, ony:
+    // the direction across it, ot its weight from the host); o2, ol and ol2 for its noise.
+    float8 oar = 0.0f, oag = 0.0f, oab = 0.0f, ows = 0.0f, ow2 = 0.0f, ol = 0.0f, ol2 = 0.0f;
+    float8 onx = 0.0f, ony = 0.0f, ot = 0.0f, ounused;
+    int orient = 0;
+    if (c == ORIENT_PLANE) {
+      px8(O + p, 0, count == 8, lane < W, &onx, &ony, &ot, &ounused);
+      orient = ANY8(ot > 0.0f);
+    }
+#endif
     if (active) {
 #if !SIM_GEOMETRY
       __global const float* dk = ARR(D, 11 * desc_slot[c]);
@@ -976,8 +1017,73 @@ __kernel void filter8(__global const float* G, __global const float* V, __global
 #endif
           }
         }
+#if ORIENT_PLANE >= 0
+#if COVER_PLANE == ORIENT_PLANE
+#error "the oriented plane has no covered-share test"
+#endif
+        // The oriented sums, in a loop of their own (the loop above stays as it is where no
+        // lane has a weight): the same tests and clamp, and the same order of the taps.
+        t = 0;
+        for (int dy = -RADIUS; orient && dy <= RADIUS; ++dy) {
+          for (int dx = -RADIUS; dx <= RADIUS; ++dx, ++t) {
+            if (!gany[t]) continue;
+            const float8 ua = (float)dx * onx + (float)dy * ony;
+            const float8 ub = (float)dy * onx - (float)dx * ony;
+            const float8 arg = ua * ua * P[P_ORIENT_AN] + ub * ub * P[P_ORIENT_AT];
+            int8 m = gm[t] & act & (arg < ORIENT_CUT);  // beyond it the weight is negligible
+            if (!ANY8(m)) continue;
+            const long q = o + (long)dy * PW + dx;
+            float8 qr = LD8(vr + q);
+            m &= qr >= 0.0f;
+            m &= (lop <= LD8(dk + PN + q)) & (LD8(dk + q) <= hip);
+            float8 dd = dp[0] - LD8(dk + 3 * PN + q);
+            float8 d2 = dd * dd;
+#pragma unroll
+            for (int j = 1; j < 7; ++j) {
+              dd = dp[j] - LD8(dk + (ulong)(3 + j) * PN + q);
+              d2 = mad(dd, dd, d2);
+            }
+#if WEIGHTS_SMOOTH
+            const float8 wt = exp(-d2 / tau_d2);
+#else
+            m &= ~(d2 > tau_d2);
+            if (!ANY8(m)) continue;
+#endif
+            float8 qg = LD8(vg + q), qb = LD8(vb + q);
+#if OUTLIERS
+            const float8 lq0 = lum8(qr, qg, qb);
+            const int8 over = m & (lq0 > bound);
+            if (ANY8(over)) {
+#if OUTLIERS == 1
+              m &= ~over;
+#else
+              const float8 f = select((float8)(1.0f), bound / lq0, over);
+              qr *= f, qg *= f, qb *= f;
+#endif
+            }
+#endif
+            float8 ow = exp(-arg);
+#if WEIGHTS_SMOOTH
+            ow *= wt;
+#endif
+            ow = select(zero, ow, m);
+            const float8 lq = lum8(qr, qg, qb);
+            oar += ow * (qr - br), oag += ow * (qg - bg), oab += ow * (qb - bb);
+            ows += ow, ow2 += ow * ow, ol += ow * lq, ol2 += ow * (lq * lq);
+          }
+        }
+#endif
       }
     }
+#if ORIENT_PLANE >= 0
+    if (c == ORIENT_PLANE) {
+      // common.cl orient_result, lane by lane.
+      float8 mr, mg, mb, t;
+      orient_result8(br, bg, bb, ar, ag, ab, wsum, usable, oar, oag, oab, ows, ow2, ol, ol2, ot,
+                     P[P_STARVED], &mr, &mg, &mb, &t);
+      store_lanes(A, p, count, mr, mg, mb, orient ? t : zero);
+    }
+#endif
     const float8 rr = br + ar / wsum, rg = bg + ag / wsum, rb = bb + ab / wsum;
     const int8 some = wsum > 0.0f;
     store_lanes(out + c * npix, p, count, select(zero, rr, some), select(zero, rg, some),

@@ -5,7 +5,12 @@
 __kernel void filter(__global const float4* planes, __global const float4* intv,
                      __global const float8* desc, __global const float4* geo0,
                      __global const float4* geo1, __global float4* out, int width, int height,
-                     __constant float* P) {
+                     __constant float* P
+#if ORIENT_PLANE >= 0
+                     ,
+                     __global const float4* O, __global float4* A
+#endif
+) {
   int x = get_global_id(0), y = get_global_id(1);
   if (x >= width || y >= height) return;
   const int npix = width * height;
@@ -48,6 +53,14 @@ __kernel void filter(__global const float4* planes, __global const float4* intv,
   const int line = planes[COVER_PLANE * npix + p].w != 0.0f &&
                    dark_line(planes + COVER_PLANE * npix, geo0, x, y, width, height, cover_lp);
 #endif
+#endif
+#if ORIENT_PLANE >= 0
+  // The oriented estimate's sums over ORIENT_PLANE's accepted samples (common.cl
+  // orient_result).
+  const float4 op = O[p];
+  const int orient = op.z > 0.0f;
+  float4 oacc = (float4)(0.0f);
+  float ows = 0.0f, ow2 = 0.0f, ol = 0.0f, ol2 = 0.0f;
 #endif
   const int y0 = max(y - RADIUS, 0), y1 = min(y + RADIUS, height - 1);
   const int x0 = max(x - RADIUS, 0), x1 = min(x + RADIUS, width - 1);
@@ -93,9 +106,29 @@ __kernel void filter(__global const float4* planes, __global const float4* intv,
 #endif
         acc[c] += wt * (v - base[c]);
         wsum[c] += wt;
+#if ORIENT_PLANE >= 0
+        if (c == ORIENT_PLANE && orient) {
+          const float ua = (float)(xx - x) * op.x + (float)(yy - y) * op.y;
+          const float ub = (float)(yy - y) * op.x - (float)(xx - x) * op.y;
+          const float arg = ua * ua * P[P_ORIENT_AN] + ub * ub * P[P_ORIENT_AT];
+          const float ow = arg < ORIENT_CUT ? exp(-arg) * wt : 0.0f;
+          const float lq = lum(v);
+          oacc += ow * (v - base[c]);
+          ows += ow, ow2 += ow * ow, ol += ow * lq, ol2 += ow * (lq * lq);
+        }
+#endif
       }
     }
   }
+#if ORIENT_PLANE >= 0
+  {
+    const int c = ORIENT_PLANE;
+    float t;
+    const float4 m = orient_result(base[c], acc[c], wsum[c], planes[c * npix + p].w != 0.0f, oacc,
+                                   ows, ow2, ol, ol2, op.z, P[P_STARVED], &t);
+    A[p] = (float4)(m.xyz, orient && active[c] ? t : 0.0f);
+  }
+#endif
   for (int c = 0; c < NPLANES; ++c) {
     if (KEEP_INACTIVE && !plane_active[c]) continue;  // the first pass's result stays in out
     float4 r = wsum[c] > 0.0f ? base[c] + acc[c] / wsum[c] : (float4)(0.0f);

@@ -15,7 +15,12 @@
 __kernel __attribute__((reqd_work_group_size(TILE, TILE, 1))) void filter_tiled(
     __global const float4* planes, __global const float4* intv, __global const float8* desc,
     __global const float4* geo0, __global const float4* geo1, __global float4* out, int width,
-    int height, __constant float* P) {
+    int height, __constant float* P
+#if ORIENT_PLANE >= 0
+    ,
+    __global const float4* O, __global float4* A
+#endif
+) {
   // Guides of the tile and its apron: kind (1 hit, 0 background, -1 outside the image),
   // normal, vertex.
   __local float lk[SPAN * SPAN];
@@ -74,6 +79,13 @@ __kernel __attribute__((reqd_work_group_size(TILE, TILE, 1))) void filter_tiled(
                      dark_line(planes + c * npix, geo0, x, y, width, height, cover_lp);
 #endif
 #endif
+#if ORIENT_PLANE >= 0
+    // The oriented estimate's sums (filter.cl), on ORIENT_PLANE.
+    const float4 op = O[p];
+    const int orient = c == ORIENT_PLANE && op.z > 0.0f;
+    float4 oacc = (float4)(0.0f);
+    float ows = 0.0f, ow2 = 0.0f, ol = 0.0f, ol2 = 0.0f;
+#endif
     for (int dy = -RADIUS; active && dy <= RADIUS; ++dy) {
       for (int dx = -RADIUS; dx <= RADIUS; ++dx) {
         if (dx == 0 && dy == 0) continue;
@@ -111,8 +123,27 @@ __kernel __attribute__((reqd_work_group_size(TILE, TILE, 1))) void filter_tiled(
 #endif
         acc += wt * (v - base);
         wsum += wt;
+#if ORIENT_PLANE >= 0
+        if (orient) {
+          const float ua = (float)dx * op.x + (float)dy * op.y;
+          const float ub = (float)dy * op.x - (float)dx * op.y;
+          const float arg = ua * ua * P[P_ORIENT_AN] + ub * ub * P[P_ORIENT_AT];
+          const float ow = arg < ORIENT_CUT ? exp(-arg) * wt : 0.0f;
+          const float lq = lum(v);
+          oacc += ow * (v - base);
+          ows += ow, ow2 += ow * ow, ol += ow * lq, ol2 += ow * (lq * lq);
+        }
+#endif
       }
     }
+#if ORIENT_PLANE >= 0
+    if (c == ORIENT_PLANE) {
+      float t;
+      const float4 m = orient_result(base, acc, wsum, vp.w != 0.0f, oacc, ows, ow2, ol, ol2, op.z,
+                                     P[P_STARVED], &t);
+      A[p] = (float4)(m.xyz, orient && active ? t : 0.0f);
+    }
+#endif
     float4 r = wsum > 0.0f ? base + acc / wsum : (float4)(0.0f);
     r.w = wsum;  // the weight accepted, as filter.cl
     out[c * npix + p] = r;

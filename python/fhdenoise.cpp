@@ -66,6 +66,8 @@ const std::vector<std::string>& paramNames() {
                                              "starved",
                                              "refine_radius",
                                              "refine_indirect_radius",
+                                             "orient_sigma",
+                                             "orient_across",
                                              "descriptor_source",
                                              "vertex",
                                              "escaped",
@@ -150,6 +152,10 @@ bool setParam(Params& p, const std::string& key, const py::handle& v) {
     p.refineRadius = py::cast<int>(v);
   else if (key == "refine_indirect_radius")
     p.refineIndirectRadius = py::cast<int>(v);
+  else if (key == "orient_sigma")
+    p.orientSigma = py::cast<float>(v);
+  else if (key == "orient_across")
+    p.orientAcross = py::cast<float>(v);
   else if (key == "descriptor_source")
     p.descriptorSource = enumArg<DescriptorSource>(key, v);
   else if (key == "vertex")
@@ -301,7 +307,8 @@ params: radius=10, tau_d=2, tau_n=0.4, tau_x=3, tau_p=0.5, kind_stats=1, tau_h=0
     pixel_sigma=0.6, emission_sigma=0.4, emission_sigma_light=0, emission_edge=2,
     lone_light_sigma=1, emission_unlit=0.5,
     edge_sigma=0.4, spp=0 (samples per pixel; 0: 1), coarse_scale=4, indirect, starved=16,
-    refine_radius=3, refine_indirect_radius=1, descriptor_source, vertex,
+    refine_radius=3, refine_indirect_radius=1, orient_sigma=10, orient_across=1,
+    descriptor_source, vertex,
     escaped="split"|"split-giving"|"ignore", fov=0, kernels="auto", tile_rows=0,
     device_memory=0 (MiB):
     the command line's options of the same names (docs/cli.md).)")

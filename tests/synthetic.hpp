@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: Apache-2.0
 // Synthetic AOV stacks with known answers, built in memory with a fixed seed.
 #pragma once
+#include <cmath>
 #include <fhd/aov.hpp>
 #include <random>
 
@@ -255,6 +256,37 @@ inline AovStack mirrorCheckerStack(int samples, float noise, bool rough = false,
     n.data[3 * i + 2] = 1.0f;
   }
   return s;
+}
+
+// Sun through blinds at 1 spp: a wall facing the camera (DiffuseLight, colour 0.5) crossed by
+// stripes of light `period` pixels apart (half of each lit), their normal at `angle` radians
+// from the x axis. A lit pixel's one sample sees the sun with probability `hit` (value
+// 1 / hit, so its mean is 1), a dark one never (seed 5). truth(x, y): the stripes' light.
+struct StripeWall {
+  AovStack stack;
+  float angle, period;
+  bool lit(int x, int y) const {
+    const float u = float(x) * std::cos(angle) + float(y) * std::sin(angle);
+    return std::fmod(std::fmod(u, period) + period, period) < 0.5f * period;
+  }
+};
+inline StripeWall stripeWall(int w, int h, float angle, float period, float hit = 0.5f,
+                             float depthStep = 0.0f) {
+  StripeWall sw{AovStack{}, angle, period};
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<float> u(0.0f, 1.0f);
+  std::vector<float> light(std::size_t(w) * h);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x)
+      light[std::size_t(y) * w + x] = sw.lit(x, y) && u(rng) < hit ? 1.0f / hit : 0.0f;
+  sw.stack = planeStack(
+      w, h, [&](int x, int y, int) { return 0.5f * light[std::size_t(y) * w + x]; },
+      [&](int x, int) { return x >= w / 2 ? 2.0f + depthStep : 2.0f; });
+  Plane& d = sw.stack.set(Role::DiffuseLight, 3);
+  Plane& a = sw.stack.set(Role::DiffuseColor, 3);
+  for (std::size_t i = 0; i < light.size(); ++i)
+    for (int c = 0; c < 3; ++c) d.data[3 * i + c] = light[i], a.data[3 * i + c] = 0.5f;
+  return sw;
 }
 
 }  // namespace fhd::test

@@ -143,6 +143,21 @@ TEST_CASE("Kernels match the reference on synthetic stacks", "[kernels]") {
                        : lights.at(Role::Beauty).data[i] * (r == Role::DiffuseLight ? 0.3f : 0.7f);
   }
   agree(lights, Params{}, "direct and indirect diffuse light, 37 x 29");
+  // The direct light's oriented estimate: stripes of sun at 1 spp, where it applies (checked
+  // on the host's weights), on binary and smooth weights and beside a geometric step.
+  {
+    const StripeWall sw = stripeWall(64, 40, 0.3f, 10.0f);
+    const detail::Prepared prep = detail::prepare(sw.stack, Params{});
+    const std::vector<detail::F4> o = detail::orientation(Params{}, prep);
+    REQUIRE(std::count_if(o.begin(), o.end(), [](const detail::F4& v) { return v.z > 0.5f; }) >
+            int(o.size() / 4));
+    agree(sw.stack, Params{}, "stripes of sun, the oriented estimate");
+    Params smooth;
+    smooth.weights = Weights::Smooth;
+    agree(sw.stack, smooth, "stripes of sun, the oriented estimate, smooth weights");
+    agree(stripeWall(64, 40, 1.2f, 8.0f, 0.5f, 0.4f).stack, Params{},
+          "stripes of sun across a depth step, the oriented estimate");
+  }
   // The fast kernels' second pass reads the first pass's geometric tests of its taps where
   // they fit (radius 3 at most, within the first pass's window), and tests again elsewhere.
   Params wide, narrow;
@@ -440,6 +455,21 @@ TEST_CASE("A pass filtered in bands equals the whole-frame pass", "[kernels][til
     CHECK(budget.tiles > 1);
     CHECK(budget.deviceBytes <= 4u * 1024 * 1024);
     CHECK(maxDiff(budget, whole) <= 1e-6);
+  }
+  // The oriented estimate's directions come from the whole frame, whatever the bands.
+  {
+    const AovStack st = stripeWall(64, 40, 0.3f, 10.0f).stack;
+    Params p;
+    Denoiser dn(testDevice());
+    dn.setParams(p);
+    dn.commit();
+    const Result whole = dn.execute(st);
+    p.tileRows = 7;
+    dn.setParams(p);
+    dn.commit();
+    const Result banded = dn.execute(st);
+    CHECK(banded.tiles > 1);
+    CHECK(maxDiff(banded, whole) <= 1e-6);
   }
   // At 16 spp, with the covered share and the direct light's energy (which read the whole
   // frame's light, whatever the bands).

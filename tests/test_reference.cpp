@@ -850,6 +850,9 @@ TEST_CASE("Below 8 spp the direct light gets back what the clamp took beyond the
     return m / double(v.size() / 3);
   };
   Params on;  // the margin 0.2 by default
+  // The lamp's samples lie on a lattice, which the oriented estimate reads as a structure of
+  // the light: it would move each cell's clamped share, and this is about the restore alone.
+  on.orientSigma = 0.0f;
   Params off = on;
   off.restoreMargin = -1.0f;
   // The wall of the test above at 1 spp: the clamp drops 43% of the light, the same share in

@@ -245,3 +245,110 @@ TEST_CASE(
   s.samples = 16;
   CHECK(detail::prepare(s, Params{}).samples == 16);
 }
+
+TEST_CASE(
+    "The oriented estimate's direction lies across the light's stripes, its weight 0 on "
+    "flat light and beside a geometric step",
+    "[reference][stages]") {
+  const float angle = 0.3f;
+  const StripeWall sw = stripeWall(96, 64, angle, 10.0f);
+  const Params p;
+  const detail::Prepared prep = detail::prepare(sw.stack, p);
+  const std::vector<F4> o = detail::orientation(p, prep);
+  REQUIRE(o.size() == std::size_t(96 * 64));
+  int coherent = 0, inner = 0;
+  for (int y = 16; y < 48; ++y)
+    for (int x = 16; x < 80; ++x, ++inner) {
+      const F4 v = o[std::size_t(y) * 96 + x];
+      if (v.z < 0.9f) continue;
+      ++coherent;
+      // Unit length, and along (cos angle, sin angle) within 5 degrees (either sign).
+      CHECK(v.x * v.x + v.y * v.y == Approx(1.0f).epsilon(1e-4));
+      CHECK(std::fabs(v.x * std::cos(angle) + v.y * std::sin(angle)) > std::cos(0.0873f));
+    }
+  CHECK(coherent > inner * 9 / 10);
+  // Flat light: no structure, no weight.
+  const AovStack flatLight = lightStack(48, 32, flat, flat, flat, [](int, int) { return 2.0f; });
+  const detail::Prepared pf = detail::prepare(flatLight, p);
+  for (const F4& v : detail::orientation(p, pf)) CHECK(v.z == 0.0f);
+  // A depth step at x = 48: within kOrientEdge pixels of its two sides, no weight.
+  const StripeWall stepped = stripeWall(96, 64, angle, 10.0f, 0.5f, 0.5f);
+  const detail::Prepared ps = detail::prepare(stepped.stack, p);
+  const std::vector<F4> os = detail::orientation(p, ps);
+  int away = 0;
+  for (int y = 0; y < 64; ++y)
+    for (int x = 0; x < 96; ++x) {
+      const float t = os[std::size_t(y) * 96 + x].z;
+      if (x >= 47 - detail::kOrientEdge && x <= 48 + detail::kOrientEdge)
+        CHECK(t == 0.0f);
+      else
+        away += t > 0.9f;
+    }
+  CHECK(away > 96 * 64 / 2);
+  // Off (orientSigma 0): nothing to compute.
+  Params off;
+  off.orientSigma = 0.0f;
+  CHECK(detail::orientation(off, prep).empty());
+  CHECK(detail::orientPlane(off, prep) == -1);
+}
+
+TEST_CASE("The oriented estimate counts where the window's mean is off it by its noise",
+          "[reference][stages]") {
+  using reference::orientResult;
+  const F4 b{1.0f, 1.0f, 1.0f, 0.0f}, none{};
+  const F4 far{40.0f, 40.0f, 40.0f, 0.0f};  // sum of w (v - b): 40 samples at 2, weight 1
+  float t = -1.0f;
+  // The box's mean is 1; the oriented one 1 + 40/41, and its samples have no spread (only the
+  // floor of 1e-3 of the mean in the error): far off, t is the host's weight.
+  F4 m = orientResult(b, none, 41.0f, true, far, 40.0f, 40.0f, 80.0f, 160.0f, 0.7f, 16.0f, &t);
+  CHECK(m.x == Approx(1.0 + 40.0 / 41.0));
+  CHECK(t == Approx(0.7f));
+  // A starved window, or an oriented weight below kOrientMinWeight: none.
+  orientResult(b, none, 10.0f, true, far, 40.0f, 40.0f, 80.0f, 160.0f, 0.7f, 16.0f, &t);
+  CHECK(t == 0.0f);
+  orientResult(b, none, 41.0f, true, far, 19.0f, 19.0f, 38.0f, 76.0f, 0.7f, 16.0f, &t);
+  CHECK(t == 0.0f);
+  // Weight 30: half way up its ramp (20 to 40).
+  orientResult(b, none, 41.0f, true, far, 30.0f, 30.0f, 60.0f, 120.0f, 0.7f, 16.0f, &t);
+  CHECK(t == Approx(0.35f));
+  // The same mean as the box's: nothing to gain.
+  orientResult(b, none, 41.0f, true, none, 40.0f, 40.0f, 40.0f, 40.0f, 0.7f, 16.0f, &t);
+  CHECK(t == 0.0f);
+  // Samples of deviation 0.5 (mean 1, second moment 1.25) over 40: a standard error of
+  // sqrt(0.25 / 40) plus the floor; an offset of (Z0 + Z1) / 2 of it is half way up.
+  const double se = std::sqrt(0.25 / 40.0) + 1e-3 + 1e-6;
+  const double off = 0.5 * (detail::kOrientZ0 + detail::kOrientZ1) * se;
+  const float d = float(off * 41.0);
+  m = orientResult(b, none, 41.0f, true, F4{d, d, d, 0.0f}, 40.0f, 40.0f, 40.0f, 50.0f, 0.7f, 16.0f,
+                   &t);
+  CHECK(m.y == Approx(1.0 + off));
+  CHECK(t == Approx(0.35f).epsilon(1e-3));
+}
+
+TEST_CASE("At 1 spp the oriented estimate keeps the stripes of sun through blinds",
+          "[reference][stages]") {
+  const StripeWall sw = stripeWall(96, 64, 0.3f, 10.0f);
+  Params off;
+  off.orientSigma = 0.0f;
+  auto error = [&](const Params& p, double* contrast) {
+    const Result r = reference::denoise(sw.stack, p, nullptr);
+    const std::vector<float>& d = r.components.at(Role::DiffuseLight).data;
+    double e = 0, lit = 0, dark = 0;
+    int nl = 0, nd = 0, n = 0;
+    for (int y = 12; y < 52; ++y)
+      for (int x = 12; x < 84; ++x) {
+        const float v = d[3 * (std::size_t(y) * 96 + x)];
+        const bool on = sw.lit(x, y);
+        e += (v - (on ? 1.0 : 0.0)) * (v - (on ? 1.0 : 0.0)), ++n;
+        (on ? lit : dark) += v, ++(on ? nl : nd);
+      }
+    *contrast = lit / nl - dark / nd;
+    return std::sqrt(e / n);
+  };
+  double cOn = 0, cOff = 0;
+  const double eOn = error(Params{}, &cOn), eOff = error(off, &cOff);
+  INFO("RMS error " << eOn << " with the oriented estimate, " << eOff << " without; contrast "
+                    << cOn << " against " << cOff << " (1 exact)");
+  CHECK(eOn < 0.8 * eOff);
+  CHECK(cOn > cOff + 0.1);
+}

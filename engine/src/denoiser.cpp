@@ -108,7 +108,8 @@ std::string Params::describe() const {
     << " color_filter=" << nameOf(colorFilter) << " descriptor_source=" << nameOf(descriptorSource)
     << " vertex=" << nameOf(vertex) << " escaped=" << nameOf(escaped)
     << " coarse_scale=" << coarseScale << " indirect=" << nameOf(indirect) << " starved=" << starved
-    << " refine_radius=" << refineRadius << " refine_indirect_radius=" << refineIndirectRadius;
+    << " refine_radius=" << refineRadius << " refine_indirect_radius=" << refineIndirectRadius
+    << " orient_sigma=" << orientSigma << " orient_across=" << orientAcross;
   if (samples > 0) s << " spp=" << samples;
   if (colorFilter == ColorFilter::Pixel)
     s << " pixel_sigma=" << pixelSigma << " emission_sigma=" << emissionSigma
@@ -151,6 +152,10 @@ void validateParams(const Params& p) {
   if (!(p.starved >= 0.0f) || !std::isfinite(p.starved))
     bad("Params::starved must be finite and >= 0");
   if (p.refineRadius < 0 || p.refineRadius > 16) bad("Params::refineRadius must be in 0..16");
+  if (!(p.orientSigma >= 0.0f) || !std::isfinite(p.orientSigma))
+    bad("Params::orientSigma must be finite and >= 0");
+  if (!(p.orientAcross > 0.0f) || !std::isfinite(p.orientAcross))
+    bad("Params::orientAcross must be finite and > 0");
   if (p.refineIndirectRadius < 0 || p.refineIndirectRadius > 16)
     bad("Params::refineIndirectRadius must be in 0..16");
   if (!(p.pixelSigma > 0.0f) || !std::isfinite(p.pixelSigma))
@@ -249,6 +254,9 @@ struct Denoiser::Impl {
     std::size_t n = 0, np = 0, nd = 0, rows = 0, pn = 0;
     cl::Buffer beauty, planes, geo0, geo1, res, out, filt, intv, desc, rowSums, tol;
     cl::Buffer G, V, L, D, T;  // T: the taps' geometric tests for the second pass (maskRadius)
+    // The oriented estimate's directions and weights (detail::orientation) and its result.
+    cl::Buffer O, A;
+    std::size_t on = 0;
     std::uint64_t bytes = 0;
   };
   // One set for the full-resolution pass, one for the coarse level's.
@@ -391,6 +399,15 @@ void Denoiser::Impl::upload(const detail::Prepared& prep, const std::string& def
   q.enqueueWriteBuffer(B.geo1, CL_FALSE, 0, n * f4, prep.geo1.data(), nullptr, ev("upload"));
   q.enqueueWriteBuffer(B.tol, CL_FALSE, 0, tol.size() * sizeof(float), tol.data(), nullptr,
                        ev("upload"));
+  if (!prep.orient.empty()) {  // the oriented estimate's (filter reads O, writes A)
+    if (B.on != n) {
+      // 8 pixels of slack: fast.cl filter8 reads 8 at a time.
+      B.O = cl::Buffer(rt.context(), CL_MEM_READ_WRITE, (n + 8) * f4);
+      B.A = cl::Buffer(rt.context(), CL_MEM_READ_WRITE, (n + 8) * f4);
+      B.bytes += 2 * (n + 8) * f4, B.on = n;
+    }
+    q.enqueueWriteBuffer(B.O, CL_FALSE, 0, n * f4, prep.orient.data(), nullptr, ev("upload"));
+  }
   const cl::NDRange g1(roundUp(n, kGroup)), l1(kGroup);
   if (prep.plan.demodulateBeauty) {
     cl::Kernel k = kernel(pc, "demodulate", B.planes, cl_int(n));
@@ -438,6 +455,11 @@ void Denoiser::Impl::download(const detail::Prepared& prep, const Params& P,
                            cl::NDRange(group, 1), nullptr, ev("merge"));
   }
   if (refine) refine();
+  if (const int oc = detail::orientPlane(P, prep); oc >= 0) {  // after the second pass
+    cl::Kernel kb = kernel(pc, "orient_blend", B.filt, B.A, cl_int(oc), cl_int(n));
+    q.enqueueNDRangeKernel(kb, cl::NullRange, cl::NDRange(roundUp(n, kGroup)), cl::NDRange(kGroup),
+                           nullptr, ev("orient"));
+  }
   // The edge blend, last, from the filtered planes into the input planes' buffer (they are
   // not read again), which then holds the result.
   const bool blend = detail::edgeBlend(P, prep);
@@ -512,6 +534,7 @@ void Denoiser::Impl::runNaive(const detail::Prepared& prep, const Params& P,
   auto filter = [&](const cl::Program& program, const char* stage) {
     cl::Kernel k = kernel(program, tiled ? "filter_tiled" : "filter", B.planes, B.intv, B.desc,
                           B.geo0, B.geo1, B.filt, cl_int(W), cl_int(H), B.tol);
+    if (&program == &pf && detail::orientPlane(P, prep) >= 0) k.setArg(9, B.O), k.setArg(10, B.A);
     if (tiled)
       q.enqueueNDRangeKernel(k, cl::NullRange, cl::NDRange(roundUp(W, kTile), roundUp(H, kTile)),
                              cl::NDRange(kTile, kTile), nullptr, ev(stage));
@@ -597,6 +620,7 @@ void Denoiser::Impl::runFast(const detail::Prepared& prep, const Params& P, cons
   if (P.radius > 0) {
     cl::Kernel k = kernel(pk, "filter8", B.G, B.V, B.D, B.filt, B.T, cl_int(L.W), cl_int(L.H),
                           cl_int(L.M), cl_int(L.PW), cl_ulong(L.PN), B.tol);
+    if (detail::orientPlane(P, prep) >= 0) k.setArg(11, B.O), k.setArg(12, B.A);
     q.enqueueNDRangeKernel(k, cl::NullRange, g8, l8, nullptr, ev("filter"));
     if (detail::pixelFilter(P) && prep.level == 0) {  // the planes filter8 leaves alone
       cl::Kernel kx = kernel(pk, "pixel8", B.G, B.V, B.filt, B.T, cl_int(L.W), cl_int(L.H),
@@ -694,6 +718,7 @@ Result Denoiser::execute(const StackView& stack) {
   const auto t0 = std::chrono::steady_clock::now();
   const Params& P = impl_->params;
   detail::Prepared prep = detail::prepare(stack, P, &impl_->scratch);
+  prep.orient = detail::orientation(P, prep);
   const int W = prep.width, H = prep.height;
   const std::size_t np = prep.plan.entries.size();
   std::size_t nd = 0;  // descriptor slots of the fast kernels
@@ -764,15 +789,18 @@ Result Denoiser::execute(const StackView& stack) {
       struct Need {
         std::uint64_t total, largest;
       };
+      // The oriented estimate's directions and result: two float4 per pixel of a band.
+      const std::uint64_t orientPx = detail::orientPlane(P, prep) >= 0 ? 32 : 0;
       auto need = [&](int rows) -> Need {
         const std::uint64_t px = std::uint64_t(W) * rows;
         if (fastSet) {
           const Layout L(W, rows, padRadius(P, prep));
-          return {fastBytes(W, rows, padRadius(P, prep), np, nd),
+          return {fastBytes(W, rows, padRadius(P, prep), np, nd) + orientPx * (px + 8),
                   std::max({std::uint64_t(16) * np * px, std::uint64_t(40) * nd * L.PN,
                             std::uint64_t(12) * np * L.PN})};
         }
-        return {std::uint64_t(16) * px * (5 + 2 * np + 3 * ndNaive) + 8 * ndNaive * rows,
+        return {std::uint64_t(16) * px * (5 + 2 * np + 3 * ndNaive) + 8 * ndNaive * rows +
+                    orientPx * (px + 8),
                 std::max(std::uint64_t(16) * np * px, std::uint64_t(32) * ndNaive * px)};
       };
       const std::uint64_t mb = 1024 * 1024;

@@ -881,6 +881,215 @@ int restorePlane(const Params& p, const Prepared& prep) {
   return -1;
 }
 
+int orientPlane(const Params& p, const Prepared& prep) {
+  if (!(p.orientSigma > 0.0f) || prep.level != 0 || prep.plan.demodulateBeauty || p.radius == 0 ||
+      p.similarity != Similarity::Full || p.descriptorSource != DescriptorSource::PerComponent)
+    return -1;
+  for (std::size_t c = 0; c < prep.plan.entries.size(); ++c) {
+    const auto& e = prep.plan.entries[c];
+    if (e.role == Role::DiffuseLight && !e.isColour && e.level == 0) return int(c);
+  }
+  return -1;
+}
+
+namespace {
+// A Gaussian blur of deviation sigma along rows and columns, truncated at 3 sigma and
+// normalised over the taps inside the frame.
+std::vector<float> gaussBlur(const std::vector<float>& src, int W, int H, float sigma) {
+  const int r = std::max(1, int(std::ceil(3.0f * sigma)));
+  std::vector<float> k(2 * r + 1);
+  for (int i = -r; i <= r; ++i) k[i + r] = std::exp(-0.5f * float(i * i) / (sigma * sigma));
+  std::vector<float> tmp(src.size()), out(src.size());
+  float ksum = 0.0f;
+  for (float v : k) ksum += v;
+  parallelRows(W, H, [&](int y0, int y1) {
+    for (int y = y0; y < y1; ++y) {
+      const float* a = src.data() + std::size_t(y) * W;
+      float* t = tmp.data() + std::size_t(y) * W;
+      auto edgePixel = [&](int x) {
+        float s = 0.0f, w = 0.0f;
+        for (int i = std::max(-r, -x); i <= std::min(r, W - 1 - x); ++i)
+          s += k[i + r] * a[x + i], w += k[i + r];
+        t[x] = s / w;
+      };
+      const int xa = std::min(r, W), xb = std::max(xa, W - r);
+      for (int x = 0; x < xa; ++x) edgePixel(x);
+      for (int x = xb; x < W; ++x) edgePixel(x);
+      std::fill(t + xa, t + xb, 0.0f);
+      for (int i = -r; i <= r; ++i) {  // tap by tap, so that the inner loop runs along x
+        const float ki = k[i + r] / ksum;
+        for (int x = xa; x < xb; ++x) t[x] += ki * a[x + i];
+      }
+    }
+  });
+  parallelRows(W, H, [&](int y0, int y1) {
+    for (int y = y0; y < y1; ++y) {
+      const int a = std::max(-r, -y), b = std::min(r, H - 1 - y);
+      float w = 0.0f;
+      for (int i = a; i <= b; ++i) w += k[i + r];
+      float* o = out.data() + std::size_t(y) * W;
+      std::fill(o, o + W, 0.0f);
+      for (int i = a; i <= b; ++i) {  // row by row, so that the inner loop runs along x
+        const float* t = tmp.data() + std::size_t(y + i) * W;
+        const float ki = k[i + r];
+        for (int x = 0; x < W; ++x) o[x] += ki * t[x];
+      }
+      for (int x = 0; x < W; ++x) o[x] /= w;
+    }
+  });
+  return out;
+}
+
+inline float ramp(float v, float a, float b) { return std::clamp((v - a) / (b - a), 0.0f, 1.0f); }
+}  // namespace
+
+std::vector<F4> orientation(const Params& p, const Prepared& prep) {
+  const int c = orientPlane(p, prep);
+  if (c < 0) return {};
+  const int W = prep.width, H = prep.height;
+  const std::size_t n = std::size_t(W) * H;
+  const F4* pl = prep.planes.data() + std::size_t(c) * n;
+  std::vector<float> lum(n);
+  for (std::size_t i = 0; i < n; ++i)
+    lum[i] = pl[i].w != 0.0f ? std::max(luminance(pl[i]), 0.0f) : 0.0f;
+  // Geometric edges: a pixel without a hit, or one of whose 4-neighbours fails the kind,
+  // normal or plane test; widened by kOrientEdge pixels.
+  const float cosN = 1.0f - p.tauN * p.tauN;
+  const bool planeDist = prep.hasNormal && prep.vertexSource == "position";
+  auto agrees = [&](std::size_t a, std::size_t b) {
+    const F4 &g0a = prep.geo0[a], &g0b = prep.geo0[b], &g1a = prep.geo1[a], &g1b = prep.geo1[b];
+    if (!kindTakes(g0a.w, g0b.w, prep.kindTol)) return false;
+    if (prep.hasNormal && g0a.x * g0b.x + g0a.y * g0b.y + g0a.z * g0b.z < cosN) return false;
+    if (prep.hasVertex) {
+      const float ex = g1b.x - g1a.x, ey = g1b.y - g1a.y, ez = g1b.z - g1a.z;
+      const float d = planeDist ? std::fabs(g0a.x * ex + g0a.y * ey + g0a.z * ez)
+                                : std::sqrt(ex * ex + ey * ey + ez * ez) / p.tauX;
+      if (!(d <= g1a.w)) return false;
+    }
+    return true;
+  };
+  // Each pair of 4-neighbours tested once, from its left or upper pixel.
+  std::vector<char> cut(2 * n), edge(n), wide(n), tmp(n);
+  parallelRows(W, H, [&](int y0, int y1) {
+    for (int y = y0; y < y1; ++y)
+      for (int x = 0; x < W; ++x) {
+        const std::size_t i = std::size_t(y) * W + x;
+        cut[2 * i] = x + 1 < W && !agrees(i, i + 1);
+        cut[2 * i + 1] = y + 1 < H && !agrees(i, i + W);
+      }
+  });
+  parallelRows(W, H, [&](int y0, int y1) {
+    for (int y = y0; y < y1; ++y)
+      for (int x = 0; x < W; ++x) {
+        const std::size_t i = std::size_t(y) * W + x;
+        edge[i] = prep.geo0[i].w == 0.0f || cut[2 * i] || cut[2 * i + 1] ||
+                  (x > 0 && cut[2 * (i - 1)]) || (y > 0 && cut[2 * (i - W) + 1]);
+      }
+  });
+  // Widened by kOrientEdge pixels along rows, then columns (a pixel is within reach of an
+  // edge where the nearest edge pixel of its row or column run is).
+  const int r = kOrientEdge;
+  parallelRows(W, H, [&](int y0, int y1) {
+    for (int y = y0; y < y1; ++y) {
+      const char* e = edge.data() + std::size_t(y) * W;
+      // The nearest edge pixel on either side, within r.
+      int prev = -1 - r;
+      for (int x = 0; x < W; ++x) {
+        if (e[x]) prev = x;
+        tmp[std::size_t(y) * W + x] = x - prev <= r;
+      }
+      int next = W + r;
+      for (int x = W - 1; x >= 0; --x) {
+        if (e[x]) next = x;
+        if (next - x <= r) tmp[std::size_t(y) * W + x] = 1;
+      }
+    }
+  });
+  {  // columns, row by row: the nearest marked row above and below each pixel
+    std::vector<int> near(std::size_t(W), -1 - r);
+    for (int y = 0; y < H; ++y)
+      for (int x = 0; x < W; ++x) {
+        const std::size_t i = std::size_t(y) * W + x;
+        if (tmp[i]) near[x] = y;
+        wide[i] = y - near[x] <= r;
+      }
+    std::fill(near.begin(), near.end(), H + r);
+    for (int y = H - 1; y >= 0; --y)
+      for (int x = 0; x < W; ++x) {
+        const std::size_t i = std::size_t(y) * W + x;
+        if (tmp[i]) near[x] = y;
+        wide[i] = wide[i] || near[x] - y <= r;
+      }
+  }
+  // The gradients of the blurred luminance (central differences, one-sided at the border).
+  const std::vector<float> S = gaussBlur(lum, W, H, kOrientPreSigma);
+  auto at = [&](int x, int y) { return S[std::size_t(y) * W + x]; };
+  // The tensor's products and the luminance, summed over kOrientCell cells and blurred there.
+  const int F = kOrientCell, cw = (W + F - 1) / F, ch = (H + F - 1) / F;
+  std::vector<float> cell[5];
+  for (auto& v : cell) v.assign(std::size_t(cw) * ch, 0.0f);
+  parallelRows(cw, ch, [&](int c0, int c1) {  // rows of cells
+    for (int y = c0 * F; y < std::min(H, c1 * F); ++y)
+      for (int x = 0; x < W; ++x) {
+        const std::size_t i = std::size_t(y) * W + x, k = std::size_t(y / F) * cw + x / F;
+        const float gx = (at(std::min(x + 1, W - 1), y) - at(std::max(x - 1, 0), y)) /
+                         float(std::max(std::min(x + 1, W - 1) - std::max(x - 1, 0), 1));
+        const float gy = (at(x, std::min(y + 1, H - 1)) - at(x, std::max(y - 1, 0))) /
+                         float(std::max(std::min(y + 1, H - 1) - std::max(y - 1, 0), 1));
+        const float m = wide[i] ? 0.0f : 1.0f;
+        cell[0][k] += m * gx * gx, cell[1][k] += m * gx * gy, cell[2][k] += m * gy * gy;
+        cell[3][k] += m, cell[4][k] += lum[i];
+      }
+  });
+  for (auto& v : cell) v = gaussBlur(v, cw, ch, kOrientRho / float(F));
+  // Per cell: the tensor's major eigenvector (cos th, sin th), th = atan2(2 jxy, jxx - jyy) / 2
+  // (the half-angle formulas), as (cos 2th, sin 2th) for the interpolation, and the weight.
+  std::vector<F4> g(std::size_t(cw) * ch);
+  for (std::size_t k = 0; k < g.size(); ++k) {
+    if (!(cell[3][k] > 0.0f)) continue;
+    const float jxx = cell[0][k] / cell[3][k], jxy = cell[1][k] / cell[3][k],
+                jyy = cell[2][k] / cell[3][k];
+    const float mean = cell[4][k] / float(F * F);
+    const float d = jxx - jyy, h = std::sqrt(d * d + 4.0f * jxy * jxy);  // l1 - l2
+    const float tr = jxx + jyy;
+    const float coh = h / (tr + 1e-12f);
+    const float grel = std::sqrt(h) / (mean + 1e-6f);
+    const float t = ramp(coh * coh, kOrientCoherence0, kOrientCoherence1) *
+                    ramp(grel, kOrientGradient0, kOrientGradient1);
+    g[k] = h > 0.0f ? F4{d / h, 2.0f * jxy / h, t, 0.0f} : F4{1.0f, 0.0f, t, 0.0f};
+  }
+  std::vector<F4> o(n);
+  parallelRows(W, H, [&](int y0, int y1) {
+    for (int y = y0; y < y1; ++y) {
+      const float fy = std::clamp((y + 0.5f) / F - 0.5f, 0.0f, float(ch - 1));
+      const int iy = std::min(int(fy), ch - 1), jy = std::min(iy + 1, ch - 1);
+      const float ay = fy - float(iy);
+      for (int x = 0; x < W; ++x) {
+        const std::size_t i = std::size_t(y) * W + x;
+        if (wide[i]) continue;  // t = 0
+        // Bilinear between the cells' centres.
+        const float fx = std::clamp((x + 0.5f) / F - 0.5f, 0.0f, float(cw - 1));
+        const int ix = std::min(int(fx), cw - 1), jx = std::min(ix + 1, cw - 1);
+        const float ax = fx - float(ix);
+        const F4 &a = g[std::size_t(iy) * cw + ix], &b = g[std::size_t(iy) * cw + jx],
+                 &c = g[std::size_t(jy) * cw + ix], &e = g[std::size_t(jy) * cw + jx];
+        auto mix = [&](float va, float vb, float vc, float ve) {
+          return (1 - ay) * ((1 - ax) * va + ax * vb) + ay * ((1 - ax) * vc + ax * ve);
+        };
+        const float t = mix(a.z, b.z, c.z, e.z);
+        if (!(t > 0.0f)) continue;
+        const float c2r = mix(a.x, b.x, c.x, e.x), s2r = mix(a.y, b.y, c.y, e.y);
+        const float len = std::sqrt(c2r * c2r + s2r * s2r);
+        const float c2 = len > 0.0f ? c2r / len : 1.0f;
+        const float cs = std::sqrt(std::max(0.5f * (1.0f + c2), 0.0f));
+        const float sn = std::copysign(std::sqrt(std::max(0.5f * (1.0f - c2), 0.0f)), s2r);
+        o[i] = F4{cs, sn, t, 0.0f};
+      }
+    }
+  });
+  return o;
+}
+
 namespace {
 // Luminance summed over cells of kRestoreCell x kRestoreCell pixels; lum(i) is pixel i's.
 template <class L>
@@ -1050,6 +1259,7 @@ Prepared rowsOf(const Prepared& prep, int y0, int y1) {
   t.planes = rows(prep.planes, prep.plan.entries.size());
   t.geo0 = rows(prep.geo0, 1);
   t.geo1 = rows(prep.geo1, 1);
+  if (!prep.orient.empty()) t.orient = rows(prep.orient, 1);
   return t;
 }
 
@@ -1087,7 +1297,9 @@ std::vector<float> toleranceBlock(const Params& p, const Prepared& prep) {
           x1,
           x2,
           p.kOutEscaped,
-          p.tauP * g};
+          p.tauP * g,
+          0.5f / (p.orientAcross * p.orientAcross),
+          p.orientSigma > 0.0f ? 0.5f / (p.orientSigma * p.orientSigma) : 0.0f};
 }
 
 bool planeTest(const Params& p, const Prepared& prep) {
@@ -1319,6 +1531,7 @@ std::string kernelDefines(const Params& p, const Prepared& prep) {
     // The fast filter runs the colour planes' pixel filter itself (the others' stages.cl).
     << " -DPIXEL_FILTER=" << (pixelFilter(p) && prep.level == 0 ? 1 : 0)
     << " -DMASK_OUT=" << (prep.level == 0 ? maskRadius(p, prep) : 0);
+  d << " -DORIENT_PLANE=" << orientPlane(p, prep);
   {
     char tk[32];
     std::snprintf(tk, sizeof tk, "%.9ef", double(prep.kindTol));

@@ -49,6 +49,8 @@ struct Prepared {
   int rowOffset = 0;     // the first row of this band in the whole frame
   // On the full-resolution pass, the coarse level's result, merged after the filter.
   std::shared_ptr<const Coarse> coarse;
+  // On the full-resolution pass, the oriented estimate's directions and weights (orientation).
+  std::vector<F4> orient;
 };
 
 // The coarse level's result (docs/algorithm.md): every light plane filtered on a grid
@@ -191,6 +193,27 @@ inline constexpr float kUnlitShareSigma = 2.0f;
 // applies to (the full-resolution DiffuseLight of a stack with light and colour planes,
 // from kRestoreSamples samples per pixel, with the outlier clamp), else -1.
 int restorePlane(const Params& params, const Prepared& prep);
+// The direct diffuse light's oriented estimate (Params::orientSigma, docs/algorithm.md): the
+// plane it applies to (the full-resolution DiffuseLight, with the photometric tests and a
+// descriptor per component), else -1.
+int orientPlane(const Params& params, const Prepared& prep);
+// Per pixel of that plane (nx, ny, t, 0): the direction across its input's structure (the
+// structure tensor's major eigenvector, the luminance blurred by kOrientPreSigma, the tensor
+// over kOrientRho on the kOrientCell grid, geometric edges left out) and the weight t at
+// which the oriented estimate may replace the filtered value (coherence and relative
+// gradient ramps; 0 within kOrientEdge pixels of a geometric edge). Empty where
+// orientPlane is -1.
+std::vector<F4> orientation(const Params& params, const Prepared& prep);
+inline constexpr float kOrientPreSigma = 2.0f;
+inline constexpr float kOrientRho = 10.0f;
+inline constexpr int kOrientCell = 4;
+inline constexpr int kOrientEdge = 3;
+inline constexpr float kOrientCoherence0 = 0.1f, kOrientCoherence1 = 0.3f;
+inline constexpr float kOrientGradient0 = 0.05f, kOrientGradient1 = 0.08f;
+// kernels/common.cl ORIENT_MIN_WEIGHT, ORIENT_Z0, ORIENT_Z1.
+inline constexpr float kOrientMinWeight = 20.0f, kOrientZ0 = 1.5f, kOrientZ1 = 3.0f;
+inline constexpr float kOrientCut = 9.0f;  // ORIENT_CUT: the Gaussian's exponent left out beyond
+inline constexpr float kOrientSeFloor = 1e-3f;  // ORIENT_SE_FLOOR: the error's floor, of the mean
 // That plane's input luminance summed over cells of kRestoreCell x kRestoreCell pixels, row
 // by row (empty where restorePlane is -1): taken before the prepared planes are released.
 std::vector<double> restoreInput(const Params& params, const Prepared& prep);

@@ -234,7 +234,15 @@ struct Params {
   // small blotches of its noise, and a 3x3 within each surface evens them out, while the
   // direct light's shadows and the glossy reflections would lose detail to it.
   int refineIndirectRadius = 1;
-  float fovDegrees = 0.0f;  // horizontal field of view; 0: from the stack, else estimated
+  // The direct diffuse light's oriented estimate (docs/algorithm.md, Oriented estimate): where
+  // the input's direct light has a coherent structure within a surface (the stripes of sun
+  // through blinds, a shadow's edge), the first pass's accepted samples are also averaged
+  // with a Gaussian of this deviation in pixels along the structure and orientAcross across
+  // it, and the result blended in where the window's box mean is off that estimate by more
+  // than its noise. 0: off.
+  float orientSigma = 10.0f;
+  float orientAcross = 1.0f;  // the oriented Gaussian's deviation across the structure, > 0
+  float fovDegrees = 0.0f;    // horizontal field of view; 0: from the stack, else estimated
   // Progressive schedule: tau_d (and tau_n, tau_x when scheduleGeometry) are scaled by
   // scheduleScale, n^-alpha for frame n.
   float scheduleScale = 1.0f;

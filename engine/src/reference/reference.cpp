@@ -214,9 +214,28 @@ std::vector<float> planeBounds(const detail::Prepared& prep, float tauP) {
   return b;
 }
 
+F4 orientResult(const F4& b, const F4& a, float ws, bool usable, const F4& oa, float ows, float ow2,
+                float ol, float ol2, float ot, float starved, float* t) {
+  const float wo = ows + (usable ? 1.0f : 0.0f);
+  const F4 m = wo > 0.0f ? F4{b.x + oa.x / wo, b.y + oa.y / wo, b.z + oa.z / wo, 0.0f} : b;
+  const float lb =
+      ws > 0.0f ? luminance(F4{b.x + a.x / ws, b.y + a.y / ws, b.z + a.z / ws, 0.0f}) : 0.0f;
+  const float os = std::max(ows, 1e-30f);
+  const float mean = ol / os, var = std::max(ol2 / os - mean * mean, 0.0f);
+  const float neff = std::max(ows * ows / std::max(ow2, 1e-30f), 1.0f);
+  const float se = std::sqrt(var / neff) + detail::kOrientSeFloor * std::fabs(lb) + 1e-6f;
+  const float z = std::fabs(luminance(m) - lb) / se;
+  const float tw = std::clamp(ows / detail::kOrientMinWeight - 1.0f, 0.0f, 1.0f);
+  const float tz =
+      std::clamp((z - detail::kOrientZ0) / (detail::kOrientZ1 - detail::kOrientZ0), 0.0f, 1.0f);
+  *t = ws >= starved && ows >= detail::kOrientMinWeight ? ot * tw * tz : 0.0f;
+  return m;
+}
+
 std::vector<F4> filter(const detail::Prepared& prep, const Params& P,
                        const std::vector<Interval>& intv, const std::vector<Descriptor>& desc,
-                       const Flags* in, const Flags* descIn, Flags* out) {
+                       const Flags* in, const Flags* descIn, Flags* out,
+                       std::vector<F4>* oriented) {
   const int W = prep.width, H = prep.height, R = P.radius;
   const std::size_t n = std::size_t(W) * H;
   const std::size_t np = prep.plan.entries.size();
@@ -235,10 +254,19 @@ std::vector<F4> filter(const detail::Prepared& prep, const Params& P,
   const int cover = detail::coverPlane(P, prep);
   const int run = detail::darkRun(P, prep);
   auto flagged = [](const Flags* f, std::size_t i) { return f && (*f)[i]; };
+  // The oriented estimate (detail::orientation): its plane's sums beside the box's.
+  const int oc = detail::orientPlane(P, prep);
+  const float an = 0.5f / (P.orientAcross * P.orientAcross);
+  const float at = oc >= 0 ? 0.5f / (P.orientSigma * P.orientSigma) : 0.0f;
+  if (oriented) oriented->assign(oc >= 0 ? n : 0, F4{});
   for (int y = 0; y < H; ++y)
     for (int x = 0; x < W; ++x) {
       const std::size_t p = std::size_t(y) * W + x;
       const F4 g0p = prep.geo0[p], g1p = prep.geo1[p];
+      const F4 op = oc >= 0 ? prep.orient[p] : F4{};
+      const bool orient = oc >= 0 && op.z > 0.0f;
+      F4 oacc{};
+      float ows = 0.0f, ow2 = 0.0f, ol = 0.0f, ol2 = 0.0f;
       for (std::size_t c = 0; c < np; ++c) {
         const F4 v = prep.planes[c * n + p];
         base[c] = v.w != 0.0f ? v : F4{};
@@ -360,6 +388,16 @@ std::vector<F4> filter(const detail::Prepared& prep, const Params& P,
               acc[c].x += wt * (v.x - base[c].x), acc[c].y += wt * (v.y - base[c].y),
                   acc[c].z += wt * (v.z - base[c].z);
               wsum[c] += wt;
+              if (orient && int(c) == oc) {  // the kernels' arithmetic, without fma
+                const float fx = float(xx - x), fy = float(yy - y);
+                const float ua = fx * op.x + fy * op.y, ub = fy * op.x - fx * op.y;
+                const float arg = ua * ua * an + ub * ub * at;
+                const float ow = arg < detail::kOrientCut ? std::exp(-arg) * wt : 0.0f;
+                const float lq = luminance(v);
+                oacc.x += ow * (v.x - base[c].x), oacc.y += ow * (v.y - base[c].y),
+                    oacc.z += ow * (v.z - base[c].z);
+                ows += ow, ow2 += ow * ow, ol += ow * lq, ol2 += ow * (lq * lq);
+              }
             }
           }
       for (std::size_t c = 0; c < np; ++c) {
@@ -369,6 +407,15 @@ std::vector<F4> filter(const detail::Prepared& prep, const Params& P,
                  base[c].z + acc[c].z / wsum[c], wsum[c]};
         res[c * n + p] = r;
         if (out) (*out)[c * n + p] = flag[c] || (geoNear && active[c]);
+      }
+      if (oriented && oc >= 0) {
+        const std::size_t c = std::size_t(oc);
+        float t = 0.0f;
+        const F4 m = orientResult(base[c], acc[c], wsum[c], prep.planes[c * n + p].w != 0.0f, oacc,
+                                  ows, ow2, ol, ol2, op.z, P.starved, &t);
+        (*oriented)[p] = F4{m.x, m.y, m.z, orient && active[c] ? t : 0.0f};
+        // The starved test's count (smooth weights: a sum) near its threshold.
+        if (out && orient && near(wsum[c], P.starved)) (*out)[c * n + p] = 1;
       }
     }
   return res;
@@ -648,9 +695,10 @@ PassOut referencePass(detail::Prepared& prep, const Params& P, bool track,
   Flags dflags;
   if (P.similarity == Similarity::Full && P.radius > 0)
     describeAll(P, prep, prep.planes, in, intv, desc, dflags, nullptr);
+  std::vector<detail::F4> oriented;  // the oriented estimate (detail::orientPlane)
   if (P.radius > 0) {
     o.filt = reference::filter(prep, P, intv, desc, in, track ? &dflags : nullptr,
-                               track ? &o.flags : nullptr);
+                               track ? &o.flags : nullptr, &oriented);
   } else {  // the device copies the planes; keep the same validity semantics
     o.filt = prep.planes;
     for (auto& v : o.filt)
@@ -683,6 +731,14 @@ PassOut referencePass(detail::Prepared& prep, const Params& P, bool track,
                           track && !dflags2.empty() ? &dflags2 : nullptr, track ? &f2 : nullptr);
     if (track) o.flags = std::move(f2);
   }
+  if (const int oc = detail::orientPlane(P, prep); oc >= 0 && !oriented.empty())
+    for (std::size_t i = 0; i < n; ++i) {  // combine.cl orient_blend, after the second pass
+      const detail::F4 a = oriented[i];
+      if (!(a.w > 0.0f)) continue;
+      detail::F4& f = o.filt[std::size_t(oc) * n + i];
+      f = detail::F4{f.x + a.w * (a.x - f.x), f.y + a.w * (a.y - f.y), f.z + a.w * (a.z - f.z),
+                     f.w};
+    }
   if (detail::edgeBlend(P, prep))
     o.filt = reference::edgeBlend(prep, P, o.filt, track ? &o.flags : nullptr);
   o.out = reference::combine(prep, o.filt, o.res, track ? &o.flags : nullptr,
@@ -696,6 +752,7 @@ Result denoise(const AovStack& stack, const Params& params, Flags* pixels) {
   validateParams(params);
   const bool track = pixels != nullptr;
   detail::Prepared prep = detail::prepare(stack, params);
+  prep.orient = detail::orientation(params, prep);
   Params P = params;  // OutlierBound::Auto resolved by the stack's samples, as the kernels' defines
   P.outlierBound =
       detail::leaveOneOut(params, prep) ? OutlierBound::LeaveOneOut : OutlierBound::Interval;

@@ -74,7 +74,12 @@ std::vector<float> planeBounds(const detail::Prepared& prep, float tauP);
 std::vector<detail::F4> filter(const detail::Prepared& prep, const Params& params,
                                const std::vector<Interval>& intv,
                                const std::vector<Descriptor>& desc, const Flags* in = nullptr,
-                               const Flags* descIn = nullptr, Flags* out = nullptr);
+                               const Flags* descIn = nullptr, Flags* out = nullptr,
+                               std::vector<detail::F4>* oriented = nullptr);
+// common.cl orient_result: the oriented estimate's value and, in *t, its weight.
+detail::F4 orientResult(const detail::F4& b, const detail::F4& a, float ws, bool usable,
+                        const detail::F4& oa, float ows, float ow2, float ol, float ol2, float ot,
+                        float starved, float* t);
 
 // stages.cl pixel_filter: prep.planes with every colour plane through the 3x3 pixel filter.
 // With `out`, the colour planes are flagged where a geometric test is near.
