@@ -95,6 +95,9 @@
 #define P_TAU_P 17
 // The oriented estimate's Gaussian (engine/src/prepare.hpp orientation): 1 / (2 sigma^2)
 // across the structure and along it.
+#ifndef ORIENT_PLANE  // the plane with the oriented estimate (prepare.cpp orientPlane), -1: none
+#define ORIENT_PLANE -1
+#endif
 #define P_ORIENT_AN 18
 #define P_ORIENT_AT 19
 // Its gates (prepare.hpp kOrientMinWeight, kOrientZ0, kOrientZ1): the oriented weight sum at
@@ -103,7 +106,7 @@
 #define ORIENT_MIN_WEIGHT 20.0f
 #define ORIENT_Z0 1.5f
 #define ORIENT_Z1 3.0f
-#define ORIENT_SE_FLOOR 1e-3f
+#define ORIENT_SE_FLOOR 1e-2f
 // The oriented Gaussian's exponent beyond which a sample is left out (weight below 1.3e-4).
 #define ORIENT_CUT 9.0f
 #define PLANE_RESIDUAL 4.0f

@@ -261,7 +261,7 @@ inline AovStack mirrorCheckerStack(int samples, float noise, bool rough = false,
 // Sun through blinds at 1 spp: a wall facing the camera (DiffuseLight, colour 0.5) crossed by
 // stripes of light `period` pixels apart (half of each lit), their normal at `angle` radians
 // from the x axis. A lit pixel's one sample sees the sun with probability `hit` (value
-// 1 / hit, so its mean is 1), a dark one never (seed 5). truth(x, y): the stripes' light.
+// 0.8 to 1.2 over hit, so its mean is 1), a dark one never (seed 5).
 struct StripeWall {
   AovStack stack;
   float angle, period;
@@ -278,7 +278,8 @@ inline StripeWall stripeWall(int w, int h, float angle, float period, float hit 
   std::vector<float> light(std::size_t(w) * h);
   for (int y = 0; y < h; ++y)
     for (int x = 0; x < w; ++x)
-      light[std::size_t(y) * w + x] = sw.lit(x, y) && u(rng) < hit ? 1.0f / hit : 0.0f;
+      light[std::size_t(y) * w + x] =
+          sw.lit(x, y) && u(rng) < hit ? (0.8f + 0.4f * u(rng)) / hit : 0.0f;
   sw.stack = planeStack(
       w, h, [&](int x, int y, int) { return 0.5f * light[std::size_t(y) * w + x]; },
       [&](int x, int) { return x >= w / 2 ? 2.0f + depthStep : 2.0f; });

@@ -299,7 +299,7 @@ TEST_CASE("The oriented estimate counts where the window's mean is off it by its
   const F4 far{40.0f, 40.0f, 40.0f, 0.0f};  // sum of w (v - b): 40 samples at 2, weight 1
   float t = -1.0f;
   // The box's mean is 1; the oriented one 1 + 40/41, and its samples have no spread (only the
-  // floor of 1e-3 of the mean in the error): far off, t is the host's weight.
+  // floor of 1e-2 of the mean in the error): far off, t is the host's weight.
   F4 m = orientResult(b, none, 41.0f, true, far, 40.0f, 40.0f, 80.0f, 160.0f, 0.7f, 16.0f, &t);
   CHECK(m.x == Approx(1.0 + 40.0 / 41.0));
   CHECK(t == Approx(0.7f));
@@ -316,7 +316,7 @@ TEST_CASE("The oriented estimate counts where the window's mean is off it by its
   CHECK(t == 0.0f);
   // Samples of deviation 0.5 (mean 1, second moment 1.25) over 40: a standard error of
   // sqrt(0.25 / 40) plus the floor; an offset of (Z0 + Z1) / 2 of it is half way up.
-  const double se = std::sqrt(0.25 / 40.0) + 1e-3 + 1e-6;
+  const double se = std::sqrt(0.25 / 40.0) + 1e-2 + 1e-6;
   const double off = 0.5 * (detail::kOrientZ0 + detail::kOrientZ1) * se;
   const float d = float(off * 41.0);
   m = orientResult(b, none, 41.0f, true, F4{d, d, d, 0.0f}, 40.0f, 40.0f, 40.0f, 50.0f, 0.7f, 16.0f,

@@ -213,7 +213,7 @@ inline constexpr float kOrientGradient0 = 0.05f, kOrientGradient1 = 0.08f;
 // kernels/common.cl ORIENT_MIN_WEIGHT, ORIENT_Z0, ORIENT_Z1.
 inline constexpr float kOrientMinWeight = 20.0f, kOrientZ0 = 1.5f, kOrientZ1 = 3.0f;
 inline constexpr float kOrientCut = 9.0f;  // ORIENT_CUT: the Gaussian's exponent left out beyond
-inline constexpr float kOrientSeFloor = 1e-3f;  // ORIENT_SE_FLOOR: the error's floor, of the mean
+inline constexpr float kOrientSeFloor = 1e-2f;  // ORIENT_SE_FLOOR: the error's floor, of the mean
 // That plane's input luminance summed over cells of kRestoreCell x kRestoreCell pixels, row
 // by row (empty where restorePlane is -1): taken before the prepared planes are released.
 std::vector<double> restoreInput(const Params& params, const Prepared& prep);

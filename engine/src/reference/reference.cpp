@@ -414,8 +414,9 @@ std::vector<F4> filter(const detail::Prepared& prep, const Params& P,
         const F4 m = orientResult(base[c], acc[c], wsum[c], prep.planes[c * n + p].w != 0.0f, oacc,
                                   ows, ow2, ol, ol2, op.z, P.starved, &t);
         (*oriented)[p] = F4{m.x, m.y, m.z, orient && active[c] ? t : 0.0f};
-        // The starved test's count (smooth weights: a sum) near its threshold.
-        if (out && orient && near(wsum[c], P.starved)) (*out)[c * n + p] = 1;
+        // The starved test on smooth weights (a sum, not a count) near its threshold.
+        if (out && orient && P.weights == Weights::Smooth && near(wsum[c], P.starved))
+          (*out)[c * n + p] = 1;
       }
     }
   return res;
