@@ -933,7 +933,7 @@ __kernel void filter8(__global const float* G, __global const float* V, __global
 #if ORIENT_PLANE >= 0
     // The oriented estimate of ORIENT_PLANE (docs/algorithm.md, Oriented estimate): sums over
     // the same accepted samples, each weighted by a Gaussian along the structure (onx, ony:
-    // the direction across it, ot its weight from the host); o2, ol and ol2 for its noise.
+    // the direction across it, ot its weight from the host); ow2, ol and ol2 for its noise.
     float8 oar = 0.0f, oag = 0.0f, oab = 0.0f, ows = 0.0f, ow2 = 0.0f, ol = 0.0f, ol2 = 0.0f;
     float8 onx = 0.0f, ony = 0.0f, ot = 0.0f, ounused;
     int orient = 0;
