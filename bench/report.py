@@ -420,6 +420,9 @@ def main():
             L.append("")
     b = speed["720p"]
     stages = sorted(b["stages_ms"])
+    # The coarse level's device time: its stages ("coarse: filter", ...) by their medians.
+    coarse_ms = lambda r: sum(v["median"] for k, v in r["stages_ms"].items()
+                              if k.startswith("coarse"))
     L += ["## Speed", "",
           f"`fhdenoise bench --runs {b['runs']} --compare-kernels`: the bundled 1280x720 stack "
           f"({b['planes']} planes, radius 10, every default), {b['device']}, "
@@ -432,6 +435,12 @@ def main():
         f1 = fmt(b["stages_ms"][st]) if st in b["stages_ms"] else "-"
         f2 = fmt(b["naive"]["stages_ms"][st]) if st in b["naive"]["stages_ms"] else "-"
         L.append(f"| {st} | {f1} | {f2} |")
+    # The host's steps of the same pass (wall clock; the rest of the pass is the device's).
+    hf, hn = b.get("host_ms", {}), b["naive"].get("host_ms", {})
+    for st in sorted(set(hf) | set(hn)):
+        f1 = fmt(hf[st]) if st in hf else "-"
+        f2 = fmt(hn[st]) if st in hn else "-"
+        L.append(f"| host: {st} | {f1} | {f2} |")
     g = b["agreement"]
     L += ["", f"- fast against naive: **{b['speedup']:.2f}x** faster; results agree: largest "
           f"difference {g['max_abs']:.3g}, {100 * g['fraction_over']:.4f}% of the values more than "
@@ -450,7 +459,7 @@ def main():
            f"{bp['paired_ratio']['median']:.2f}x, {bp['paired_ratio']['min']:.2f}x to "
            f"{bp['paired_ratio']['max']:.2f}x" if "paired_ratio" in bp else "") +
           "; coarse level "
-          f"{bp['stages_ms'].get('coarse level', {}).get('median', 0):.0f} ms, pixel filter "
+          f"{coarse_ms(bp):.0f} ms, pixel filter "
           f"{bp['stages_ms'].get('pixel filter', {}).get('median', 0):.0f} ms, merge "
           f"{bp['stages_ms'].get('merge', {}).get('median', 0):.0f} ms."]
     if "720p_oidn_ms" in speed:

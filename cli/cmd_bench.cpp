@@ -48,10 +48,11 @@ Stats stats(std::vector<double> v) {
 // The timings of one kernel set over the runs.
 struct Timings {
   std::vector<double> total;
-  std::map<std::string, std::vector<double>> stages;
+  std::map<std::string, std::vector<double>> stages, host;
   void add(const Result& r) {
     total.push_back(r.totalMs);
     for (const auto& [k, v] : r.stageMs) stages[k].push_back(v);
+    for (const auto& [k, v] : r.hostMs) host[k].push_back(v);
   }
 };
 
@@ -70,6 +71,15 @@ std::string report(const Timings& t, const char* title) {
   for (const auto& [k, v] : t.stages) {
     const Stats s = stats(v);
     std::printf("  %-10s %10.2f %10.2f %10.2f\n", k.c_str(), s.min, s.median, s.max);
+    j += (first ? "" : ", ") + io::jsonString(k) + ": " + statsJson(s);
+    first = false;
+  }
+  // The host's steps, wall clock, in the same pass (the rest of it is the device's).
+  j += "}, \"host_ms\": {";
+  first = true;
+  for (const auto& [k, v] : t.host) {
+    const Stats s = stats(v);
+    std::printf("  host %-5s %10.2f %10.2f %10.2f\n", k.c_str(), s.min, s.median, s.max);
     j += (first ? "" : ", ") + io::jsonString(k) + ": " + statsJson(s);
     first = false;
   }

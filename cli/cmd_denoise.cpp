@@ -177,6 +177,9 @@ void printStages(const Options& o, const View& v, const Result& r) {
                viewPrefix(v).c_str(), r.vertexSource.c_str(), r.pixelAngle);
   for (const auto& [stage, ms] : r.stageMs)
     std::fprintf(stderr, "fhdenoise:     %-11s %8.2f ms\n", stage.c_str(), ms);
+  std::fprintf(stderr, "fhdenoise: %shost steps of the pass:\n", viewPrefix(v).c_str());
+  for (const auto& [step, ms] : r.hostMs)
+    std::fprintf(stderr, "fhdenoise:     %-11s %8.2f ms\n", step.c_str(), ms);
 }
 
 void checkNonFinite(const Options& o, const std::string& what, const Result& r) {

@@ -190,7 +190,7 @@ add_test(NAME farm.killed_worker COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/farm/k
 set_tests_properties(farm.killed_worker PROPERTIES TIMEOUT 900 RUN_SERIAL TRUE)
 
 add_test(NAME cli.bench_json COMMAND bash -c
-  "cd ${PROJECT_SOURCE_DIR} && $<TARGET_FILE:fhdenoise> bench --size 64x48 --runs 3 --radius 3 --json - | tail -n 1 | /usr/bin/python3 -c \"import json,sys; d=json.load(sys.stdin); assert d['width']==64 and d['height']==48 and d['runs']==3, d; e=d['engine_ms']; assert 0 < e['min'] <= e['median'] <= e['max'], e; assert 'filter' in d['stages_ms'] and 'descriptor' in d['stages_ms'], d; print('ok')\"")
+  "cd ${PROJECT_SOURCE_DIR} && $<TARGET_FILE:fhdenoise> bench --size 64x48 --runs 3 --radius 3 --json - | tail -n 1 | /usr/bin/python3 -c \"import json,sys; d=json.load(sys.stdin); assert d['width']==64 and d['height']==48 and d['runs']==3, d; e=d['engine_ms']; assert 0 < e['min'] <= e['median'] <= e['max'], e; assert 'filter' in d['stages_ms'] and 'descriptor' in d['stages_ms'], d; assert 'prepare' in d['host_ms'] and d['host_ms']['prepare']['min'] >= 0, d; print('ok')\"")
 # bench says how far it is: a line per run on stderr.
 add_test(NAME cli.bench_progress COMMAND bash -c
   "cd ${PROJECT_SOURCE_DIR} && $<TARGET_FILE:fhdenoise> bench --size 64x48 --runs 3 --radius 3 2>&1 >/dev/null | grep -c '^fhdenoise bench: run [1-3] of 3: [0-9.]* ms$' | grep -qx 3")

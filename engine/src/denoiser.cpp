@@ -329,7 +329,8 @@ struct Denoiser::Impl {
   void runFast(const detail::Prepared& prep, const Params& P, const std::string& defs,
                const std::vector<float>& means, const std::vector<float>& means2,
                std::vector<F4>& filt, std::vector<F4>& resid, std::vector<F4>& out, Events& events);
-  void coarseLevel(detail::Prepared& prep, KernelSet set, Events& events);
+  void coarseLevel(detail::Prepared& prep, KernelSet set, Events& events,
+                   std::map<std::string, double>& host);
   // Device memory a pass may use: --device-memory, else 3/4 of the device, at most 4 GiB.
   std::uint64_t memoryBudget() const {
     const std::uint64_t mb = 1024 * 1024;
@@ -656,14 +657,33 @@ void Denoiser::Impl::runFast(const detail::Prepared& prep, const Params& P, cons
            refine ? std::function<void()>(second) : std::function<void()>(), true);
 }
 
+namespace {
+// Times one host step of the pass into `ms` (added up over bands and calls).
+template <class F>
+auto hostStep(std::map<std::string, double>& ms, const char* step, F&& f) {
+  const auto t = std::chrono::steady_clock::now();
+  struct Add {
+    std::map<std::string, double>& ms;
+    const char* step;
+    std::chrono::steady_clock::time_point t;
+    ~Add() {
+      ms[step] +=
+          std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t).count();
+    }
+  } add{ms, step, t};
+  return f();
+}
+}  // namespace
+
 // The coarse level (docs/algorithm.md): the light planes box-averaged by coarseScale on the
 // host (detail::downsample, as the reference), the pass of `set` on that grid, its result
 // kept in prep.coarse and on the device for the full-resolution pass to merge. Its events go
 // into `events` under one stage.
-void Denoiser::Impl::coarseLevel(detail::Prepared& prep, KernelSet set, Events& events) {
+void Denoiser::Impl::coarseLevel(detail::Prepared& prep, KernelSet set, Events& events,
+                                 std::map<std::string, double>& host) {
   const Params& P = params;
   const int F = P.coarseScale;
-  detail::Prepared low = detail::downsample(prep, F);
+  detail::Prepared low = hostStep(host, "coarse grid", [&] { return detail::downsample(prep, F); });
   const int w = low.width, h = low.height;
   const std::size_t m = std::size_t(w) * h, f4 = sizeof(F4);
   const std::size_t np = prep.plan.entries.size();
@@ -677,7 +697,7 @@ void Denoiser::Impl::coarseLevel(detail::Prepared& prep, KernelSet set, Events& 
     B.m = m, B.np = np;
   }
   Events ev;
-  auto e = [&] { return stageEvent(ev, "coarse level"); };
+  auto e = [&] { return stageEvent(ev, "coarse: upload"); };
   // The grid's guides, for every band's merge (blocking: nothing of `low` is read by a
   // command still queued if the pass below throws).
   q.enqueueWriteBuffer(B.dgeo0, CL_TRUE, 0, m * f4, low.geo0.data(), nullptr, e());
@@ -706,7 +726,7 @@ void Denoiser::Impl::coarseLevel(detail::Prepared& prep, KernelSet set, Events& 
   // The result goes back up once, for every band's coarse_merge.
   q.enqueueWriteBuffer(B.cplanes, CL_FALSE, 0, m * np * f4, co->filt.data(), nullptr, e());
   q.finish();  // co's planes are read by the write above until then
-  for (auto& [stage, event] : inner) ev.emplace_back("coarse level", event);
+  for (auto& [stage, event] : inner) ev.emplace_back("coarse: " + stage, event);
   co->width = w, co->height = h, co->factor = F;
   co->geo0.swap(low.geo0), co->geo1.swap(low.geo1);
   prep.coarse = co;
@@ -717,15 +737,17 @@ Result Denoiser::execute(const StackView& stack) {
   if (!impl_->committed) throw Error(ErrorCode::Internal, "Denoiser::execute before commit");
   const auto t0 = std::chrono::steady_clock::now();
   const Params& P = impl_->params;
-  detail::Prepared prep = detail::prepare(stack, P, &impl_->scratch);
-  prep.orient = detail::orientation(P, prep);
+  Result res;
+  auto& host = res.hostMs;
+  detail::Prepared prep =
+      hostStep(host, "prepare", [&] { return detail::prepare(stack, P, &impl_->scratch); });
+  prep.orient = hostStep(host, "orientation", [&] { return detail::orientation(P, prep); });
   const int W = prep.width, H = prep.height;
   const std::size_t np = prep.plan.entries.size();
   std::size_t nd = 0;  // descriptor slots of the fast kernels
   for (int s : detail::descriptorSlots(P, prep)) nd = std::max<std::size_t>(nd, std::size_t(s + 1));
   const std::string defs = detail::kernelDefines(P, prep);
   auto& rt = impl_->rt;
-  Result res;
   Impl::Events events;
   std::vector<F4> filt, resid, out;  // the downloaded planes of a whole-frame pass
   filt.swap(impl_->filt), resid.swap(impl_->resid), out.swap(impl_->out);
@@ -773,10 +795,12 @@ Result Denoiser::execute(const StackView& stack) {
     }
     res.buildMs =
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - b0).count();
-    if (refine) means2 = detail::frameMeans(prep, P2, detail::descriptorSlots(P2, s2));
+    if (refine)
+      means2 = hostStep(host, "frame means",
+                        [&] { return detail::frameMeans(prep, P2, detail::descriptorSlots(P2, s2)); });
     impl_->report(0.05);
     if (coarse) {
-      impl_->coarseLevel(prep, set, events);
+      impl_->coarseLevel(prep, set, events, host);
       impl_->report(0.3);
     }
     {
@@ -838,14 +862,16 @@ Result Denoiser::execute(const StackView& stack) {
       const bool tiledSet = set == KernelSet::Tiled;
       if (bandRows >= H) {
         if (fastSet)
-          impl_->runFast(prep, P, defs, detail::frameMeans(prep, P), means2, filt, resid, out,
-                         events);
+          impl_->runFast(prep, P, defs,
+                         hostStep(host, "frame means", [&] { return detail::frameMeans(prep, P); }),
+                         means2, filt, resid, out, events);
         else
           impl_->runNaive(prep, P, defs, tiledSet, nullptr, means2, filt, resid, out, events);
       } else {
         // Each band's interior rows go straight into the result: no whole-frame host copy.
         // The eps_abs floor takes the whole frame's means, so bands change nothing.
-        const std::vector<float> means = detail::frameMeans(prep, P);
+        const std::vector<float> means =
+            hostStep(host, "frame means", [&] { return detail::frameMeans(prep, P); });
         detail::beginResult(res, prep);
         std::vector<F4> bf, br, bo;
         res.tiles = 0;
@@ -868,9 +894,11 @@ Result Denoiser::execute(const StackView& stack) {
     }
     res.deviceBytes = std::max(res.deviceBytes, impl_->bufs[0].bytes + impl_->bufs[1].bytes);
     // The input's direct light by cells, for restoreDirect once the result is built.
-    const std::vector<double> restoreIn = detail::restoreInput(P, prep);
+    const std::vector<double> restoreIn =
+        hostStep(host, "restore", [&] { return detail::restoreInput(P, prep); });
     // And the emission's lit pixels, for shareUnlitEmission.
-    const std::vector<std::uint8_t> lit = detail::emissionLit(P, prep);
+    const std::vector<std::uint8_t> lit =
+        hostStep(host, "emission share", [&] { return detail::emissionLit(P, prep); });
     // The prepared planes are no longer needed. A frame filtered whole keeps their storage
     // for the next one, up to 1 GiB; a larger or banded frame frees it before its result is
     // built (at 8K the planes are gigabytes).
@@ -884,10 +912,11 @@ Result Denoiser::execute(const StackView& stack) {
       std::vector<F4>().swap(prep.beauty), std::vector<F4>().swap(prep.planes);
       std::vector<F4>().swap(prep.geo0), std::vector<F4>().swap(prep.geo1);
     }
-    if (res.tiles <= 1) detail::fillResult(res, prep, filt, resid, out);
-    detail::shareUnlitEmission(res, prep, P, lit);
-    detail::spreadLoneLights(res, prep, P);
-    detail::restoreDirect(res, prep, P, restoreIn);
+    if (res.tiles <= 1)
+      hostStep(host, "result", [&] { detail::fillResult(res, prep, filt, resid, out); });
+    hostStep(host, "emission share", [&] { detail::shareUnlitEmission(res, prep, P, lit); });
+    hostStep(host, "lone lights", [&] { detail::spreadLoneLights(res, prep, P); });
+    hostStep(host, "restore", [&] { detail::restoreDirect(res, prep, P, restoreIn); });
     if (res.tiles <= 1 &&
         sizeof(F4) * (filt.size() + resid.size() + out.size()) <= detail::kKeepBytes)
       impl_->filt.swap(filt), impl_->resid.swap(resid), impl_->out.swap(out);

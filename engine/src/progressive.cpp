@@ -155,6 +155,7 @@ void Progressive::add(const AovStack& frame) {
         filteredSum_.inputStats[role].zeroNormals += st.zeroNormals;
       }
       for (const auto& [stage, ms] : r.stageMs) filteredSum_.stageMs[stage] += ms;
+      for (const auto& [step, ms] : r.hostMs) filteredSum_.hostMs[step] += ms;
       filteredSum_.totalMs += r.totalMs;
       filteredSum_.filtered = r.filtered;
     }

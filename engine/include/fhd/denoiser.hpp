@@ -271,6 +271,9 @@ struct Result {
   Plane residual;                         // beauty - sum of components, added unfiltered
   std::map<Role, InputStats> inputStats;  // per input role
   std::map<std::string, double> stageMs;  // device time per stage (profiling events)
+  // Wall-clock time of the pass's steps on the host (the input's conversion, the structure
+  // tensor, the coarse grid, the result's planes, ...); the rest of totalMs is the device's.
+  std::map<std::string, double> hostMs;
   double totalMs = 0.0;      // whole engine pass, host wall clock, kernel builds excluded
   double buildMs = 0.0;      // kernel builds (or program-cache look-ups) during this call
   float pixelAngle = 0.0f;   // radians per pixel used by the vertex test
