@@ -28,6 +28,8 @@ VARIANTS = [  # (column, fhdenoise options, what it changes)
     ("indirect summed", "--indirect summed", "the indirect light summed with the direct, "
      "the coarse level as the starved windows' fallback alone"),
     ("starved 0", "--starved 0", "the coarse level for the indirect light alone"),
+    ("coarse direct", "--coarse-direct 1", "the coarse level filters the direct light too: its "
+     "starved windows fall back to a filtered coarse value, not to their blocks' means"),
     ("no second pass", "--refine-radius 0", "no second pass over the diffuse light"),
     ("orient off", "--orient-sigma 0", "no oriented estimate of the direct light: the window's "
      "box mean alone, also across stripes of sun and along a shadow's edge"),
@@ -76,7 +78,7 @@ CROPS = {"room": (300, 150, 200, 150), "room-dof": (300, 150, 200, 150),
          "veach-mis": (220, 60, 200, 150), "dining-room": (40, 60, 200, 150),
          "bathroom": (380, 20, 200, 150), "living-room-2": (220, 120, 200, 150)}
 SYSTEMS_16 = [("fhdenoise", ""), ("previous", PREVIOUS), ("indirect second pass off", "--refine-indirect-radius 0"),
-              ("orient off", "--orient-sigma 0"),
+              ("orient off", "--orient-sigma 0"), ("coarse direct", "--coarse-direct 1"),
               ("escaped ignore", "--escaped ignore"), ("hit fraction off", "--tau-h 0"), ("covered share off", "--cover-ratio 0"),
               ("dark lines off", "--dark-run 0"), ("escaped bound off", "--k-out-escaped -1"),
               ("energy restore off", "--restore-sigma 0"),

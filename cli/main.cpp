@@ -171,6 +171,10 @@ void addFilterOptions(CLI::App& app, Options& o) {
                  "windows accepting fewer samples than this blend towards the coarse level (0 = "
                  "never)")
       ->group(g);
+  app.add_option("--coarse-direct", p.coarseDirect,
+                 "0 or 1; 1 = the coarse level filters the direct diffuse light too, 0 = its "
+                 "starved windows fall back to the coarse grid's block means")
+      ->group(g);
   app.add_option("--refine-radius", p.refineRadius,
                  "up to 2 spp, a second pass over the diffuse light on the first pass's result "
                  "(the geometric tests alone), with this radius, 0..16 (0 = none)")

@@ -37,6 +37,7 @@ OPTIONS = {
     "--emission-sigma": ["0", "0.4", "1"],
     "--dark-run": ["0", "1", "2"],
     "--kind-stats": ["0", "1"],
+    "--coarse-direct": ["0", "1"],
     "--tau-p": ["0", "0.5", "2"],
     "--guides": ["primary", "denoising"],
 }

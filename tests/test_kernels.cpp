@@ -363,6 +363,9 @@ TEST_CASE("Kernels match the reference on suite crops, every variant", "[kernels
     v.starved = 40.0f;
     variants.push_back({"indirect at full resolution, starved below 40, pixel sigma 1.2", v});
     v = Params{};
+    v.coarseDirect = 1;
+    variants.push_back({"the coarse level filters the direct light too", v});
+    v = Params{};
     v.coarseScale = 3;  // a grid that does not divide 96
     v.similarity = Similarity::Geometry;
     variants.push_back({"coarse level at 3, geometry only", v});

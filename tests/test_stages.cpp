@@ -107,6 +107,48 @@ void setCoarse(detail::Prepared& prep, int factor, V value) {
 }
 }  // namespace
 
+TEST_CASE("The coarse level passes the direct light as its block means, unless coarseDirect",
+          "[reference][stages]") {
+  // One plane facing the camera, direct and indirect light ramps: on the coarse grid of 4 (8 x
+  // 4 pixels) a geometry-only window of radius 10 holds the whole grid, so a filtered plane is
+  // the grid's mean at every coarse pixel, and a plane passed through keeps its block means.
+  auto ramp = [](int x, int y) { return float(x + 32 * y); };
+  const AovStack s = lightStack(32, 16, ramp, ramp, flat, [](int, int) { return 2.0f; });
+  for (int on : {0, 1}) {
+    INFO("coarseDirect " << on);
+    Params p;
+    p.similarity = Similarity::Geometry;
+    p.coarseDirect = on;
+    const detail::Prepared prep = detail::prepare(s, p);
+    const detail::Prepared low = reference::downsample(prep, 4);
+    const std::size_t cd = planeOf(low, Role::DiffuseLight), ci = planeOf(low, Role::DiffuseIndirect);
+    CHECK(detail::planeActive(p, low, cd) == (on == 1));
+    CHECK(detail::planeActive(p, low, ci));
+    const std::vector<F4> f = reference::filter(low, detail::coarseParams(p), {}, {});
+    const std::size_t m = std::size_t(low.width) * low.height;
+    REQUIRE(m == 32);
+    double mean = 0;
+    for (std::size_t i = 0; i < m; ++i) mean += low.planes[ci * m + i].x / double(m);
+    CHECK(mean == Approx(ramp(0, 0) + 15.5 + 32 * 7.5));  // the frame's mean
+    for (std::size_t i = 0; i < m; ++i) {
+      INFO("coarse pixel " << i);
+      CHECK(f[ci * m + i].x == Approx(mean).epsilon(1e-6));
+      if (on)
+        CHECK(f[cd * m + i].x == Approx(mean).epsilon(1e-6));
+      else  // the block's mean itself: (x + 1.5 + 32 (y + 1.5)) at block (x / 4, y / 4)
+        CHECK(f[cd * m + i].x == low.planes[cd * m + i].x);
+    }
+    CHECK(low.planes[cd * m + 9].x == Approx(4 + 1.5 + 32 * (4 + 1.5)));  // block (1, 1)
+  }
+  // With the indirect light summed into it, the diffuse light is the coarse level's to filter.
+  Params sum;
+  sum.indirect = Indirect::Summed;
+  sum.starved = 16.0f;
+  const detail::Prepared ps = detail::prepare(s, sum);
+  const detail::Prepared lows = reference::downsample(ps, 4);
+  CHECK(detail::planeActive(sum, lows, planeOf(lows, Role::DiffuseLight)));
+}
+
 TEST_CASE("The coarse result comes back along the geometry, never across a step",
           "[reference][stages]") {
   // Left of x = 16 depth 1, right depth 1.5: blocks of 4 never straddle the step.

@@ -108,6 +108,7 @@ std::string Params::describe() const {
     << " color_filter=" << nameOf(colorFilter) << " descriptor_source=" << nameOf(descriptorSource)
     << " vertex=" << nameOf(vertex) << " escaped=" << nameOf(escaped)
     << " coarse_scale=" << coarseScale << " indirect=" << nameOf(indirect) << " starved=" << starved
+    << " coarse_direct=" << coarseDirect
     << " refine_radius=" << refineRadius << " refine_indirect_radius=" << refineIndirectRadius
     << " orient_sigma=" << orientSigma << " orient_across=" << orientAcross;
   if (samples > 0) s << " spp=" << samples;
@@ -151,6 +152,7 @@ void validateParams(const Params& p) {
   if (p.samples < 0 || p.samples > (1 << 24)) bad("Params::samples must be in 0..16777216");
   if (!(p.starved >= 0.0f) || !std::isfinite(p.starved))
     bad("Params::starved must be finite and >= 0");
+  if (p.coarseDirect < 0 || p.coarseDirect > 1) bad("Params::coarseDirect must be 0 or 1");
   if (p.refineRadius < 0 || p.refineRadius > 16) bad("Params::refineRadius must be in 0..16");
   if (!(p.orientSigma >= 0.0f) || !std::isfinite(p.orientSigma))
     bad("Params::orientSigma must be finite and >= 0");

@@ -1308,7 +1308,15 @@ bool planeTest(const Params& p, const Prepared& prep) {
 
 bool planeActive(const Params& p, const Prepared& prep, std::size_t c) {
   const auto& e = prep.plan.entries[c];
-  if (prep.level == 1) return !e.isColour && e.level < 2;
+  if (prep.level == 1) {
+    // The direct diffuse light, beside its own indirect plane, only with Params::coarseDirect:
+    // else it passes as the grid's block means.
+    if (e.role == Role::DiffuseLight && p.coarseDirect == 0 &&
+        std::any_of(prep.plan.entries.begin(), prep.plan.entries.end(),
+                    [](const ComponentPlan::Entry& f) { return f.role == Role::DiffuseIndirect; }))
+      return false;
+    return !e.isColour && e.level < 2;
+  }
   if (prep.level == 2)
     return !e.isColour && (prep.samples > kRefineSamples
                                ? e.role == Role::DiffuseIndirect

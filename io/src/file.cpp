@@ -46,6 +46,7 @@ std::string withOptionNames(std::string m, const std::string& prefix, char separ
       {"Params::coarseScale", "coarse-scale"},
       {"Params::samples", "spp"},
       {"Params::starved", "starved"},
+      {"Params::coarseDirect", "coarse-direct"},
       {"Params::refineRadius", "refine-radius"},
       {"Params::refineIndirectRadius", "refine-indirect-radius"},
       {"Params::pixelSigma", "pixel-sigma"},

@@ -222,6 +222,12 @@ struct Params {
   // A full-resolution window that accepts fewer than this many samples is blended towards
   // the coarse level, by accepted / starved (0: never): lone fireflies and starved windows.
   float starved = 16.0f;
+  // Whether the coarse level filters the direct diffuse light too (where the indirect light is
+  // a plane of its own). 0, the default: the direct light's starved windows fall back to the
+  // coarse grid's block means, brought back along the geometry as the filtered planes are;
+  // its shadows are local, and the coarse window's 84 pixels spread them (docs/quality.md,
+  // "The coarse level's planes"). The glossy and transmission light keep the coarse filter.
+  int coarseDirect = 0;
   // A second pass over the diffuse light (direct and indirect, or a beauty's light): the
   // geometric tests alone on the first pass's result, with this radius (0: no second pass).
   // At 1 sample per pixel the first pass leaves its light blotchy where neighbouring windows
