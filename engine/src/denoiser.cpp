@@ -743,7 +743,8 @@ Result Denoiser::execute(const StackView& stack) {
   auto& host = res.hostMs;
   detail::Prepared prep =
       hostStep(host, "prepare", [&] { return detail::prepare(stack, P, &impl_->scratch); });
-  prep.orient = hostStep(host, "orientation", [&] { return detail::orientation(P, prep); });
+  prep.orient = hostStep(host, "orientation",
+                         [&] { return detail::orientation(P, prep, &impl_->scratch.orient); });
   const int W = prep.width, H = prep.height;
   const std::size_t np = prep.plan.entries.size();
   std::size_t nd = 0;  // descriptor slots of the fast kernels
@@ -907,10 +908,12 @@ Result Denoiser::execute(const StackView& stack) {
     if (res.tiles <= 1 && detail::preparedBytes(prep) <= detail::kKeepBytes) {
       impl_->scratch.beauty.swap(prep.beauty), impl_->scratch.planes.swap(prep.planes);
       impl_->scratch.geo0.swap(prep.geo0), impl_->scratch.geo1.swap(prep.geo1);
+      impl_->scratch.orient.swap(prep.orient);
     } else {
       detail::Prepared& sc = impl_->scratch;
       std::vector<F4>().swap(sc.beauty), std::vector<F4>().swap(sc.planes);
       std::vector<F4>().swap(sc.geo0), std::vector<F4>().swap(sc.geo1);
+      std::vector<F4>().swap(sc.orient), std::vector<F4>().swap(prep.orient);
       std::vector<F4>().swap(prep.beauty), std::vector<F4>().swap(prep.planes);
       std::vector<F4>().swap(prep.geo0), std::vector<F4>().swap(prep.geo1);
     }

@@ -943,15 +943,17 @@ std::vector<float> gaussBlur(const std::vector<float>& src, int W, int H, float 
 inline float ramp(float v, float a, float b) { return std::clamp((v - a) / (b - a), 0.0f, 1.0f); }
 }  // namespace
 
-std::vector<F4> orientation(const Params& p, const Prepared& prep) {
+std::vector<F4> orientation(const Params& p, const Prepared& prep, std::vector<F4>* reuse) {
   const int c = orientPlane(p, prep);
   if (c < 0) return {};
   const int W = prep.width, H = prep.height;
   const std::size_t n = std::size_t(W) * H;
   const F4* pl = prep.planes.data() + std::size_t(c) * n;
   std::vector<float> lum(n);
-  for (std::size_t i = 0; i < n; ++i)
-    lum[i] = pl[i].w != 0.0f ? std::max(luminance(pl[i]), 0.0f) : 0.0f;
+  parallelRanges(n, [&](std::size_t i0, std::size_t i1, unsigned) {
+    for (std::size_t i = i0; i < i1; ++i)
+      lum[i] = pl[i].w != 0.0f ? std::max(luminance(pl[i]), 0.0f) : 0.0f;
+  });
   // Geometric edges: a pixel without a hit, or one of whose 4-neighbours fails the kind,
   // normal or plane test; widened by kOrientEdge pixels.
   const float cosN = 1.0f - p.tauN * p.tauN;
@@ -1005,22 +1007,26 @@ std::vector<F4> orientation(const Params& p, const Prepared& prep) {
       }
     }
   });
-  {  // columns, row by row: the nearest marked row above and below each pixel
-    std::vector<int> near(std::size_t(W), -1 - r);
+  // Columns, row by row within each thread's range of columns: the nearest marked row above
+  // and below each pixel.
+  parallelRanges(n, [&](std::size_t i0, std::size_t i1, unsigned) {
+    const int xa = int(i0 / std::size_t(H)), xb = i1 >= n ? W : int(i1 / std::size_t(H));
+    if (xa >= xb) return;
+    std::vector<int> near(std::size_t(xb - xa), -1 - r);
     for (int y = 0; y < H; ++y)
-      for (int x = 0; x < W; ++x) {
+      for (int x = xa; x < xb; ++x) {
         const std::size_t i = std::size_t(y) * W + x;
-        if (tmp[i]) near[x] = y;
-        wide[i] = y - near[x] <= r;
+        if (tmp[i]) near[std::size_t(x - xa)] = y;
+        wide[i] = y - near[std::size_t(x - xa)] <= r;
       }
     std::fill(near.begin(), near.end(), H + r);
     for (int y = H - 1; y >= 0; --y)
-      for (int x = 0; x < W; ++x) {
+      for (int x = xa; x < xb; ++x) {
         const std::size_t i = std::size_t(y) * W + x;
-        if (tmp[i]) near[x] = y;
-        wide[i] = wide[i] || near[x] - y <= r;
+        if (tmp[i]) near[std::size_t(x - xa)] = y;
+        wide[i] = wide[i] || near[std::size_t(x - xa)] - y <= r;
       }
-  }
+  });
   // The gradients of the blurred luminance (central differences, one-sided at the border).
   const std::vector<float> S = gaussBlur(lum, W, H, kOrientPreSigma);
   auto at = [&](int x, int y) { return S[std::size_t(y) * W + x]; };
@@ -1058,7 +1064,10 @@ std::vector<F4> orientation(const Params& p, const Prepared& prep) {
                     ramp(grel, kOrientGradient0, kOrientGradient1);
     g[k] = h > 0.0f ? F4{d / h, 2.0f * jxy / h, t, 0.0f} : F4{1.0f, 0.0f, t, 0.0f};
   }
-  std::vector<F4> o(n);
+  // Every pixel is written below (0 where the weight is), so a reused buffer needs no fill.
+  std::vector<F4> o;
+  if (reuse) o.swap(*reuse);
+  o.resize(n);
   parallelRows(W, H, [&](int y0, int y1) {
     for (int y = y0; y < y1; ++y) {
       const float fy = std::clamp((y + 0.5f) / F - 0.5f, 0.0f, float(ch - 1));
@@ -1066,7 +1075,10 @@ std::vector<F4> orientation(const Params& p, const Prepared& prep) {
       const float ay = fy - float(iy);
       for (int x = 0; x < W; ++x) {
         const std::size_t i = std::size_t(y) * W + x;
-        if (wide[i]) continue;  // t = 0
+        if (wide[i]) {  // t = 0
+          o[i] = F4{};
+          continue;
+        }
         // Bilinear between the cells' centres.
         const float fx = std::clamp((x + 0.5f) / F - 0.5f, 0.0f, float(cw - 1));
         const int ix = std::min(int(fx), cw - 1), jx = std::min(ix + 1, cw - 1);
@@ -1077,7 +1089,10 @@ std::vector<F4> orientation(const Params& p, const Prepared& prep) {
           return (1 - ay) * ((1 - ax) * va + ax * vb) + ay * ((1 - ax) * vc + ax * ve);
         };
         const float t = mix(a.z, b.z, c.z, e.z);
-        if (!(t > 0.0f)) continue;
+        if (!(t > 0.0f)) {
+          o[i] = F4{};
+          continue;
+        }
         const float c2r = mix(a.x, b.x, c.x, e.x), s2r = mix(a.y, b.y, c.y, e.y);
         const float len = std::sqrt(c2r * c2r + s2r * s2r);
         const float c2 = len > 0.0f ? c2r / len : 1.0f;
@@ -1461,7 +1476,8 @@ Prepared downsample(const Prepared& prep, int F, std::vector<float>* normalLengt
 
 std::size_t preparedBytes(const Prepared& prep) {
   return sizeof(F4) *
-         (prep.planes.size() + prep.beauty.size() + prep.geo0.size() + prep.geo1.size());
+         (prep.planes.size() + prep.beauty.size() + prep.geo0.size() + prep.geo1.size() +
+          prep.orient.size());
 }
 
 Prepared shapeOf(const Prepared& prep, int level) {

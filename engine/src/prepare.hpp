@@ -203,7 +203,9 @@ int orientPlane(const Params& params, const Prepared& prep);
 // which the oriented estimate may replace the filtered value (coherence and relative
 // gradient ramps; 0 within kOrientEdge pixels of a geometric edge). Empty where
 // orientPlane is -1.
-std::vector<F4> orientation(const Params& params, const Prepared& prep);
+// `reuse`, when given, lends its storage (it is left empty).
+std::vector<F4> orientation(const Params& params, const Prepared& prep,
+                            std::vector<F4>* reuse = nullptr);
 inline constexpr float kOrientPreSigma = 2.0f;
 inline constexpr float kOrientRho = 10.0f;
 inline constexpr int kOrientCell = 4;
