@@ -26,7 +26,8 @@ __kernel void row_sums(__global const float4* planes, __global float2* out, int 
 // bykind (Params::kindStats) a tap counts only where its kind is p's (geo0's w, kind_takes).
 __kernel void descriptor(__global const float4* planes, int src, __global float4* intv,
                          __global float8* desc, int dst, int width, int height, float eps_abs,
-                         __constant float* P, __global const float4* geo0, int bykind) {
+                         __constant float* P, __global const float4* geo0, int bykind,
+                         int drop2) {
   int x = get_global_id(0), y = get_global_id(1);
   if (x >= width || y >= height) return;
   __global const float4* plane = planes + src;
@@ -97,6 +98,17 @@ __kernel void descriptor(__global const float4* planes, int src, __global float4
     h1 = fmax(h1, eps_abs + P[P_EPS_REL] * fabs(med1));
     const float lo1 = med1 - h1, hi1 = med1 + h1;
     bound = hi1 + P[P_K_OUT] * (hi1 - lo1);
+  }
+  if (drop2 && n >= 3) {  // less its two largest, where the third is under their bound
+    const int m = n - 2;
+    const float med2 = a[m / 2];
+    const float mean2 = (sum - (a[n - 2] + a[n - 1])) / (float)m;
+    float h2 = fabs(med2 - mean2);
+    h2 = fmax(h2, P[P_KAPPA] * 0.5f * (a[min((3 * m) / 4, m - 1)] - a[m / 4]));
+    h2 = fmax(h2, eps_abs + P[P_EPS_REL] * fabs(med2));
+    const float lo2 = med2 - h2, hi2 = med2 + h2;
+    const float b2 = hi2 + P[P_K_OUT] * (hi2 - lo2);
+    if (a[n - 3] <= b2) bound = b2;
   }
 #endif
 

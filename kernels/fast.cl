@@ -28,6 +28,12 @@ typedef float float8u __attribute__((ext_vector_type(8), aligned(4)));
 #define LD8(p) vload8(0, (p))
 #endif
 
+// load_px8's float16 loads are two AVX registers; clang says so once per build (-Wpsabi,
+// "changes the ABI" of a call that is inlined), on stderr where a user reads it.
+#ifdef __clang__
+#pragma clang diagnostic ignored "-Wpsabi"
+#endif
+
 // ANY8(m): whether any lane of the int8 mask m is set. any() compiles to a chain of branches
 // on PoCL (one per lane pair, mispredicted as often as the masks vary); on x86 with AVX one
 // movmskps reads the eight sign bits at once.
@@ -329,7 +335,7 @@ inline void expi8(float8 theta, float8* re, float8* im) {
 // kind_takes), the others as unusable.
 __kernel void descriptor8(__global const float* L, __global float* D, int k, int W, int H, int M,
                           int PW, ulong PN, float eps_abs, __constant float* P,
-                          __global const float* G, int bykind) {
+                          __global const float* G, int bykind, int drop2) {
   const int x0 = get_global_id(0) * 8, y = get_global_id(1);
   if (x0 >= W || y >= H) return;
   __global const float* lp = ARR(L, k);
@@ -361,6 +367,8 @@ __kernel void descriptor8(__global const float* L, __global float* D, int k, int
   float8 med = 0.0f, q1 = 0.0f, q3 = 0.0f;
 #if OUTLIER_LOO
   float8 top = 0.0f, med1 = 0.0f, q11 = 0.0f, q31 = 0.0f;  // the window less its largest
+  // With drop2: less its two largest (their sum top2), and the third largest.
+  float8 top2 = 0.0f, med2 = 0.0f, q12 = 0.0f, q32 = 0.0f, third = 0.0f;
 #endif
   if (!zeros) {
     SORT25(a);
@@ -384,6 +392,22 @@ __kernel void descriptor8(__global const float* L, __global float* D, int k, int
       q11 = select(q11, a[t], jq1 == t);
       q31 = select(q31, a[t], jq3 == t);
     }
+    if (drop2) {  // the same for the whole work-group
+      const int8 m2 = max(ni - 2, 1);
+      const int8 km = m2 / 2, kq1 = m2 / 4, kq3 = min((3 * m2) / 4, m2 - 1);
+      float8 s2 = a[0];  // a[n - 2], then a[n - 2] + a[n - 1]
+      med2 = a[0], q12 = a[0], q32 = a[0], third = a[0];
+#pragma unroll
+      for (int t = 1; t < 25; ++t) {
+        s2 = select(s2, a[t], m2 == t);
+        s2 = select(s2, s2 + a[t], m2 + 1 == t);
+        med2 = select(med2, a[t], km == t);
+        q12 = select(q12, a[t], kq1 == t);
+        q32 = select(q32, a[t], kq3 == t);
+        third = select(third, a[t], m2 - 1 == t);
+      }
+      top2 = s2;
+    }
 #endif
   }
   const float8 mean = sum / n;
@@ -401,6 +425,15 @@ __kernel void descriptor8(__global const float* L, __global float* D, int k, int
     h1 = fmax(h1, eps_abs + P[P_EPS_REL] * fabs(med1));
     const float8 lo1 = med1 - h1, hi1 = med1 + h1;
     bound = select(bound, hi1 + P[P_K_OUT] * (hi1 - lo1), n >= 2.0f);
+    if (drop2) {  // two fireflies in one 5x5: left out where the third is under their bound
+      const float8 mean2 = (sum - top2) / fmax(n - 2.0f, 1.0f);
+      float8 h2 = fabs(med2 - mean2);
+      h2 = fmax(h2, P[P_KAPPA] * 0.5f * (q32 - q12));
+      h2 = fmax(h2, eps_abs + P[P_EPS_REL] * fabs(med2));
+      const float8 lo2 = med2 - h2, hi2 = med2 + h2;
+      const float8 b2 = hi2 + P[P_K_OUT] * (hi2 - lo2);
+      bound = select(bound, b2, (n >= 3.0f) & (third <= b2));
+    }
   }
 #endif
 

@@ -38,6 +38,7 @@ OPTIONS = {
     "--dark-run": ["0", "1", "2"],
     "--kind-stats": ["0", "1"],
     "--coarse-direct": ["0", "1"],
+    "--leave-out-direct": ["1", "2"],
     "--tau-p": ["0", "0.5", "2"],
     "--guides": ["primary", "denoising"],
 }

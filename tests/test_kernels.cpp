@@ -172,6 +172,25 @@ TEST_CASE("Kernels match the reference on synthetic stacks", "[kernels]") {
   // At 16 spp: the second pass over the indirect light alone.
   lights.samples = 16;
   agree(lights, Params{}, "direct and indirect diffuse light at 16 spp");
+  // And fireflies in pairs and in threes in the direct light: its bound less the two largest.
+  {
+    AovStack pairs = lights;
+    float* d = pairs.planes[Role::DiffuseLight].data.data();
+    for (int k = 0; k < 12; ++k) {
+      const int x = 3 + (k * 7) % 31, y = 2 + (k * 5) % 25;
+      for (int j = 0; j < (k % 3 == 2 ? 3 : 2); ++j)
+        for (int ch = 0; ch < 3; ++ch) d[3 * (std::size_t(y + j) * 37 + x + j) + ch] = 40.0f;
+    }
+    agree(pairs, Params{}, "fireflies in pairs at 16 spp, the direct light's bound less two");
+    Params one;
+    one.leaveOutDirect = 1;
+    agree(pairs, one, "fireflies in pairs at 16 spp, the direct light's bound less one");
+    const Result r2 = referenceDenoise(pairs, Params{}), r1 = referenceDenoise(pairs, one);
+    double apart = 0;  // the two bounds differ on this stack
+    for (std::size_t i = 0; i < r2.beauty.data.size(); ++i)
+      apart = std::max(apart, double(std::fabs(r2.beauty.data[i] - r1.beauty.data[i])));
+    CHECK(apart > 0.01);
+  }
   lights.samples = 1;
   // Escaped paths: a third kind of pixel in every geometric test, the coarse grid's included.
   AovStack mirror = planeStack(

@@ -251,6 +251,63 @@ TEST_CASE("The outlier bound, from the window or from the window less its larges
   CHECK(loo.bound == 530.25f);
 }
 
+TEST_CASE("Two fireflies in one 5x5 are both left out of the bound, a third sample is not",
+          "[reference]") {
+  // 23 samples of 1 and two of 101. Less the largest, the mean is (23 + 101) / 24 = 31 / 6
+  // and h = 25 / 6 (the median 1): the bound (1 + 25/6) + 8 (50/6), about 71.8, lets the other
+  // 101 in nearly whole. Less both, the mean is 1 and h the floor 0.25: the bound
+  // 1.25 + 8 * 0.5 = 5.25 (exact), and the third sample (1) is under it.
+  std::vector<float> v(25, 1.0f);
+  v[3] = 101.0f, v[17] = 101.0f;
+  Params p;
+  p.epsRel = 0.25f;
+  p.outlierBound = OutlierBound::LeaveOneOut;
+  reference::Interval one, two;
+  reference::Descriptor d;
+  reference::describe(v.data(), 25, p, 0.0f, one, d);
+  CHECK(one.bound == Approx(1.0 + 25.0 / 6 + 8 * 50.0 / 6).epsilon(1e-6));
+  reference::describe(v.data(), 25, p, 0.0f, two, d, nullptr, true);
+  CHECK(two.bound == 5.25f);
+  CHECK(two.lo == one.lo);  // the similarity test's interval is the window's
+  CHECK(two.hi == one.hi);
+  // A third sample of 101: a patch of light, not two fireflies; the bound less one stays.
+  v[11] = 101.0f;
+  reference::Interval three, threeOne;
+  reference::describe(v.data(), 25, p, 0.0f, threeOne, d);
+  reference::describe(v.data(), 25, p, 0.0f, three, d, nullptr, true);
+  CHECK(three.bound == threeOne.bound);
+  CHECK(three.bound > 101.0f);
+  // Without the leave-one-out bound there is nothing to leave out.
+  p.outlierBound = OutlierBound::Interval;
+  reference::Interval whole, whole2;
+  reference::describe(v.data(), 25, p, 0.0f, whole, d);
+  reference::describe(v.data(), 25, p, 0.0f, whole2, d, nullptr, true);
+  CHECK(whole2.bound == whole.bound);
+}
+
+TEST_CASE("From 8 spp the direct light's bound leaves two out, and only the direct light's",
+          "[reference]") {
+  AovStack s = planeStack(
+      24, 16, [](int, int, int) { return 0.5f; }, [](int, int) { return 2.0f; });
+  for (Role r : {Role::DiffuseLight, Role::DiffuseIndirect, Role::DiffuseColor, Role::GlossyLight,
+                 Role::GlossyColor})
+    s.set(r, 3);
+  for (int spp : {1, 4, 8, 16}) {
+    s.samples = spp;
+    Params p;
+    const detail::Prepared prep = detail::prepare(s, p);
+    for (std::size_t c = 0; c < prep.plan.entries.size(); ++c) {
+      const auto& e = prep.plan.entries[c];
+      INFO(spp << " spp, plane " << roleName(e.role));
+      const int want = spp < 2 ? 0 : (spp >= 8 && e.role == Role::DiffuseLight && !e.isColour ? 2 : 1);
+      CHECK(detail::leaveOut(p, prep, c) == want);
+      p.leaveOutDirect = 1;
+      CHECK(detail::leaveOut(p, prep, c) == (spp < 2 ? 0 : 1));
+      p.leaveOutDirect = 2;
+    }
+  }
+}
+
 TEST_CASE("Leaving the largest sample out, a firefly no longer lights its 5x5 square",
           "[reference]") {
   // The 24 pixels whose 5x5 windows hold the firefly have an interval it widened: with the
@@ -784,6 +841,9 @@ TEST_CASE("From 8 spp the direct light keeps the energy that the outlier clamp d
   const AovStack s = rareLampStack(16, 41, 100.0f, W, H);
   const Plane& d = s.at(Role::DiffuseLight);
   Params on;
+  // The same clamp with the restore and without it (which also leaves one sample out of the
+  // direct light's bound, not two: detail::leaveOut goes with the restore).
+  on.leaveOutDirect = 1;
   Params off = on;
   off.restoreSigma = 0.0f;
   const detail::Prepared prep = detail::prepare(s, on);

@@ -108,7 +108,7 @@ std::string Params::describe() const {
     << " color_filter=" << nameOf(colorFilter) << " descriptor_source=" << nameOf(descriptorSource)
     << " vertex=" << nameOf(vertex) << " escaped=" << nameOf(escaped)
     << " coarse_scale=" << coarseScale << " indirect=" << nameOf(indirect) << " starved=" << starved
-    << " coarse_direct=" << coarseDirect
+    << " coarse_direct=" << coarseDirect << " leave_out_direct=" << leaveOutDirect
     << " refine_radius=" << refineRadius << " refine_indirect_radius=" << refineIndirectRadius
     << " orient_sigma=" << orientSigma << " orient_across=" << orientAcross;
   if (samples > 0) s << " spp=" << samples;
@@ -153,6 +153,7 @@ void validateParams(const Params& p) {
   if (!(p.starved >= 0.0f) || !std::isfinite(p.starved))
     bad("Params::starved must be finite and >= 0");
   if (p.coarseDirect < 0 || p.coarseDirect > 1) bad("Params::coarseDirect must be 0 or 1");
+  if (p.leaveOutDirect < 1 || p.leaveOutDirect > 2) bad("Params::leaveOutDirect must be 1 or 2");
   if (p.refineRadius < 0 || p.refineRadius > 16) bad("Params::refineRadius must be in 0..16");
   if (!(p.orientSigma >= 0.0f) || !std::isfinite(p.orientSigma))
     bad("Params::orientSigma must be finite and >= 0");
@@ -529,7 +530,8 @@ void Denoiser::Impl::runNaive(const detail::Prepared& prep, const Params& P,
       const float epsAbs = std::max(P.epsAbs * frameMean, 1e-8f);
       cl::Kernel kd =
           kernel(pd, "descriptor", src, cl_int(c * n), B.intv, B.desc, cl_int(c * n), cl_int(W),
-                 cl_int(H), cl_float(epsAbs), B.tol, B.geo0, cl_int(detail::kindStats(P, prep, c)));
+                 cl_int(H), cl_float(epsAbs), B.tol, B.geo0, cl_int(detail::kindStats(P, prep, c)),
+                 cl_int(detail::leaveOut(P, prep, c) == 2));
       q.enqueueNDRangeKernel(kd, cl::NullRange, g2, l2, nullptr, ev("descriptor"));
     }
   }
@@ -563,7 +565,8 @@ void Denoiser::Impl::runNaive(const detail::Prepared& prep, const Params& P,
       const float epsAbs = std::max(P2.epsAbs * means2[c], 1e-8f);
       cl::Kernel kd = kernel(pd2, "descriptor", B.planes, cl_int(c * n), B.intv, B.desc,
                              cl_int(c * n), cl_int(W), cl_int(H), cl_float(epsAbs), B.tol, B.geo0,
-                             cl_int(detail::kindStats(P2, s2, c)));
+                             cl_int(detail::kindStats(P2, s2, c)),
+                             cl_int(detail::leaveOut(P2, s2, c) == 2));
       q.enqueueNDRangeKernel(kd, cl::NullRange, g2, l2, nullptr, ev("second pass"));
     }
     filter(pf2, "second pass");
@@ -616,7 +619,8 @@ void Denoiser::Impl::runFast(const detail::Prepared& prep, const Params& P, cons
       cl::Kernel kd =
           kernel(pk, "descriptor8", B.L, B.D, cl_int(k), cl_int(L.W), cl_int(L.H), cl_int(L.M),
                  cl_int(L.PW), cl_ulong(L.PN), cl_float(std::max(P.epsAbs * means[c], 1e-8f)),
-                 B.tol, B.G, cl_int(detail::kindStats(P, prep, c)));
+                 B.tol, B.G, cl_int(detail::kindStats(P, prep, c)),
+                 cl_int(!shared && detail::leaveOut(P, prep, c) == 2));
       q.enqueueNDRangeKernel(kd, cl::NullRange, g8, l8, nullptr, ev("descriptor"));
     }
   }
@@ -648,7 +652,8 @@ void Denoiser::Impl::runFast(const detail::Prepared& prep, const Params& P, cons
       cl::Kernel kd = kernel(pk2, "descriptor8", B.L, B.D, cl_int(slot2[c]), cl_int(L.W),
                              cl_int(L.H), cl_int(L.M), cl_int(L.PW), cl_ulong(L.PN),
                              cl_float(std::max(P2.epsAbs * means2[c], 1e-8f)), B.tol, B.G,
-                             cl_int(detail::kindStats(P2, s2, c)));
+                             cl_int(detail::kindStats(P2, s2, c)),
+                             cl_int(detail::leaveOut(P2, s2, c) == 2));
       q.enqueueNDRangeKernel(kd, cl::NullRange, g8, l8, nullptr, ev("second pass"));
     }
     cl::Kernel kf = kernel(pk2, "filter8", B.G, B.V, B.D, B.filt, B.T, cl_int(L.W), cl_int(L.H),

@@ -1375,6 +1375,15 @@ bool leaveOneOut(const Params& p, const Prepared& prep) {
          (p.outlierBound == OutlierBound::Auto && prep.samples >= kLeaveOneOutSamples);
 }
 
+int leaveOut(const Params& p, const Prepared& prep, std::size_t c) {
+  if (!leaveOneOut(p, prep)) return 0;
+  return p.leaveOutDirect == 2 && prep.level == 0 && prep.samples >= kRestoreSamples &&
+                 p.descriptorSource == DescriptorSource::PerComponent &&
+                 int(c) == restorePlane(p, prep)
+             ? 2
+             : 1;
+}
+
 bool refinePass(const Params& p, const Prepared& prep) {
   // Above kRefineSamples samples per pixel the first pass is smooth already, and a second
   // one over the direct light blurs its shadows (dining-room at 16 spp: 0.844 to 0.812 SSIM,

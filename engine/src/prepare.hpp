@@ -82,6 +82,10 @@ bool edgeBlend(const Params& params, const Prepared& prep);
 bool edgePlane(const Prepared& prep, std::size_t c);
 // Whether the outlier bound leaves the window's largest sample out (Params::outlierBound).
 bool leaveOneOut(const Params& params, const Prepared& prep);
+// How many of the largest samples plane c's outlier bound leaves out of its 5x5: 0 (the
+// whole window), 1 (leaveOneOut), or 2 on the direct diffuse light from kRestoreSamples with
+// Params::leaveOutDirect 2, where the third largest is under that bound (descriptor.cl).
+int leaveOut(const Params& params, const Prepared& prep, std::size_t c);
 // The parameters of the coarse level's pass: no outlier rule (the box average has already
 // spread the rare bright samples, and a clamp would drop their energy), no pixel filter.
 Params coarseParams(const Params& params);

@@ -47,6 +47,7 @@ std::string withOptionNames(std::string m, const std::string& prefix, char separ
       {"Params::samples", "spp"},
       {"Params::starved", "starved"},
       {"Params::coarseDirect", "coarse-direct"},
+      {"Params::leaveOutDirect", "leave-out-direct"},
       {"Params::refineRadius", "refine-radius"},
       {"Params::refineIndirectRadius", "refine-indirect-radius"},
       {"Params::pixelSigma", "pixel-sigma"},

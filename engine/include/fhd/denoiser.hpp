@@ -228,6 +228,12 @@ struct Params {
   // its shadows are local, and the coarse window's 84 pixels spread them (docs/quality.md,
   // "The coarse level's planes"). The glossy and transmission light keep the coarse filter.
   int coarseDirect = 0;
+  // From kRestoreSamples (8) samples per pixel, where the energy restore (restoreSigma) gives
+  // back what the clamp takes, the direct diffuse light's outlier bound (when it leaves the
+  // largest sample out, OutlierBound) leaves its 5x5's two largest samples out where the
+  // third is under the bound they give: two fireflies in one 5x5 no longer raise it. 1: one
+  // left out, as the other planes (docs/quality.md, "Fireflies in pairs").
+  int leaveOutDirect = 2;
   // A second pass over the diffuse light (direct and indirect, or a beauty's light): the
   // geometric tests alone on the first pass's result, with this radius (0: no second pass).
   // At 1 sample per pixel the first pass leaves its light blotchy where neighbouring windows

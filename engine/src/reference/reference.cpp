@@ -13,7 +13,7 @@ using detail::luminance;
 using cf = std::complex<float>;
 
 void describe(const float* values, int n, const Params& P, float epsAbs, Interval& iv,
-              Descriptor& d, bool* nearThreshold) {
+              Descriptor& d, bool* nearThreshold, bool drop2) {
   std::vector<float> s(values, values + n);
   std::sort(s.begin(), s.end());
   float sum = 0;
@@ -34,6 +34,13 @@ void describe(const float* values, int n, const Params& P, float epsAbs, Interva
     float med1;
     const float h1 = interval(n - 1, sum - s[n - 1], med1);
     iv.bound = (med1 + h1) + P.kOut * ((med1 + h1) - (med1 - h1));
+    if (drop2 && n >= 3) {  // less the two largest, where the third is under their bound
+      float med2;
+      const float h2 = interval(n - 2, sum - (s[n - 2] + s[n - 1]), med2);
+      const float b2 = (med2 + h2) + P.kOut * ((med2 + h2) - (med2 - h2));
+      if (nearThreshold && near(s[n - 3], b2)) *nearThreshold = true;
+      if (s[n - 3] <= b2) iv.bound = b2;
+    }
   }
   cf c[5];
   int m = 0;
@@ -91,7 +98,7 @@ float frameMean(const F4* plane, int W, int H) {
 
 void descriptors(const F4* plane, int W, int H, const Params& P, std::vector<Interval>& intv,
                  std::vector<Descriptor>& desc, const F4* meanOf, const unsigned char* in,
-                 Flags* out, const F4* kinds, float kindTol) {
+                 Flags* out, const F4* kinds, float kindTol, bool drop2) {
   const float epsAbs = std::max(P.epsAbs * frameMean(meanOf ? meanOf : plane, W, H), 1e-8f);
   const std::size_t n = std::size_t(W) * H;
   intv.assign(n, Interval{});
@@ -113,7 +120,7 @@ void descriptors(const F4* plane, int W, int H, const Params& P, std::vector<Int
       }
       const std::size_t p = std::size_t(y) * W + x;
       if (m == 0) continue;
-      describe(vals, m, P, epsAbs, intv[p], desc[p], &flagged);
+      describe(vals, m, P, epsAbs, intv[p], desc[p], &flagged, drop2);
       if (out) (*out)[p] = flagged;
       const F4& c = plane[p];
       intv[p].centre = c.w != 0.0f ? luminance(c) : 0.0f;
@@ -685,7 +692,7 @@ PassOut referencePass(detail::Prepared& prep, const Params& P, bool track,
       const bool byKind = detail::kindStats(Q, pr, c);  // never with the shared descriptor
       reference::descriptors(src, prep.width, prep.height, Q, i1, d1, mean, fi,
                              track ? &f1 : nullptr, byKind ? prep.geo0.data() : nullptr,
-                             prep.kindTol);
+                             prep.kindTol, !shared && detail::leaveOut(Q, pr, c) == 2);
       std::copy(i1.begin(), i1.end(), intv.begin() + c * n);
       std::copy(d1.begin(), d1.end(), desc.begin() + c * n);
       if (track) std::copy(f1.begin(), f1.end(), dflags.begin() + c * n);

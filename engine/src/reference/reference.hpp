@@ -37,11 +37,12 @@ inline bool near(float a, float b) {
 
 // The descriptor of one window of luminances (docs/algorithm.md, Descriptor). n >= 1. The
 // outlier bound from the interval of the window, or of the window less its largest sample
-// when params.outlierBound is LeaveOneOut (Auto is resolved by the caller: denoise() does).
-// *nearThreshold (when given) is set if the magnitude is near its threshold (the phase is
-// then removed, or not).
+// when params.outlierBound is LeaveOneOut (Auto is resolved by the caller: denoise() does),
+// and with drop2 less its two largest where the third is under the bound that gives
+// (detail::leaveOut 2). *nearThreshold (when given) is set if the magnitude is near its
+// threshold (the phase is then removed, or not), or the third sample near that bound.
 void describe(const float* values, int n, const Params& params, float epsAbs, Interval& iv,
-              Descriptor& d, bool* nearThreshold = nullptr);
+              Descriptor& d, bool* nearThreshold = nullptr, bool drop2 = false);
 
 // Mean luminance of the usable samples of a plane, as the engine computes it for eps_abs.
 float frameMean(const detail::F4* plane, int width, int height);
@@ -51,10 +52,12 @@ float frameMean(const detail::F4* plane, int width, int height);
 // With `out`, a pixel is flagged where its window reads a flagged sample (`in`, per pixel of
 // this plane) or its magnitude is near. With `kinds` (geo0, Params::kindStats) a pixel's
 // window counts only the neighbours of its kind (detail::kindTakes within kindTol).
+// With drop2, describe()'s bound less the two largest samples.
 void descriptors(const detail::F4* plane, int width, int height, const Params& params,
                  std::vector<Interval>& intv, std::vector<Descriptor>& desc,
                  const detail::F4* meanOf = nullptr, const unsigned char* in = nullptr,
-                 Flags* out = nullptr, const detail::F4* kinds = nullptr, float kindTol = 0.0f);
+                 Flags* out = nullptr, const detail::F4* kinds = nullptr, float kindTol = 0.0f,
+                 bool drop2 = false);
 
 // combine.cl demodulate, in place on prep.planes.
 void demodulate(detail::Prepared& prep);
