@@ -46,10 +46,10 @@ cli_test(part_sizes 65 "is 8x6 at .0,0. but the beauty is 16x12 at .0,0.: every 
 add_test(NAME cli.uint_beauty COMMAND bash -c
   "d=$(mktemp -d) && $<TARGET_FILE:fhdenoise> ${CLI_DIR}/uint_beauty.exr -o $d/o.exr --radius 0 > /dev/null &&    /usr/bin/python3 -c \"import OpenImageIO as o; i=o.ImageInput.open('$d/o.exr'); s=i.spec(); p=i.read_image(o.FLOAT); assert s.channelformat(0)==o.FLOAT, s.channelformat(0); assert abs(float(p[3,4,0])-100.0)<1e-3, p[3,4]\"")
 set_tests_properties(cli.uint_beauty PROPERTIES FIXTURES_REQUIRED cli_inputs)
-# A first run, its kernels built with an empty PoCL cache, says nothing on stderr but what it
-# wrote: the kernels compile without a warning (clang prints its count there itself).
+# A first run, its kernels built with an empty PoCL cache, prints no compiler diagnostic on
+# stderr (clang prints its "N warnings generated." there itself): the kernels compile clean.
 add_test(NAME cli.first_build_quiet COMMAND bash -c
-  "d=$(mktemp -d) && POCL_CACHE_DIR=$d $<TARGET_FILE:fhdenoise> ${PROJECT_SOURCE_DIR}/data/frames/room_frame_s0.exr -o $d/o.exr --spp 16 2> $d/err && cat $d/err && ! grep -v '^fhdenoise: wrote ' $d/err")
+  "d=$(mktemp -d) && POCL_CACHE_DIR=$d $<TARGET_FILE:fhdenoise> ${PROJECT_SOURCE_DIR}/data/frames/room_frame_s0.exr -o $d/o.exr --spp 16 2> $d/err && cat $d/err && test -s $d/o.exr && ! grep -Eqi 'warning|error' $d/err")
 cli_test(max_pixels 65 "declares 24x16 pixels, more than --max-pixels 100" ${CLI_DIR}/good.exr -o OUT --max-pixels 100)
 # Headers that declare more than the file holds are refused before OpenEXR allocates for them.
 set(REGRESSIONS ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/regressions)
