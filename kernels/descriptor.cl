@@ -24,10 +24,11 @@ __kernel void row_sums(__global const float4* planes, __global float2* out, int 
 // desc: D_0..D_6 (docs/algorithm.md, Descriptor), s7 the outlier bound (the k_out rule).
 // planes + src is the plane to describe; intv + dst and desc + dst receive the result. With
 // bykind (Params::kindStats) a tap counts only where its kind is p's (geo0's w, kind_takes).
+// With drop2 (prepare.cpp leaveOut 2) the bound leaves the two largest samples out where the
+// third is under the bound that gives.
 __kernel void descriptor(__global const float4* planes, int src, __global float4* intv,
                          __global float8* desc, int dst, int width, int height, float eps_abs,
-                         __constant float* P, __global const float4* geo0, int bykind,
-                         int drop2) {
+                         __constant float* P, __global const float4* geo0, int bykind, int drop2) {
   int x = get_global_id(0), y = get_global_id(1);
   if (x >= width || y >= height) return;
   __global const float4* plane = planes + src;

@@ -299,7 +299,8 @@ TEST_CASE("From 8 spp the direct light's bound leaves two out, and only the dire
     for (std::size_t c = 0; c < prep.plan.entries.size(); ++c) {
       const auto& e = prep.plan.entries[c];
       INFO(spp << " spp, plane " << roleName(e.role));
-      const int want = spp < 2 ? 0 : (spp >= 8 && e.role == Role::DiffuseLight && !e.isColour ? 2 : 1);
+      const int want =
+          spp < 2 ? 0 : (spp >= 8 && e.role == Role::DiffuseLight && !e.isColour ? 2 : 1);
       CHECK(detail::leaveOut(p, prep, c) == want);
       p.leaveOutDirect = 1;
       CHECK(detail::leaveOut(p, prep, c) == (spp < 2 ? 0 : 1));

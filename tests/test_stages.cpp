@@ -121,7 +121,8 @@ TEST_CASE("The coarse level passes the direct light as its block means, unless c
     p.coarseDirect = on;
     const detail::Prepared prep = detail::prepare(s, p);
     const detail::Prepared low = reference::downsample(prep, 4);
-    const std::size_t cd = planeOf(low, Role::DiffuseLight), ci = planeOf(low, Role::DiffuseIndirect);
+    const std::size_t cd = planeOf(low, Role::DiffuseLight),
+                      ci = planeOf(low, Role::DiffuseIndirect);
     CHECK(detail::planeActive(p, low, cd) == (on == 1));
     CHECK(detail::planeActive(p, low, ci));
     const std::vector<F4> f = reference::filter(low, detail::coarseParams(p), {}, {});

@@ -563,10 +563,10 @@ void Denoiser::Impl::runNaive(const detail::Prepared& prep, const Params& P,
     for (std::size_t c = 0; c < np && P2.similarity == Similarity::Full; ++c) {
       if (!detail::planeActive(P2, s2, c)) continue;
       const float epsAbs = std::max(P2.epsAbs * means2[c], 1e-8f);
-      cl::Kernel kd = kernel(pd2, "descriptor", B.planes, cl_int(c * n), B.intv, B.desc,
-                             cl_int(c * n), cl_int(W), cl_int(H), cl_float(epsAbs), B.tol, B.geo0,
-                             cl_int(detail::kindStats(P2, s2, c)),
-                             cl_int(detail::leaveOut(P2, s2, c) == 2));
+      cl::Kernel kd =
+          kernel(pd2, "descriptor", B.planes, cl_int(c * n), B.intv, B.desc, cl_int(c * n),
+                 cl_int(W), cl_int(H), cl_float(epsAbs), B.tol, B.geo0,
+                 cl_int(detail::kindStats(P2, s2, c)), cl_int(detail::leaveOut(P2, s2, c) == 2));
       q.enqueueNDRangeKernel(kd, cl::NullRange, g2, l2, nullptr, ev("second pass"));
     }
     filter(pf2, "second pass");
@@ -649,11 +649,10 @@ void Denoiser::Impl::runFast(const detail::Prepared& prep, const Params& P, cons
                            cl::NDRange(kGroup8, 1), nullptr, ev("second pass"));
     for (std::size_t c = 0; c < np; ++c) {
       if (slot2[c] < 0) continue;
-      cl::Kernel kd = kernel(pk2, "descriptor8", B.L, B.D, cl_int(slot2[c]), cl_int(L.W),
-                             cl_int(L.H), cl_int(L.M), cl_int(L.PW), cl_ulong(L.PN),
-                             cl_float(std::max(P2.epsAbs * means2[c], 1e-8f)), B.tol, B.G,
-                             cl_int(detail::kindStats(P2, s2, c)),
-                             cl_int(detail::leaveOut(P2, s2, c) == 2));
+      cl::Kernel kd = kernel(
+          pk2, "descriptor8", B.L, B.D, cl_int(slot2[c]), cl_int(L.W), cl_int(L.H), cl_int(L.M),
+          cl_int(L.PW), cl_ulong(L.PN), cl_float(std::max(P2.epsAbs * means2[c], 1e-8f)), B.tol,
+          B.G, cl_int(detail::kindStats(P2, s2, c)), cl_int(detail::leaveOut(P2, s2, c) == 2));
       q.enqueueNDRangeKernel(kd, cl::NullRange, g8, l8, nullptr, ev("second pass"));
     }
     cl::Kernel kf = kernel(pk2, "filter8", B.G, B.V, B.D, B.filt, B.T, cl_int(L.W), cl_int(L.H),
@@ -804,8 +803,9 @@ Result Denoiser::execute(const StackView& stack) {
     res.buildMs =
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - b0).count();
     if (refine)
-      means2 = hostStep(host, "frame means",
-                        [&] { return detail::frameMeans(prep, P2, detail::descriptorSlots(P2, s2)); });
+      means2 = hostStep(host, "frame means", [&] {
+        return detail::frameMeans(prep, P2, detail::descriptorSlots(P2, s2));
+      });
     impl_->report(0.05);
     if (coarse) {
       impl_->coarseLevel(prep, set, events, host);

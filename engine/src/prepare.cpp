@@ -1484,9 +1484,8 @@ Prepared downsample(const Prepared& prep, int F, std::vector<float>* normalLengt
 }
 
 std::size_t preparedBytes(const Prepared& prep) {
-  return sizeof(F4) *
-         (prep.planes.size() + prep.beauty.size() + prep.geo0.size() + prep.geo1.size() +
-          prep.orient.size());
+  return sizeof(F4) * (prep.planes.size() + prep.beauty.size() + prep.geo0.size() +
+                       prep.geo1.size() + prep.orient.size());
 }
 
 Prepared shapeOf(const Prepared& prep, int level) {
