@@ -79,7 +79,7 @@ CROPS = {"room": (300, 150, 200, 150), "room-dof": (300, 150, 200, 150),
          "bathroom": (380, 20, 200, 150), "living-room-2": (220, 120, 200, 150)}
 SYSTEMS_16 = [("fhdenoise", ""), ("previous", PREVIOUS), ("indirect second pass off", "--refine-indirect-radius 0"),
               ("orient off", "--orient-sigma 0"), ("coarse direct", "--coarse-direct 1"),
-              ("leave out 1", "--leave-out-direct 1"),
+              ("leave out 1", "--leave-out-direct 1"), ("glossy share off", "--glossy-share -1"),
               ("escaped ignore", "--escaped ignore"), ("hit fraction off", "--tau-h 0"), ("covered share off", "--cover-ratio 0"),
               ("dark lines off", "--dark-run 0"), ("escaped bound off", "--k-out-escaped -1"),
               ("energy restore off", "--restore-sigma 0"),

@@ -175,6 +175,10 @@ void addFilterOptions(CLI::App& app, Options& o) {
                  "from 8 spp, the direct diffuse light's outlier bound leaves its 5x5's N largest "
                  "samples out (2: where the third is under that bound), 1 or 2")
       ->group(g);
+  app.add_option("--glossy-share", p.glossyShare,
+                 "from 8 spp: where the clamp took more than this share of the glossy light's "
+                 "energy, it blends towards the coarse level's (wholly at X + 0.4); negative = off")
+      ->group(g);
   app.add_option("--coarse-direct", p.coarseDirect,
                  "0 or 1; 1 = the coarse level filters the direct diffuse light too, 0 = its "
                  "starved windows fall back to the coarse grid's block means")

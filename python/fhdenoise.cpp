@@ -66,6 +66,7 @@ const std::vector<std::string>& paramNames() {
                                              "starved",
                                              "coarse_direct",
                                              "leave_out_direct",
+                                             "glossy_share",
                                              "refine_radius",
                                              "refine_indirect_radius",
                                              "orient_sigma",
@@ -154,6 +155,8 @@ bool setParam(Params& p, const std::string& key, const py::handle& v) {
     p.coarseDirect = py::cast<int>(v);
   else if (key == "leave_out_direct")
     p.leaveOutDirect = py::cast<int>(v);
+  else if (key == "glossy_share")
+    p.glossyShare = py::cast<float>(v);
   else if (key == "refine_radius")
     p.refineRadius = py::cast<int>(v);
   else if (key == "refine_indirect_radius")
@@ -313,7 +316,7 @@ params: radius=10, tau_d=2, tau_n=0.4, tau_x=3, tau_p=0.5, kind_stats=1, tau_h=0
     pixel_sigma=0.6, emission_sigma=0.4, emission_sigma_light=0, emission_edge=2,
     lone_light_sigma=1, emission_unlit=0.5,
     edge_sigma=0.4, spp=0 (samples per pixel; 0: 1), coarse_scale=4, indirect, starved=16,
-    coarse_direct=0, leave_out_direct=2,
+    coarse_direct=0, leave_out_direct=2, glossy_share=0.5,
     refine_radius=3, refine_indirect_radius=1, orient_sigma=10, orient_across=1,
     descriptor_source, vertex,
     escaped="split"|"split-giving"|"ignore", fov=0, kernels="auto", tile_rows=0,

@@ -39,6 +39,7 @@ OPTIONS = {
     "--kind-stats": ["0", "1"],
     "--coarse-direct": ["0", "1"],
     "--leave-out-direct": ["1", "2"],
+    "--glossy-share": ["-1", "0.3", "0.5"],
     "--tau-p": ["0", "0.5", "2"],
     "--guides": ["primary", "denoising"],
 }

@@ -220,6 +220,27 @@ inline AovStack rareLampStack(int samples, int period, float peak, int w = 96, i
   return s;
 }
 
+// A glossy wall at `samples` spp, 64 x 48 at depth 2: glossy light `light(x, y)`, colour 0.5;
+// the left half faces the camera, the right half faces up (its normal (0, 1, 0)), so the
+// geometric tests tell them apart.
+template <class L>
+AovStack glossyWall(int samples, L light) {
+  const int w = 64, h = 48;
+  AovStack s = planeStack(
+      w, h, [&](int x, int y, int) { return 0.5f * light(x, y); }, [](int, int) { return 2.0f; });
+  s.samples = samples;
+  Plane& l = s.set(Role::GlossyLight, 3);
+  Plane& a = s.set(Role::GlossyColor, 3);
+  Plane& n = s.planes.at(Role::Normal);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      const std::size_t i = 3 * (std::size_t(y) * w + x);
+      for (int c = 0; c < 3; ++c) l.data[i + c] = light(x, y), a.data[i + c] = 0.5f;
+      if (x >= w / 2) n.data[i + 1] = 1.0f, n.data[i + 2] = 0.0f;
+    }
+  return s;
+}
+
 // A mirror at `samples` spp (no diffuse colour, glossy colour 0.9) showing a checker of albedo
 // 0.2 and 0.8 in blocks of 4 x 4 pixels, lit by 2, all on the glossy light (the beauty is the
 // glossy contribution); every path hits (unit Denoising Normal). The glossy light is

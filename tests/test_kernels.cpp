@@ -257,6 +257,9 @@ TEST_CASE("Kernels match the reference on synthetic stacks", "[kernels]") {
   // restoreDirect, after the filter): below the ratio's cap and at it.
   agree(rareLampStack(16, 97, 20.0f), Params{}, "rare bright samples of direct light at 16 spp");
   agree(rareLampStack(16, 41, 100.0f), Params{}, "rarer, brighter samples at 16 spp (the cap)");
+  // The glossy light's rare highlight samples, blended towards the coarse level (restoreGlossy).
+  agree(glossyWall(16, [](int x, int y) { return (x * 7 + y * 13) % 41 == 0 ? 40.0f : 0.1f; }),
+        Params{}, "rare glossy highlight samples at 16 spp");
   // Lights seen directly: the emission through its own pixel filter, or the window filter.
   const AovStack lights2 = lightSilhouetteStack();
   agree(lights2, Params{}, "a light's silhouette");

@@ -395,3 +395,111 @@ TEST_CASE("At 1 spp the oriented estimate keeps the stripes of sun through blind
   CHECK(eOn < 0.8 * eOff);
   CHECK(cOn > cOff + 0.1);
 }
+
+TEST_CASE(
+    "From 8 spp the glossy light blends towards the coarse level where the clamp took most "
+    "of it",
+    "[reference][stages]") {
+  // The input's glossy light is 2 (times the colour 0.5: 1) everywhere; the filter's output
+  // is set by hand to `out`, the coarse level's red to 3 on the left half and 5 on the right.
+  const AovStack s = glossyWall(16, [](int, int) { return 2.0f; });
+  const Params P;
+  REQUIRE(P.glossyShare == 0.5f);
+  detail::Prepared prep = detail::prepare(s, P);
+  const std::size_t c = planeOf(prep, Role::GlossyLight), k = planeOf(prep, Role::GlossyColor);
+  CHECK(detail::glossyPlane(P, prep) == -1);  // no coarse level yet
+  setCoarse(prep, 4, [](int cx, int) { return cx < 8 ? 3.0f : 5.0f; });
+  REQUIRE(detail::glossyPlane(P, prep) == int(c));
+  const std::vector<double> in = detail::glossyInput(P, prep);
+  REQUIRE(in.size() == 8u * 6u);  // cells of 8 x 8
+  const int W = prep.width, H = prep.height;
+  const std::size_t n = std::size_t(W) * H;
+  auto resultWith = [&](float out) {
+    std::vector<F4> filt(prep.plan.entries.size() * n, F4{0.0f, 0.0f, 0.0f, 1.0f});
+    for (std::size_t i = 0; i < n; ++i)
+      filt[c * n + i] = F4{out, out, out, 1.0f}, filt[k * n + i] = F4{0.5f, 0.5f, 0.5f, 1.0f};
+    const std::vector<F4> beauty(n, F4{0.5f * out, 0.5f * out, 0.5f * out, 1.0f}), resid(n, F4{});
+    Result r;
+    detail::fillResult(r, prep, filt, resid, beauty);
+    return r;
+  };
+  // The clamp kept 0.4 of 2: a share of 0.8 in every cell (the fields are even, so both
+  // Gaussians give it exactly), a weight of (0.8 - 0.5) / 0.4 = 0.75. Each pixel takes its own
+  // half's coarse value, beside the edge too (x = 31 and 32 read a coarse pixel of each half,
+  // and the geometric test keeps their own).
+  {
+    Result r = resultWith(0.4f);
+    detail::restoreGlossy(r, prep, P, in);
+    const auto& l = r.components.at(Role::GlossyLight).data;
+    const auto& b = r.beauty.data;
+    double worstL = 0, worstB = 0;
+    for (int y = 0; y < H; ++y)
+      for (int x = 0; x < W; ++x) {
+        const std::size_t i = 3 * (std::size_t(y) * W + x);
+        for (int ch = 0; ch < 3; ++ch) {  // setCoarse's values are red (x) alone
+          const float up = ch > 0 ? 0.0f : x < W / 2 ? 3.0f : 5.0f;
+          const float want = 0.4f + 0.75f * (up - 0.4f);
+          worstL = std::max(worstL, double(std::fabs(l[i + ch] - want)));
+          worstB = std::max(worstB, double(std::fabs(b[i + ch] - 0.5f * want)));
+        }
+      }
+    INFO("largest error: light " << worstL << ", beauty " << worstB);
+    CHECK(worstL <= 2e-5);
+    CHECK(worstB <= 2e-5);
+    CHECK(r.components.at(Role::GlossyColor).data ==
+          resultWith(0.4f).components.at(Role::GlossyColor).data);
+  }
+  // A share of 0.5 (the output keeps 1 of 2) is the threshold: nothing changes, to the bit.
+  {
+    Result r = resultWith(1.0f);
+    const Result before = resultWith(1.0f);
+    detail::restoreGlossy(r, prep, P, in);
+    CHECK(r.components.at(Role::GlossyLight).data == before.components.at(Role::GlossyLight).data);
+    CHECK(r.beauty.data == before.beauty.data);
+  }
+  // Half the share or more past it (0.9 and above): the coarse value whole.
+  {
+    Result r = resultWith(0.2f);
+    detail::restoreGlossy(r, prep, P, in);
+    const auto& l = r.components.at(Role::GlossyLight).data;
+    CHECK(l[0] == Approx(3.0f).epsilon(1e-6));
+    CHECK(l[3 * (n - 1)] == Approx(5.0f).epsilon(1e-6));
+  }
+  // Off below 8 spp, with a negative share, without the clamp, in the geometry-only mode.
+  AovStack s4 = s;
+  s4.samples = 4;
+  detail::Prepared p4 = detail::prepare(s4, P);
+  setCoarse(p4, 4, [](int, int) { return 1.0f; });
+  CHECK(detail::glossyPlane(P, p4) == -1);
+  Params off = P;
+  off.glossyShare = -1.0f;
+  CHECK(detail::glossyPlane(off, prep) == -1);
+  Params none = P;
+  none.outliers = Outliers::None;
+  CHECK(detail::glossyPlane(none, prep) == -1);
+  Params geo = P;
+  geo.similarity = Similarity::Geometry;
+  CHECK(detail::glossyPlane(geo, prep) == -1);
+}
+
+TEST_CASE("From 8 spp a rough plate's rare highlight samples keep their energy", "[reference]") {
+  // Every 41st pixel's glossy light at 40 on a plate lit 0.1 (80% of the light in 2.4% of the
+  // pixels, as a small lamp's highlight on a rough plate at 16 spp): the clamp takes most of
+  // it, and the coarse level's block means hold it.
+  auto light = [](int x, int y) { return (x * 7 + y * 13) % 41 == 0 ? 40.0f : 0.1f; };
+  const AovStack s = glossyWall(16, light);
+  Params on;
+  Params off = on;
+  off.glossyShare = -1.0f;
+  auto mean = [](const std::vector<float>& v) {
+    double m = 0;
+    for (std::size_t i = 0; i < v.size(); i += 3) m += v[i];
+    return m / double(v.size() / 3);
+  };
+  const double in = mean(s.at(Role::GlossyLight).data);
+  const double l0 = mean(referenceDenoise(s, off).components.at(Role::GlossyLight).data);
+  const double l1 = mean(referenceDenoise(s, on).components.at(Role::GlossyLight).data);
+  INFO("input " << in << ", clamped " << l0 << ", with the coarse level's " << l1);
+  CHECK(l0 < 0.5 * in);
+  CHECK(std::fabs(l1 - in) < 0.5 * std::fabs(l0 - in));
+}

@@ -109,8 +109,9 @@ std::string Params::describe() const {
     << " vertex=" << nameOf(vertex) << " escaped=" << nameOf(escaped)
     << " coarse_scale=" << coarseScale << " indirect=" << nameOf(indirect) << " starved=" << starved
     << " coarse_direct=" << coarseDirect << " leave_out_direct=" << leaveOutDirect
-    << " refine_radius=" << refineRadius << " refine_indirect_radius=" << refineIndirectRadius
-    << " orient_sigma=" << orientSigma << " orient_across=" << orientAcross;
+    << " glossy_share=" << glossyShare << " refine_radius=" << refineRadius
+    << " refine_indirect_radius=" << refineIndirectRadius << " orient_sigma=" << orientSigma
+    << " orient_across=" << orientAcross;
   if (samples > 0) s << " spp=" << samples;
   if (colorFilter == ColorFilter::Pixel)
     s << " pixel_sigma=" << pixelSigma << " emission_sigma=" << emissionSigma
@@ -140,6 +141,7 @@ void validateParams(const Params& p) {
   if (p.kindStats < 0 || p.kindStats > 1) bad("Params::kindStats must be 0 or 1");
   nonneg(p.restoreSigma, "Params::restoreSigma");
   if (!std::isfinite(p.restoreMargin)) bad("Params::restoreMargin must be finite");
+  if (!std::isfinite(p.glossyShare)) bad("Params::glossyShare must be finite");
   nonneg(p.seenAlbedo, "Params::seenAlbedo");
   nonneg(p.tauX, "Params::tauX");
   nonneg(p.tauP, "Params::tauP");
@@ -904,15 +906,26 @@ Result Denoiser::execute(const StackView& stack) {
     // The input's direct light by cells, for restoreDirect once the result is built.
     const std::vector<double> restoreIn =
         hostStep(host, "restore", [&] { return detail::restoreInput(P, prep); });
+    // The input's glossy light by cells, for restoreGlossy, which reads the guides too.
+    const std::vector<double> glossyIn =
+        hostStep(host, "glossy restore", [&] { return detail::glossyInput(P, prep); });
+    const bool keepGuides = !glossyIn.empty();
     // And the emission's lit pixels, for shareUnlitEmission.
     const std::vector<std::uint8_t> lit =
         hostStep(host, "emission share", [&] { return detail::emissionLit(P, prep); });
-    // The prepared planes are no longer needed. A frame filtered whole keeps their storage
-    // for the next one, up to 1 GiB; a larger or banded frame frees it before its result is
-    // built (at 8K the planes are gigabytes).
-    if (res.tiles <= 1 && detail::preparedBytes(prep) <= detail::kKeepBytes) {
+    // The prepared planes are no longer needed (the guides, until restoreGlossy). A frame
+    // filtered whole keeps their storage for the next one, up to 1 GiB; a larger or banded
+    // frame frees it before its result is built (at 8K the planes are gigabytes).
+    const bool keep = res.tiles <= 1 && detail::preparedBytes(prep) <= detail::kKeepBytes;
+    auto releaseGuides = [&] {
+      if (keep) {
+        impl_->scratch.geo0.swap(prep.geo0), impl_->scratch.geo1.swap(prep.geo1);
+      } else {
+        std::vector<F4>().swap(prep.geo0), std::vector<F4>().swap(prep.geo1);
+      }
+    };
+    if (keep) {
       impl_->scratch.beauty.swap(prep.beauty), impl_->scratch.planes.swap(prep.planes);
-      impl_->scratch.geo0.swap(prep.geo0), impl_->scratch.geo1.swap(prep.geo1);
       impl_->scratch.orient.swap(prep.orient);
     } else {
       detail::Prepared& sc = impl_->scratch;
@@ -920,13 +933,17 @@ Result Denoiser::execute(const StackView& stack) {
       std::vector<F4>().swap(sc.geo0), std::vector<F4>().swap(sc.geo1);
       std::vector<F4>().swap(sc.orient), std::vector<F4>().swap(prep.orient);
       std::vector<F4>().swap(prep.beauty), std::vector<F4>().swap(prep.planes);
-      std::vector<F4>().swap(prep.geo0), std::vector<F4>().swap(prep.geo1);
     }
+    if (!keepGuides) releaseGuides();
     if (res.tiles <= 1)
       hostStep(host, "result", [&] { detail::fillResult(res, prep, filt, resid, out); });
     hostStep(host, "emission share", [&] { detail::shareUnlitEmission(res, prep, P, lit); });
     hostStep(host, "lone lights", [&] { detail::spreadLoneLights(res, prep, P); });
     hostStep(host, "restore", [&] { detail::restoreDirect(res, prep, P, restoreIn); });
+    if (keepGuides) {
+      hostStep(host, "glossy restore", [&] { detail::restoreGlossy(res, prep, P, glossyIn); });
+      releaseGuides();
+    }
     if (res.tiles <= 1 &&
         sizeof(F4) * (filt.size() + resid.size() + out.size()) <= detail::kKeepBytes)
       impl_->filt.swap(filt), impl_->resid.swap(resid), impl_->out.swap(out);

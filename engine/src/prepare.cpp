@@ -1108,19 +1108,26 @@ std::vector<F4> orientation(const Params& p, const Prepared& prep, std::vector<F
 namespace {
 // Luminance summed over cells of kRestoreCell x kRestoreCell pixels; lum(i) is pixel i's.
 template <class L>
-std::vector<double> cellSums(int W, int H, L lum) {
-  const int gw = (W + kRestoreCell - 1) / kRestoreCell, gh = (H + kRestoreCell - 1) / kRestoreCell;
+std::vector<double> cellSums(int W, int H, int cell, L lum) {
+  const int gw = (W + cell - 1) / cell, gh = (H + cell - 1) / cell;
   std::vector<double> s(std::size_t(gw) * gh, 0.0);
   for (int y = 0; y < H; ++y) {
-    double* row = s.data() + std::size_t(y / kRestoreCell) * gw;
+    double* row = s.data() + std::size_t(y / cell) * gw;
     const std::size_t i0 = std::size_t(y) * W;
-    for (int x0 = 0; x0 < W; x0 += kRestoreCell) {  // a cell's run of the row, in float
+    for (int x0 = 0; x0 < W; x0 += cell) {  // a cell's run of the row, in float
       float sum = 0.0f;
-      for (int x = x0; x < std::min(x0 + kRestoreCell, W); ++x) sum += lum(i0 + x);
-      row[x0 / kRestoreCell] += double(sum);
+      for (int x = x0; x < std::min(x0 + cell, W); ++x) sum += lum(i0 + x);
+      row[x0 / cell] += double(sum);
     }
   }
   return s;
+}
+// Bilinear between the centres of cells of `cell` pixels, clamped at the frame's edges:
+// pixel i's two cells along one axis and the second one's weight.
+void cellTaps(int i, int cells, int cell, int& i0, int& i1, float& t) {
+  const float f = (float(i) + 0.5f) / float(cell) - 0.5f;
+  i0 = std::clamp(int(std::floor(f)), 0, cells - 1), i1 = std::min(i0 + 1, cells - 1);
+  t = std::clamp(f - float(i0), 0.0f, 1.0f);
 }
 // The cells blurred by a Gaussian of sigma cells, truncated at 3 sigma (unnormalised: only
 // ratios of two sums blurred alike are read).
@@ -1147,7 +1154,7 @@ std::vector<double> restoreInput(const Params& p, const Prepared& prep) {
   if (c < 0 || prep.planes.empty()) return {};
   const std::size_t n = std::size_t(prep.width) * prep.height;
   const F4* v = prep.planes.data() + std::size_t(c) * n;
-  return cellSums(prep.width, prep.height, [v](std::size_t i) {
+  return cellSums(prep.width, prep.height, kRestoreCell, [v](std::size_t i) {
     const float l = luminance(v[i]);
     return v[i].w != 0.0f && std::isfinite(l) ? l : 0.0f;
   });
@@ -1164,7 +1171,7 @@ void restoreDirect(Result& r, const Prepared& prep, const Params& p,
   const float* colour =
       e.colour >= 0 ? r.components.at(prep.plan.entries[std::size_t(e.colour)].role).data.data()
                     : nullptr;
-  const std::vector<double> out = cellSums(W, H, [light](std::size_t i) {
+  const std::vector<double> out = cellSums(W, H, kRestoreCell, [light](std::size_t i) {
     const float l = luminance(F4{light[3 * i], light[3 * i + 1], light[3 * i + 2], 0.0f});
     return std::isfinite(l) ? l : 0.0f;
   });
@@ -1179,21 +1186,15 @@ void restoreDirect(Result& r, const Prepared& prep, const Params& p,
     if (bo[i] > 0.0)
       ratio[i] = float(std::max(std::clamp(bi[i] / bo[i], 1.0, double(kRestoreCap)) - margin, 1.0));
   float* beauty = r.beauty.data.data();
-  // Bilinear between cell centres, clamped at the frame's edges: each column's two cells and
-  // weight once.
-  auto taps = [](int i, int cells, int& i0, int& i1, float& t) {
-    const float f = (float(i) + 0.5f) / float(kRestoreCell) - 0.5f;
-    i0 = std::clamp(int(std::floor(f)), 0, cells - 1), i1 = std::min(i0 + 1, cells - 1);
-    t = std::clamp(f - float(i0), 0.0f, 1.0f);
-  };
+  // Each column's two cells and weight once.
   std::vector<int> cx0(static_cast<std::size_t>(W)), cx1(static_cast<std::size_t>(W));
   std::vector<float> ctx(static_cast<std::size_t>(W));
   for (int x = 0; x < W; ++x)
-    taps(x, gw, cx0[std::size_t(x)], cx1[std::size_t(x)], ctx[std::size_t(x)]);
+    cellTaps(x, gw, kRestoreCell, cx0[std::size_t(x)], cx1[std::size_t(x)], ctx[std::size_t(x)]);
   for (int y = 0; y < H; ++y) {
     int y0, y1;
     float ty;
-    taps(y, gh, y0, y1, ty);
+    cellTaps(y, gh, kRestoreCell, y0, y1, ty);
     const float* ra = ratio.data() + std::size_t(y0) * gw;
     const float* rb = ratio.data() + std::size_t(y1) * gw;
     for (int x = 0; x < W; ++x) {
@@ -1210,6 +1211,146 @@ void restoreDirect(Result& r, const Prepared& prep, const Params& p,
       }
     }
   }
+}
+
+int glossyPlane(const Params& p, const Prepared& prep) {
+  if (!(p.glossyShare >= 0.0f) || prep.samples < kRestoreSamples || !prep.coarse ||
+      prep.level != 0 || prep.plan.demodulateBeauty || p.radius == 0 ||
+      p.similarity != Similarity::Full || p.outliers != Outliers::Clamp)
+    return -1;
+  for (std::size_t c = 0; c < prep.plan.entries.size(); ++c) {
+    const auto& e = prep.plan.entries[c];
+    if (e.role == Role::GlossyLight && !e.isColour && e.level == 0) return int(c);
+  }
+  return -1;
+}
+
+std::vector<double> glossyInput(const Params& p, const Prepared& prep) {
+  const int c = glossyPlane(p, prep);
+  if (c < 0 || prep.planes.empty()) return {};
+  const std::size_t n = std::size_t(prep.width) * prep.height;
+  const F4* v = prep.planes.data() + std::size_t(c) * n;
+  const int k = prep.plan.entries[std::size_t(c)].colour;
+  const F4* a = k >= 0 ? prep.planes.data() + std::size_t(k) * n : nullptr;
+  return cellSums(prep.width, prep.height, kGlossyCell, [v, a](std::size_t i) {
+    const F4 t = a ? F4{v[i].x * a[i].x, v[i].y * a[i].y, v[i].z * a[i].z, 0.0f} : v[i];
+    const float l = luminance(t);
+    return v[i].w != 0.0f && std::isfinite(l) ? l : 0.0f;
+  });
+}
+
+namespace {
+// stages.cl coarse_merge's value of plane c at pixel (x, y) of the full-resolution frame:
+// the 2 x 2 coarse pixels around it, bilinear, over those whose geometry agrees (kind,
+// normal, vertex; no plane test: a coarse position is a block's mean), else over all of
+// them. False where none has a usable value.
+bool coarseAt(const Prepared& fine, std::size_t c, int x, int y, float tauN, float tauX, F4& out) {
+  const Coarse& co = *fine.coarse;
+  const int w = co.width, h = co.height, F = co.factor;
+  const std::size_t m = std::size_t(w) * h, p = std::size_t(y) * fine.width + x;
+  const float fx = (float(x) + 0.5f) / float(F) - 0.5f;
+  const float fy = (float(y + fine.rowOffset) + 0.5f) / float(F) - 0.5f;
+  const int ix = int(std::floor(fx)), iy = int(std::floor(fy));
+  const F4 &g0p = fine.geo0[p], &g1p = fine.geo1[p];
+  F4 ag, aa;
+  float wg = 0.0f, wa = 0.0f;
+  for (int t = 0; t < 4; ++t) {
+    const int qx = ix + (t & 1), qy = iy + (t >> 1);
+    if (qx < 0 || qx >= w || qy < 0 || qy >= h) continue;
+    const float ex = std::fabs(fx - float(qx)), ey = std::fabs(fy - float(qy));
+    const float wt = (1.0f - ex) * (1.0f - ey);
+    const std::size_t q = std::size_t(qy) * w + qx;
+    const F4& v = co.filt[c * m + q];
+    if (wt == 0.0f || v.w == 0.0f) continue;
+    aa.x += wt * v.x, aa.y += wt * v.y, aa.z += wt * v.z, wa += wt;
+    const F4 &g0q = co.geo0[q], &g1q = co.geo1[q];
+    bool ok = kindTakes(g0p.w, g0q.w, fine.kindTol);
+    if (ok && g0p.w != 0.0f) {
+      if (fine.hasNormal)
+        ok = !(1.0f - (g0p.x * g0q.x + g0p.y * g0q.y + g0p.z * g0q.z) > tauN * tauN);
+      if (ok && fine.hasVertex) {
+        const float dx = g1q.x - g1p.x, dy = g1q.y - g1p.y, dz = g1q.z - g1p.z;
+        const float bound = tauX * g1p.w * (1.0f + float(F) * std::sqrt(ex * ex + ey * ey));
+        ok = !(dx * dx + dy * dy + dz * dz > bound * bound);
+      }
+    }
+    if (!ok) continue;
+    ag.x += wt * v.x, ag.y += wt * v.y, ag.z += wt * v.z, wg += wt;
+  }
+  if (wa == 0.0f) return false;
+  out = wg > 0.0f ? F4{ag.x / wg, ag.y / wg, ag.z / wg, 0.0f}
+                  : F4{aa.x / wa, aa.y / wa, aa.z / wa, 0.0f};
+  return true;
+}
+}  // namespace
+
+void restoreGlossy(Result& r, const Prepared& prep, const Params& p,
+                   const std::vector<double>& input) {
+  const int c = glossyPlane(p, prep);
+  if (c < 0 || input.empty() || prep.geo0.empty()) return;
+  const int W = prep.width, H = prep.height;
+  const int gw = (W + kGlossyCell - 1) / kGlossyCell, gh = (H + kGlossyCell - 1) / kGlossyCell;
+  const auto& e = prep.plan.entries[std::size_t(c)];
+  float* light = r.components.at(e.role).data.data();
+  const float* colour =
+      e.colour >= 0 ? r.components.at(prep.plan.entries[std::size_t(e.colour)].role).data.data()
+                    : nullptr;
+  // The shares are of the light times its colour, as the beauty holds it: where a glossy
+  // colour is low the light is brightest (a grazing reflection), and the light alone would
+  // count that as a share taken.
+  const std::vector<double> out = cellSums(W, H, kGlossyCell, [light, colour](std::size_t i) {
+    const std::size_t q = 3 * i;
+    const float a = colour ? colour[q] : 1.0f, b = colour ? colour[q + 1] : 1.0f,
+                d = colour ? colour[q + 2] : 1.0f;
+    const float l = luminance(F4{light[q] * a, light[q + 1] * b, light[q + 2] * d, 0.0f});
+    return std::isfinite(l) ? l : 0.0f;
+  });
+  // The share the clamp took, over the wide Gaussian and over the narrow one: the wide one
+  // holds enough of the rare samples; the narrow one keeps the share from spilling past a
+  // highlight the filter kept whole onto the dark plate around it.
+  std::vector<float> weight(out.size(), 0.0f);
+  const float sw = kGlossyWide / float(kGlossyCell), sn = kGlossyNarrow / float(kGlossyCell);
+  const std::vector<double> iw = blurCells(input, gw, gh, sw), ow = blurCells(out, gw, gh, sw);
+  const std::vector<double> in = blurCells(input, gw, gh, sn), on = blurCells(out, gw, gh, sn);
+  bool any = false;
+  for (std::size_t i = 0; i < weight.size(); ++i) {
+    if (!(iw[i] > 0.0) || !(in[i] > 0.0)) continue;
+    const double share = std::min(1.0 - ow[i] / iw[i], 1.0 - on[i] / in[i]);
+    weight[i] = float(std::clamp((share - double(p.glossyShare)) / double(kGlossyRamp), 0.0, 1.0));
+    any |= weight[i] > 0.0f;
+  }
+  if (!any) return;
+  const std::vector<float> tb = toleranceBlock(p, prep);
+  const float tauN = tb[1], tauX = tb[2];
+  float* beauty = r.beauty.data.data();
+  std::vector<int> cx0(static_cast<std::size_t>(W)), cx1(static_cast<std::size_t>(W));
+  std::vector<float> ctx(static_cast<std::size_t>(W));
+  for (int x = 0; x < W; ++x)
+    cellTaps(x, gw, kGlossyCell, cx0[std::size_t(x)], cx1[std::size_t(x)], ctx[std::size_t(x)]);
+  parallelRows(W, H, [&](int ya, int yb) {
+    for (int y = ya; y < yb; ++y) {
+      int y0, y1;
+      float ty;
+      cellTaps(y, gh, kGlossyCell, y0, y1, ty);
+      const float* ra = weight.data() + std::size_t(y0) * gw;
+      const float* rb = weight.data() + std::size_t(y1) * gw;
+      for (int x = 0; x < W; ++x) {
+        const int x0 = cx0[std::size_t(x)], x1 = cx1[std::size_t(x)];
+        const float tx = ctx[std::size_t(x)];
+        const float k = (1.0f - ty) * ((1.0f - tx) * ra[x0] + tx * ra[x1]) +
+                        ty * ((1.0f - tx) * rb[x0] + tx * rb[x1]);
+        F4 up;
+        if (!(k > 0.0f) || !coarseAt(prep, std::size_t(c), x, y, tauN, tauX, up)) continue;
+        const std::size_t q = 3 * (std::size_t(y) * W + x);
+        const float u[3] = {up.x, up.y, up.z};
+        for (int ch = 0; ch < 3; ++ch) {
+          const float add = k * (u[ch] - light[q + ch]);
+          light[q + ch] += add;
+          beauty[q + ch] += add * (colour ? colour[q + ch] : 1.0f);
+        }
+      }
+    }
+  });
 }
 
 std::vector<float> frameMeans(const Prepared& prep, const Params& params) {

@@ -229,6 +229,23 @@ void restoreDirect(Result& r, const Prepared& prep, const Params& params,
                    const std::vector<double>& input);
 inline constexpr int kRestoreCell = 16;
 inline constexpr float kRestoreCap = 2.0f;
+// The glossy light's energy (Params::glossyShare, docs/algorithm.md): the plane it applies to
+// (the full-resolution GlossyLight, from kRestoreSamples samples per pixel, with the outlier
+// clamp and a coarse level), else -1.
+int glossyPlane(const Params& params, const Prepared& prep);
+// That plane's input luminance summed over cells of kGlossyCell x kGlossyCell pixels (empty
+// where glossyPlane is -1): taken before the prepared planes are released.
+std::vector<double> glossyInput(const Params& params, const Prepared& prep);
+// Where the share of the glossy light the clamp took (1 - output / input, the cells blurred
+// by Gaussians of kGlossyWide and kGlossyNarrow pixels, the smaller share) exceeds
+// Params::glossyShare, blends the result's plane towards the coarse level's value (bilinear
+// over the coarse pixels whose geometry agrees, as the merge reads it) by
+// (share - glossyShare) / kGlossyRamp, at most 1, and adds the change to the beauty. Reads
+// prep.geo0, geo1 and prep.coarse.
+void restoreGlossy(Result& r, const Prepared& prep, const Params& params,
+                   const std::vector<double>& input);
+inline constexpr int kGlossyCell = 8;
+inline constexpr float kGlossyWide = 32.0f, kGlossyNarrow = 6.0f, kGlossyRamp = 0.4f;
 
 // The frame-mean luminance of each descriptor plane (the beauty when the descriptor is
 // shared), after demodulation, summed per row in float as the row_sums kernel does: the

@@ -48,6 +48,7 @@ std::string withOptionNames(std::string m, const std::string& prefix, char separ
       {"Params::starved", "starved"},
       {"Params::coarseDirect", "coarse-direct"},
       {"Params::leaveOutDirect", "leave-out-direct"},
+      {"Params::glossyShare", "glossy-share"},
       {"Params::refineRadius", "refine-radius"},
       {"Params::refineIndirectRadius", "refine-indirect-radius"},
       {"Params::pixelSigma", "pixel-sigma"},

@@ -234,6 +234,16 @@ struct Params {
   // third is under the bound they give: two fireflies in one 5x5 no longer raise it. 1: one
   // left out, as the other planes (docs/quality.md, "Fireflies in pairs").
   int leaveOutDirect = 2;
+  // From kRestoreSamples (8) samples per pixel, with a coarse level: the glossy light where the
+  // outlier clamp took most of its energy. On a rough plate lit by a small lamp the highlight
+  // arrives as rare bright samples: the window's clamp keeps a fraction of the light, and the
+  // few samples it lets in stay as patches. Where the output's glossy light against the
+  // input's (each summed over cells of 8 x 8 pixels and blurred by Gaussians of 32 and of 6
+  // pixels; the smaller of the two shares) shows that the clamp took more than glossyShare of
+  // it, the glossy light blends towards the coarse level's (whose block means hold dozens of
+  // the rare samples each), wholly at glossyShare + 0.4 (docs/algorithm.md, Energy of the
+  // glossy light). Negative: off.
+  float glossyShare = 0.5f;
   // A second pass over the diffuse light (direct and indirect, or a beauty's light): the
   // geometric tests alone on the first pass's result, with this radius (0: no second pass).
   // At 1 sample per pixel the first pass leaves its light blotchy where neighbouring windows

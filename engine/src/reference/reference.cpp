@@ -781,6 +781,7 @@ Result denoise(const AovStack& stack, const Params& params, Flags* pixels) {
   detail::shareUnlitEmission(r, prep, P, detail::emissionLit(P, prep));
   detail::spreadLoneLights(r, prep, P);
   detail::restoreDirect(r, prep, P, detail::restoreInput(P, prep));
+  detail::restoreGlossy(r, prep, P, detail::glossyInput(P, prep));
   if (pixels) *pixels = std::move(o.pixelFlags);
   return r;
 }
