@@ -512,6 +512,28 @@ TEST_CASE("A pass filtered in bands equals the whole-frame pass", "[kernels][til
   const Result banded = dn.execute(s16);
   CHECK(banded.tiles > 1);
   CHECK(maxDiff(banded, whole) <= 1e-6);
+  // The glossy light's energy (restoreGlossy): from the whole frame's cells after every band,
+  // with the guides kept until it has run.
+  {
+    const AovStack g =
+        glossyWall(16, [](int x, int y) { return (x * 7 + y * 13) % 41 == 0 ? 40.0f : 0.1f; });
+    Params q;
+    Denoiser dg(testDevice());
+    dg.setParams(q);
+    dg.commit();
+    const Result gw = dg.execute(g);
+    q.glossyShare = -1.0f;
+    dg.setParams(q);
+    dg.commit();
+    REQUIRE(maxDiff(dg.execute(g), gw) > 0.1);  // the rule changes this frame
+    q.glossyShare = Params{}.glossyShare;
+    q.tileRows = 13;
+    dg.setParams(q);
+    dg.commit();
+    const Result gb = dg.execute(g);
+    CHECK(gb.tiles > 1);
+    CHECK(maxDiff(gb, gw) <= 1e-6);
+  }
 }
 
 TEST_CASE("A memory budget too small for one band of rows is a clear error", "[kernels][tiles]") {
