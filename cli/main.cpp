@@ -176,7 +176,7 @@ void addFilterOptions(CLI::App& app, Options& o) {
                  "samples out (2: where the third is under that bound), 1 or 2")
       ->group(g);
   app.add_option("--glossy-share", p.glossyShare,
-                 "from 8 spp: where the clamp took more than this share of the glossy light's "
+                 "from 16 spp: where the clamp took more than this share of the glossy light's "
                  "energy, it blends towards the coarse level's (wholly at X + 0.4); negative = off")
       ->group(g);
   app.add_option("--coarse-direct", p.coarseDirect,

@@ -397,7 +397,7 @@ TEST_CASE("At 1 spp the oriented estimate keeps the stripes of sun through blind
 }
 
 TEST_CASE(
-    "From 8 spp the glossy light blends towards the coarse level where the clamp took most "
+    "From 16 spp the glossy light blends towards the coarse level where the clamp took most "
     "of it",
     "[reference][stages]") {
   // The input's glossy light is 2 (times the colour 0.5: 1) everywhere; the filter's output
@@ -465,12 +465,15 @@ TEST_CASE(
     CHECK(l[0] == Approx(3.0f).epsilon(1e-6));
     CHECK(l[3 * (n - 1)] == Approx(5.0f).epsilon(1e-6));
   }
-  // Off below 8 spp, with a negative share, without the clamp, in the geometry-only mode.
-  AovStack s4 = s;
-  s4.samples = 4;
-  detail::Prepared p4 = detail::prepare(s4, P);
-  setCoarse(p4, 4, [](int, int) { return 1.0f; });
-  CHECK(detail::glossyPlane(P, p4) == -1);
+  // Off below 16 spp (at 8 the coarse level's blocks still hold fireflies), with a negative
+  // share, without the clamp, in the geometry-only mode.
+  for (int spp : {4, 8, 15}) {
+    AovStack sn = s;
+    sn.samples = spp;
+    detail::Prepared pn = detail::prepare(sn, P);
+    setCoarse(pn, 4, [](int, int) { return 1.0f; });
+    CHECK(detail::glossyPlane(P, pn) == -1);
+  }
   Params off = P;
   off.glossyShare = -1.0f;
   CHECK(detail::glossyPlane(off, prep) == -1);
@@ -482,7 +485,7 @@ TEST_CASE(
   CHECK(detail::glossyPlane(geo, prep) == -1);
 }
 
-TEST_CASE("From 8 spp a rough plate's rare highlight samples keep their energy", "[reference]") {
+TEST_CASE("At 16 spp a rough plate's rare highlight samples keep their energy", "[reference]") {
   // Every 41st pixel's glossy light at 40 on a plate lit 0.1 (80% of the light in 2.4% of the
   // pixels, as a small lamp's highlight on a rough plate at 16 spp): the clamp takes most of
   // it, and the coarse level's block means hold it.

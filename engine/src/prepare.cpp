@@ -1214,7 +1214,7 @@ void restoreDirect(Result& r, const Prepared& prep, const Params& p,
 }
 
 int glossyPlane(const Params& p, const Prepared& prep) {
-  if (!(p.glossyShare >= 0.0f) || prep.samples < kRestoreSamples || !prep.coarse ||
+  if (!(p.glossyShare >= 0.0f) || prep.samples < kGlossySamples || !prep.coarse ||
       prep.level != 0 || prep.plan.demodulateBeauty || p.radius == 0 ||
       p.similarity != Similarity::Full || p.outliers != Outliers::Clamp)
     return -1;

@@ -230,7 +230,7 @@ void restoreDirect(Result& r, const Prepared& prep, const Params& params,
 inline constexpr int kRestoreCell = 16;
 inline constexpr float kRestoreCap = 2.0f;
 // The glossy light's energy (Params::glossyShare, docs/algorithm.md): the plane it applies to
-// (the full-resolution GlossyLight, from kRestoreSamples samples per pixel, with the outlier
+// (the full-resolution GlossyLight, from kGlossySamples samples per pixel, with the outlier
 // clamp and a coarse level), else -1.
 int glossyPlane(const Params& params, const Prepared& prep);
 // That plane's input luminance summed over cells of kGlossyCell x kGlossyCell pixels (empty

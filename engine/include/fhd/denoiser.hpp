@@ -48,6 +48,7 @@ inline constexpr int kEdgeSamples = 8;        // Params::edgeSigma: its full wid
 inline constexpr int kRestoreSamples = 8;     // Params::restoreSigma: from here
 inline constexpr float kRestoreWiden = 3.0f;  // Params::restoreMargin: the wider Gaussian below 8
 inline constexpr int kSeenAlbedoSamples = 8;  // Params::seenAlbedo: from here
+inline constexpr int kGlossySamples = 16;      // Params::glossyShare: from here
 enum class Vertex { Auto, Position, Depth };  // what the vertex-distance test compares
 // Surface pixels whose path left the scene after mirror or glass bounces (their
 // Role::DenoisingNormal is zero: a mirror showing the sky or a lamp): a kind of pixel of
@@ -234,7 +235,7 @@ struct Params {
   // third is under the bound they give: two fireflies in one 5x5 no longer raise it. 1: one
   // left out, as the other planes (docs/quality.md, "Fireflies in pairs").
   int leaveOutDirect = 2;
-  // From kRestoreSamples (8) samples per pixel, with a coarse level: the glossy light where the
+  // From kGlossySamples (16) samples per pixel, with a coarse level: the glossy light where the
   // outlier clamp took most of its energy. On a rough plate lit by a small lamp the highlight
   // arrives as rare bright samples: the window's clamp keeps a fraction of the light, and the
   // few samples it lets in stay as patches. Where the output's glossy light against the
