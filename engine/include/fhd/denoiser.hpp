@@ -48,7 +48,7 @@ inline constexpr int kEdgeSamples = 8;        // Params::edgeSigma: its full wid
 inline constexpr int kRestoreSamples = 8;     // Params::restoreSigma: from here
 inline constexpr float kRestoreWiden = 3.0f;  // Params::restoreMargin: the wider Gaussian below 8
 inline constexpr int kSeenAlbedoSamples = 8;  // Params::seenAlbedo: from here
-inline constexpr int kGlossySamples = 16;      // Params::glossyShare: from here
+inline constexpr int kGlossySamples = 16;     // Params::glossyShare: from here
 enum class Vertex { Auto, Position, Depth };  // what the vertex-distance test compares
 // Surface pixels whose path left the scene after mirror or glass bounces (their
 // Role::DenoisingNormal is zero: a mirror showing the sky or a lamp): a kind of pixel of
