@@ -1129,6 +1129,30 @@ void cellTaps(int i, int cells, int cell, int& i0, int& i1, float& t) {
   i0 = std::clamp(int(std::floor(f)), 0, cells - 1), i1 = std::min(i0 + 1, cells - 1);
   t = std::clamp(f - float(i0), 0.0f, 1.0f);
 }
+// f(x, y, k) for each pixel of rows [ya, yb) of a frame W pixels wide, k the grid's value
+// (gw x gh cells of `cell` pixels) interpolated there; each column's taps computed once.
+template <class F>
+void forCellValues(const std::vector<float>& grid, int W, int gw, int gh, int cell, int ya, int yb,
+                   F f) {
+  std::vector<int> cx0(static_cast<std::size_t>(W)), cx1(static_cast<std::size_t>(W));
+  std::vector<float> ctx(static_cast<std::size_t>(W));
+  for (int x = 0; x < W; ++x)
+    cellTaps(x, gw, cell, cx0[std::size_t(x)], cx1[std::size_t(x)], ctx[std::size_t(x)]);
+  for (int y = ya; y < yb; ++y) {
+    int y0, y1;
+    float ty;
+    cellTaps(y, gh, cell, y0, y1, ty);
+    const float* ra = grid.data() + std::size_t(y0) * gw;
+    const float* rb = grid.data() + std::size_t(y1) * gw;
+    for (int x = 0; x < W; ++x) {
+      const int x0 = cx0[std::size_t(x)], x1 = cx1[std::size_t(x)];
+      const float tx = ctx[std::size_t(x)];
+      f(x, y,
+        (1.0f - ty) * ((1.0f - tx) * ra[x0] + tx * ra[x1]) +
+            ty * ((1.0f - tx) * rb[x0] + tx * rb[x1]));
+    }
+  }
+}
 // The cells blurred by a Gaussian of sigma cells, truncated at 3 sigma (unnormalised: only
 // ratios of two sums blurred alike are read).
 std::vector<double> blurCells(const std::vector<double>& s, int gw, int gh, float sigma) {
@@ -1186,31 +1210,15 @@ void restoreDirect(Result& r, const Prepared& prep, const Params& p,
     if (bo[i] > 0.0)
       ratio[i] = float(std::max(std::clamp(bi[i] / bo[i], 1.0, double(kRestoreCap)) - margin, 1.0));
   float* beauty = r.beauty.data.data();
-  // Each column's two cells and weight once.
-  std::vector<int> cx0(static_cast<std::size_t>(W)), cx1(static_cast<std::size_t>(W));
-  std::vector<float> ctx(static_cast<std::size_t>(W));
-  for (int x = 0; x < W; ++x)
-    cellTaps(x, gw, kRestoreCell, cx0[std::size_t(x)], cx1[std::size_t(x)], ctx[std::size_t(x)]);
-  for (int y = 0; y < H; ++y) {
-    int y0, y1;
-    float ty;
-    cellTaps(y, gh, kRestoreCell, y0, y1, ty);
-    const float* ra = ratio.data() + std::size_t(y0) * gw;
-    const float* rb = ratio.data() + std::size_t(y1) * gw;
-    for (int x = 0; x < W; ++x) {
-      const int x0 = cx0[std::size_t(x)], x1 = cx1[std::size_t(x)];
-      const float tx = ctx[std::size_t(x)];
-      const float k = (1.0f - ty) * ((1.0f - tx) * ra[x0] + tx * ra[x1]) +
-                      ty * ((1.0f - tx) * rb[x0] + tx * rb[x1]);
-      if (!(k > 1.0f)) continue;
-      const std::size_t q = 3 * (std::size_t(y) * W + x);
-      for (int ch = 0; ch < 3; ++ch) {
-        const float add = (k - 1.0f) * light[q + ch];
-        light[q + ch] += add;
-        beauty[q + ch] += add * (colour ? colour[q + ch] : 1.0f);
-      }
+  forCellValues(ratio, W, gw, gh, kRestoreCell, 0, H, [&](int x, int y, float k) {
+    if (!(k > 1.0f)) return;
+    const std::size_t q = 3 * (std::size_t(y) * W + x);
+    for (int ch = 0; ch < 3; ++ch) {
+      const float add = (k - 1.0f) * light[q + ch];
+      light[q + ch] += add;
+      beauty[q + ch] += add * (colour ? colour[q + ch] : 1.0f);
     }
-  }
+  });
 }
 
 int glossyPlane(const Params& p, const Prepared& prep) {
@@ -1323,33 +1331,18 @@ void restoreGlossy(Result& r, const Prepared& prep, const Params& p,
   const std::vector<float> tb = toleranceBlock(p, prep);
   const float tauN = tb[1], tauX = tb[2];
   float* beauty = r.beauty.data.data();
-  std::vector<int> cx0(static_cast<std::size_t>(W)), cx1(static_cast<std::size_t>(W));
-  std::vector<float> ctx(static_cast<std::size_t>(W));
-  for (int x = 0; x < W; ++x)
-    cellTaps(x, gw, kGlossyCell, cx0[std::size_t(x)], cx1[std::size_t(x)], ctx[std::size_t(x)]);
   parallelRows(W, H, [&](int ya, int yb) {
-    for (int y = ya; y < yb; ++y) {
-      int y0, y1;
-      float ty;
-      cellTaps(y, gh, kGlossyCell, y0, y1, ty);
-      const float* ra = weight.data() + std::size_t(y0) * gw;
-      const float* rb = weight.data() + std::size_t(y1) * gw;
-      for (int x = 0; x < W; ++x) {
-        const int x0 = cx0[std::size_t(x)], x1 = cx1[std::size_t(x)];
-        const float tx = ctx[std::size_t(x)];
-        const float k = (1.0f - ty) * ((1.0f - tx) * ra[x0] + tx * ra[x1]) +
-                        ty * ((1.0f - tx) * rb[x0] + tx * rb[x1]);
-        F4 up;
-        if (!(k > 0.0f) || !coarseAt(prep, std::size_t(c), x, y, tauN, tauX, up)) continue;
-        const std::size_t q = 3 * (std::size_t(y) * W + x);
-        const float u[3] = {up.x, up.y, up.z};
-        for (int ch = 0; ch < 3; ++ch) {
-          const float add = k * (u[ch] - light[q + ch]);
-          light[q + ch] += add;
-          beauty[q + ch] += add * (colour ? colour[q + ch] : 1.0f);
-        }
+    forCellValues(weight, W, gw, gh, kGlossyCell, ya, yb, [&](int x, int y, float k) {
+      F4 up;
+      if (!(k > 0.0f) || !coarseAt(prep, std::size_t(c), x, y, tauN, tauX, up)) return;
+      const std::size_t q = 3 * (std::size_t(y) * W + x);
+      const float u[3] = {up.x, up.y, up.z};
+      for (int ch = 0; ch < 3; ++ch) {
+        const float add = k * (u[ch] - light[q + ch]);
+        light[q + ch] += add;
+        beauty[q + ch] += add * (colour ? colour[q + ch] : 1.0f);
       }
-    }
+    });
   });
 }
 
