@@ -869,27 +869,30 @@ void shareUnlitEmission(Result& r, const Prepared& prep, const Params& p,
   }
 }
 
+namespace {
+// The full-resolution light plane of `role` (not a colour plane), else -1.
+int lightPlane(const Prepared& prep, Role role) {
+  for (std::size_t c = 0; c < prep.plan.entries.size(); ++c) {
+    const auto& e = prep.plan.entries[c];
+    if (e.role == role && !e.isColour && e.level == 0) return int(c);
+  }
+  return -1;
+}
+}  // namespace
+
 int restorePlane(const Params& p, const Prepared& prep) {
   if (!(p.restoreSigma > 0.0f) || (prep.samples < kRestoreSamples && p.restoreMargin < 0.0f) ||
       prep.plan.demodulateBeauty || p.radius == 0 || p.similarity != Similarity::Full ||
       p.outliers != Outliers::Clamp)
     return -1;
-  for (std::size_t c = 0; c < prep.plan.entries.size(); ++c) {
-    const auto& e = prep.plan.entries[c];
-    if (e.role == Role::DiffuseLight && !e.isColour && e.level == 0) return int(c);
-  }
-  return -1;
+  return lightPlane(prep, Role::DiffuseLight);
 }
 
 int orientPlane(const Params& p, const Prepared& prep) {
   if (!(p.orientSigma > 0.0f) || prep.level != 0 || prep.plan.demodulateBeauty || p.radius == 0 ||
       p.similarity != Similarity::Full || p.descriptorSource != DescriptorSource::PerComponent)
     return -1;
-  for (std::size_t c = 0; c < prep.plan.entries.size(); ++c) {
-    const auto& e = prep.plan.entries[c];
-    if (e.role == Role::DiffuseLight && !e.isColour && e.level == 0) return int(c);
-  }
-  return -1;
+  return lightPlane(prep, Role::DiffuseLight);
 }
 
 namespace {
@@ -1226,11 +1229,7 @@ int glossyPlane(const Params& p, const Prepared& prep) {
       prep.level != 0 || prep.plan.demodulateBeauty || p.radius == 0 ||
       p.similarity != Similarity::Full || p.outliers != Outliers::Clamp)
     return -1;
-  for (std::size_t c = 0; c < prep.plan.entries.size(); ++c) {
-    const auto& e = prep.plan.entries[c];
-    if (e.role == Role::GlossyLight && !e.isColour && e.level == 0) return int(c);
-  }
-  return -1;
+  return lightPlane(prep, Role::GlossyLight);
 }
 
 std::vector<double> glossyInput(const Params& p, const Prepared& prep) {
