@@ -290,8 +290,8 @@ TEST_CASE(
 }
 
 TEST_CASE(
-    "The oriented estimate's direction lies across the light's stripes, its weight 0 on "
-    "flat light and beside a geometric step",
+    "The oriented estimate's direction lies across the light's stripes, also beside a "
+    "geometric step, its weight 0 on flat light and where no surface was hit",
     "[reference][stages]") {
   const float angle = 0.3f;
   const StripeWall sw = stripeWall(96, 64, angle, 10.0f);
@@ -314,20 +314,30 @@ TEST_CASE(
   const AovStack flatLight = lightStack(48, 32, flat, flat, flat, [](int, int) { return 2.0f; });
   const detail::Prepared pf = detail::prepare(flatLight, p);
   for (const F4& v : detail::orientation(p, pf)) CHECK(v.z == 0.0f);
-  // A depth step at x = 48: within kOrientEdge pixels of its two sides, no weight.
+  // A depth step at x = 48: its gradients are left out of the tensor, so within
+  // kOrientEdge pixels of its two sides the direction is still the stripes' and the weight
+  // stands (the filter's tests keep the sums to each side).
   const StripeWall stepped = stripeWall(96, 64, angle, 10.0f, 0.5f, 0.5f);
-  const detail::Prepared ps = detail::prepare(stepped.stack, p);
+  detail::Prepared ps = detail::prepare(stepped.stack, p);
   const std::vector<F4> os = detail::orientation(p, ps);
-  int away = 0;
-  for (int y = 0; y < 64; ++y)
-    for (int x = 0; x < 96; ++x) {
-      const float t = os[std::size_t(y) * 96 + x].z;
-      if (x >= 47 - detail::kOrientEdge && x <= 48 + detail::kOrientEdge)
-        CHECK(t == 0.0f);
-      else
-        away += t > 0.9f;
+  int near = 0, nearCoherent = 0;
+  for (int y = 16; y < 48; ++y)
+    for (int x = 47 - detail::kOrientEdge; x <= 48 + detail::kOrientEdge; ++x, ++near) {
+      const F4 v = os[std::size_t(y) * 96 + x];
+      if (v.z < 0.9f) continue;
+      ++nearCoherent;
+      CHECK(std::fabs(v.x * std::cos(angle) + v.y * std::sin(angle)) > std::cos(0.0873f));
     }
-  CHECK(away > 96 * 64 / 2);
+  CHECK(nearCoherent > near * 9 / 10);
+  // A column of pixels without a hit (x = 20) gets no weight; its neighbours keep theirs.
+  for (int y = 0; y < 64; ++y) ps.geo0[std::size_t(y) * 96 + 20].w = 0.0f;
+  const std::vector<F4> oh = detail::orientation(p, ps);
+  int beside = 0;
+  for (int y = 16; y < 48; ++y) {
+    CHECK(oh[std::size_t(y) * 96 + 20].z == 0.0f);
+    beside += oh[std::size_t(y) * 96 + 19].z > 0.9f && oh[std::size_t(y) * 96 + 21].z > 0.9f;
+  }
+  CHECK(beside > 32 * 9 / 10);
   // Off (orientSigma 0): nothing to compute.
   Params off;
   off.orientSigma = 0.0f;

@@ -1078,7 +1078,10 @@ std::vector<F4> orientation(const Params& p, const Prepared& prep, std::vector<F
       const float ay = fy - float(iy);
       for (int x = 0; x < W; ++x) {
         const std::size_t i = std::size_t(y) * W + x;
-        if (wide[i]) {  // t = 0
+        // Near a geometric edge the weight stands: the edge's gradients are out of the
+        // tensor, and the filter's tests keep the oriented sums to the pixel's own side
+        // (a sill's top a few pixels high is all edge pixels, yet its shadow runs along it).
+        if (prep.geo0[i].w == 0.0f) {  // no hit: t = 0
           o[i] = F4{};
           continue;
         }

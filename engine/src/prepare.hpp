@@ -205,8 +205,8 @@ int orientPlane(const Params& params, const Prepared& prep);
 // structure tensor's major eigenvector, the luminance blurred by kOrientPreSigma, the tensor
 // over kOrientRho on the kOrientCell grid, geometric edges left out) and the weight t at
 // which the oriented estimate may replace the filtered value (coherence and relative
-// gradient ramps; 0 within kOrientEdge pixels of a geometric edge). Empty where
-// orientPlane is -1.
+// gradient ramps; 0 where the pixel has no hit, the gradients within kOrientEdge pixels of
+// a geometric edge out of the tensor). Empty where orientPlane is -1.
 // `reuse`, when given, lends its storage (it is left empty).
 std::vector<F4> orientation(const Params& params, const Prepared& prep,
                             std::vector<F4>* reuse = nullptr);
