@@ -103,9 +103,9 @@
 // Its gates (prepare.hpp kOrientMinWeight, kOrientZ0, kOrientZ1): the oriented weight sum at
 // which it starts to count (in full at twice that), and the ramp of the box mean's distance
 // from it, in units of its standard error.
-#define ORIENT_MIN_WEIGHT 20.0f
-#define ORIENT_Z0 1.5f
-#define ORIENT_Z1 3.0f
+#define ORIENT_MIN_WEIGHT 12.0f
+#define ORIENT_Z0 1.0f
+#define ORIENT_Z1 2.0f
 #define ORIENT_SE_FLOOR 1e-2f
 // The oriented Gaussian's exponent beyond which a sample is left out (weight below 1.3e-4).
 #define ORIENT_CUT 9.0f

@@ -359,10 +359,11 @@ TEST_CASE("The oriented estimate counts where the window's mean is off it by its
   // A starved window, or an oriented weight below kOrientMinWeight: none.
   orientResult(b, none, 10.0f, true, far, 40.0f, 40.0f, 80.0f, 160.0f, 0.7f, 16.0f, &t);
   CHECK(t == 0.0f);
-  orientResult(b, none, 41.0f, true, far, 19.0f, 19.0f, 38.0f, 76.0f, 0.7f, 16.0f, &t);
+  const float below = detail::kOrientMinWeight - 1.0f, half = 1.5f * detail::kOrientMinWeight;
+  orientResult(b, none, 41.0f, true, far, below, below, 2 * below, 4 * below, 0.7f, 16.0f, &t);
   CHECK(t == 0.0f);
-  // Weight 30: half way up its ramp (20 to 40).
-  orientResult(b, none, 41.0f, true, far, 30.0f, 30.0f, 60.0f, 120.0f, 0.7f, 16.0f, &t);
+  // Weight 1.5 kOrientMinWeight: half way up its ramp (kOrientMinWeight to twice that).
+  orientResult(b, none, 41.0f, true, far, half, half, 2 * half, 4 * half, 0.7f, 16.0f, &t);
   CHECK(t == Approx(0.35f));
   // The same mean as the box's: nothing to gain.
   orientResult(b, none, 41.0f, true, none, 40.0f, 40.0f, 40.0f, 40.0f, 0.7f, 16.0f, &t);

@@ -217,7 +217,7 @@ inline constexpr int kOrientEdge = 3;
 inline constexpr float kOrientCoherence0 = 0.1f, kOrientCoherence1 = 0.3f;
 inline constexpr float kOrientGradient0 = 0.05f, kOrientGradient1 = 0.08f;
 // kernels/common.cl ORIENT_MIN_WEIGHT, ORIENT_Z0, ORIENT_Z1.
-inline constexpr float kOrientMinWeight = 20.0f, kOrientZ0 = 1.5f, kOrientZ1 = 3.0f;
+inline constexpr float kOrientMinWeight = 12.0f, kOrientZ0 = 1.0f, kOrientZ1 = 2.0f;
 inline constexpr float kOrientCut = 9.0f;  // ORIENT_CUT: the Gaussian's exponent left out beyond
 inline constexpr float kOrientSeFloor = 1e-2f;  // ORIENT_SE_FLOOR: the error's floor, of the mean
 // That plane's input luminance summed over cells of kRestoreCell x kRestoreCell pixels, row
