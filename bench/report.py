@@ -14,7 +14,7 @@ from quality import SCENES, find_ref, metrics, read_rgb, srgb
 # docs/quality.md, "Tolerances and the outlier bound, chosen again").
 PREVIOUS = ("--indirect summed --coarse-scale 1 --color-filter none --escaped ignore --refine-radius 0"
             " --kappa 1 --tau-n 0.3 --tau-x 2 --outlier-bound interval --tau-p 0 --kind-stats 0"
-            " --restore-margin -1 --emission-unlit 1 --orient-sigma 0")
+            " --restore-margin -1 --emission-unlit 1 --orient-sigma 0 --seen-guide 0")
 TOLERANCES_BEFORE = "--kappa 1 --tau-n 0.3 --tau-x 2"
 VARIANTS = [  # (column, fhdenoise options, what it changes)
     ("fhdenoise", "", "defaults"),
@@ -56,6 +56,8 @@ VARIANTS = [  # (column, fhdenoise options, what it changes)
      "by a few footprints (a ledge, a frame before a wall) passes the vertex test"),
     ("kind stats off", "--kind-stats 0", "below 8 spp the glossy and transmission light's 5x5 "
      "statistics over every neighbour, not over the pixel's own kind"),
+    ("seen guide off", "--seen-guide 0", "below 8 spp no guide from the albedo seen in mirrors "
+     "and through glass: to the window a mirror is one flat surface, whatever it shows"),
     ("restore margin off", "--restore-margin -1", "below 8 spp no energy restore of the "
      "direct light (the default restores, over a wider support, what the clamp took beyond 20%)"),
     ("tolerances before", TOLERANCES_BEFORE, "the earlier interval floor and geometric "

@@ -164,7 +164,7 @@ int runBench(const BenchOptions& b, Options& o) {
       baseParams.tauP = 0.0f, baseParams.kindStats = 0;
       baseParams.restoreMargin = -1.0f, baseParams.emissionUnlit = 1.0f;
       baseParams.outlierBound = OutlierBound::Interval;
-      baseParams.orientSigma = 0.0f;
+      baseParams.orientSigma = 0.0f, baseParams.seenGuide = 0.0f;
     } else {
       baseParams.similarity = Similarity::Geometry;
     }

@@ -101,6 +101,13 @@ void addFilterOptions(CLI::App& app, Options& o) {
                  "transmission light is divided by the albedo seen through it (Denoising Albedo) "
                  "where that leaves its local variation below this times its own, >= 0; 0 = off")
       ->group(g);
+  app.add_option("--seen-guide", p.seenGuide,
+                 "below 8 spp, mirrors and glass, with a Position pass: on a pixel with no "
+                 "diffuse colour the albedo seen through it (Denoising Albedo) is a guide, its "
+                 "log's 3x3 median moving the vertex along the normal by this many footprints, "
+                 "so that the plane test refuses a sample whose albedo seen is a factor of about "
+                 "exp(tau-p / this) off, >= 0; 0 = off")
+      ->group(g);
   app.add_option("--kappa", p.kappa, "interval floor kappa*IQR/2; 0 = the literal |median-mean|")
       ->group(g);
   app.add_option("--eps-rel", p.epsRel, "interval floor relative to |median|")->group(g);

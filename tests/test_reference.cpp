@@ -1026,6 +1026,81 @@ TEST_CASE("From 8 spp a mirror's glossy light is divided by the albedo seen in i
   }
 }
 
+TEST_CASE("Below 8 spp the albedo seen in a mirror is a guide, by its vertex's offset",
+          "[reference]") {
+  // The mirror of mirrorCheckerStack facing the camera at depth 2, with a Position pass; its
+  // pixel (10, 10), inside a light square, shows an albedo far brighter than its square's (a
+  // stray sample).
+  auto withPosition = [](AovStack s) {
+    const int W = s.width, H = s.height;
+    const float step = 2.0f * std::tan(0.5f * s.fovDegrees * 3.14159265f / 180.0f) / float(W);
+    Plane& pos = s.set(Role::Position, 3);
+    for (int y = 0; y < H; ++y)
+      for (int x = 0; x < W; ++x) {
+        float* v = &pos.data[3 * (std::size_t(y) * W + x)];
+        v[0] = (float(x) - 0.5f * W) * step * 2.0f, v[1] = (float(y) - 0.5f * H) * step * 2.0f;
+        v[2] = 2.0f;
+      }
+    return s;
+  };
+  AovStack s = withPosition(mirrorCheckerStack(1, 0.0f));
+  const int W = s.width, H = s.height;
+  auto& seen = s.planes.at(Role::Albedo).data;
+  const std::size_t odd = std::size_t(10) * W + 10;
+  for (int k = 0; k < 3; ++k) seen[3 * odd + k] = 0.9f * 3.0f;
+  Params on;
+  REQUIRE(on.seenGuide > 0.0f);
+  const detail::Prepared p = detail::prepare(s, on);
+  const auto& pos = s.at(Role::Position).data;
+  // Every pixel's 3x3 median is its square's albedo (at a square's corner 5 of the 9 are
+  // its square's or brighter), the odd pixel's too: the vertex moves along the normal (0, 0, 1) by
+  // seenGuide footprints times log(albedo seen / colour) = log(albedo).
+  for (int y = 0; y < H; ++y)
+    for (int x = 0; x < W; ++x) {
+      const std::size_t i = std::size_t(y) * W + x;
+      const float albedo = (x / 4 + y / 4) % 2 ? 0.2f : 0.8f;
+      INFO("pixel " << x << ", " << y);
+      const detail::F4 g = p.geo1[i];
+      CHECK(g.x == pos[3 * i]);
+      CHECK(g.y == pos[3 * i + 1]);
+      CHECK(g.z == Approx(2.0f + on.seenGuide * g.w * std::log(albedo)).margin(1e-5));
+    }
+  // Left alone: from 8 spp (the albedo seen divides the light there), off, in the
+  // geometry-only baseline, without a Position pass, and on a pixel with a diffuse colour.
+  AovStack s16 = s;
+  s16.samples = 16;
+  Params off = on, geo = on;
+  off.seenGuide = 0.0f;
+  geo.similarity = Similarity::Geometry;
+  AovStack diffuse = s;
+  std::fill_n(diffuse.set(Role::DiffuseColor, 3).data.begin(), 3 * odd + 3, 0.5f);
+  diffuse.set(Role::DiffuseLight, 3);
+  for (const auto& [stack, params] :
+       {std::pair<const AovStack&, const Params&>{s16, on}, {s, off}, {s, geo}, {diffuse, on}}) {
+    const detail::Prepared q = detail::prepare(stack, params);
+    for (std::size_t i = 0; i <= odd; ++i) REQUIRE(q.geo1[i].z == 2.0f);
+  }
+  AovStack depthOnly = s;
+  depthOnly.planes.erase(Role::Position);
+  const detail::Prepared q = detail::prepare(depthOnly, on);
+  for (std::size_t i = 0; i < std::size_t(W) * H; ++i) REQUIRE(q.geo1[i].x == 2.0f);
+  // At 1 spp with noise the filter keeps the checker the mirror shows.
+  {
+    const AovStack n = withPosition(mirrorCheckerStack(1, 0.3f)),
+                   truth = mirrorCheckerStack(1, 0.0f);
+    auto rms = [&](const Result& r) {
+      double e = 0;
+      const auto& t = truth.at(Role::Beauty).data;
+      for (std::size_t i = 0; i < t.size(); ++i)
+        e += (r.beauty.data[i] - t[i]) * (r.beauty.data[i] - t[i]);
+      return std::sqrt(e / double(t.size()));
+    };
+    const double e1 = rms(referenceDenoise(n, on)), e0 = rms(referenceDenoise(n, off));
+    INFO("rms error with the albedo seen as a guide " << e1 << ", without " << e0);
+    CHECK(e1 < 0.5 * e0);
+  }
+}
+
 TEST_CASE("The second pass evens out the first's result within a surface, up to 2 spp",
           "[reference]") {
   // Light that the first pass leaves blotchy: blocks of 6 x 6 pixels at 0.5 and 1.5, which

@@ -100,14 +100,15 @@ std::string Params::describe() const {
   s << "radius=" << radius << " kappa=" << kappa << " eps_rel=" << epsRel << " eps_abs=" << epsAbs
     << " tau_d=" << tauD << " tau_n=" << tauN << " tau_h=" << tauH << " cover_ratio=" << coverRatio
     << " dark_run=" << darkRun << " restore_sigma=" << restoreSigma
-    << " restore_margin=" << restoreMargin << " seen_albedo=" << seenAlbedo << " tau_x=" << tauX
-    << " tau_p=" << tauP << " kind_stats=" << kindStats << " k_out=" << kOut
-    << " k_out_escaped=" << kOutEscaped << " similarity=" << nameOf(similarity)
-    << " descriptor=" << nameOf(descriptor) << " weights=" << nameOf(weights)
-    << " outliers=" << nameOf(outliers) << " outlier_bound=" << nameOf(outlierBound)
-    << " color_filter=" << nameOf(colorFilter) << " descriptor_source=" << nameOf(descriptorSource)
-    << " vertex=" << nameOf(vertex) << " escaped=" << nameOf(escaped)
-    << " coarse_scale=" << coarseScale << " indirect=" << nameOf(indirect) << " starved=" << starved
+    << " restore_margin=" << restoreMargin << " seen_albedo=" << seenAlbedo
+    << " seen_guide=" << seenGuide << " tau_x=" << tauX << " tau_p=" << tauP
+    << " kind_stats=" << kindStats << " k_out=" << kOut << " k_out_escaped=" << kOutEscaped
+    << " similarity=" << nameOf(similarity) << " descriptor=" << nameOf(descriptor)
+    << " weights=" << nameOf(weights) << " outliers=" << nameOf(outliers)
+    << " outlier_bound=" << nameOf(outlierBound) << " color_filter=" << nameOf(colorFilter)
+    << " descriptor_source=" << nameOf(descriptorSource) << " vertex=" << nameOf(vertex)
+    << " escaped=" << nameOf(escaped) << " coarse_scale=" << coarseScale
+    << " indirect=" << nameOf(indirect) << " starved=" << starved
     << " coarse_direct=" << coarseDirect << " leave_out_direct=" << leaveOutDirect
     << " glossy_share=" << glossyShare << " refine_radius=" << refineRadius
     << " refine_indirect_radius=" << refineIndirectRadius << " orient_sigma=" << orientSigma
@@ -143,6 +144,7 @@ void validateParams(const Params& p) {
   if (!std::isfinite(p.restoreMargin)) bad("Params::restoreMargin must be finite");
   if (!std::isfinite(p.glossyShare)) bad("Params::glossyShare must be finite");
   nonneg(p.seenAlbedo, "Params::seenAlbedo");
+  nonneg(p.seenGuide, "Params::seenGuide");
   nonneg(p.tauX, "Params::tauX");
   nonneg(p.tauP, "Params::tauP");
   nonneg(p.kOut, "Params::kOut");

@@ -397,6 +397,95 @@ void seeThroughMirrors(const StackView& stack, const Params& params, Prepared& p
   }
 }
 
+// Mirrors and glass below kSeenAlbedoSamples (Params::seenGuide; docs/algorithm.md, Mirrors
+// and glass below 8 spp). To the primary guides a mirror is one flat surface, and the window
+// averages what it shows: the window's frame reflected beside the wall, a picture on it. The
+// albedo seen through the mirror (Denoising Albedo) tells them apart, and below 8 spp it is
+// a guide rather than a colour to divide by (one sample's albedo, too noisy to divide by).
+// On a plain surface pixel with no diffuse colour whose specular component has a colour
+// (the larger of glossy and transmission), r = log(lum(albedo seen) / lum(colour)), its 3x3
+// median over such pixels (a rough plate's albedo is a coin toss per sample, which the median
+// evens out to the plate's own), moves the pixel's vertex along its normal by seenGuide
+// footprints per unit of r: the plane test (Params::tauP) then refuses a sample whose albedo
+// seen is more than a factor of about exp(tauP / seenGuide) off. With the vertex from the
+// position pass only (the plane test's), in the full filter.
+// The median of v[0..k), 1 <= k <= 9 (reordering v): 9 by a network of 19 exchanges.
+float median9(float* v, int k) {
+  if (k == 9) {
+    auto cx = [&](int a, int b) {
+      const float lo = std::min(v[a], v[b]);
+      v[b] = std::max(v[a], v[b]), v[a] = lo;
+    };
+    cx(1, 2), cx(4, 5), cx(7, 8), cx(0, 1), cx(3, 4), cx(6, 7), cx(1, 2), cx(4, 5), cx(7, 8);
+    cx(0, 3), cx(5, 8), cx(4, 7), cx(3, 6), cx(1, 4), cx(2, 5), cx(4, 7), cx(4, 2), cx(6, 4);
+    cx(4, 2);
+    return v[4];
+  }
+  for (int j = 1; j < k; ++j)
+    for (int l = j; l > 0 && v[l - 1] > v[l]; --l) std::swap(v[l - 1], v[l]);
+  return k % 2 ? v[k / 2] : 0.5f * (v[k / 2 - 1] + v[k / 2]);
+}
+
+void seenGuide(const StackView& stack, const Params& params, Prepared& prep) {
+  if (!(params.seenGuide > 0.0f) || prep.samples >= kSeenAlbedoSamples ||
+      params.similarity != Similarity::Full || !planeTest(params, prep) || !stack.has(Role::Albedo))
+    return;
+  const auto& entries = prep.plan.entries;
+  int diffuse = -1;
+  std::vector<int> specular;  // colour planes
+  for (std::size_t c = 0; c < entries.size(); ++c) {
+    const auto& e = entries[c];
+    if (e.isColour && e.role == Role::DiffuseColor) diffuse = int(c);
+    if (!e.isColour && e.colour >= 0 &&
+        (e.role == Role::GlossyLight || e.role == Role::TransmissionLight))
+      specular.push_back(e.colour);
+  }
+  if (specular.empty()) return;
+  const int W = prep.width, H = prep.height;
+  const std::size_t n = stack.pixels();
+  const Reader A(stack, Role::Albedo);
+  const F4* planes = prep.planes.data();
+  // r where it applies, NaN elsewhere; the pixels it applies to, per thread in order.
+  std::vector<float> r(n, NAN);
+  std::vector<std::vector<std::size_t>> mine(hostThreads(n));
+  parallelRanges(n, [&](std::size_t i0, std::size_t i1, unsigned t) {
+    for (std::size_t i = i0; i < i1; ++i) {
+      if (prep.geo0[i].w != 1.0f || !(prep.geo1[i].w > 0.0f)) continue;
+      if (diffuse >= 0) {
+        const F4 d = planes[std::size_t(diffuse) * n + i];
+        if (d.w != 0.0f && !(luminance(d) <= kSeenGuideNoDiffuse)) continue;
+      }
+      float c = 0.0f;
+      for (int s : specular) {
+        const F4 v = planes[std::size_t(s) * n + i];
+        if (v.w != 0.0f) c = std::max(c, luminance(v));
+      }
+      const float a = 0.2126f * A(i, 0) + 0.7152f * A(i, 1) + 0.0722f * A(i, 2);
+      if (!(c > 0.0f) || !std::isfinite(a)) continue;
+      r[i] = std::log(std::max(a, kMinColour) / std::max(c, kMinColour));
+      mine[t].push_back(i);
+    }
+  });
+  // The same ranges again (parallelRanges splits n alike), each thread its own pixels.
+  parallelRanges(n, [&](std::size_t, std::size_t, unsigned t) {
+    for (const std::size_t i : mine[t]) {
+      const int x = int(i % std::size_t(W)), y = int(i / std::size_t(W));
+      float v[9] = {};
+      int k = 0;
+      for (int yy = std::max(y - 1, 0); yy <= std::min(y + 1, H - 1); ++yy)
+        for (int xx = std::max(x - 1, 0); xx <= std::min(x + 1, W - 1); ++xx) {
+          const float q = r[std::size_t(yy) * W + std::size_t(xx)];
+          if (!std::isnan(q)) v[k++] = q;
+        }
+      const float m = median9(v, k);
+      const F4& g0 = prep.geo0[i];
+      F4& g1 = prep.geo1[i];
+      const float off = params.seenGuide * g1.w * m;
+      g1.x += g0.x * off, g1.y += g0.y * off, g1.z += g0.z * off;
+    }
+  });
+}
+
 }  // namespace
 
 float estimatePixelAngle(const StackView& stack, float fovDegrees) {
@@ -660,6 +749,7 @@ Prepared prepare(const StackView& stack, const Params& params, Prepared* reuse) 
     }
     prep.kindTol = 0.25f * std::min(params.tauH, 0.9f);
   }
+  seenGuide(stack, params, prep);
   // A light's lone sample (settled with K + 0.75): out of the emission and the beauty (the
   // residual stays as it was), to be spread after the filter (spreadLoneLights).
   prep.loneLights.clear();

@@ -280,6 +280,9 @@ inline constexpr float kSeenMinColour = 0.01f;
 inline constexpr float kSeenAlbedoSigma = 8.0f;
 inline constexpr float kSeenVariationFloor = 1e-4f;
 inline constexpr float kSeenMinChannel = 1e-4f;
+// Below 8 spp (Params::seenGuide, prepare.cpp seenGuide): a pixel has no diffuse colour below
+// this luminance.
+inline constexpr float kSeenGuideNoDiffuse = 1e-4f;
 
 // Below this 1 - |Denoising Normal| is rounding, not escaped samples (Prepared::geo0).
 // The hit fraction counts from this many samples per pixel: at 2 and 4 it is a coin toss of

@@ -64,6 +64,7 @@ std::string withOptionNames(std::string m, const std::string& prefix, char separ
       {"Params::restoreSigma", "restore-sigma"},
       {"Params::restoreMargin", "restore-margin"},
       {"Params::seenAlbedo", "seen-albedo"},
+      {"Params::seenGuide", "seen-guide"},
       {"Params::kernels", "kernels"},
       {"Params::deviceMemoryMB", "device-memory"},
       {"Params::vertex", "vertex"},

@@ -160,6 +160,13 @@ struct Params {
   // reflection of a lamp, which the albedo does not explain). docs/algorithm.md, Mirrors and
   // glass at 8 spp and above. 0: off.
   float seenAlbedo = 0.7f;
+  // Below 8 spp, mirrors and glass: on a pixel with no diffuse colour the albedo seen through
+  // it (Denoising Albedo over the specular colour, its log's 3x3 median) is a guide: it moves
+  // the pixel's vertex along its normal by this many footprints per unit of its log, so that
+  // the plane test (tauP) refuses a sample whose albedo seen is more than a factor of about
+  // exp(tauP / seenGuide) off (the reflected window frame beside the reflected wall). Needs a
+  // position pass. docs/algorithm.md, Mirrors and glass below 8 spp. 0: off.
+  float seenGuide = 3.0f;
   float kOut = 8.0f;  // outlier bound hi + kOut * (hi - lo)
   // On a pixel of the escaped kind (its path left the scene after mirror or glass bounces: what
   // a mirror shows, exact but at edges), the outlier bound is at most hi + kOutEscaped *
