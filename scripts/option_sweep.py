@@ -41,6 +41,7 @@ OPTIONS = {
     "--leave-out-direct": ["1", "2"],
     "--glossy-share": ["-1", "0.3", "0.5"],
     "--tau-p": ["0", "0.5", "2"],
+    "--seen-guide": ["0", "1", "3", "20"],
     "--guides": ["primary", "denoising"],
 }
 
