@@ -63,7 +63,10 @@ VARIANTS = [  # (column, fhdenoise options, what it changes)
     ("tolerances before", TOLERANCES_BEFORE, "the earlier interval floor and geometric "
      "tolerances (kappa 1, tau_n 0.3, tau_x 2)"),
     ("bound loo", "--outlier-bound loo", "the outlier bound leaving the window's largest sample "
-     "out at 1 spp too (the default does from 2 spp)"),
+     "out at 1 spp too, for every sample (the default does from 2 spp)"),
+    ("bound interval", "--outlier-bound interval", "the whole 5x5's outlier bound for every "
+     "sample at 1 spp (the default clamps the samples within the pixel's 5x5 by the window "
+     "less its largest)"),
     ("colour unfiltered", "--color-filter none", "no pixel filter on the colour planes"),
     ("guides denoising", "--guides denoising", "Blender's first-non-specular-hit guides"),
     ("colour descriptor", "--color-filter descriptor", "colour planes filtered with their own tests"),

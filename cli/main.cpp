@@ -124,7 +124,8 @@ void addFilterOptions(CLI::App& app, Options& o) {
   addEnum(app, "--outliers", p.outliers, "none, reject or clamp samples above the bound", g);
   addEnum(app, "--outlier-bound", p.outlierBound,
           "the bound's interval: the pixel's 5x5 (interval), the same less its largest sample, "
-          "so that a lone firefly cannot raise it (loo), or auto (loo from 2 spp)",
+          "so that a lone firefly cannot raise it (loo), the latter for the samples within the "
+          "pixel's 5x5 and the former beyond it (near), or auto (near at 1 spp, loo from 2)",
           g);
   addEnum(app, "--color-filter", p.colorFilter,
           "colour planes: none (unfiltered), descriptor (own tests) or pixel (3x3 Gaussian "

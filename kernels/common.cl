@@ -46,6 +46,12 @@
 #ifndef HAS_PLANE
 #define HAS_PLANE 0  // the plane test (Params::tauP; prepare.cpp planeTest)
 #endif
+#ifndef OUTLIER_NEAR
+#define OUTLIER_NEAR 0  // the near bound (Params::outlierBound Near; prepare.cpp nearBound)
+#endif
+#ifndef NEAR_REACH
+#define NEAR_REACH 2  // its reach each way (prepare.hpp kNearBoundReach)
+#endif
 #ifndef COVER_PLANE
 #define COVER_PLANE -1  // the glossy light's plane for the covered-share test, -1: none
 #endif
@@ -256,8 +262,8 @@ inline float desc_dist2(float8 a, float8 b) {
   d *= d;
   return d.s0 + d.s1 + d.s2 + d.s3 + d.s4 + d.s5 + d.s6;
 }
-inline float photometric_weight(float4* v, float4 ip, float8 dp, float4 iq, float8 dq,
-                                float tau_d2) {
+inline float photometric_weight(float4* v, float4 ip, float8 dp, float4 iq, float8 dq, float tau_d2,
+                                float bound) {
   if (iq.w == 0.0f || ip.x > iq.y || iq.x > ip.y) return 0.0f;
   const float d2 = desc_dist2(dp, dq);
   float wt = 1.0f;
@@ -267,7 +273,7 @@ inline float photometric_weight(float4* v, float4 ip, float8 dp, float4 iq, floa
   if (d2 > tau_d2) return 0.0f;
 #endif
 #if OUTLIERS
-  const float bound = dp.s7;  // descriptor.cl
+  // bound: dp.s7 (descriptor.cl), or within p's 5x5 the near bound (OUTLIER_NEAR).
   const float lq = SHARED_DESC ? iq.z : lum(*v);
   if (lq > bound) {
 #if OUTLIERS == 1

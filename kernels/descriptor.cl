@@ -25,15 +25,18 @@ __kernel void row_sums(__global const float4* planes, __global float2* out, int 
 // planes + src is the plane to describe; intv + dst and desc + dst receive the result. With
 // bykind (Params::kindStats) a tap counts only where its kind is p's (geo0's w, kind_takes).
 // With drop2 (prepare.cpp leaveOut 2) the bound leaves the two largest samples out where the
-// third is under the bound that gives.
+// third is under the bound that gives. nearb: the bound of the samples within p's 5x5 (with
+// OUTLIER_NEAR the window less its largest sample, else the bound).
 __kernel void descriptor(__global const float4* planes, int src, __global float4* intv,
-                         __global float8* desc, int dst, int width, int height, float eps_abs,
-                         __constant float* P, __global const float4* geo0, int bykind, int drop2) {
+                         __global float8* desc, __global float* nearb, int dst, int width,
+                         int height, float eps_abs, __constant float* P,
+                         __global const float4* geo0, int bykind, int drop2) {
   int x = get_global_id(0), y = get_global_id(1);
   if (x >= width || y >= height) return;
   __global const float4* plane = planes + src;
   intv += dst;
   desc += dst;
+  nearb += dst;
   const int p = y * width + x;
 
   // The 25 taps, unusable or outside the image as +inf so that they sort last.
@@ -61,6 +64,7 @@ __kernel void descriptor(__global const float4* planes, int src, __global float4
   if (n == 0) {
     intv[p] = (float4)(0.0f);
     desc[p] = (float8)(0.0f);
+    nearb[p] = 0.0f;
     return;
   }
   // Bitonic sorting network on 32 entries.
@@ -89,6 +93,19 @@ __kernel void descriptor(__global const float4* planes, int src, __global float4
   const float lo = med - h, hi = med + h;
   // The outlier bound, as describe() in the reference.
   float bound = hi + P[P_K_OUT] * (hi - lo);
+  float nbound = bound;
+#if OUTLIER_NEAR
+  if (n >= 2) {  // the window less its largest sample, as below
+    const int m = n - 1;
+    const float med1 = a[m / 2];
+    const float mean1 = (sum - a[n - 1]) / (float)m;
+    float h1 = fabs(med1 - mean1);
+    h1 = fmax(h1, P[P_KAPPA] * 0.5f * (a[min((3 * m) / 4, m - 1)] - a[m / 4]));
+    h1 = fmax(h1, eps_abs + P[P_EPS_REL] * fabs(med1));
+    const float lo1 = med1 - h1, hi1 = med1 + h1;
+    nbound = hi1 + P[P_K_OUT] * (hi1 - lo1);
+  }
+#endif
 #if OUTLIER_LOO
   if (n >= 2) {  // the window less its largest sample
     const int m = n - 1;
@@ -151,4 +168,5 @@ __kernel void descriptor(__global const float4* planes, int src, __global float4
   desc[p] = (float8)(mag, c2.x, c2.y, c3.x, c3.y, c4.x, c4.y, bound);
 #endif
   intv[p] = (float4)(lo, hi, w[12] == INFINITY ? 0.0f : w[12], 1.0f);
+  nearb[p] = OUTLIER_NEAR ? nbound : bound;
 }

@@ -63,6 +63,12 @@ __constant int desc_slot[NPLANES] = DESC_SLOT;
 #endif
 #define ARR(base, k) ((base) + (ulong)(k)*PN)
 
+// The descriptor planes' slots in D: lo, hi, the luminance at p, the 7 floats of the
+// descriptor, the outlier bound and the near bound (Params::outlierBound Near; else the bound).
+#define DESC_SLOTS 12
+// Whether tap (dx, dy) takes the near bound: within the pixel's 5x5, with OUTLIER_NEAR.
+#define NEAR_TAP(dx, dy) (OUTLIER_NEAR && abs(dx) <= NEAR_REACH && abs(dy) <= NEAR_REACH)
+
 // Sets bit b (0..63) of the lanes of (lo, hi) where the lane mask m is set.
 inline void tap_bit(uint8* lo, uint8* hi, int b, int8 m) {
   const uint8 bit = as_uint8(m) & (uint8)(1u << (uint)(b & 31));
@@ -365,8 +371,10 @@ __kernel void descriptor8(__global const float* L, __global float* D, int k, int
   for (int t = 0; t < 25; ++t) nonzero |= a[t] != 0.0f;
   const int zeros = !ANY8(nonzero);
   float8 med = 0.0f, q1 = 0.0f, q3 = 0.0f;
-#if OUTLIER_LOO
+#if OUTLIER_LOO || OUTLIER_NEAR
   float8 top = 0.0f, med1 = 0.0f, q11 = 0.0f, q31 = 0.0f;  // the window less its largest
+#endif
+#if OUTLIER_LOO
   // With drop2: less its two largest (their sum top2), and the third largest.
   float8 top2 = 0.0f, med2 = 0.0f, q12 = 0.0f, q32 = 0.0f, third = 0.0f;
 #endif
@@ -381,7 +389,7 @@ __kernel void descriptor8(__global const float* L, __global float* D, int k, int
       q1 = select(q1, a[t], iq1 == t);
       q3 = select(q3, a[t], iq3 == t);
     }
-#if OUTLIER_LOO
+#if OUTLIER_LOO || OUTLIER_NEAR
     const int8 mi = ni - 1;
     const int8 jm = mi / 2, jq1 = mi / 4, jq3 = min((3 * mi) / 4, mi - 1);
     top = a[0], med1 = a[0], q11 = a[0], q31 = a[0];
@@ -392,6 +400,8 @@ __kernel void descriptor8(__global const float* L, __global float* D, int k, int
       q11 = select(q11, a[t], jq1 == t);
       q31 = select(q31, a[t], jq3 == t);
     }
+#endif
+#if OUTLIER_LOO
     if (drop2) {  // the same for the whole work-group
       const int8 m2 = max(ni - 2, 1);
       const int8 km = m2 / 2, kq1 = m2 / 4, kq3 = min((3 * m2) / 4, m2 - 1);
@@ -417,6 +427,19 @@ __kernel void descriptor8(__global const float* L, __global float* D, int k, int
   const float8 lo = med - h, hi = med + h;
   // The outlier bound (docs/algorithm.md, Descriptor step 6), as describe() in the reference.
   float8 bound = hi + P[P_K_OUT] * (hi - lo);
+#if OUTLIER_NEAR
+  // The bound of the samples within the pixel's 5x5 (Params::outlierBound Near): the window
+  // less its largest, as the leave-one-out bound below.
+  float8 nbound = bound;
+  {
+    const float8 mean1 = (sum - top) / (n - 1.0f);
+    float8 h1 = fabs(med1 - mean1);
+    h1 = fmax(h1, P[P_KAPPA] * 0.5f * (q31 - q11));
+    h1 = fmax(h1, eps_abs + P[P_EPS_REL] * fabs(med1));
+    const float8 lo1 = med1 - h1, hi1 = med1 + h1;
+    nbound = select(bound, hi1 + P[P_K_OUT] * (hi1 - lo1), n >= 2.0f);
+  }
+#endif
 #if OUTLIER_LOO
   {
     const float8 mean1 = (sum - top) / (n - 1.0f);
@@ -492,7 +515,7 @@ __kernel void descriptor8(__global const float* L, __global float* D, int k, int
   const int8 lane = (int8)(0, 1, 2, 3, 4, 5, 6, 7) + x0;
   const int8 empty = (n == 0.0f) | (lane >= W);
   const float8 zero = 0.0f;
-  __global float* dk = ARR(D, 11 * k);
+  __global float* dk = ARR(D, DESC_SLOTS * k);
   const ulong u = (ulong)o;
   vstore8(select(lo, (float8)(INFINITY), empty), 0, dk + u);
   vstore8(select(hi, (float8)(-INFINITY), empty), 0, dk + PN + u);
@@ -500,6 +523,11 @@ __kernel void descriptor8(__global const float* L, __global float* D, int k, int
   vstore8(select(select(centre, zero, centre == INFINITY), zero, empty), 0, dk + 2 * PN + u);
   for (int j = 0; j < 7; ++j) vstore8(select(d[j], zero, empty), 0, dk + (ulong)(3 + j) * PN + u);
   vstore8(select(bound, zero, empty), 0, dk + 10 * PN + u);
+#if OUTLIER_NEAR
+  vstore8(select(nbound, zero, empty), 0, dk + 11 * PN + u);
+#else
+  vstore8(select(bound, zero, empty), 0, dk + 11 * PN + u);  // read as the near bound too
+#endif
 }
 
 // Writes the lanes of (r, g, b, w) that lie inside the row to out[p .. p + 7].
@@ -830,6 +858,7 @@ __kernel void filter8(__global const float* G, __global const float* V, __global
   const int8 act = lop <= hip;
 #if OUTLIERS
   const float8 bound = escaped_bound8(LD8(D + 10 * PN + o), lop, hip, kp, P);
+  const float8 nbound = escaped_bound8(LD8(D + 11 * PN + o), lop, hip, kp, P);
 #endif
 #endif
 #if MASK_IN
@@ -884,11 +913,12 @@ __kernel void filter8(__global const float* G, __global const float* V, __global
           float8 f = 1.0f;
 #if OUTLIERS
           const float8 lq = LD8(D + 2 * PN + q);
-          const int8 over = m & (lq > bound);
+          const float8 b = NEAR_TAP(dx, dy) ? nbound : bound;
+          const int8 over = m & (lq > b);
 #if OUTLIERS == 1
           m &= ~over;
 #else
-          if (ANY8(over)) f = select(f, bound / lq, over);  // rare: fireflies
+          if (ANY8(over)) f = select(f, b / lq, over);  // rare: fireflies
 #endif
 #endif
           w = select(w, f, m);
@@ -977,13 +1007,14 @@ __kernel void filter8(__global const float* G, __global const float* V, __global
 #endif
     if (active) {
 #if !SIM_GEOMETRY
-      __global const float* dk = ARR(D, 11 * desc_slot[c]);
+      __global const float* dk = ARR(D, DESC_SLOTS * desc_slot[c]);
       const float8 lop = LD8(dk + o), hip = LD8(dk + PN + o);
       float8 dp[7];
       for (int j = 0; j < 7; ++j) dp[j] = LD8(dk + (ulong)(3 + j) * PN + o);
       const int8 act = lop <= hip;
 #if OUTLIERS
       const float8 bound = escaped_bound8(LD8(dk + 10 * PN + o), lop, hip, kp, P);
+      const float8 nbound = escaped_bound8(LD8(dk + 11 * PN + o), lop, hip, kp, P);
 #endif
 #else
       const int8 act = (int8)(-1);
@@ -1027,12 +1058,13 @@ __kernel void filter8(__global const float* G, __global const float* V, __global
 #endif
 #if !SIM_GEOMETRY && OUTLIERS
             const float8 lq = SHARED_DESC ? LD8(dk + 2 * PN + q) : lum8(qr, qg, qb);
-            const int8 over = m & (lq > bound);
+            const float8 b = NEAR_TAP(dx, dy) ? nbound : bound;
+            const int8 over = m & (lq > b);
             if (ANY8(over)) {
 #if OUTLIERS == 1
               m &= ~over;
 #else
-              const float8 f = select((float8)(1.0f), bound / lq, over);
+              const float8 f = select((float8)(1.0f), b / lq, over);
               qr *= f, qg *= f, qb *= f;
 #endif
             }
@@ -1085,12 +1117,13 @@ __kernel void filter8(__global const float* G, __global const float* V, __global
             float8 qg = LD8(vg + q), qb = LD8(vb + q);
 #if OUTLIERS
             const float8 lq0 = lum8(qr, qg, qb);
-            const int8 over = m & (lq0 > bound);
+            const float8 b = NEAR_TAP(dx, dy) ? nbound : bound;
+            const int8 over = m & (lq0 > b);
             if (ANY8(over)) {
 #if OUTLIERS == 1
               m &= ~over;
 #else
-              const float8 f = select((float8)(1.0f), bound / lq0, over);
+              const float8 f = select((float8)(1.0f), b / lq0, over);
               qr *= f, qg *= f, qb *= f;
 #endif
             }

@@ -3,9 +3,9 @@
 // pixel p averages, per plane, the usable samples q of its window that pass the tests.
 
 __kernel void filter(__global const float4* planes, __global const float4* intv,
-                     __global const float8* desc, __global const float4* geo0,
-                     __global const float4* geo1, __global float4* out, int width, int height,
-                     __constant float* P
+                     __global const float8* desc, __global const float* nearb,
+                     __global const float4* geo0, __global const float4* geo1, __global float4* out,
+                     int width, int height, __constant float* P
 #if ORIENT_PLANE >= 0
                      ,
                      __global const float4* O, __global float4* A
@@ -29,6 +29,7 @@ __kernel void filter(__global const float4* planes, __global const float4* intv,
   int active[NPLANES];  // 0: this plane is copied, not filtered
   float4 ip[NPLANES];
   float8 dp[NPLANES];
+  float nbp[NPLANES];  // the near bound (OUTLIER_NEAR)
   for (int c = 0; c < NPLANES; ++c) {
     float4 v = planes[c * npix + p];
     base[c] = v.w != 0.0f ? v : (float4)(0.0f);
@@ -39,6 +40,7 @@ __kernel void filter(__global const float4* planes, __global const float4* intv,
     ip[c] = intv[k * npix + p];
     dp[c] = desc[k * npix + p];
     dp[c].s7 = escaped_bound(dp[c].s7, ip[c].x, ip[c].y, g0p.w, P);
+    nbp[c] = escaped_bound(nearb[k * npix + p], ip[c].x, ip[c].y, g0p.w, P);
     if (!SIM_GEOMETRY && ip[c].w == 0.0f) active[c] = 0;
   }
 
@@ -101,7 +103,9 @@ __kernel void filter(__global const float4* planes, __global const float4* intv,
         float wt = 1.0f;
 #if !SIM_GEOMETRY
         const int k = SHARED_DESC ? 0 : c;
-        wt = photometric_weight(&v, ip[c], dp[c], intv[k * npix + q], desc[k * npix + q], tau_d2);
+        const int nt = OUTLIER_NEAR && abs(xx - x) <= NEAR_REACH && abs(yy - y) <= NEAR_REACH;
+        wt = photometric_weight(&v, ip[c], dp[c], intv[k * npix + q], desc[k * npix + q], tau_d2,
+                                nt ? nbp[c] : dp[c].s7);
         if (wt == 0.0f) continue;
 #endif
         acc[c] += wt * (v - base[c]);

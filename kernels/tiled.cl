@@ -14,8 +14,8 @@
 
 __kernel __attribute__((reqd_work_group_size(TILE, TILE, 1))) void filter_tiled(
     __global const float4* planes, __global const float4* intv, __global const float8* desc,
-    __global const float4* geo0, __global const float4* geo1, __global float4* out, int width,
-    int height, __constant float* P
+    __global const float* nearb, __global const float4* geo0, __global const float4* geo1,
+    __global float4* out, int width, int height, __constant float* P
 #if ORIENT_PLANE >= 0
     ,
     __global const float4* O, __global float4* A
@@ -69,6 +69,7 @@ __kernel __attribute__((reqd_work_group_size(TILE, TILE, 1))) void filter_tiled(
     const float4 ip = intv[k * npix + p];
     float8 dp = desc[k * npix + p];
     dp.s7 = escaped_bound(dp.s7, ip.x, ip.y, g0p.w, P);
+    const float nbp = escaped_bound(nearb[k * npix + p], ip.x, ip.y, g0p.w, P);  // OUTLIER_NEAR
     if (!SIM_GEOMETRY && ip.w == 0.0f) active = 0;
 #if COVER_PLANE >= 0
     const int covers = c == COVER_PLANE && cover;
@@ -118,7 +119,9 @@ __kernel __attribute__((reqd_work_group_size(TILE, TILE, 1))) void filter_tiled(
 #endif
         float wt = 1.0f;
 #if !SIM_GEOMETRY
-        wt = photometric_weight(&v, ip, dp, intv[k * npix + q], desc[k * npix + q], tau_d2);
+        const int nt = OUTLIER_NEAR && abs(dx) <= NEAR_REACH && abs(dy) <= NEAR_REACH;
+        wt = photometric_weight(&v, ip, dp, intv[k * npix + q], desc[k * npix + q], tau_d2,
+                                nt ? nbp : dp.s7);
         if (wt == 0.0f) continue;
 #endif
         acc += wt * (v - base);

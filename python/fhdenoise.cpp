@@ -315,7 +315,7 @@ device: None (the first GPU, else the first CPU, or $FHD_DEVICE), an index from
     fhdenoise.devices(), "cpu", "gpu" or part of a device name.
 params: radius=10, tau_d=2, tau_n=0.4, tau_x=3, tau_p=0.5, kind_stats=1, tau_h=0.15, cover_ratio=32, dark_run=2, restore_sigma=32,
     restore_margin=0.2, seen_albedo=0.7, seen_guide=3, kappa=0.5, eps_rel=0.01, eps_abs=1e-4, k_out=8, k_out_escaped=0, similarity="full"|"geometry", descriptor, weights, outliers,
-    outlier_bound="auto"|"interval"|"loo", color_filter,
+    outlier_bound="auto"|"interval"|"loo"|"near", color_filter,
     pixel_sigma=0.6, emission_sigma=0.4, emission_sigma_light=0, emission_edge=2,
     lone_light_sigma=1, emission_unlit=0.5,
     edge_sigma=0.4, spp=0 (samples per pixel; 0: 1), coarse_scale=4, indirect, starved=16,

@@ -27,7 +27,7 @@ OPTIONS = {
     "--indirect": ["auto", "fine", "summed", "coarse"],
     "--descriptor-source": ["component", "shared"],
     "--outliers": ["clamp", "reject", "none"],
-    "--outlier-bound": ["auto", "interval", "loo"],
+    "--outlier-bound": ["auto", "interval", "loo", "near"],
     "--escaped": ["split", "ignore", "split-giving"],
     "--color-filter": ["pixel", "none", "descriptor"],
     "--weights": ["binary", "smooth"],

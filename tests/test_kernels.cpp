@@ -293,7 +293,7 @@ TEST_CASE("Kernels match the reference on synthetic stacks", "[kernels]") {
   }
   agree(ledgeNoisy, plane, "a noisy ledge, plane test");
   const AovStack fire = fireflyStack();
-  for (auto b : {OutlierBound::Interval, OutlierBound::LeaveOneOut}) {
+  for (auto b : {OutlierBound::Interval, OutlierBound::LeaveOneOut, OutlierBound::Near}) {
     Params fp;
     fp.outlierBound = b;
     agree(fire, fp, "a firefly on a flat field, outlier bound " + nameOf(b));
@@ -400,6 +400,13 @@ TEST_CASE("Kernels match the reference on suite crops, every variant", "[kernels
     variants.push_back({"outlier bound leaving the largest sample out", v});
     v.descriptorSource = DescriptorSource::Shared;  // the fast kernels' fused tests
     variants.push_back({"outlier bound leaving the largest sample out, shared descriptor", v});
+    v = Params{};
+    v.outlierBound = OutlierBound::Near;
+    v.descriptorSource = DescriptorSource::Shared;  // the fused tests, with the near bound
+    variants.push_back({"near outlier bound, shared descriptor", v});
+    v.outlierBound = OutlierBound::Interval;
+    v.descriptorSource = DescriptorSource::PerComponent;
+    variants.push_back({"outlier bound of the whole window", v});
     v = Params{};
     v.tauP = 0.5f;
     variants.push_back({"plane test", v});

@@ -249,6 +249,22 @@ TEST_CASE("The outlier bound, from the window or from the window less its larges
   // One sample: nothing to leave out; h = 0.25 * 101, so 126.25 + 8 * 50.5.
   reference::describe(v.data() + 7, 1, p, 0.0f, loo, d);
   CHECK(loo.bound == 530.25f);
+  // Near: both, the window's for the samples beyond the 5x5 and the one less its largest for
+  // those within it; one sample has nothing to leave out.
+  p.outlierBound = OutlierBound::Near;
+  reference::Interval nb;
+  reference::describe(v.data(), 25, p, 0.0f, nb, d);
+  CHECK(nb.lo == -3.0f);
+  CHECK(nb.hi == 5.0f);
+  CHECK(nb.bound == 69.0f);
+  CHECK(nb.nearBound == 5.25f);
+  reference::describe(v.data() + 7, 1, p, 0.0f, nb, d);
+  CHECK(nb.bound == 530.25f);
+  CHECK(nb.nearBound == 530.25f);
+  // Without Near the near bound is the bound.
+  p.outlierBound = OutlierBound::Interval;
+  reference::describe(v.data(), 25, p, 0.0f, nb, d);
+  CHECK(nb.nearBound == 69.0f);
 }
 
 TEST_CASE("Two fireflies in one 5x5 are both left out of the bound, a third sample is not",
@@ -329,10 +345,14 @@ TEST_CASE("Leaving the largest sample out, a firefly no longer lights its 5x5 sq
       }
     return in / nin - out / nout;  // the square's excess over the ring around it
   };
-  const double window = square(OutlierBound::Interval), loo = square(OutlierBound::LeaveOneOut);
-  INFO("excess of the firefly's 5x5 square: window bound " << window << ", leave one out " << loo);
+  const double window = square(OutlierBound::Interval), loo = square(OutlierBound::LeaveOneOut),
+               nearb = square(OutlierBound::Near);
+  INFO("excess of the firefly's 5x5 square: window bound " << window << ", leave one out " << loo
+                                                           << ", near " << nearb);
   CHECK(window > 0.1);
   CHECK(std::fabs(loo) < 0.02);
+  // Near: the 24 pixels clamp it by their windows less it, like the pixels beyond.
+  CHECK(std::fabs(nearb) < 0.02);
 }
 
 // A mirror showing a window: the sky (escaped paths, zero denoising normal) at 30 and the

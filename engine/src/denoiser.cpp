@@ -44,7 +44,8 @@ const std::vector<std::pair<std::string, OutlierBound>>& enumNames() {
   static const std::vector<std::pair<std::string, OutlierBound>> t = {
       {"auto", OutlierBound::Auto},
       {"interval", OutlierBound::Interval},
-      {"loo", OutlierBound::LeaveOneOut}};
+      {"loo", OutlierBound::LeaveOneOut},
+      {"near", OutlierBound::Near}};
   return t;
 }
 template <>
@@ -219,12 +220,16 @@ struct Layout {
   }
 };
 
+// The fast kernels' slots per descriptor plane in D (kernels/fast.cl DESC_SLOTS).
+constexpr std::size_t kDescSlots = 12;
+
 // Device bytes of the fast pass on a W x h band: float4 planes in and out, and the padded
-// arrays (8 geometry, 2 for the second pass's tap bits, 3 per plane, 12 per descriptor plane).
+// arrays (8 geometry, 2 for the second pass's tap bits, 3 per plane, and per descriptor
+// plane its luminance and kDescSlots).
 std::uint64_t fastBytes(int W, int h, int radius, std::size_t np, std::size_t nd) {
   const Layout L(W, h, radius);
   return std::uint64_t(16) * (5 + 2 * np) * W * h +
-         std::uint64_t(4) * (10 + 3 * np + 12 * nd) * L.PN;
+         std::uint64_t(4) * (10 + 3 * np + (1 + kDescSlots) * nd) * L.PN;
 }
 
 // The padded arrays' margin radius: the first pass's, or the second pass's where that is
@@ -259,7 +264,7 @@ struct Denoiser::Impl {
   // frame sequence allocates once). The fast set uses the last four as well.
   struct Buffers {
     std::size_t n = 0, np = 0, nd = 0, rows = 0, pn = 0;
-    cl::Buffer beauty, planes, geo0, geo1, res, out, filt, intv, desc, rowSums, tol;
+    cl::Buffer beauty, planes, geo0, geo1, res, out, filt, intv, desc, nearb, rowSums, tol;
     cl::Buffer G, V, L, D, T;  // T: the taps' geometric tests for the second pass (maskRadius)
     // The oriented estimate's directions and weights (detail::orientation) and its result.
     cl::Buffer O, A;
@@ -291,6 +296,7 @@ struct Denoiser::Impl {
     buf.geo0 = make(n * f4), buf.geo1 = make(n * f4);
     buf.res = make(n * f4), buf.out = make(n * f4), buf.filt = make(n * np * f4);
     buf.intv = make(n * nd * f4), buf.desc = make(n * nd * 2 * f4);
+    buf.nearb = make(n * nd * sizeof(float));
     buf.rowSums = make(rows * 2 * sizeof(float));
     buf.tol = make(tolFloats * sizeof(float));
     buf.n = n, buf.np = np, buf.nd = nd, buf.rows = rows;
@@ -309,11 +315,11 @@ struct Denoiser::Impl {
     buf.res = make(n * f4), buf.out = make(n * f4), buf.filt = make((n * np + 8) * f4);
     buf.tol = make(tolFloats * f);
     buf.G = make(8 * pn * f), buf.V = make(3 * np * pn * f), buf.L = make(nd * pn * f);
-    buf.D = make(11 * nd * pn * f);
+    buf.D = make(kDescSlots * nd * pn * f);
     buf.T = make(2 * pn * sizeof(cl_uint));  // written only where maskRadius is not 0
     // The descriptor margin is never read through an accepted tap (the geometry margin
     // rejects it), but it is read: keep it defined.
-    rt.queue().enqueueFillBuffer(buf.D, 0.0f, 0, 11 * nd * pn * f);
+    rt.queue().enqueueFillBuffer(buf.D, 0.0f, 0, kDescSlots * nd * pn * f);
     buf.n = n, buf.np = np, buf.nd = nd, buf.pn = pn;
     return buf;
   }
@@ -533,17 +539,17 @@ void Denoiser::Impl::runNaive(const detail::Prepared& prep, const Params& P,
       const float frameMean = means ? (*means)[c] : cnt > 0 ? float(s / cnt) : 0.0f;
       const float epsAbs = std::max(P.epsAbs * frameMean, 1e-8f);
       cl::Kernel kd =
-          kernel(pd, "descriptor", src, cl_int(c * n), B.intv, B.desc, cl_int(c * n), cl_int(W),
-                 cl_int(H), cl_float(epsAbs), B.tol, B.geo0, cl_int(detail::kindStats(P, prep, c)),
-                 cl_int(detail::leaveOut(P, prep, c) == 2));
+          kernel(pd, "descriptor", src, cl_int(c * n), B.intv, B.desc, B.nearb, cl_int(c * n),
+                 cl_int(W), cl_int(H), cl_float(epsAbs), B.tol, B.geo0,
+                 cl_int(detail::kindStats(P, prep, c)), cl_int(detail::leaveOut(P, prep, c) == 2));
       q.enqueueNDRangeKernel(kd, cl::NullRange, g2, l2, nullptr, ev("descriptor"));
     }
   }
   // The filter of either pass: planes, descriptors and guides into the filtered planes.
   auto filter = [&](const cl::Program& program, const char* stage) {
     cl::Kernel k = kernel(program, tiled ? "filter_tiled" : "filter", B.planes, B.intv, B.desc,
-                          B.geo0, B.geo1, B.filt, cl_int(W), cl_int(H), B.tol);
-    if (&program == &pf && detail::orientPlane(P, prep) >= 0) k.setArg(9, B.O), k.setArg(10, B.A);
+                          B.nearb, B.geo0, B.geo1, B.filt, cl_int(W), cl_int(H), B.tol);
+    if (&program == &pf && detail::orientPlane(P, prep) >= 0) k.setArg(10, B.O), k.setArg(11, B.A);
     if (tiled)
       q.enqueueNDRangeKernel(k, cl::NullRange, cl::NDRange(roundUp(W, kTile), roundUp(H, kTile)),
                              cl::NDRange(kTile, kTile), nullptr, ev(stage));
@@ -568,7 +574,7 @@ void Denoiser::Impl::runNaive(const detail::Prepared& prep, const Params& P,
       if (!detail::planeActive(P2, s2, c)) continue;
       const float epsAbs = std::max(P2.epsAbs * means2[c], 1e-8f);
       cl::Kernel kd =
-          kernel(pd2, "descriptor", B.planes, cl_int(c * n), B.intv, B.desc, cl_int(c * n),
+          kernel(pd2, "descriptor", B.planes, cl_int(c * n), B.intv, B.desc, B.nearb, cl_int(c * n),
                  cl_int(W), cl_int(H), cl_float(epsAbs), B.tol, B.geo0,
                  cl_int(detail::kindStats(P2, s2, c)), cl_int(detail::leaveOut(P2, s2, c) == 2));
       q.enqueueNDRangeKernel(kd, cl::NullRange, g2, l2, nullptr, ev("second pass"));
@@ -832,11 +838,11 @@ Result Denoiser::execute(const StackView& stack) {
         if (fastSet) {
           const Layout L(W, rows, padRadius(P, prep));
           return {fastBytes(W, rows, padRadius(P, prep), np, nd) + orientPx * (px + 8),
-                  std::max({std::uint64_t(16) * np * px, std::uint64_t(40) * nd * L.PN,
+                  std::max({std::uint64_t(16) * np * px, std::uint64_t(4) * kDescSlots * nd * L.PN,
                             std::uint64_t(12) * np * L.PN})};
         }
-        return {std::uint64_t(16) * px * (5 + 2 * np + 3 * ndNaive) + 8 * ndNaive * rows +
-                    orientPx * (px + 8),
+        return {std::uint64_t(16) * px * (5 + 2 * np + 3 * ndNaive) + 4 * ndNaive * px +
+                    8 * ndNaive * rows + orientPx * (px + 8),
                 std::max(std::uint64_t(16) * np * px, std::uint64_t(32) * ndNaive * px)};
       };
       const std::uint64_t mb = 1024 * 1024;

@@ -1601,6 +1601,11 @@ bool leaveOneOut(const Params& p, const Prepared& prep) {
          (p.outlierBound == OutlierBound::Auto && prep.samples >= kLeaveOneOutSamples);
 }
 
+bool nearBound(const Params& p, const Prepared& prep) {
+  return p.outlierBound == OutlierBound::Near ||
+         (p.outlierBound == OutlierBound::Auto && prep.samples < kLeaveOneOutSamples);
+}
+
 int leaveOut(const Params& p, const Prepared& prep, std::size_t c) {
   if (!leaveOneOut(p, prep)) return 0;
   return p.leaveOutDirect == 2 && prep.level == 0 && prep.samples >= kRestoreSamples &&
@@ -1780,6 +1785,7 @@ std::string kernelDefines(const Params& p, const Prepared& prep) {
     << " -DDESC_LITERAL=" << (p.descriptor == DescriptorVariant::Literal ? 1 : 0)
     << " -DWEIGHTS_SMOOTH=" << (p.weights == Weights::Smooth ? 1 : 0)
     << " -DOUTLIERS=" << int(p.outliers) << " -DOUTLIER_LOO=" << (leaveOneOut(p, prep) ? 1 : 0)
+    << " -DOUTLIER_NEAR=" << (nearBound(p, prep) ? 1 : 0) << " -DNEAR_REACH=" << kNearBoundReach
     << " -DSHARED_DESC=" << (sharedDesc ? 1 : 0) << " -DHAS_NORMAL=" << (prep.hasNormal ? 1 : 0)
     << " -DHAS_VERTEX=" << (prep.hasVertex ? 1 : 0) << " -DHAS_PLANE="
     << (planeTest(p, prep) ? 1 : 0)

@@ -82,6 +82,11 @@ bool edgeBlend(const Params& params, const Prepared& prep);
 bool edgePlane(const Prepared& prep, std::size_t c);
 // Whether the outlier bound leaves the window's largest sample out (Params::outlierBound).
 bool leaveOneOut(const Params& params, const Prepared& prep);
+// Whether the samples within p's 5x5 are clamped by its 5x5 less the largest sample, the
+// others by the whole 5x5 (OutlierBound::Near; Auto below kLeaveOneOutSamples).
+bool nearBound(const Params& params, const Prepared& prep);
+// The bound of the samples within this many pixels of p (each way) is nearBound's.
+inline constexpr int kNearBoundReach = 2;
 // How many of the largest samples plane c's outlier bound leaves out of its 5x5: 0 (the
 // whole window), 1 (leaveOneOut), or 2 on the direct diffuse light from kRestoreSamples with
 // Params::leaveOutDirect 2, where the third largest is under that bound (descriptor.cl).

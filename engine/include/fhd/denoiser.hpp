@@ -27,10 +27,14 @@ enum class Weights { Binary, Smooth };           // docs/algorithm.md, Similarit
 enum class Outliers { None, Reject, Clamp };     // docs/algorithm.md, the k_out rule
 // The interval the outlier bound hi + k_out (hi - lo) is taken from: the pixel's 5x5
 // interval (Interval), or the same less the window's largest sample (LeaveOneOut), so that a
-// lone firefly cannot widen the bound of the 25 pixels whose windows hold it. Auto: leave one
-// out from kLeaveOneOutSamples samples per pixel (at 1 spp the largest sample of a window is
-// as often a light's rare sample as a firefly).
-enum class OutlierBound { Auto, Interval, LeaveOneOut };
+// lone firefly cannot widen the bound of the 25 pixels whose windows hold it. Near: the 5x5
+// less its largest sample for the samples within p's 5x5 (where the largest is theirs to
+// raise), the whole 5x5 for the rest of the window, so that a firefly is clamped alike by
+// every pixel, those whose 5x5 holds it included, while a light's rare samples farther off
+// keep the whole interval's bound. Auto: Near below kLeaveOneOutSamples samples per pixel
+// (where the largest sample of a window is as often a light's rare sample as a firefly),
+// leave one out from there (docs/algorithm.md, Similarity step 5).
+enum class OutlierBound { Auto, Interval, LeaveOneOut, Near };
 inline constexpr int kLeaveOneOutSamples = 2;
 // Colour planes: their own photometric tests, unfiltered, or a small Gaussian over the
 // neighbours that pass the geometric test (the renderer's pixel filter, which 1 spp lacks).

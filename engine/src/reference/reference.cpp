@@ -30,6 +30,12 @@ void describe(const float* values, int n, const Params& P, float epsAbs, Interva
   const float h = interval(n, sum, med);
   const float lo = med - h, hi = med + h;
   iv.bound = hi + P.kOut * (hi - lo);
+  iv.nearBound = iv.bound;  // (Near with one sample: nothing to leave out)
+  if (P.outlierBound == OutlierBound::Near && n >= 2) {  // the samples within p's 5x5
+    float med1;
+    const float h1 = interval(n - 1, sum - s[n - 1], med1);
+    iv.nearBound = (med1 + h1) + P.kOut * ((med1 + h1) - (med1 - h1));
+  }
   if (P.outlierBound == OutlierBound::LeaveOneOut && n >= 2) {  // less the largest sample
     float med1;
     const float h1 = interval(n - 1, sum - s[n - 1], med1);
@@ -42,6 +48,7 @@ void describe(const float* values, int n, const Params& P, float epsAbs, Interva
       if (s[n - 3] <= b2) iv.bound = b2;
     }
   }
+  if (P.outlierBound != OutlierBound::Near) iv.nearBound = iv.bound;
   cf c[5];
   int m = 0;
   const float scale = 6.28318530717958647692f / (hi - lo);
@@ -382,8 +389,10 @@ std::vector<F4> filter(const detail::Prepared& prep, const Params& P,
                   if (d2 > tauD2) continue;
                 }
                 if (P.outliers != Outliers::None) {
-                  const float bound =
-                      detail::escapedBound(ip.bound, ip.lo, ip.hi, g0p.w, P.kOutEscaped);
+                  const bool inner = std::abs(xx - x) <= detail::kNearBoundReach &&
+                                     std::abs(yy - y) <= detail::kNearBoundReach;
+                  const float bound = detail::escapedBound(inner ? ip.nearBound : ip.bound, ip.lo,
+                                                           ip.hi, g0p.w, P.kOutEscaped);
                   const float lq = shared ? iq.centre : luminance(v);
                   if (lq > bound) {
                     if (P.outliers == Outliers::Reject) continue;
@@ -762,8 +771,9 @@ Result denoise(const AovStack& stack, const Params& params, Flags* pixels) {
   detail::Prepared prep = detail::prepare(stack, params);
   prep.orient = detail::orientation(params, prep);
   Params P = params;  // OutlierBound::Auto resolved by the stack's samples, as the kernels' defines
-  P.outlierBound =
-      detail::leaveOneOut(params, prep) ? OutlierBound::LeaveOneOut : OutlierBound::Interval;
+  P.outlierBound = detail::leaveOneOut(params, prep) ? OutlierBound::LeaveOneOut
+                   : detail::nearBound(params, prep) ? OutlierBound::Near
+                                                     : OutlierBound::Interval;
   Flags coarseFlags;
   if (detail::coarseLevel(P, prep)) {
     Flags lowIn;

@@ -14,6 +14,9 @@ namespace fhd::reference {
 struct Interval {
   float lo = 0, hi = 0, centre = 0, valid = 0;  // as descriptor.cl writes intv
   float bound = 0;  // the outlier bound (descriptor.cl writes it into the descriptor's s7)
+  // With OutlierBound::Near, the bound of the samples within p's 5x5: the 5x5 less its
+  // largest sample (descriptor.cl writes it into nearb); else bound.
+  float nearBound = 0;
 };
 using Descriptor = std::array<float, 8>;
 
@@ -37,7 +40,8 @@ inline bool near(float a, float b) {
 
 // The descriptor of one window of luminances (docs/algorithm.md, Descriptor). n >= 1. The
 // outlier bound from the interval of the window, or of the window less its largest sample
-// when params.outlierBound is LeaveOneOut (Auto is resolved by the caller: denoise() does),
+// when params.outlierBound is LeaveOneOut (Auto is resolved by the caller: denoise() does;
+// with Near, the latter is iv.nearBound and the former iv.bound),
 // and with drop2 less its two largest where the third is under the bound that gives
 // (detail::leaveOut 2). *nearThreshold (when given) is set if the magnitude is near its
 // threshold (the phase is then removed, or not), or the third sample near that bound.
