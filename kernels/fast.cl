@@ -1029,57 +1029,71 @@ __kernel void filter8(__global const float* G, __global const float* V, __global
 #endif
         int t = 0;
         for (int dy = -RADIUS; dy <= RADIUS; ++dy) {
-          for (int dx = -RADIUS; dx <= RADIUS; ++dx, ++t) {
-            if (!gany[t]) continue;
-            const long q = o + (long)dy * PW + dx;
-            int8 m = gm[t] & act;
-            float8 qr = LD8(vr + q);
-            m &= qr >= 0.0f;
+          // A row within the near bound's reach runs in three segments, the middle one with
+          // the near bound (NEAR_TAP): the taps' loop itself stays as without it (a select
+          // per tap cost the filter 5 to 10%).
+          const int nr = OUTLIER_NEAR && abs(dy) <= NEAR_REACH;
+          for (int seg = 0; seg < (nr ? 3 : 1); ++seg) {
+            const int xa = !nr || seg == 0 ? -RADIUS
+                           : seg == 1      ? max(-NEAR_REACH, -RADIUS)
+                                           : NEAR_REACH + 1;
+            const int xb = !nr || seg == 2 ? RADIUS
+                           : seg == 0      ? -NEAR_REACH - 1
+                                           : min(NEAR_REACH, RADIUS);
+#if !SIM_GEOMETRY && OUTLIERS
+            const float8 bs = nr && seg == 1 ? nbound : bound;
+#endif
+            for (int dx = xa; dx <= xb; ++dx, ++t) {
+              if (!gany[t]) continue;
+              const long q = o + (long)dy * PW + dx;
+              int8 m = gm[t] & act;
+              float8 qr = LD8(vr + q);
+              m &= qr >= 0.0f;
 #if !SIM_GEOMETRY
-            m &= (lop <= LD8(dk + PN + q)) & (LD8(dk + q) <= hip);
-            float8 dd = dp[0] - LD8(dk + 3 * PN + q);
-            float8 d2 = dd * dd;
+              m &= (lop <= LD8(dk + PN + q)) & (LD8(dk + q) <= hip);
+              float8 dd = dp[0] - LD8(dk + 3 * PN + q);
+              float8 d2 = dd * dd;
 #pragma unroll
-            for (int j = 1; j < 7; ++j) {
-              dd = dp[j] - LD8(dk + (ulong)(3 + j) * PN + q);
-              d2 = mad(dd, dd, d2);
-            }
+              for (int j = 1; j < 7; ++j) {
+                dd = dp[j] - LD8(dk + (ulong)(3 + j) * PN + q);
+                d2 = mad(dd, dd, d2);
+              }
 #if WEIGHTS_SMOOTH
-            const float8 wt = exp(-d2 / tau_d2);
+              const float8 wt = exp(-d2 / tau_d2);
 #else
-            m &= ~(d2 > tau_d2);
-            if (!ANY8(m)) continue;
+              m &= ~(d2 > tau_d2);
+              if (!ANY8(m)) continue;
 #endif
 #endif
-            float8 qg = LD8(vg + q), qb = LD8(vb + q);
+              float8 qg = LD8(vg + q), qb = LD8(vb + q);
 #if COVER_PLANE >= 0
-            // The sample as it comes, before the outlier clamp (as the reference).
-            if (covers) m &= ~COVER_REFUSES(LD8(ARR(G, 0) + q), qr, qg, qb);
+              // The sample as it comes, before the outlier clamp (as the reference).
+              if (covers) m &= ~COVER_REFUSES(LD8(ARR(G, 0) + q), qr, qg, qb);
 #endif
 #if !SIM_GEOMETRY && OUTLIERS
-            const float8 lq = SHARED_DESC ? LD8(dk + 2 * PN + q) : lum8(qr, qg, qb);
-            const float8 b = NEAR_TAP(dx, dy) ? nbound : bound;
-            const int8 over = m & (lq > b);
-            if (ANY8(over)) {
+              const float8 lq = SHARED_DESC ? LD8(dk + 2 * PN + q) : lum8(qr, qg, qb);
+              const int8 over = m & (lq > bs);
+              if (ANY8(over)) {
 #if OUTLIERS == 1
-              m &= ~over;
+                m &= ~over;
 #else
-              const float8 f = select((float8)(1.0f), b / lq, over);
-              qr *= f, qg *= f, qb *= f;
+                const float8 f = select((float8)(1.0f), bs / lq, over);
+                qr *= f, qg *= f, qb *= f;
 #endif
-            }
+              }
 #endif
 #if !SIM_GEOMETRY && WEIGHTS_SMOOTH
-            ar += select(zero, wt * (qr - br), m);
-            ag += select(zero, wt * (qg - bg), m);
-            ab += select(zero, wt * (qb - bb), m);
-            wsum += select(zero, wt, m);
+              ar += select(zero, wt * (qr - br), m);
+              ag += select(zero, wt * (qg - bg), m);
+              ab += select(zero, wt * (qb - bb), m);
+              wsum += select(zero, wt, m);
 #else
-            ar += select(zero, qr - br, m);
-            ag += select(zero, qg - bg, m);
-            ab += select(zero, qb - bb, m);
-            wsum += select(zero, (float8)(1.0f), m);
+              ar += select(zero, qr - br, m);
+              ag += select(zero, qg - bg, m);
+              ab += select(zero, qb - bb, m);
+              wsum += select(zero, (float8)(1.0f), m);
 #endif
+            }
           }
         }
 #if ORIENT_PLANE >= 0
