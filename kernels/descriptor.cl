@@ -93,20 +93,8 @@ __kernel void descriptor(__global const float4* planes, int src, __global float4
   const float lo = med - h, hi = med + h;
   // The outlier bound, as describe() in the reference.
   float bound = hi + P[P_K_OUT] * (hi - lo);
-  float nbound = bound;
-#if OUTLIER_NEAR
-  if (n >= 2) {  // the window less its largest sample, as below
-    const int m = n - 1;
-    const float med1 = a[m / 2];
-    const float mean1 = (sum - a[n - 1]) / (float)m;
-    float h1 = fabs(med1 - mean1);
-    h1 = fmax(h1, P[P_KAPPA] * 0.5f * (a[min((3 * m) / 4, m - 1)] - a[m / 4]));
-    h1 = fmax(h1, eps_abs + P[P_EPS_REL] * fabs(med1));
-    const float lo1 = med1 - h1, hi1 = med1 + h1;
-    nbound = hi1 + P[P_K_OUT] * (hi1 - lo1);
-  }
-#endif
-#if OUTLIER_LOO
+  float nbound = bound;  // the near bound (OUTLIER_NEAR)
+#if OUTLIER_LOO || OUTLIER_NEAR
   if (n >= 2) {  // the window less its largest sample
     const int m = n - 1;
     const float med1 = a[m / 2];
@@ -115,8 +103,12 @@ __kernel void descriptor(__global const float4* planes, int src, __global float4
     h1 = fmax(h1, P[P_KAPPA] * 0.5f * (a[min((3 * m) / 4, m - 1)] - a[m / 4]));
     h1 = fmax(h1, eps_abs + P[P_EPS_REL] * fabs(med1));
     const float lo1 = med1 - h1, hi1 = med1 + h1;
-    bound = hi1 + P[P_K_OUT] * (hi1 - lo1);
+    const float b1 = hi1 + P[P_K_OUT] * (hi1 - lo1);
+    if (OUTLIER_NEAR) nbound = b1;
+    if (OUTLIER_LOO) bound = b1;
   }
+#endif
+#if OUTLIER_LOO
   if (drop2 && n >= 3) {  // less its two largest, where the third is under their bound
     const int m = n - 2;
     const float med2 = a[m / 2];

@@ -427,36 +427,30 @@ __kernel void descriptor8(__global const float* L, __global float* D, int k, int
   const float8 lo = med - h, hi = med + h;
   // The outlier bound (docs/algorithm.md, Descriptor step 6), as describe() in the reference.
   float8 bound = hi + P[P_K_OUT] * (hi - lo);
-#if OUTLIER_NEAR
   // The bound of the samples within the pixel's 5x5 (Params::outlierBound Near): the window
-  // less its largest, as the leave-one-out bound below.
+  // less its largest, the leave-one-out bound.
   float8 nbound = bound;
+#if OUTLIER_LOO || OUTLIER_NEAR
   {
     const float8 mean1 = (sum - top) / (n - 1.0f);
     float8 h1 = fabs(med1 - mean1);
     h1 = fmax(h1, P[P_KAPPA] * 0.5f * (q31 - q11));
     h1 = fmax(h1, eps_abs + P[P_EPS_REL] * fabs(med1));
     const float8 lo1 = med1 - h1, hi1 = med1 + h1;
-    nbound = select(bound, hi1 + P[P_K_OUT] * (hi1 - lo1), n >= 2.0f);
+    const float8 b1 = select(bound, hi1 + P[P_K_OUT] * (hi1 - lo1), n >= 2.0f);
+    if (OUTLIER_NEAR) nbound = b1;
+    if (OUTLIER_LOO) bound = b1;
   }
 #endif
 #if OUTLIER_LOO
-  {
-    const float8 mean1 = (sum - top) / (n - 1.0f);
-    float8 h1 = fabs(med1 - mean1);
-    h1 = fmax(h1, P[P_KAPPA] * 0.5f * (q31 - q11));
-    h1 = fmax(h1, eps_abs + P[P_EPS_REL] * fabs(med1));
-    const float8 lo1 = med1 - h1, hi1 = med1 + h1;
-    bound = select(bound, hi1 + P[P_K_OUT] * (hi1 - lo1), n >= 2.0f);
-    if (drop2) {  // two fireflies in one 5x5: left out where the third is under their bound
-      const float8 mean2 = (sum - top2) / fmax(n - 2.0f, 1.0f);
-      float8 h2 = fabs(med2 - mean2);
-      h2 = fmax(h2, P[P_KAPPA] * 0.5f * (q32 - q12));
-      h2 = fmax(h2, eps_abs + P[P_EPS_REL] * fabs(med2));
-      const float8 lo2 = med2 - h2, hi2 = med2 + h2;
-      const float8 b2 = hi2 + P[P_K_OUT] * (hi2 - lo2);
-      bound = select(bound, b2, (n >= 3.0f) & (third <= b2));
-    }
+  if (drop2) {  // two fireflies in one 5x5: left out where the third is under their bound
+    const float8 mean2 = (sum - top2) / fmax(n - 2.0f, 1.0f);
+    float8 h2 = fabs(med2 - mean2);
+    h2 = fmax(h2, P[P_KAPPA] * 0.5f * (q32 - q12));
+    h2 = fmax(h2, eps_abs + P[P_EPS_REL] * fabs(med2));
+    const float8 lo2 = med2 - h2, hi2 = med2 + h2;
+    const float8 b2 = hi2 + P[P_K_OUT] * (hi2 - lo2);
+    bound = select(bound, b2, (n >= 3.0f) & (third <= b2));
   }
 #endif
 
@@ -523,11 +517,8 @@ __kernel void descriptor8(__global const float* L, __global float* D, int k, int
   vstore8(select(select(centre, zero, centre == INFINITY), zero, empty), 0, dk + 2 * PN + u);
   for (int j = 0; j < 7; ++j) vstore8(select(d[j], zero, empty), 0, dk + (ulong)(3 + j) * PN + u);
   vstore8(select(bound, zero, empty), 0, dk + 10 * PN + u);
-#if OUTLIER_NEAR
-  vstore8(select(nbound, zero, empty), 0, dk + 11 * PN + u);
-#else
-  vstore8(select(bound, zero, empty), 0, dk + 11 * PN + u);  // read as the near bound too
-#endif
+  // Without OUTLIER_NEAR the near bound is the bound (the filter reads it only with it).
+  vstore8(select(OUTLIER_NEAR ? nbound : bound, zero, empty), 0, dk + 11 * PN + u);
 }
 
 // Writes the lanes of (r, g, b, w) that lie inside the row to out[p .. p + 7].

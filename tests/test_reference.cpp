@@ -26,6 +26,14 @@ std::vector<float> noise(int n, float mean, float sigma, unsigned seed) {
   for (auto& x : v) x = g(rng);
   return v;
 }
+// The rms difference of a result's beauty from a stack's.
+double rmsBeauty(const Result& r, const AovStack& truth) {
+  double e = 0;
+  const auto& t = truth.at(Role::Beauty).data;
+  for (std::size_t i = 0; i < t.size(); ++i)
+    e += (r.beauty.data[i] - t[i]) * (r.beauty.data[i] - t[i]);
+  return std::sqrt(e / double(t.size()));
+}
 double meanOf(const std::vector<float>& v, int ch = 0) {
   double s = 0;
   for (std::size_t i = ch; i < v.size(); i += 3) s += v[i];
@@ -1033,14 +1041,8 @@ TEST_CASE("From 8 spp a mirror's glossy light is divided by the albedo seen in i
     const AovStack s = mirrorCheckerStack(16, 0.1f), truth = mirrorCheckerStack(16, 0.0f);
     Params off = on;
     off.seenAlbedo = 0.0f;
-    auto rms = [&](const Result& r) {
-      double e = 0;
-      const auto& t = truth.at(Role::Beauty).data;
-      for (std::size_t i = 0; i < t.size(); ++i)
-        e += (r.beauty.data[i] - t[i]) * (r.beauty.data[i] - t[i]);
-      return std::sqrt(e / double(t.size()));
-    };
-    const double e1 = rms(referenceDenoise(s, on)), e0 = rms(referenceDenoise(s, off));
+    const double e1 = rmsBeauty(referenceDenoise(s, on), truth),
+                 e0 = rmsBeauty(referenceDenoise(s, off), truth);
     INFO("rms error with the albedo seen " << e1 << ", without " << e0);
     CHECK(e1 < 0.5 * e0);
   }
@@ -1108,14 +1110,8 @@ TEST_CASE("Below 8 spp the albedo seen in a mirror is a guide, by its vertex's o
   {
     const AovStack n = withPosition(mirrorCheckerStack(1, 0.3f)),
                    truth = mirrorCheckerStack(1, 0.0f);
-    auto rms = [&](const Result& r) {
-      double e = 0;
-      const auto& t = truth.at(Role::Beauty).data;
-      for (std::size_t i = 0; i < t.size(); ++i)
-        e += (r.beauty.data[i] - t[i]) * (r.beauty.data[i] - t[i]);
-      return std::sqrt(e / double(t.size()));
-    };
-    const double e1 = rms(referenceDenoise(n, on)), e0 = rms(referenceDenoise(n, off));
+    const double e1 = rmsBeauty(referenceDenoise(n, on), truth),
+                 e0 = rmsBeauty(referenceDenoise(n, off), truth);
     INFO("rms error with the albedo seen as a guide " << e1 << ", without " << e0);
     CHECK(e1 < 0.5 * e0);
   }

@@ -31,22 +31,18 @@ void describe(const float* values, int n, const Params& P, float epsAbs, Interva
   const float lo = med - h, hi = med + h;
   iv.bound = hi + P.kOut * (hi - lo);
   iv.nearBound = iv.bound;  // (Near with one sample: nothing to leave out)
-  if (P.outlierBound == OutlierBound::Near && n >= 2) {  // the samples within p's 5x5
+  const bool loo = P.outlierBound == OutlierBound::LeaveOneOut;
+  if ((loo || P.outlierBound == OutlierBound::Near) && n >= 2) {  // less the largest sample
     float med1;
     const float h1 = interval(n - 1, sum - s[n - 1], med1);
-    iv.nearBound = (med1 + h1) + P.kOut * ((med1 + h1) - (med1 - h1));
+    (loo ? iv.bound : iv.nearBound) = (med1 + h1) + P.kOut * ((med1 + h1) - (med1 - h1));
   }
-  if (P.outlierBound == OutlierBound::LeaveOneOut && n >= 2) {  // less the largest sample
-    float med1;
-    const float h1 = interval(n - 1, sum - s[n - 1], med1);
-    iv.bound = (med1 + h1) + P.kOut * ((med1 + h1) - (med1 - h1));
-    if (drop2 && n >= 3) {  // less the two largest, where the third is under their bound
-      float med2;
-      const float h2 = interval(n - 2, sum - (s[n - 2] + s[n - 1]), med2);
-      const float b2 = (med2 + h2) + P.kOut * ((med2 + h2) - (med2 - h2));
-      if (nearThreshold && near(s[n - 3], b2)) *nearThreshold = true;
-      if (s[n - 3] <= b2) iv.bound = b2;
-    }
+  if (loo && drop2 && n >= 3) {  // less the two largest, where the third is under their bound
+    float med2;
+    const float h2 = interval(n - 2, sum - (s[n - 2] + s[n - 1]), med2);
+    const float b2 = (med2 + h2) + P.kOut * ((med2 + h2) - (med2 - h2));
+    if (nearThreshold && near(s[n - 3], b2)) *nearThreshold = true;
+    if (s[n - 3] <= b2) iv.bound = b2;
   }
   if (P.outlierBound != OutlierBound::Near) iv.nearBound = iv.bound;
   cf c[5];
