@@ -397,18 +397,6 @@ void seeThroughMirrors(const StackView& stack, const Params& params, Prepared& p
   }
 }
 
-// Mirrors and glass below kSeenAlbedoSamples (Params::seenGuide; docs/algorithm.md, Mirrors
-// and glass below 8 spp). To the primary guides a mirror is one flat surface, and the window
-// averages what it shows: the window's frame reflected beside the wall, a picture on it. The
-// albedo seen through the mirror (Denoising Albedo) tells them apart, and below 8 spp it is
-// a guide rather than a colour to divide by (one sample's albedo, too noisy to divide by).
-// On a plain surface pixel with no diffuse colour whose specular component has a colour
-// (the larger of glossy and transmission), r = log(lum(albedo seen) / lum(colour)), its 3x3
-// median over such pixels (a rough plate's albedo is a coin toss per sample, which the median
-// evens out to the plate's own), moves the pixel's vertex along its normal by seenGuide
-// footprints per unit of r: the plane test (Params::tauP) then refuses a sample whose albedo
-// seen is more than a factor of about exp(tauP / seenGuide) off. With the vertex from the
-// position pass only (the plane test's), in the full filter.
 // The median of v[0..k), 1 <= k <= 9 (reordering v): 9 by a network of 19 exchanges.
 float median9(float* v, int k) {
   if (k == 9) {
@@ -426,6 +414,18 @@ float median9(float* v, int k) {
   return k % 2 ? v[k / 2] : 0.5f * (v[k / 2 - 1] + v[k / 2]);
 }
 
+// Mirrors and glass below kSeenAlbedoSamples (Params::seenGuide; docs/algorithm.md, Mirrors
+// and glass below 8 spp). To the primary guides a mirror is one flat surface, and the window
+// averages what it shows: the window's frame reflected beside the wall, a picture on it. The
+// albedo seen through the mirror (Denoising Albedo) tells them apart, and below 8 spp it is
+// a guide rather than a colour to divide by (one sample's albedo, too noisy to divide by).
+// On a plain surface pixel with no diffuse colour whose specular component has a colour
+// (the larger of glossy and transmission), r = log(lum(albedo seen) / lum(colour)), its 3x3
+// median over such pixels (a rough plate's albedo is a coin toss per sample, which the median
+// evens out to the plate's own), moves the pixel's vertex along its normal by seenGuide
+// footprints per unit of r: the plane test (Params::tauP) then refuses a sample whose albedo
+// seen is more than a factor of about exp(tauP / seenGuide) off. With the vertex from the
+// position pass only (the plane test's), in the full filter.
 void seenGuide(const StackView& stack, const Params& params, Prepared& prep) {
   if (!(params.seenGuide > 0.0f) || prep.samples >= kSeenAlbedoSamples ||
       params.similarity != Similarity::Full || !planeTest(params, prep) || !stack.has(Role::Albedo))
