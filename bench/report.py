@@ -14,7 +14,7 @@ from quality import SCENES, find_ref, metrics, read_rgb, srgb
 # docs/quality.md, "Tolerances and the outlier bound, chosen again").
 PREVIOUS = ("--indirect summed --coarse-scale 1 --color-filter none --escaped ignore --refine-radius 0"
             " --kappa 1 --tau-n 0.3 --tau-x 2 --outlier-bound interval --tau-p 0 --kind-stats 0"
-            " --restore-margin -1 --emission-unlit 1 --orient-sigma 0 --seen-guide 0")
+            " --restore-margin -1 --restore-glossy -1 --emission-unlit 1 --orient-sigma 0 --seen-guide 0")
 TOLERANCES_BEFORE = "--kappa 1 --tau-n 0.3 --tau-x 2"
 VARIANTS = [  # (column, fhdenoise options, what it changes)
     ("fhdenoise", "", "defaults"),
@@ -59,7 +59,11 @@ VARIANTS = [  # (column, fhdenoise options, what it changes)
     ("seen guide off", "--seen-guide 0", "below 8 spp no guide from the albedo seen in mirrors "
      "and through glass: to the window a mirror is one flat surface, whatever it shows"),
     ("restore margin off", "--restore-margin -1", "below 8 spp no energy restore of the "
-     "direct light (the default restores, over a wider support, what the clamp took beyond 20%)"),
+     "direct light (the default restores over a wider support what the clamp took)"),
+    ("restore margin 0.2", "--restore-margin 0.2", "below 8 spp the direct light gets back only "
+     "what the clamp took beyond 20% of the output's light (the earlier default)"),
+    ("glossy restore off", "--restore-glossy -1", "below 8 spp no energy restore of the glossy "
+     "and transmission light (the default restores what the clamp took beyond 20%)"),
     ("tolerances before", TOLERANCES_BEFORE, "the earlier interval floor and geometric "
      "tolerances (kappa 1, tau_n 0.3, tau_x 2)"),
     ("bound loo", "--outlier-bound loo", "the outlier bound leaving the window's largest sample "

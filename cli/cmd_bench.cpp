@@ -162,7 +162,8 @@ int runBench(const BenchOptions& b, Options& o) {
       baseParams.refineRadius = 0, baseParams.refineIndirectRadius = 0;
       baseParams.kappa = 1.0f, baseParams.tauN = 0.3f, baseParams.tauX = 2.0f;
       baseParams.tauP = 0.0f, baseParams.kindStats = 0;
-      baseParams.restoreMargin = -1.0f, baseParams.emissionUnlit = 1.0f;
+      baseParams.restoreMargin = -1.0f, baseParams.restoreGlossy = -1.0f;
+      baseParams.emissionUnlit = 1.0f;
       baseParams.outlierBound = OutlierBound::Interval;
       baseParams.orientSigma = 0.0f, baseParams.seenGuide = 0.0f;
     } else {

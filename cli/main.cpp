@@ -96,6 +96,10 @@ void addFilterOptions(CLI::App& app, Options& o) {
                  "the share the clamp took beyond this (0.2: what is more than 1.2 times the "
                  "output's light); negative = off below 8 spp")
       ->group(g);
+  app.add_option("--restore-glossy", p.restoreGlossy,
+                 "below 8 spp: the glossy and transmission light scaled back to the input's "
+                 "energy as the direct light is, with this margin; negative = off")
+      ->group(g);
   app.add_option("--seen-albedo", p.seenAlbedo,
                  "from 8 spp, mirrors and glass: on a pixel with no diffuse colour the glossy or "
                  "transmission light is divided by the albedo seen through it (Denoising Albedo) "

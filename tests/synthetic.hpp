@@ -203,14 +203,17 @@ inline AovStack mirroredBarStack() {
 
 // A flat wall at `samples` spp lit directly (DiffuseLight, colour 0.5): 1 everywhere but on
 // every `period`-th pixel along a diagonal pattern, where a rare bright sample gives `peak`
-// (a small lamp's light, sampled rarely).
-inline AovStack rareLampStack(int samples, int period, float peak, int w = 96, int h = 64) {
+// (a small lamp's light, sampled rarely). Its light and colour in other roles on request (a
+// rough plate's glossy light: GlossyLight, GlossyColor).
+inline AovStack rareLampStack(int samples, int period, float peak, int w = 96, int h = 64,
+                              Role lightRole = Role::DiffuseLight,
+                              Role colourRole = Role::DiffuseColor) {
   auto light = [=](int x, int y) { return (x * 7 + y * 13) % period == 0 ? peak : 1.0f; };
   AovStack s = planeStack(
       w, h, [&](int x, int y, int) { return 0.5f * light(x, y); }, [](int, int) { return 2.0f; });
   s.samples = samples;
-  Plane& d = s.set(Role::DiffuseLight, 3);
-  Plane& a = s.set(Role::DiffuseColor, 3);
+  Plane& d = s.set(lightRole, 3);
+  Plane& a = s.set(colourRole, 3);
   for (int y = 0; y < h; ++y)
     for (int x = 0; x < w; ++x)
       for (int c = 0; c < 3; ++c) {

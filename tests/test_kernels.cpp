@@ -254,9 +254,12 @@ TEST_CASE("Kernels match the reference on synthetic stacks", "[kernels]") {
   sharedDesc.descriptorSource = DescriptorSource::Shared;
   agree(uneven, sharedDesc, "uneven bars in a mirror at 16 spp, shared descriptor");
   // From 8 spp the direct light scaled back to the input's energy (prepare.cpp
-  // restoreDirect, after the filter): below the ratio's cap and at it.
+  // restoreLight, after the filter): below the ratio's cap and at it.
   agree(rareLampStack(16, 97, 20.0f), Params{}, "rare bright samples of direct light at 16 spp");
   agree(rareLampStack(16, 41, 100.0f), Params{}, "rarer, brighter samples at 16 spp (the cap)");
+  // Below 8 spp the glossy light's too (Params::restoreGlossy).
+  agree(rareLampStack(1, 41, 100.0f, 96, 64, Role::GlossyLight, Role::GlossyColor), Params{},
+        "rare bright samples of glossy light at 1 spp");
   // The glossy light's rare highlight samples, blended towards the coarse level (restoreGlossy).
   agree(glossyWall(16, [](int x, int y) { return (x * 7 + y * 13) % 41 == 0 ? 40.0f : 0.1f; }),
         Params{}, "rare glossy highlight samples at 16 spp");

@@ -823,6 +823,7 @@ TEST_CASE("On the escaped kind a sample above the pixel's interval is clamped to
   Params p;
   p.radius = 1;  // p's 3 x 3: its own column, the line's column, the one beyond
   p.edgeSigma = 0.0f, p.starved = 0.0f, p.refineRadius = 0, p.refineIndirectRadius = 0;
+  p.restoreGlossy = -1.0f;  // the clamp's values themselves, not scaled back after it
   const AovStack s = escapedLineStack();
   const detail::Prepared prep = detail::prepare(s, p);
   REQUIRE(prep.geo0[15 * 40 + 19].w == detail::kKindEscaped);
@@ -938,7 +939,8 @@ TEST_CASE("Below 8 spp the direct light gets back what the clamp took beyond the
     for (std::size_t i = 0; i < v.size(); i += 3) m += v[i];
     return m / double(v.size() / 3);
   };
-  Params on;  // the margin 0.2 by default
+  Params on;
+  on.restoreMargin = 0.2f;
   // The lamp's samples lie on a lattice, which the oriented estimate reads as a structure of
   // the light: it would move each cell's clamped share, and this is about the restore alone.
   on.orientSigma = 0.0f;
@@ -959,6 +961,10 @@ TEST_CASE("Below 8 spp the direct light gets back what the clamp took beyond the
   half.restoreMargin = 0.5f;
   CHECK(mean(referenceDenoise(s, half).components.at(Role::DiffuseLight).data) ==
         Approx(in - 0.5 * lit0).epsilon(1e-3));
+  Params whole = on;  // the default: the whole factor (in / clamped is below the cap of 2)
+  whole.restoreMargin = 0.0f;
+  CHECK(mean(referenceDenoise(s, whole).components.at(Role::DiffuseLight).data) ==
+        Approx(in).epsilon(1e-3));
   // Rarer, dimmer samples (every 97th pixel at 3): the clamp takes less than the margin, and
   // the result is the one without the restore to the bit.
   const AovStack r = rareLampStack(1, 97, 3.0f);
@@ -969,6 +975,69 @@ TEST_CASE("Below 8 spp the direct light gets back what the clamp took beyond the
   REQUIRE(rl0 < rin);
   REQUIRE(rin < 1.2 * rl0);
   CHECK(referenceDenoise(r, on).beauty.data == r0.beauty.data);
+}
+
+TEST_CASE("Below 8 spp the glossy light gets back what the clamp took beyond its margin",
+          "[reference]") {
+  auto mean = [](const std::vector<float>& v) {
+    double m = 0;
+    for (std::size_t i = 0; i < v.size(); i += 3) m += v[i];
+    return m / double(v.size() / 3);
+  };
+  // The lamp's wall of the test above as a rough plate's glossy light at 1 spp: the same share
+  // taken in every cell, so the light comes back to input - margin x clamped.
+  Params on;  // Params::restoreGlossy 0.2 by default
+  on.orientSigma = 0.0f;
+  Params off = on;
+  off.restoreGlossy = -1.0f;
+  const AovStack s = rareLampStack(1, 41, 100.0f, 96, 64, Role::GlossyLight, Role::GlossyColor);
+  const detail::Prepared prep = detail::prepare(s, on);
+  const std::vector<detail::RestoreEntry> planes = detail::restorePlanes(on, prep);
+  REQUIRE(planes.size() == 1);
+  CHECK(prep.plan.entries[std::size_t(planes[0].plane)].role == Role::GlossyLight);
+  CHECK(planes[0].margin == Approx(0.2));
+  const Result a1 = referenceDenoise(s, on), a0 = referenceDenoise(s, off);
+  const double in = mean(s.at(Role::GlossyLight).data);
+  const double lit0 = mean(a0.components.at(Role::GlossyLight).data);
+  const double lit1 = mean(a1.components.at(Role::GlossyLight).data);
+  INFO("input " << in << ", clamped " << lit0 << ", restored " << lit1);
+  CHECK(lit0 < 0.6 * in);
+  CHECK(lit1 == Approx(in - 0.2 * lit0).epsilon(1e-3));
+  Params whole = on;
+  whole.restoreGlossy = 0.0f;
+  CHECK(mean(referenceDenoise(s, whole).components.at(Role::GlossyLight).data) ==
+        Approx(in).epsilon(1e-3));
+  // What the light gains, the beauty gains times the colour; the colour is left alone.
+  const auto& b0 = a0.beauty.data;
+  const auto& b1 = a1.beauty.data;
+  const auto& l0 = a0.components.at(Role::GlossyLight).data;
+  const auto& l1 = a1.components.at(Role::GlossyLight).data;
+  const auto& c1 = a1.components.at(Role::GlossyColor).data;
+  double worst = 0;
+  for (std::size_t i = 0; i < b0.size(); ++i)
+    worst = std::max(worst, double(std::fabs((b1[i] - b0[i]) - (l1[i] - l0[i]) * c1[i])));
+  CHECK(worst <= 1e-4);
+  CHECK(a1.components.at(Role::GlossyColor).data == a0.components.at(Role::GlossyColor).data);
+  // From 8 spp the glossy light is not scaled (restoreGlossy's coarse blend serves it from 16),
+  // nor without the clamp.
+  AovStack s8 = s;
+  s8.samples = 8;
+  CHECK(detail::restorePlanes(on, detail::prepare(s8, on)).empty());
+  Params none = on;
+  none.outliers = Outliers::None;
+  CHECK(detail::restorePlanes(none, prep).empty());
+  // The transmission light is restored alike, beside the direct light.
+  AovStack t =
+      rareLampStack(1, 41, 100.0f, 96, 64, Role::TransmissionLight, Role::TransmissionColor);
+  const AovStack d = rareLampStack(1, 41, 100.0f);
+  t.set(Role::DiffuseLight, 3).data = d.at(Role::DiffuseLight).data;
+  t.set(Role::DiffuseColor, 3).data = d.at(Role::DiffuseColor).data;
+  const detail::Prepared tp = detail::prepare(t, on);
+  const std::vector<detail::RestoreEntry> both = detail::restorePlanes(on, tp);
+  REQUIRE(both.size() == 2);
+  CHECK(tp.plan.entries[std::size_t(both[0].plane)].role == Role::DiffuseLight);
+  CHECK(both[0].margin == 0.0);
+  CHECK(tp.plan.entries[std::size_t(both[1].plane)].role == Role::TransmissionLight);
 }
 
 TEST_CASE("From 8 spp a mirror's glossy light is divided by the albedo seen in it", "[reference]") {

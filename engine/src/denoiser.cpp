@@ -101,15 +101,15 @@ std::string Params::describe() const {
   s << "radius=" << radius << " kappa=" << kappa << " eps_rel=" << epsRel << " eps_abs=" << epsAbs
     << " tau_d=" << tauD << " tau_n=" << tauN << " tau_h=" << tauH << " cover_ratio=" << coverRatio
     << " dark_run=" << darkRun << " restore_sigma=" << restoreSigma
-    << " restore_margin=" << restoreMargin << " seen_albedo=" << seenAlbedo
-    << " seen_guide=" << seenGuide << " tau_x=" << tauX << " tau_p=" << tauP
-    << " kind_stats=" << kindStats << " k_out=" << kOut << " k_out_escaped=" << kOutEscaped
-    << " similarity=" << nameOf(similarity) << " descriptor=" << nameOf(descriptor)
-    << " weights=" << nameOf(weights) << " outliers=" << nameOf(outliers)
-    << " outlier_bound=" << nameOf(outlierBound) << " color_filter=" << nameOf(colorFilter)
-    << " descriptor_source=" << nameOf(descriptorSource) << " vertex=" << nameOf(vertex)
-    << " escaped=" << nameOf(escaped) << " coarse_scale=" << coarseScale
-    << " indirect=" << nameOf(indirect) << " starved=" << starved
+    << " restore_margin=" << restoreMargin << " restore_glossy=" << restoreGlossy
+    << " seen_albedo=" << seenAlbedo << " seen_guide=" << seenGuide << " tau_x=" << tauX
+    << " tau_p=" << tauP << " kind_stats=" << kindStats << " k_out=" << kOut
+    << " k_out_escaped=" << kOutEscaped << " similarity=" << nameOf(similarity)
+    << " descriptor=" << nameOf(descriptor) << " weights=" << nameOf(weights)
+    << " outliers=" << nameOf(outliers) << " outlier_bound=" << nameOf(outlierBound)
+    << " color_filter=" << nameOf(colorFilter) << " descriptor_source=" << nameOf(descriptorSource)
+    << " vertex=" << nameOf(vertex) << " escaped=" << nameOf(escaped)
+    << " coarse_scale=" << coarseScale << " indirect=" << nameOf(indirect) << " starved=" << starved
     << " coarse_direct=" << coarseDirect << " leave_out_direct=" << leaveOutDirect
     << " glossy_share=" << glossyShare << " refine_radius=" << refineRadius
     << " refine_indirect_radius=" << refineIndirectRadius << " orient_sigma=" << orientSigma
@@ -143,6 +143,7 @@ void validateParams(const Params& p) {
   if (p.kindStats < 0 || p.kindStats > 1) bad("Params::kindStats must be 0 or 1");
   nonneg(p.restoreSigma, "Params::restoreSigma");
   if (!std::isfinite(p.restoreMargin)) bad("Params::restoreMargin must be finite");
+  if (!std::isfinite(p.restoreGlossy)) bad("Params::restoreGlossy must be finite");
   if (!std::isfinite(p.glossyShare)) bad("Params::glossyShare must be finite");
   nonneg(p.seenAlbedo, "Params::seenAlbedo");
   nonneg(p.seenGuide, "Params::seenGuide");
@@ -911,7 +912,7 @@ Result Denoiser::execute(const StackView& stack) {
       }
     }
     res.deviceBytes = std::max(res.deviceBytes, impl_->bufs[0].bytes + impl_->bufs[1].bytes);
-    // The input's direct light by cells, for restoreDirect once the result is built.
+    // The input's restored planes by cells, for restoreLight once the result is built.
     const std::vector<double> restoreIn =
         hostStep(host, "restore", [&] { return detail::restoreInput(P, prep); });
     // The input's glossy light by cells, for restoreGlossy, which reads the guides too.
@@ -947,7 +948,7 @@ Result Denoiser::execute(const StackView& stack) {
       hostStep(host, "result", [&] { detail::fillResult(res, prep, filt, resid, out); });
     hostStep(host, "emission share", [&] { detail::shareUnlitEmission(res, prep, P, lit); });
     hostStep(host, "lone lights", [&] { detail::spreadLoneLights(res, prep, P); });
-    hostStep(host, "restore", [&] { detail::restoreDirect(res, prep, P, restoreIn); });
+    hostStep(host, "restore", [&] { detail::restoreLight(res, prep, P, restoreIn); });
     if (keepGuides) {
       hostStep(host, "glossy restore", [&] { detail::restoreGlossy(res, prep, P, glossyIn); });
       releaseGuides();

@@ -970,12 +970,31 @@ int lightPlane(const Prepared& prep, Role role) {
 }
 }  // namespace
 
+namespace {
+// The conditions of an energy restore with this margin: the filter with the clamp, on light
+// and colour planes, and below kRestoreSamples a margin (negative: off there).
+bool restoreOn(const Params& p, const Prepared& prep, float margin) {
+  return p.restoreSigma > 0.0f && (prep.samples >= kRestoreSamples || margin >= 0.0f) &&
+         !prep.plan.demodulateBeauty && p.radius != 0 && p.similarity == Similarity::Full &&
+         p.outliers == Outliers::Clamp;
+}
+}  // namespace
+
 int restorePlane(const Params& p, const Prepared& prep) {
-  if (!(p.restoreSigma > 0.0f) || (prep.samples < kRestoreSamples && p.restoreMargin < 0.0f) ||
-      prep.plan.demodulateBeauty || p.radius == 0 || p.similarity != Similarity::Full ||
-      p.outliers != Outliers::Clamp)
-    return -1;
-  return lightPlane(prep, Role::DiffuseLight);
+  return restoreOn(p, prep, p.restoreMargin) ? lightPlane(prep, Role::DiffuseLight) : -1;
+}
+
+std::vector<RestoreEntry> restorePlanes(const Params& p, const Prepared& prep) {
+  std::vector<RestoreEntry> v;
+  const bool low = prep.samples < kRestoreSamples;
+  const int c = restorePlane(p, prep);
+  if (c >= 0) v.push_back({c, low ? double(p.restoreMargin) : 0.0});
+  if (low && restoreOn(p, prep, p.restoreGlossy))
+    for (Role role : {Role::GlossyLight, Role::TransmissionLight}) {
+      const int g = lightPlane(prep, role);
+      if (g >= 0) v.push_back({g, double(p.restoreGlossy)});
+    }
+  return v;
 }
 
 int orientPlane(const Params& p, const Prepared& prep) {
@@ -1270,51 +1289,61 @@ std::vector<double> blurCells(const std::vector<double>& s, int gw, int gh, floa
 }  // namespace
 
 std::vector<double> restoreInput(const Params& p, const Prepared& prep) {
-  const int c = restorePlane(p, prep);
-  if (c < 0 || prep.planes.empty()) return {};
+  if (prep.planes.empty()) return {};
   const std::size_t n = std::size_t(prep.width) * prep.height;
-  const F4* v = prep.planes.data() + std::size_t(c) * n;
-  return cellSums(prep.width, prep.height, kRestoreCell, [v](std::size_t i) {
-    const float l = luminance(v[i]);
-    return v[i].w != 0.0f && std::isfinite(l) ? l : 0.0f;
-  });
+  std::vector<double> all;
+  for (const RestoreEntry& e : restorePlanes(p, prep)) {
+    const F4* v = prep.planes.data() + std::size_t(e.plane) * n;
+    const std::vector<double> s =
+        cellSums(prep.width, prep.height, kRestoreCell, [v](std::size_t i) {
+          const float l = luminance(v[i]);
+          return v[i].w != 0.0f && std::isfinite(l) ? l : 0.0f;
+        });
+    all.insert(all.end(), s.begin(), s.end());
+  }
+  return all;
 }
 
-void restoreDirect(Result& r, const Prepared& prep, const Params& p,
-                   const std::vector<double>& input) {
-  const int c = restorePlane(p, prep);
-  if (c < 0 || input.empty()) return;
+void restoreLight(Result& r, const Prepared& prep, const Params& p,
+                  const std::vector<double>& input) {
   const int W = prep.width, H = prep.height;
   const int gw = (W + kRestoreCell - 1) / kRestoreCell, gh = (H + kRestoreCell - 1) / kRestoreCell;
-  const auto& e = prep.plan.entries[std::size_t(c)];
-  float* light = r.components.at(e.role).data.data();
-  const float* colour =
-      e.colour >= 0 ? r.components.at(prep.plan.entries[std::size_t(e.colour)].role).data.data()
-                    : nullptr;
-  const std::vector<double> out = cellSums(W, H, kRestoreCell, [light](std::size_t i) {
-    const float l = luminance(F4{light[3 * i], light[3 * i + 1], light[3 * i + 2], 0.0f});
-    return std::isfinite(l) ? l : 0.0f;
-  });
-  // Below kRestoreSamples a wider Gaussian, and the factor less Params::restoreMargin.
+  const std::size_t cells = std::size_t(gw) * gh;
+  const std::vector<RestoreEntry> planes = restorePlanes(p, prep);
+  if (planes.empty() || input.size() != cells * planes.size()) return;
+  // Below kRestoreSamples a wider Gaussian, and the factor less the entry's margin.
   const bool low = prep.samples < kRestoreSamples;
   const float sigma = (low ? kRestoreWiden : 1.0f) * p.restoreSigma / float(kRestoreCell);
-  const double margin = low ? double(p.restoreMargin) : 0.0;
-  const std::vector<double> bi = blurCells(input, gw, gh, sigma),
-                            bo = blurCells(out, gw, gh, sigma);
-  std::vector<float> ratio(bi.size(), 1.0f);
-  for (std::size_t i = 0; i < ratio.size(); ++i)
-    if (bo[i] > 0.0)
-      ratio[i] = float(std::max(std::clamp(bi[i] / bo[i], 1.0, double(kRestoreCap)) - margin, 1.0));
   float* beauty = r.beauty.data.data();
-  forCellValues(ratio, W, gw, gh, kRestoreCell, 0, H, [&](int x, int y, float k) {
-    if (!(k > 1.0f)) return;
-    const std::size_t q = 3 * (std::size_t(y) * W + x);
-    for (int ch = 0; ch < 3; ++ch) {
-      const float add = (k - 1.0f) * light[q + ch];
-      light[q + ch] += add;
-      beauty[q + ch] += add * (colour ? colour[q + ch] : 1.0f);
-    }
-  });
+  for (std::size_t k = 0; k < planes.size(); ++k) {
+    const auto& e = prep.plan.entries[std::size_t(planes[k].plane)];
+    float* light = r.components.at(e.role).data.data();
+    const float* colour =
+        e.colour >= 0 ? r.components.at(prep.plan.entries[std::size_t(e.colour)].role).data.data()
+                      : nullptr;
+    const std::vector<double> out = cellSums(W, H, kRestoreCell, [light](std::size_t i) {
+      const float l = luminance(F4{light[3 * i], light[3 * i + 1], light[3 * i + 2], 0.0f});
+      return std::isfinite(l) ? l : 0.0f;
+    });
+    const std::vector<double> in(input.begin() + std::ptrdiff_t(k * cells),
+                                 input.begin() + std::ptrdiff_t((k + 1) * cells));
+    const std::vector<double> bi = blurCells(in, gw, gh, sigma), bo = blurCells(out, gw, gh, sigma);
+    const double margin = planes[k].margin;
+    std::vector<float> ratio(bi.size(), 1.0f);
+    for (std::size_t i = 0; i < ratio.size(); ++i)
+      if (bo[i] > 0.0)
+        ratio[i] =
+            float(std::max(std::clamp(bi[i] / bo[i], 1.0, double(kRestoreCap)) - margin, 1.0));
+    forCellValues(ratio, W, gw, gh, kRestoreCell, 0, H, [&](int x, int y, float f) {
+      if (!(f > 1.0f)) return;
+      const std::size_t q = 3 * (std::size_t(y) * W + x);
+      for (int ch = 0; ch < 3; ++ch) {
+        const float add = (f - 1.0f) * light[q + ch];
+        light[q + ch] += add;
+        beauty[q + ch] += add * (colour ? colour[q + ch] : 1.0f);
+      }
+    });
+  }
 }
 
 int glossyPlane(const Params& p, const Prepared& prep) {

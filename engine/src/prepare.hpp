@@ -202,6 +202,14 @@ inline constexpr float kUnlitShareSigma = 2.0f;
 // applies to (the full-resolution DiffuseLight of a stack with light and colour planes,
 // from kRestoreSamples samples per pixel, with the outlier clamp), else -1.
 int restorePlane(const Params& params, const Prepared& prep);
+// Every plane whose energy is restored, with the margin of its factor: restorePlane's (its
+// margin Params::restoreMargin below kRestoreSamples, 0 above), then below kRestoreSamples
+// the glossy and the transmission light (Params::restoreGlossy) under the same conditions.
+struct RestoreEntry {
+  int plane;
+  double margin;
+};
+std::vector<RestoreEntry> restorePlanes(const Params& params, const Prepared& prep);
 // The direct diffuse light's oriented estimate (Params::orientSigma, docs/algorithm.md): the
 // plane it applies to (the full-resolution DiffuseLight, with the photometric tests and a
 // descriptor per component), else -1.
@@ -225,13 +233,15 @@ inline constexpr float kOrientGradient0 = 0.05f, kOrientGradient1 = 0.08f;
 inline constexpr float kOrientMinWeight = 12.0f, kOrientZ0 = 1.0f, kOrientZ1 = 2.0f;
 inline constexpr float kOrientCut = 9.0f;  // ORIENT_CUT: the Gaussian's exponent left out beyond
 inline constexpr float kOrientSeFloor = 1e-2f;  // ORIENT_SE_FLOOR: the error's floor, of the mean
-// That plane's input luminance summed over cells of kRestoreCell x kRestoreCell pixels, row
-// by row (empty where restorePlane is -1): taken before the prepared planes are released.
+// Those planes' input luminance summed over cells of kRestoreCell x kRestoreCell pixels, row
+// by row, one plane's cells after another's in restorePlanes' order (empty where it has none):
+// taken before the prepared planes are released.
 std::vector<double> restoreInput(const Params& params, const Prepared& prep);
-// Scales the result's plane by the ratio of the input's blurred cells to the output's (1 to
-// kRestoreCap, bilinear between cell centres), and adds what that adds to the beauty.
-void restoreDirect(Result& r, const Prepared& prep, const Params& params,
-                   const std::vector<double>& input);
+// Scales each of the result's planes by the ratio of the input's blurred cells to the
+// output's (1 to kRestoreCap, less the entry's margin and at least 1, bilinear between cell
+// centres), and adds what that adds to the beauty.
+void restoreLight(Result& r, const Prepared& prep, const Params& params,
+                  const std::vector<double>& input);
 inline constexpr int kRestoreCell = 16;
 inline constexpr float kRestoreCap = 2.0f;
 // The glossy light's energy (Params::glossyShare, docs/algorithm.md): the plane it applies to

@@ -150,10 +150,15 @@ struct Params {
   // (docs/algorithm.md, Energy of the direct light). 0: off.
   float restoreSigma = 32.0f;
   // Below 8 spp the same, over a Gaussian kRestoreWiden times as wide, and only the factor's
-  // part above 1 + restoreMargin: a 1 spp input's cells are noisy, so only a large share taken
-  // by the clamp (the small lamp's light on veach-mis's wall) is put back, and a few percent
-  // is left alone (docs/algorithm.md, Energy of the direct light). Negative: off below 8 spp.
-  float restoreMargin = 0.2f;
+  // part above 1 + restoreMargin (0: the whole factor; 0.2 leaves alone what the clamp took
+  // within 20% of the output's light; docs/algorithm.md, Energy of the direct light).
+  // Negative: off below 8 spp.
+  float restoreMargin = 0.0f;
+  // Below 8 spp, the glossy and the transmission light's energy restored as the direct
+  // light's is there, with this margin: a highlight of a small lamp on a rough plate arrives
+  // as rare samples that the clamp keeps out (docs/algorithm.md, Energy of the glossy light).
+  // Negative: off.
+  float restoreGlossy = 0.2f;
   // From 8 spp (kSeenAlbedoSamples), mirrors and glass: on a pixel with no diffuse colour, the
   // light of its glossy (or transmission) component is what the mirror (glass) shows, whose
   // texture is in that light, not in the component's colour, so the window averages it away.

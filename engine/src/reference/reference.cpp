@@ -786,7 +786,7 @@ Result denoise(const AovStack& stack, const Params& params, Flags* pixels) {
   detail::fillResult(r, prep, o.filt, o.res, o.out);
   detail::shareUnlitEmission(r, prep, P, detail::emissionLit(P, prep));
   detail::spreadLoneLights(r, prep, P);
-  detail::restoreDirect(r, prep, P, detail::restoreInput(P, prep));
+  detail::restoreLight(r, prep, P, detail::restoreInput(P, prep));
   detail::restoreGlossy(r, prep, P, detail::glossyInput(P, prep));
   if (pixels) *pixels = std::move(o.pixelFlags);
   return r;
