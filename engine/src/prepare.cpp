@@ -1226,15 +1226,17 @@ template <class L>
 std::vector<double> cellSums(int W, int H, int cell, L lum) {
   const int gw = (W + cell - 1) / cell, gh = (H + cell - 1) / cell;
   std::vector<double> s(std::size_t(gw) * gh, 0.0);
-  for (int y = 0; y < H; ++y) {
-    double* row = s.data() + std::size_t(y / cell) * gw;
-    const std::size_t i0 = std::size_t(y) * W;
-    for (int x0 = 0; x0 < W; x0 += cell) {  // a cell's run of the row, in float
-      float sum = 0.0f;
-      for (int x = x0; x < std::min(x0 + cell, W); ++x) sum += lum(i0 + x);
-      row[x0 / cell] += double(sum);
+  parallelRows(gw, gh, [&](int c0, int c1) {  // rows of cells, each summed as one thread
+    for (int y = c0 * cell; y < std::min(H, c1 * cell); ++y) {
+      double* row = s.data() + std::size_t(y / cell) * gw;
+      const std::size_t i0 = std::size_t(y) * W;
+      for (int x0 = 0; x0 < W; x0 += cell) {  // a cell's run of the row, in float
+        float sum = 0.0f;
+        for (int x = x0; x < std::min(x0 + cell, W); ++x) sum += lum(i0 + x);
+        row[x0 / cell] += double(sum);
+      }
     }
-  }
+  });
   return s;
 }
 // Bilinear between the centres of cells of `cell` pixels, clamped at the frame's edges:
@@ -1330,18 +1332,24 @@ void restoreLight(Result& r, const Prepared& prep, const Params& p,
     const std::vector<double> bi = blurCells(in, gw, gh, sigma), bo = blurCells(out, gw, gh, sigma);
     const double margin = planes[k].margin;
     std::vector<float> ratio(bi.size(), 1.0f);
+    bool any = false;
     for (std::size_t i = 0; i < ratio.size(); ++i)
-      if (bo[i] > 0.0)
+      if (bo[i] > 0.0) {
         ratio[i] =
             float(std::max(std::clamp(bi[i] / bo[i], 1.0, double(kRestoreCap)) - margin, 1.0));
-    forCellValues(ratio, W, gw, gh, kRestoreCell, 0, H, [&](int x, int y, float f) {
-      if (!(f > 1.0f)) return;
-      const std::size_t q = 3 * (std::size_t(y) * W + x);
-      for (int ch = 0; ch < 3; ++ch) {
-        const float add = (f - 1.0f) * light[q + ch];
-        light[q + ch] += add;
-        beauty[q + ch] += add * (colour ? colour[q + ch] : 1.0f);
+        any |= ratio[i] > 1.0f;
       }
+    if (!any) continue;  // every factor 1: the plane as it is
+    parallelRows(W, H, [&](int ya, int yb) {
+      forCellValues(ratio, W, gw, gh, kRestoreCell, ya, yb, [&](int x, int y, float f) {
+        if (!(f > 1.0f)) return;
+        const std::size_t q = 3 * (std::size_t(y) * W + x);
+        for (int ch = 0; ch < 3; ++ch) {
+          const float add = (f - 1.0f) * light[q + ch];
+          light[q + ch] += add;
+          beauty[q + ch] += add * (colour ? colour[q + ch] : 1.0f);
+        }
+      });
     });
   }
 }
