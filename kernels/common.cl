@@ -68,6 +68,14 @@
 // is (engine/src/prepare.hpp kEdgeReach, kEdgeEven).
 #define EDGE_REACH 2
 #define EDGE_EVEN 1.25f
+// From EDGE_SPREAD_SAMPLES samples per pixel the pixel's own run holds one share of the
+// light: its variance within EDGE_SPREAD times a share's (prepare.hpp kEdgeSpreadSamples,
+// kEdgeSpread).
+#ifndef EDGE_SAMPLES
+#define EDGE_SAMPLES 1  // the stack's samples per pixel
+#endif
+#define EDGE_SPREAD_SAMPLES 2
+#define EDGE_SPREAD 3.0f
 #ifndef KEEP_INACTIVE
 #define KEEP_INACTIVE 0  // 1: the second pass, which leaves the planes it does not filter alone
 #endif

@@ -597,18 +597,47 @@ inline void straight_edge8(__global const float* vr, __global const float* vg,
     }
   int8 clo_on = (int8)(0), clo_off = (int8)(0), chi_on = (int8)(0), chi_off = (int8)(0);
   int8 rlo_on = (int8)(0), rlo_off = (int8)(0), rhi_on = (int8)(0), rhi_off = (int8)(0);
+  float8 clevel = (float8)(0.0f), rlevel = (float8)(0.0f);  // the lit runs' largest luminance
 #pragma unroll
   for (int d = 1; d <= EDGE_REACH; ++d) {
     // A lit run counts where it is even: its largest luminance within EDGE_EVEN of its smallest.
     const int lc = EDGE_REACH - d, hc = EDGE_REACH + d;
-    clo_on |= con[lc] & (cmax[lc] <= EDGE_EVEN * cmin[lc]), clo_off |= coff[lc];
-    chi_on |= con[hc] & (cmax[hc] <= EDGE_EVEN * cmin[hc]), chi_off |= coff[hc];
-    rlo_on |= ron[lc] & (rmax[lc] <= EDGE_EVEN * rmin[lc]), rlo_off |= roff[lc];
-    rhi_on |= ron[hc] & (rmax[hc] <= EDGE_EVEN * rmin[hc]), rhi_off |= roff[hc];
+    const int8 cl = con[lc] & (cmax[lc] <= EDGE_EVEN * cmin[lc]);
+    const int8 ch = con[hc] & (cmax[hc] <= EDGE_EVEN * cmin[hc]);
+    const int8 rl = ron[lc] & (rmax[lc] <= EDGE_EVEN * rmin[lc]);
+    const int8 rh = ron[hc] & (rmax[hc] <= EDGE_EVEN * rmin[hc]);
+    clo_on |= cl, clo_off |= coff[lc], chi_on |= ch, chi_off |= coff[hc];
+    rlo_on |= rl, rlo_off |= roff[lc], rhi_on |= rh, rhi_off |= roff[hc];
+    clevel = fmax(clevel, select(clevel, cmax[lc], cl));
+    clevel = fmax(clevel, select(clevel, cmax[hc], ch));
+    rlevel = fmax(rlevel, select(rlevel, rmax[lc], rl));
+    rlevel = fmax(rlevel, select(rlevel, rmax[hc], rh));
   }
-  *col = cuse & ~con[EDGE_REACH] & ~coff[EDGE_REACH] & ((clo_off & chi_on) | (clo_on & chi_off));
+  int8 cspread = (int8)(-1), rspread = (int8)(-1);
+#if EDGE_SAMPLES >= EDGE_SPREAD_SAMPLES
+  {  // the pixel's own run one share of the light (prepare.hpp straightEdge)
+    float8 cm = (float8)(0.0f), rm = (float8)(0.0f), css = (float8)(0.0f), rss = (float8)(0.0f);
+    for (int i = -EMIT_EDGE; i <= EMIT_EDGE; ++i) {
+      const long qc = o + (long)i * PW, qr = o + i;
+      cm += lum8(LD8(vr + qc), LD8(vg + qc), LD8(vb + qc));
+      rm += lum8(LD8(vr + qr), LD8(vg + qr), LD8(vb + qr));
+    }
+    cm /= (float)(2 * EMIT_EDGE + 1), rm /= (float)(2 * EMIT_EDGE + 1);
+    for (int i = -EMIT_EDGE; i <= EMIT_EDGE; ++i) {
+      const long qc = o + (long)i * PW, qr = o + i;
+      const float8 ec = lum8(LD8(vr + qc), LD8(vg + qc), LD8(vb + qc)) - cm;
+      const float8 er = lum8(LD8(vr + qr), LD8(vg + qr), LD8(vb + qr)) - rm;
+      css += ec * ec, rss += er * er;
+    }
+    const float k = EDGE_SPREAD * (float)(2 * EMIT_EDGE);
+    cspread = !(css * (float)EDGE_SAMPLES > k * fmax(cm * (clevel - cm), 0.0f));
+    rspread = !(rss * (float)EDGE_SAMPLES > k * fmax(rm * (rlevel - rm), 0.0f));
+  }
+#endif
+  *col = cuse & ~con[EDGE_REACH] & ~coff[EDGE_REACH] & ((clo_off & chi_on) | (clo_on & chi_off)) &
+         cspread;
   *row = ~*col & ruse & ~ron[EDGE_REACH] & ~roff[EDGE_REACH] &
-         ((rlo_off & rhi_on) | (rlo_on & rhi_off));
+         ((rlo_off & rhi_on) | (rlo_on & rhi_off)) & rspread;
 }
 #endif
 

@@ -41,6 +41,7 @@ inline int straight_edge(__global const float4* pl, int x, int y, int width, int
   for (int axis = 0; axis < 2; ++axis) {
     // on, off: the run d pixels across (index d + EDGE_REACH) all lit and even, all unlit.
     int on[2 * EDGE_REACH + 1], off[2 * EDGE_REACH + 1], usable = 1, own_lit = 0;
+    float level = 0.0f;  // the lit runs' largest luminance within reach
     for (int d = -EDGE_REACH; d <= EDGE_REACH; ++d) {
       int a = 1, b = 1;
       float lo = 0.0f, hi = 0.0f;
@@ -57,6 +58,7 @@ inline int straight_edge(__global const float4* pl, int x, int y, int width, int
       }
       on[d + EDGE_REACH] = a && hi <= EDGE_EVEN * lo, off[d + EDGE_REACH] = b;
       if (d == 0) own_lit = a;
+      if (d != 0 && on[d + EDGE_REACH]) level = fmax(level, hi);
     }
     if (!usable || own_lit || off[EDGE_REACH]) continue;
     int low_on = 0, low_off = 0, high_on = 0, high_off = 0;
@@ -64,7 +66,23 @@ inline int straight_edge(__global const float4* pl, int x, int y, int width, int
       low_on |= on[EDGE_REACH - d], low_off |= off[EDGE_REACH - d];
       high_on |= on[EDGE_REACH + d], high_off |= off[EDGE_REACH + d];
     }
-    if ((low_off && high_on) || (low_on && high_off)) return axis + 1;
+    if (!((low_off && high_on) || (low_on && high_off))) continue;
+#if EDGE_SAMPLES >= EDGE_SPREAD_SAMPLES
+    {  // the pixel's own run one share of the light (usable, so inside the image)
+      float m = 0.0f, ss = 0.0f;
+      for (int i = -EMIT_EDGE; i <= EMIT_EDGE; ++i)
+        m += lum(pl[axis == 0 ? (y + i) * width + x : y * width + x + i]);
+      m /= (float)(2 * EMIT_EDGE + 1);
+      for (int i = -EMIT_EDGE; i <= EMIT_EDGE; ++i) {
+        const float e = lum(pl[axis == 0 ? (y + i) * width + x : y * width + x + i]) - m;
+        ss += e * e;
+      }
+      if (ss * (float)EDGE_SAMPLES >
+          EDGE_SPREAD * (float)(2 * EMIT_EDGE) * fmax(m * (level - m), 0.0f))
+        continue;
+    }
+#endif
+    return axis + 1;
   }
   return 0;
 }

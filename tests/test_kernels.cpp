@@ -281,6 +281,9 @@ TEST_CASE("Kernels match the reference on synthetic stacks", "[kernels]") {
     agree(straightLightStack(transposed, 2.0f), Params{}, "an even light's edge along a " + along);
     agree(straightLightStack(transposed, 4.0f), Params{},
           "an uneven light's edge along a " + along);
+    AovStack s16 = straightLightStack(transposed);  // at 16 spp its runs are no one share
+    s16.samples = 16;
+    agree(s16, Params{}, "a light's straight edge at 16 spp along a " + along);
   }
   // The plane test: a ledge that only it keeps apart, and a pixel off the wall's plane
   // (its own bound widened by its neighbours' residual), under the full filter's tests.

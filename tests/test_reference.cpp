@@ -578,10 +578,27 @@ TEST_CASE("At a light's straight edge the emission is the mean of the pixel's ru
               .components.at(Role::Emission)
               .data[3 * (transposed ? std::size_t(15) * 30 + 10 : std::size_t(10) * 40 + 15)] ==
           Approx((24 * e1 + 28 * e2) / norm).epsilon(1e-5));
+    // At 16 spp column 15's run around row 10, 0, 10, 0, 0, 10, is not one share of the
+    // light (prepare.hpp kEdgeSpread): the pixel keeps its own value of 0 (the Gaussian, 0.1
+    // wide at 16 spp, gives its neighbours e^-50 each). A run of one sample of 16 on every
+    // other row (0.625, 0, 0.625, 0, 0.625) is one share, and takes the run's mean.
+    AovStack s16 = s;
+    s16.samples = 16;
+    const std::size_t at10 = transposed ? std::size_t(15) * 30 + 10 : std::size_t(10) * 40 + 15;
+    CHECK(referenceDenoise(s16, p).components.at(Role::Emission).data[3 * at10] < 1e-6f);
+    AovStack shares = s16;
+    Plane& e = shares.planes.at(Role::Emission);
+    for (int along = 0; along < 30; ++along) {
+      const std::size_t i =
+          transposed ? std::size_t(15) * 30 + along : std::size_t(along) * 40 + 15;
+      for (int c = 0; c < 3; ++c) e.data[3 * i + c] = along % 2 == 0 ? 10.0f / 16.0f : 0.0f;
+    }
+    CHECK(referenceDenoise(shares, p).components.at(Role::Emission).data[3 * at10] ==
+          Approx(3 * 0.625 / 5.0).epsilon(1e-6));
   }
   // The rule itself: lit on one side, unlit on the other, within kEdgeReach ('#' lit at 10,
   // '+' lit at 13 or 12.5, '.' unlit, 'x' unusable).
-  auto edge = [](int run, std::vector<std::string> rows) {
+  auto edge = [](int run, std::vector<std::string> rows, int samples = 1) {
     auto cell = [rows](int dx, int dy) { return rows[std::size_t(dy + 2)][std::size_t(dx + 2)]; };
     auto state = [cell](int dx, int dy) {
       const char c = cell(dx, dy);
@@ -591,7 +608,7 @@ TEST_CASE("At a light's straight edge the emission is the mean of the pixel's ru
       const char c = cell(dx, dy);
       return c == '#' ? 10.0f : c == '+' ? 13.0f : c == '*' ? 12.5f : 0.0f;
     };
-    return detail::straightEdge(run, state, lum);
+    return detail::straightEdge(run, state, lum, samples);
   };
   CHECK(edge(2, {"##.#.", "##...", "###..", "##...", "##.#."}) == 1);
   CHECK(edge(2, {"#.#..", "#....", "#.#..", "#....", "#.#.."}) == 1);  // 2 pixels across
@@ -606,6 +623,22 @@ TEST_CASE("At a light's straight edge the emission is the mean of the pixel's ru
   CHECK(edge(2, {"#*.#.", "##...", "#*#..", "##...", "##.#."}) == 1);
   CHECK(edge(2, {"++.#.", "##...", "#+#..", "##...", "##.#."}) == 0);
   CHECK(edge(2, {"#+.#.", "##...", "#+#..", "##...", "##.#."}) == 1);  // the one 2 across is
+  // From kEdgeSpreadSamples the pixel's own run must hold one share of the light: 0, 0, 10,
+  // 0, 0 against a lit level of 10 is a variance of 20 (80 over 4), where a share of 2 / 10
+  // counted from 16 samples varies by 2 x 8 / 16 = 1: no straight edge at 16 spp, one at 1.
+  CHECK(edge(2, {"##.#.", "##...", "###..", "##...", "##.#."}, 16) == 0);
+  CHECK(edge(2, {"##.#.", "##...", "###..", "##...", "##.#."}, 1) == 1);
+  // From 2 samples the bound is 3 x 2 x 8 / 2 = 24 against 20: the edge stands.
+  CHECK(edge(2, {"##.#.", "##...", "###..", "##...", "##.#."}, 2) == 1);
+  // A run of one small share (one sample of 16 on every other row: 0.625, 0, 0.625, 0,
+  // 0.625; a variance of 0.12 against 3 x 0.375 x 9.625 / 16 = 0.68) stands.
+  auto shares = [](int dx, int dy) {
+    if (dx < 0) return 10.0f;
+    if (dx > 0) return 0.0f;
+    return dy % 2 == 0 ? 10.0f / 16.0f : 0.0f;
+  };
+  auto shareState = [&](int dx, int dy) { return shares(dx, dy) > 0.0f ? 1 : 0; };
+  CHECK(detail::straightEdge(2, shareState, shares, 16) == 1);
 }
 
 TEST_CASE("An unlit pixel beside one lit pixel keeps its share, the rest going to the lit side",

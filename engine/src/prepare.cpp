@@ -1840,7 +1840,8 @@ std::string kernelDefines(const Params& p, const Prepared& prep) {
     std::snprintf(tk, sizeof tk, "%.9ef", double(p.coverRatio));
     d << " -DCOVER_PLANE=" << coverPlane(p, prep) << " -DCOVER_RATIO=" << tk
       << " -DDARK_RUN=" << darkRun(p, prep)
-      << " -DEMIT_EDGE=" << (pixelFilter(p) && prep.level == 0 ? p.emissionEdge : 0);
+      << " -DEMIT_EDGE=" << (pixelFilter(p) && prep.level == 0 ? p.emissionEdge : 0)
+      << " -DEDGE_SAMPLES=" << prep.samples;
   }
   // Per-plane tables as initialiser lists, e.g. -DPLANE_IS_COLOUR={0,1}.
   d << " -DPLANE_IS_COLOUR={";

@@ -376,11 +376,18 @@ bool darkLine(float lp, int run, float ratio, Lum lum, Kind kind) {
 // within kEdgeReach pixels across one side has a run all unlit and the other one all lit and
 // even (its largest luminance at most kEdgeEven times its smallest: one light's radiance, not
 // a 16 spp edge's shares of it), the edge is straight there: 1 for the column, else 2 for
-// the row, else 0.
+// the row, else 0. From kEdgeSpreadSamples samples per pixel the pixel's own run must also
+// hold one share of the light: with m its mean luminance, L the largest of the lit runs'
+// largest luminance and N the samples per pixel, its variance (over 2 run) at most
+// kEdgeSpread times that of a share m / L counted from N samples, m (L - m) / N. A run whose
+// light falls from the lit side's level to none along it (an edge that leaves the run, a
+// stem before a window) is no straight edge.
 inline constexpr int kEdgeReach = 2;
 inline constexpr float kEdgeEven = 1.25f;
+inline constexpr int kEdgeSpreadSamples = 2;
+inline constexpr float kEdgeSpread = 3.0f;
 template <class State, class Lum>
-int straightEdge(int run, State state, Lum lum) {
+int straightEdge(int run, State state, Lum lum, int samples = 1) {
   for (int axis = 0; axis < 2; ++axis) {
     auto at = [&](int across, int along) {
       return axis == 0 ? state(across, along) : state(along, across);
@@ -390,6 +397,7 @@ int straightEdge(int run, State state, Lum lum) {
         if (at(across, i) != v) return false;
       return true;
     };
+    float level = 0.0f;  // the lit runs' largest luminance
     auto lit = [&](int across) {
       if (!all(across, 1)) return false;
       float lo = 0.0f, hi = 0.0f;
@@ -397,17 +405,32 @@ int straightEdge(int run, State state, Lum lum) {
         const float l = axis == 0 ? lum(across, i) : lum(i, across);
         lo = i == -run ? l : std::min(lo, l), hi = i == -run ? l : std::max(hi, l);
       }
-      return hi <= kEdgeEven * lo;
+      if (!(hi <= kEdgeEven * lo)) return false;
+      level = std::max(level, hi);
+      return true;
     };
     bool usable = run > 0;
     for (int i = -run; i <= run; ++i) usable = usable && at(0, i) >= 0;
     if (!usable || all(0, 0) || all(0, 1)) continue;
     bool lowOn = false, lowOff = false, highOn = false, highOff = false;
     for (int d = 1; d <= kEdgeReach; ++d) {
-      lowOn = lowOn || lit(-d), lowOff = lowOff || all(-d, 0);
-      highOn = highOn || lit(d), highOff = highOff || all(d, 0);
+      const bool lo = lit(-d), hi = lit(d);  // both evaluated: each may raise the level
+      lowOn = lowOn || lo, lowOff = lowOff || all(-d, 0);
+      highOn = highOn || hi, highOff = highOff || all(d, 0);
     }
-    if ((lowOff && highOn) || (lowOn && highOff)) return axis + 1;
+    if (!((lowOff && highOn) || (lowOn && highOff))) continue;
+    if (samples >= kEdgeSpreadSamples) {
+      float m = 0.0f, ss = 0.0f;
+      for (int i = -run; i <= run; ++i) m += axis == 0 ? lum(0, i) : lum(i, 0);
+      m /= float(2 * run + 1);
+      for (int i = -run; i <= run; ++i) {
+        const float e = (axis == 0 ? lum(0, i) : lum(i, 0)) - m;
+        ss += e * e;
+      }
+      if (ss * float(samples) > kEdgeSpread * float(2 * run) * std::max(m * (level - m), 0.0f))
+        continue;
+    }
+    return axis + 1;
   }
   return 0;
 }

@@ -547,7 +547,7 @@ std::vector<F4> pixelFilter(const detail::Prepared& prep, const Params& P, Flags
           auto lumAt = [&](int dx, int dy) {
             return detail::luminance(prep.planes[c * n + std::size_t(y + dy) * W + x + dx]);
           };
-          const int axis = detail::straightEdge(P.emissionEdge, state, lumAt);
+          const int axis = detail::straightEdge(P.emissionEdge, state, lumAt, prep.samples);
           if (axis > 0) {  // the run's mean, from its first pixel
             F4 acc;
             for (int i = -P.emissionEdge; i <= P.emissionEdge; ++i) {
