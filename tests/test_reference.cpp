@@ -641,6 +641,42 @@ TEST_CASE("At a light's straight edge the emission is the mean of the pixel's ru
   CHECK(detail::straightEdge(2, shareState, shares, 16) == 1);
 }
 
+TEST_CASE("From 8 spp a pixel lit by one sample gives as an unlit one does", "[reference]") {
+  // The straight light's stack at 16 spp, with (17, 10) lit by one sample of 16 (0.625 of a
+  // light of 10; the brightest of its 5x5, (15, 9) and (15, 12), are 10). None of its
+  // 4-neighbours is lit and no straight edge runs through it: it keeps Params::emissionUnlit
+  // (0.5) of its emission, and the rest goes to the lit pixels of its 5x5.
+  AovStack s = straightLightStack(false);
+  const std::size_t p = std::size_t(10) * 40 + 17;
+  for (int c = 0; c < 3; ++c) s.planes.at(Role::Emission).data[3 * p + c] = 0.625f;
+  s.samples = 16;
+  Params on;
+  on.edgeSigma = 0.0f;
+  Params off = on;
+  off.emissionUnlit = 1.0f;
+  auto emission = [](const Result& r) { return r.components.at(Role::Emission).data; };
+  auto total = [](const std::vector<float>& d) { return std::accumulate(d.begin(), d.end(), 0.0); };
+  const detail::Prepared prep = detail::prepare(s, on);
+  const std::vector<std::uint8_t> lit = detail::emissionLit(on, prep);
+  REQUIRE(lit.size() == std::size_t(40 * 30));
+  CHECK(lit[p] == 3);
+  CHECK(lit[std::size_t(9) * 40 + 15] == 1);  // lit by the whole light
+  const std::vector<float> e1 = emission(referenceDenoise(s, on)),
+                           e0 = emission(referenceDenoise(s, off));
+  REQUIRE(e0[3 * p] == Approx(0.625).epsilon(1e-4));
+  CHECK(e1[3 * p] == Approx(0.5 * e0[3 * p]).epsilon(1e-5));
+  CHECK(total(e1) == Approx(total(e0)).epsilon(1e-5));
+  CHECK(e1[3 * (std::size_t(9) * 40 + 15)] > e0[3 * (std::size_t(9) * 40 + 15)]);  // a taker
+  // Below 8 spp it is a lit pixel, and keeps its emission.
+  AovStack s4 = s;
+  s4.samples = 4;
+  CHECK(detail::emissionLit(on, detail::prepare(s4, on))[p] == 1);
+  // (Its unlit neighbours give it their share of what the 3x3 Gaussian, 0.2 wide at 4 spp,
+  // spread to them from it: e^-12.5 of it.)
+  CHECK(emission(referenceDenoise(s4, on))[3 * p] ==
+        Approx(emission(referenceDenoise(s4, off))[3 * p]).epsilon(1e-5));
+}
+
 TEST_CASE("An unlit pixel beside one lit pixel keeps its share, the rest going to the lit side",
           "[reference]") {
   // Lit up to column 14, column 15 on every third row (9 and 12 among them): (16, 9) is unlit

@@ -896,7 +896,28 @@ std::vector<std::uint8_t> emissionLit(const Params& p, const Prepared& prep) {
   const F4* v = prep.planes.data() + std::size_t(c) * n;
   for (std::size_t i = 0; i < n; ++i)
     lit[i] = v[i].w == 0.0f ? 2 : v[i].x > 0.0f || v[i].y > 0.0f || v[i].z > 0.0f ? 1 : 0;
-  return lit;
+  if (prep.samples < kWeakLightSamples) return lit;
+  // Lit by about one sample of its 5x5's brightest light: at 16 spp a leaf's edge before a
+  // window, where one of the pixel's 16 samples hit the window (1.9 of a light of 30) and the
+  // reference has 0.1.
+  const int W = prep.width, H = prep.height;
+  const float share = kWeakLightShare / float(prep.samples);
+  std::vector<std::uint8_t> out = lit;
+  parallelRows(W, H, [&](int y0, int y1) {
+    for (int y = y0; y < y1; ++y)
+      for (int x = 0; x < W; ++x) {
+        const std::size_t i = std::size_t(y) * W + x;
+        if (lit[i] != 1) continue;
+        float brightest = 0.0f;
+        for (int yy = std::max(y - 2, 0); yy <= std::min(y + 2, H - 1); ++yy)
+          for (int xx = std::max(x - 2, 0); xx <= std::min(x + 2, W - 1); ++xx) {
+            const std::size_t j = std::size_t(yy) * W + xx;
+            if (lit[j] == 1) brightest = std::max(brightest, luminance(v[j]));
+          }
+        if (luminance(v[i]) <= share * brightest) out[i] = 3;
+      }
+  });
+  return out;
 }
 
 void shareUnlitEmission(Result& r, const Prepared& prep, const Params& p,
@@ -906,7 +927,9 @@ void shareUnlitEmission(Result& r, const Prepared& prep, const Params& p,
   float* e = r.components.at(Role::Emission).data.data();
   float* o = r.beauty.data.data();
   auto state = [&](int x, int y) {
-    return x < 0 || y < 0 || x >= W || y >= H ? 2 : int(lit[std::size_t(y) * W + x]);
+    if (x < 0 || y < 0 || x >= W || y >= H) return 2;
+    const int v = int(lit[std::size_t(y) * W + x]);
+    return v == 3 ? 1 : v;  // lit by one sample: lit to its neighbours
   };
   float w[3][3];  // by |dx| and |dy|
   for (int a = 0; a < 3; ++a)
@@ -918,7 +941,8 @@ void shareUnlitEmission(Result& r, const Prepared& prep, const Params& p,
   for (int y = 0; y < H; ++y)
     for (int x = 0; x < W; ++x) {
       const std::size_t i = std::size_t(y) * W + x, q = 3 * i;
-      if (lit[i] != 0 || !(e[q] > 0.0f || e[q + 1] > 0.0f || e[q + 2] > 0.0f)) continue;
+      if ((lit[i] != 0 && lit[i] != 3) || !(e[q] > 0.0f || e[q + 1] > 0.0f || e[q + 2] > 0.0f))
+        continue;
       const int litNeighbours = (state(x - 1, y) == 1) + (state(x + 1, y) == 1) +
                                 (state(x, y - 1) == 1) + (state(x, y + 1) == 1);
       if (litNeighbours <= 1) given.emplace_back(i, F4{k * e[q], k * e[q + 1], k * e[q + 2], 0.0f});
@@ -932,7 +956,8 @@ void shareUnlitEmission(Result& r, const Prepared& prep, const Params& p,
     float sum = 0.0f;
     for (int dy = -2; dy <= 2; ++dy)
       for (int dx = -2; dx <= 2; ++dx) {
-        if (state(x + dx, y + dy) != 1) continue;
+        // A pixel lit by one sample takes no share of what it gives itself.
+        if (state(x + dx, y + dy) != 1 || (dx == 0 && dy == 0)) continue;
         const std::size_t q = 3 * (std::size_t(y + dy) * W + x + dx);
         const float l = std::max(luminance(F4{e[q], e[q + 1], e[q + 2], 0.0f}), 0.0f);
         s[(dy + 2) * 5 + dx + 2] = w[std::abs(dx)][std::abs(dy)] * l;

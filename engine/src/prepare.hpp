@@ -184,14 +184,19 @@ void fillResult(Result& r, const Prepared& prep, const std::vector<F4>& filtered
 void spreadLoneLights(Result& r, const Prepared& prep, const Params& params);
 // The emission's input by pixel for shareUnlitEmission (Params::emissionUnlit): 1 where lit
 // (a usable sample with a channel above 0, the lights' lone samples already taken out), 0
-// where usable and unlit, 2 where unusable; empty where the rule is off. Taken before the
-// prepared planes are released.
+// where usable and unlit, 2 where unusable, and from kWeakLightSamples samples per pixel 3
+// where lit by about one sample (its luminance at most kWeakLightShare / N times the
+// brightest lit pixel's of its 5x5); empty where the rule is off. Taken before the prepared
+// planes are released.
 std::vector<std::uint8_t> emissionLit(const Params& params, const Prepared& prep);
-// An unlit pixel with at most one lit 4-neighbour keeps Params::emissionUnlit of the emission
-// its filter gave it. The rest goes to the lit pixels of its 5x5, in proportion to their
-// filtered emission's luminance times exp(-d^2 / (2 kUnlitShareSigma^2)), d their distance
-// (as the filter left them, before any pixel gives): the emission's total is kept. The
-// beauty moves with it. A pixel with no lit pixel in its 5x5 keeps what it has.
+inline constexpr int kWeakLightSamples = 8;
+inline constexpr float kWeakLightShare = 1.5f;
+// An unlit pixel (0) or one lit by about one sample (3) with at most one lit 4-neighbour (1
+// or 3) keeps Params::emissionUnlit of the emission its filter gave it. The rest goes to the
+// lit pixels (1 or 3) of its 5x5, in proportion to their filtered emission's luminance times
+// exp(-d^2 / (2 kUnlitShareSigma^2)), d their distance (as the filter left them, before any
+// pixel gives): the emission's total is kept. The beauty moves with it. A pixel with no lit
+// pixel in its 5x5 keeps what it has.
 void shareUnlitEmission(Result& r, const Prepared& prep, const Params& params,
                         const std::vector<std::uint8_t>& lit);
 // Wide enough that what is given back spreads over the lit side of the edge rather than onto
