@@ -42,6 +42,8 @@ OPTIONS = {
     "--glossy-share": ["-1", "0.3", "0.5"],
     "--tau-p": ["0", "0.5", "2"],
     "--seen-guide": ["0", "1", "3", "20"],
+    "--restore-margin": ["-1", "0", "0.2"],
+    "--restore-glossy": ["-1", "0", "0.2", "1"],
     "--guides": ["primary", "denoising"],
 }
 
