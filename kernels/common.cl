@@ -68,12 +68,9 @@
 // is (engine/src/prepare.hpp kEdgeReach, kEdgeEven).
 #define EDGE_REACH 2
 #define EDGE_EVEN 1.25f
-// From EDGE_SPREAD_SAMPLES samples per pixel the pixel's own run holds one share of the
-// light: its variance within EDGE_SPREAD times a share's (prepare.hpp kEdgeSpreadSamples,
-// kEdgeSpread).
-#ifndef EDGE_SAMPLES
-#define EDGE_SAMPLES 1  // the stack's samples per pixel
-#endif
+// From EDGE_SPREAD_SAMPLES samples per pixel (P_SAMPLES) the pixel's own run holds one share
+// of the light: its variance within EDGE_SPREAD times a share's (prepare.hpp
+// kEdgeSpreadSamples, kEdgeSpread).
 #define EDGE_SPREAD_SAMPLES 2
 #define EDGE_SPREAD 3.0f
 #ifndef KEEP_INACTIVE
@@ -114,6 +111,8 @@
 #endif
 #define P_ORIENT_AN 18
 #define P_ORIENT_AT 19
+// The stack's samples per pixel (a value, not a define: a new sample count builds no program).
+#define P_SAMPLES 20
 // Its gates (prepare.hpp kOrientMinWeight, kOrientZ0, kOrientZ1): the oriented weight sum at
 // which it starts to count (in full at twice that), and the ramp of the box mean's distance
 // from it, in units of its standard error.

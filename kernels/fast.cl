@@ -554,7 +554,8 @@ inline int zero_window(__global const float* vr, __global const float* vg, __glo
 // outside the image): col the lanes whose column run takes the edge, row those whose row
 // run does and not their column's.
 inline void straight_edge8(__global const float* vr, __global const float* vg,
-                           __global const float* vb, long o, int PW, int8* col, int8* row) {
+                           __global const float* vb, long o, int PW, __constant float* P, int8* col,
+                           int8* row) {
   // con, coff: the column d pixels across (index d + EDGE_REACH) all lit, all unlit; cmin,
   // cmax its smallest and largest luminance; ron, roff, rmin, rmax the rows'; cuse, ruse: the
   // pixel's own column, row usable.
@@ -614,8 +615,8 @@ inline void straight_edge8(__global const float* vr, __global const float* vg,
     rlevel = fmax(rlevel, select(rlevel, rmax[hc], rh));
   }
   int8 cspread = (int8)(-1), rspread = (int8)(-1);
-#if EDGE_SAMPLES >= EDGE_SPREAD_SAMPLES
-  {  // the pixel's own run one share of the light (prepare.hpp straightEdge)
+  if (P[P_SAMPLES] >= (float)EDGE_SPREAD_SAMPLES) {
+    // the pixel's own run one share of the light (prepare.hpp straightEdge)
     float8 cm = (float8)(0.0f), rm = (float8)(0.0f), css = (float8)(0.0f), rss = (float8)(0.0f);
     for (int i = -EMIT_EDGE; i <= EMIT_EDGE; ++i) {
       const long qc = o + (long)i * PW, qr = o + i;
@@ -630,10 +631,9 @@ inline void straight_edge8(__global const float* vr, __global const float* vg,
       css += ec * ec, rss += er * er;
     }
     const float k = EDGE_SPREAD * (float)(2 * EMIT_EDGE);
-    cspread = !(css * (float)EDGE_SAMPLES > k * fmax(cm * (clevel - cm), 0.0f));
-    rspread = !(rss * (float)EDGE_SAMPLES > k * fmax(rm * (rlevel - rm), 0.0f));
+    cspread = !(css * P[P_SAMPLES] > k * fmax(cm * (clevel - cm), 0.0f));
+    rspread = !(rss * P[P_SAMPLES] > k * fmax(rm * (rlevel - rm), 0.0f));
   }
-#endif
   *col = cuse & ~con[EDGE_REACH] & ~coff[EDGE_REACH] & ((clo_off & chi_on) | (clo_on & chi_off)) &
          cspread;
   *row = ~*col & ruse & ~ron[EDGE_REACH] & ~roff[EDGE_REACH] &
@@ -674,7 +674,7 @@ inline void pixel_filter8(__global const float* vr, __global const float* vg,
 #if EMIT_EDGE > 0
   if (alone) {  // at a light's straight edge the mean of the pixel's run (straight_edge8)
     int8 col, row;
-    straight_edge8(vr, vg, vb, o, PW, &col, &row);
+    straight_edge8(vr, vg, vb, o, PW, P, &col, &row);
     if (ANY8(col | row)) {
       float8 cr = zero, cg = zero, cb = zero, sr = zero, sg = zero, sb = zero;
       for (int i = -EMIT_EDGE; i <= EMIT_EDGE; ++i) {

@@ -37,7 +37,8 @@ inline int emit_state(__global const float4* pl, int x, int y, int width, int he
 }
 // A light's straight edge at (x, y) (engine/src/prepare.hpp straightEdge): 1 where the run of
 // 2 EMIT_EDGE + 1 pixels along the column takes the edge, 2 where the row's does, else 0.
-inline int straight_edge(__global const float4* pl, int x, int y, int width, int height) {
+inline int straight_edge(__global const float4* pl, int x, int y, int width, int height,
+                         __constant float* P) {
   for (int axis = 0; axis < 2; ++axis) {
     // on, off: the run d pixels across (index d + EDGE_REACH) all lit and even, all unlit.
     int on[2 * EDGE_REACH + 1], off[2 * EDGE_REACH + 1], usable = 1, own_lit = 0;
@@ -67,8 +68,8 @@ inline int straight_edge(__global const float4* pl, int x, int y, int width, int
       high_on |= on[EDGE_REACH + d], high_off |= off[EDGE_REACH + d];
     }
     if (!((low_off && high_on) || (low_on && high_off))) continue;
-#if EDGE_SAMPLES >= EDGE_SPREAD_SAMPLES
-    {  // the pixel's own run one share of the light (usable, so inside the image)
+    if (P[P_SAMPLES] >= (float)EDGE_SPREAD_SAMPLES) {
+      // the pixel's own run one share of the light (usable, so inside the image)
       float m = 0.0f, ss = 0.0f;
       for (int i = -EMIT_EDGE; i <= EMIT_EDGE; ++i)
         m += lum(pl[axis == 0 ? (y + i) * width + x : y * width + x + i]);
@@ -77,11 +78,9 @@ inline int straight_edge(__global const float4* pl, int x, int y, int width, int
         const float e = lum(pl[axis == 0 ? (y + i) * width + x : y * width + x + i]) - m;
         ss += e * e;
       }
-      if (ss * (float)EDGE_SAMPLES >
-          EDGE_SPREAD * (float)(2 * EMIT_EDGE) * fmax(m * (level - m), 0.0f))
+      if (ss * P[P_SAMPLES] > EDGE_SPREAD * (float)(2 * EMIT_EDGE) * fmax(m * (level - m), 0.0f))
         continue;
     }
-#endif
     return axis + 1;
   }
   return 0;
@@ -130,7 +129,7 @@ __kernel void pixel_filter(__global const float4* planes, __global const float4*
     const int alone = plane_level[c] == 3;
 #if EMIT_EDGE > 0
     if (alone) {  // at a light's straight edge the mean of the pixel's run, from its first
-      const int axis = straight_edge(planes + c * npix, x, y, width, height);
+      const int axis = straight_edge(planes + c * npix, x, y, width, height, P);
       if (axis > 0) {
         float4 acc = (float4)(0.0f);
         for (int i = -EMIT_EDGE; i <= EMIT_EDGE; ++i)

@@ -1602,7 +1602,8 @@ std::vector<float> toleranceBlock(const Params& p, const Prepared& prep) {
           p.kOutEscaped,
           p.tauP * g,
           0.5f / (p.orientAcross * p.orientAcross),
-          p.orientSigma > 0.0f ? 0.5f / (p.orientSigma * p.orientSigma) : 0.0f};
+          p.orientSigma > 0.0f ? 0.5f / (p.orientSigma * p.orientSigma) : 0.0f,
+          float(std::max(prep.samples, 1))};
 }
 
 bool planeTest(const Params& p, const Prepared& prep) {
@@ -1865,8 +1866,7 @@ std::string kernelDefines(const Params& p, const Prepared& prep) {
     std::snprintf(tk, sizeof tk, "%.9ef", double(p.coverRatio));
     d << " -DCOVER_PLANE=" << coverPlane(p, prep) << " -DCOVER_RATIO=" << tk
       << " -DDARK_RUN=" << darkRun(p, prep)
-      << " -DEMIT_EDGE=" << (pixelFilter(p) && prep.level == 0 ? p.emissionEdge : 0)
-      << " -DEDGE_SAMPLES=" << prep.samples;
+      << " -DEMIT_EDGE=" << (pixelFilter(p) && prep.level == 0 ? p.emissionEdge : 0);
   }
   // Per-plane tables as initialiser lists, e.g. -DPLANE_IS_COLOUR={0,1}.
   d << " -DPLANE_IS_COLOUR={";
