@@ -180,8 +180,8 @@ void addFilterOptions(CLI::App& app, Options& o) {
           "coarse level), fine (apart, full resolution) or summed (with the direct light)",
           g);
   app.add_option("--starved", p.starved,
-                 "windows accepting fewer samples than this blend towards the coarse level (0 = "
-                 "never)")
+                 "windows accepting fewer samples than this (accepted pixels x samples per pixel) "
+                 "blend towards the coarse level (0 = never)")
       ->group(g);
   app.add_option("--leave-out-direct", p.leaveOutDirect,
                  "from 8 spp, the direct diffuse light's outlier bound leaves its 5x5's N largest "

@@ -206,6 +206,19 @@ TEST_CASE("A starved window blends towards the coarse level by its accepted weig
   std::vector<F4> kept(prep.planes.size(), F4{1.0f, 1.0f, 1.0f, 1.0f});
   reference::merge(prep, p, kept);
   CHECK(kept[cd * n + 0].x == 1.0f);
+  // starved counts samples: at 4 spp a window of k accepted pixels holds 4k, so 8 samples
+  // are 2 pixels' weight.
+  p.starved = 8.0f, p.samples = 4;
+  detail::Prepared prep4 = detail::prepare(s, p);
+  REQUIRE(prep4.samples == 4);
+  setCoarse(prep4, 4, [](int, int) { return 3.0f; });
+  std::vector<F4> f4(prep4.planes.size(), F4{1.0f, 1.0f, 1.0f, 2.0f});
+  f4[cd * n + 0] = F4{1.0f, 1.0f, 1.0f, 1.0f};  // 4 samples of 8: half the fine value
+  f4[cd * n + 1] = F4{1.0f, 1.0f, 1.0f, 0.5f};  // 2 of 8: a quarter
+  reference::merge(prep4, p, f4);
+  CHECK(f4[cd * n + 0].x == Approx(0.5 * 1.0 + 0.5 * 3.0));
+  CHECK(f4[cd * n + 1].x == Approx(0.25 * 1.0 + 0.75 * 3.0));
+  CHECK(f4[cd * n + 2].x == 1.0f);  // 2 pixels, 8 samples: kept
 }
 
 TEST_CASE("The pixel filter is a 3x3 Gaussian of the colour over the geometry alone",

@@ -1592,7 +1592,7 @@ std::vector<float> toleranceBlock(const Params& p, const Prepared& prep) {
           p.epsAbs,
           std::exp(-inv),
           std::exp(-2.0f * inv),
-          p.starved,
+          starvedWeight(p, prep),
           std::exp(-einv),
           std::exp(-2.0f * einv),
           std::exp(-linv),

@@ -73,6 +73,12 @@ bool kindStats(const Params& params, const Prepared& prep, std::size_t c);
 // only baseline stays the plain filter), and a plane that is filtered there alone or may
 // fall back to it.
 bool coarseLevel(const Params& params, const Prepared& prep);
+// The window weight below which a plane's window counts as starved (Params::starved, a count
+// of samples): starved / n at n samples per pixel, as a window of k accepted pixels holds
+// k n samples.
+inline float starvedWeight(const Params& params, const Prepared& prep) {
+  return params.starved / float(std::max(prep.samples, 1));
+}
 // Whether the colour planes get the pixel filter (not in the geometry-only baseline).
 bool pixelFilter(const Params& params);
 // Whether the full-resolution pass ends with the edge blend (Params::edgeSigma), and whether

@@ -236,8 +236,9 @@ struct Params {
   // brought back along the geometry. 1: no coarse level.
   int coarseScale = 4;
   Indirect indirect = Indirect::Auto;
-  // A full-resolution window that accepts fewer than this many samples is blended towards
-  // the coarse level, by accepted / starved (0: never): lone fireflies and starved windows.
+  // A full-resolution window that accepts fewer than this many samples (accepted pixels times
+  // the samples per pixel) is blended towards the coarse level, by accepted / starved (0:
+  // never): lone fireflies and starved windows.
   float starved = 16.0f;
   // Whether the coarse level filters the direct diffuse light too (where the indirect light is
   // a plane of its own). 0, the default: the direct light's starved windows fall back to the

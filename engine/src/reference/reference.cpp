@@ -253,6 +253,7 @@ std::vector<F4> filter(const detail::Prepared& prep, const Params& P,
   const bool shared = P.descriptorSource == DescriptorSource::Shared;
   const float s = P.scheduleScale, g = P.scheduleGeometry ? s : 1.0f;
   const float tauD2 = (P.tauD * s) * (P.tauD * s), tauN = P.tauN * g, tauX = P.tauX * g;
+  const float starved = detail::starvedWeight(P, prep);
   const bool plane = detail::planeTest(P, prep);
   const std::vector<float> pb2 = plane ? planeBounds(prep, P.tauP * g) : std::vector<float>{};
   std::vector<F4> res(n * np);
@@ -424,10 +425,10 @@ std::vector<F4> filter(const detail::Prepared& prep, const Params& P,
         const std::size_t c = std::size_t(oc);
         float t = 0.0f;
         const F4 m = orientResult(base[c], acc[c], wsum[c], prep.planes[c * n + p].w != 0.0f, oacc,
-                                  ows, ow2, ol, ol2, op.z, P.starved, &t);
+                                  ows, ow2, ol, ol2, op.z, starved, &t);
         (*oriented)[p] = F4{m.x, m.y, m.z, orient && active[c] ? t : 0.0f};
         // The starved test on smooth weights (a sum, not a count) near its threshold.
-        if (out && orient && P.weights == Weights::Smooth && near(wsum[c], P.starved))
+        if (out && orient && P.weights == Weights::Smooth && near(wsum[c], starved))
           (*out)[c * n + p] = 1;
       }
     }
