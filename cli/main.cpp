@@ -105,6 +105,11 @@ void addFilterOptions(CLI::App& app, Options& o) {
                  "transmission light is divided by the albedo seen through it (Denoising Albedo) "
                  "where that leaves its local variation below this times its own, >= 0; 0 = off")
       ->group(g);
+  app.add_option("--seen-loose", p.seenLoose,
+                 "with --seen-albedo: where the albedo seen is clean (a mirror, not a rough "
+                 "plate's coin toss of albedos), the division is taken where it leaves the "
+                 "light's local variation below this times its own, >= 0; 0 = off")
+      ->group(g);
   app.add_option("--seen-guide", p.seenGuide,
                  "below 8 spp, mirrors and glass, with a Position pass: on a pixel with no "
                  "diffuse colour the albedo seen through it (Denoising Albedo) is a guide, its "

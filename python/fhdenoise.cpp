@@ -43,6 +43,7 @@ const std::vector<std::string>& paramNames() {
                                              "restore_margin",
                                              "restore_glossy",
                                              "seen_albedo",
+                                             "seen_loose",
                                              "seen_guide",
                                              "emission_sigma_light",
                                              "emission_edge",
@@ -111,6 +112,8 @@ bool setParam(Params& p, const std::string& key, const py::handle& v) {
     p.restoreGlossy = py::cast<float>(v);
   else if (key == "seen_albedo")
     p.seenAlbedo = py::cast<float>(v);
+  else if (key == "seen_loose")
+    p.seenLoose = py::cast<float>(v);
   else if (key == "seen_guide")
     p.seenGuide = py::cast<float>(v);
   else if (key == "emission_sigma_light")
@@ -317,7 +320,7 @@ Denoiser(device=None, **params)
 device: None (the first GPU, else the first CPU, or $FHD_DEVICE), an index from
     fhdenoise.devices(), "cpu", "gpu" or part of a device name.
 params: radius=10, tau_d=2, tau_n=0.4, tau_x=3, tau_p=0.5, kind_stats=1, tau_h=0.15, cover_ratio=32, dark_run=2, restore_sigma=32,
-    restore_margin=0, restore_glossy=0.2, seen_albedo=0.7, seen_guide=3, kappa=0.5, eps_rel=0.01, eps_abs=1e-4, k_out=8, k_out_escaped=0, similarity="full"|"geometry", descriptor, weights, outliers,
+    restore_margin=0, restore_glossy=0.2, seen_albedo=0.7, seen_loose=1.2, seen_guide=3, kappa=0.5, eps_rel=0.01, eps_abs=1e-4, k_out=8, k_out_escaped=0, similarity="full"|"geometry", descriptor, weights, outliers,
     outlier_bound="auto"|"interval"|"loo"|"near", color_filter,
     pixel_sigma=0.6, emission_sigma=0.4, emission_sigma_light=0, emission_edge=2,
     lone_light_sigma=1, emission_unlit=0.5,

@@ -44,6 +44,9 @@ OPTIONS = {
     "--seen-guide": ["0", "1", "3", "20"],
     "--restore-margin": ["-1", "0", "0.2"],
     "--restore-glossy": ["-1", "0", "0.2", "1"],
+    "--seen-albedo": ["0", "0.7", "2"],
+    "--seen-loose": ["0", "1.2", "3"],
+    "--starved": ["0", "4", "16", "64"],
     "--guides": ["primary", "denoising"],
 }
 

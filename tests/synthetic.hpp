@@ -249,13 +249,14 @@ AovStack glossyWall(int samples, L light) {
 // glossy contribution); every path hits (unit Denoising Normal). The glossy light is
 // albedo x 2 times a multiplicative noise of deviation `noise` (seed 11). The Denoising Albedo
 // is 0.9 x the checker's albedo, or with `rough` 0.9 x 0.5 or 0.9 on a coin toss per pixel
-// (a rough plate, whose albedo seen is noise, not the light's texture).
+// (a rough plate, whose albedo seen is noise, not the light's texture). `dark` is the checker's
+// darker albedo (0.75: a faint wallpaper).
 inline AovStack mirrorCheckerStack(int samples, float noise, bool rough = false, int w = 96,
-                                   int h = 80) {
+                                   int h = 80, float dark = 0.2f) {
   std::mt19937 rng(11);
   std::normal_distribution<float> g(1.0f, noise);
   std::bernoulli_distribution coin(0.5);
-  auto albedo = [](int x, int y) { return (x / 4 + y / 4) % 2 ? 0.2f : 0.8f; };
+  auto albedo = [dark](int x, int y) { return (x / 4 + y / 4) % 2 ? dark : 0.8f; };
   std::vector<float> light(std::size_t(w) * h), seen(light.size());
   for (int y = 0; y < h; ++y)
     for (int x = 0; x < w; ++x) {

@@ -1184,6 +1184,32 @@ TEST_CASE("From 8 spp a mirror's glossy light is divided by the albedo seen in i
     INFO("rms error with the albedo seen " << e1 << ", without " << e0);
     CHECK(e1 < 0.5 * e0);
   }
+  // A faint checker (0.75 and 0.8) under noise of deviation 0.3: the light's noise hides the
+  // texture from the first vote (dividing leaves the light's variation about as it was), and
+  // the albedo seen is clean, so the loose vote (seenLoose) takes it; without it most pixels
+  // keep the mirror's colour. Counted away from the frame's edges.
+  {
+    const AovStack s = mirrorCheckerStack(16, 0.3f, false, 96, 80, 0.75f);
+    const auto& a = s.at(Role::Albedo).data;
+    auto taken = [&](const Params& params) {
+      const detail::Prepared p = detail::prepare(s, params);
+      const detail::F4* colour = planeOf(p, Role::GlossyColor);
+      int n = 0, all = 0;
+      for (int y = 24; y < s.height - 24; ++y)
+        for (int x = 24; x < s.width - 24; ++x, ++all) {
+          const std::size_t i = std::size_t(y) * s.width + x;
+          n += std::fabs(colour[i].x - a[3 * i]) <= 1e-4f;
+        }
+      return double(n) / all;
+    };
+    Params strict = on;
+    strict.seenLoose = 0.0f;
+    REQUIRE(on.seenLoose > 0.0f);
+    const double t1 = taken(on), t0 = taken(strict);
+    INFO("share of pixels taking the albedo whole: loose " << t1 << ", strict " << t0);
+    CHECK(t1 == 1.0);
+    CHECK(t0 < 0.5);
+  }
 }
 
 TEST_CASE("Below 8 spp the albedo seen in a mirror is a guide, by its vertex's offset",

@@ -102,8 +102,8 @@ std::string Params::describe() const {
     << " tau_d=" << tauD << " tau_n=" << tauN << " tau_h=" << tauH << " cover_ratio=" << coverRatio
     << " dark_run=" << darkRun << " restore_sigma=" << restoreSigma
     << " restore_margin=" << restoreMargin << " restore_glossy=" << restoreGlossy
-    << " seen_albedo=" << seenAlbedo << " seen_guide=" << seenGuide << " tau_x=" << tauX
-    << " tau_p=" << tauP << " kind_stats=" << kindStats << " k_out=" << kOut
+    << " seen_albedo=" << seenAlbedo << " seen_loose=" << seenLoose << " seen_guide=" << seenGuide
+    << " tau_x=" << tauX << " tau_p=" << tauP << " kind_stats=" << kindStats << " k_out=" << kOut
     << " k_out_escaped=" << kOutEscaped << " similarity=" << nameOf(similarity)
     << " descriptor=" << nameOf(descriptor) << " weights=" << nameOf(weights)
     << " outliers=" << nameOf(outliers) << " outlier_bound=" << nameOf(outlierBound)
@@ -146,6 +146,7 @@ void validateParams(const Params& p) {
   if (!std::isfinite(p.restoreGlossy)) bad("Params::restoreGlossy must be finite");
   if (!std::isfinite(p.glossyShare)) bad("Params::glossyShare must be finite");
   nonneg(p.seenAlbedo, "Params::seenAlbedo");
+  nonneg(p.seenLoose, "Params::seenLoose");
   nonneg(p.seenGuide, "Params::seenGuide");
   nonneg(p.tauX, "Params::tauX");
   nonneg(p.tauP, "Params::tauP");

@@ -337,15 +337,18 @@ void seeThroughMirrors(const StackView& stack, const Params& params, Prepared& p
       const float e = 1.0f - hit[i];
       return F4{a.x + e * c.x, a.y + e * c.y, a.z + e * c.z, 1.0f};
     };
-    // The light's luminance, and the same divided by A (0 where either is unusable).
-    std::vector<float> l(n, 0.0f), l2(n, 0.0f);
+    // The light's luminance, the same divided by A, and A's (0 where either is unusable).
+    const bool loose = params.seenLoose > 0.0f;
+    std::vector<float> l(n, 0.0f), l2(n, 0.0f), la(loose ? n : 0, 0.0f);
     std::vector<char> mine(n, 0);
     parallelRanges(n, [&](std::size_t i0, std::size_t i1, unsigned) {
       for (std::size_t i = i0; i < i1; ++i) {
         if (light[i].w == 0.0f) continue;
         l[i] = luminance(light[i]);
         if (colour[i].w == 0.0f || albedo[i].w == 0.0f) continue;
-        l2[i] = l[i] * luminance(colour[i]) / std::max(luminance(seen(i)), kMinColour);
+        const float a = luminance(seen(i));
+        l2[i] = l[i] * luminance(colour[i]) / std::max(a, kMinColour);
+        if (loose) la[i] = a;
         mine[i] = owner[i] == int(s);
       }
     });
@@ -371,14 +374,31 @@ void seeThroughMirrors(const StackView& stack, const Params& params, Prepared& p
     };
     const std::vector<float> vl = localVariation(crop(l), gw, gh);
     const std::vector<float> vl2 = localVariation(crop(l2), gw, gh);
-    std::vector<float> w(n, 0.0f);
+    const std::vector<float> va = loose ? localVariation(crop(la), gw, gh) : std::vector<float>{};
+    // The votes: w the first, wl the loose one, wc the clean albedo's (Params::seenLoose).
+    std::vector<float> w(n, 0.0f), wl(loose ? n : 0, 0.0f), wc(loose ? n : 0, 0.0f);
     for (int y = box.y0; y <= box.y1; ++y)
       for (int x = box.x0; x <= box.x1; ++x) {
         const std::size_t i = std::size_t(y) * W + x;
         const std::size_t j = std::size_t(y - grown.y0) * gw + std::size_t(x - grown.x0);
-        w[i] = mine[i] && vl2[j] < params.seenAlbedo * vl[j] ? 1.0f : 0.0f;
+        if (!mine[i]) continue;
+        w[i] = vl2[j] < params.seenAlbedo * vl[j] ? 1.0f : 0.0f;
+        if (!loose) continue;
+        wl[i] = vl2[j] < params.seenLoose * vl[j] ? 1.0f : 0.0f;
+        wc[i] = va[j] < kSeenClean ? 1.0f : 0.0f;
       }
     w = gaussianAt(w, mine, W, H, kSeenAlbedoSigma, box);
+    if (loose) {
+      wl = gaussianAt(wl, mine, W, H, kSeenAlbedoSigma, box);
+      wc = gaussianAt(wc, mine, W, H, kSeenAlbedoSigma, box);
+      const float ramp = 1.0f / (kSeenCleanShare1 - kSeenCleanShare0);
+      for (int y = box.y0; y <= box.y1; ++y)
+        for (int x = box.x0; x <= box.x1; ++x) {
+          const std::size_t i = std::size_t(y) * W + x;
+          const float t = std::clamp((wc[i] - kSeenCleanShare0) * ramp, 0.0f, 1.0f);
+          w[i] = std::max(w[i], wl[i] * t);
+        }
+    }
     parallelRanges(n, [&](std::size_t i0, std::size_t i1, unsigned) {
       for (std::size_t i = i0; i < i1; ++i) {
         if (!mine[i] || !(w[i] > 0.0f)) continue;

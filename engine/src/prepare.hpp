@@ -306,6 +306,11 @@ inline constexpr float kSeenMinColour = 0.01f;
 inline constexpr float kSeenAlbedoSigma = 8.0f;
 inline constexpr float kSeenVariationFloor = 1e-4f;
 inline constexpr float kSeenMinChannel = 1e-4f;
+// Params::seenLoose: a pixel's albedo seen is clean where its local variation is below
+// kSeenClean; the loose vote counts fully where the Gaussian share of clean pixels around it
+// is kSeenCleanShare1 or more, not at all below kSeenCleanShare0.
+inline constexpr float kSeenClean = 0.2f;
+inline constexpr float kSeenCleanShare0 = 0.5f, kSeenCleanShare1 = 0.8f;
 // Below 8 spp (Params::seenGuide, prepare.cpp seenGuide): a pixel has no diffuse colour below
 // this luminance.
 inline constexpr float kSeenGuideNoDiffuse = 1e-4f;

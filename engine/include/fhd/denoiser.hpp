@@ -169,6 +169,12 @@ struct Params {
   // reflection of a lamp, which the albedo does not explain). docs/algorithm.md, Mirrors and
   // glass at 8 spp and above. 0: off.
   float seenAlbedo = 0.7f;
+  // With seenAlbedo, a second vote where the albedo seen is clean (its local variation below
+  // kSeenClean over most of the pixel's surroundings): the division's local variation below
+  // this times the light's. A mirror's wall of faint wallpaper at 16 spp, where the light's
+  // noise hides the texture from the first vote, takes the albedo; a rough plate's highlight,
+  // whose albedo seen changes from sample to sample, does not. 0: off.
+  float seenLoose = 1.2f;
   // Below 8 spp, mirrors and glass: on a pixel with no diffuse colour the albedo seen through
   // it (Denoising Albedo over the specular colour, its log's 3x3 median) is a guide: it moves
   // the pixel's vertex along its normal by this many footprints per unit of its log, so that
