@@ -96,7 +96,8 @@ SYSTEMS_16 = [("fhdenoise", ""), ("previous", PREVIOUS), ("indirect second pass 
               ("emission unlit kept", "--emission-unlit 1"),
               ("tolerances before", TOLERANCES_BEFORE), ("bound interval", "--outlier-bound interval"),
               ("seen albedo off", "--seen-albedo 0"), ("seen loose off", "--seen-loose 0"),
-              ("starved 16 pixels", "--starved 256"), ("plane test off", "--tau-p 0"),
+              ("starved 16 pixels", "--starved 256"),
+              ("indirect edge as the rest", "--edge-sigma-indirect 0"), ("plane test off", "--tau-p 0"),
               ("geometry-only", "--similarity geometry")]
 
 def luminance_ratio(x, r):

@@ -173,6 +173,11 @@ void addFilterOptions(CLI::App& app, Options& o) {
                  "renderer's pixel filter mixing an edge's two sides; / sqrt(spp / 8) above 8 "
                  "spp; 0 = none")
       ->group(g);
+  app.add_option("--edge-sigma-indirect", p.edgeSigmaIndirect,
+                 "with --edge-sigma: the diffuse indirect light's own deviation where it is "
+                 "filtered at full resolution (above 4 spp with --indirect auto); / sqrt(spp / "
+                 "8) above 8 spp alike; 0 = --edge-sigma")
+      ->group(g);
   app.add_option("--spp", p.samples,
                  "samples per pixel of the input; 0 = from the header (Blender's "
                  "cycles.<layer>.samples, spp), else 1")

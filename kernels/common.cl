@@ -113,6 +113,10 @@
 #define P_ORIENT_AT 19
 // The stack's samples per pixel (a value, not a define: a new sample count builds no program).
 #define P_SAMPLES 20
+// The edge blend's weights on the diffuse indirect light at full resolution (plane_edge 2,
+// Params::edgeSigmaIndirect).
+#define P_EDGEI_W1 21
+#define P_EDGEI_W2 22
 // Its gates (prepare.hpp kOrientMinWeight, kOrientZ0, kOrientZ1): the oriented weight sum at
 // which it starts to count (in full at twice that), and the ramp of the box mean's distance
 // from it, in units of its standard error.

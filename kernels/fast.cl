@@ -1238,7 +1238,9 @@ __kernel void edge_blend8(__global const float4* in, __global float4* out, int w
     store_lanes(out + c * npix, y * width + x0, count, pr, pg, pb, pw);
     return;
   }
-  const float8 zero = 0.0f, w1 = P[P_EDGE_W1], w2 = P[P_EDGE_W2];
+  const int ind = plane_edge[c] == 2;
+  const float8 zero = 0.0f, w1 = P[ind ? P_EDGEI_W1 : P_EDGE_W1],
+               w2 = P[ind ? P_EDGEI_W2 : P_EDGE_W2];
   const int up = y > 0, down = y + 1 < height;
   const int8 lane = (int8)(0, 1, 2, 3, 4, 5, 6, 7) + x0;
   const int8 left = lane > 0, right = lane + 1 < width;

@@ -158,7 +158,8 @@ __kernel void pixel_filter(__global const float4* planes, __global const float4*
 }
 
 // The edge blend, last before the recombination: every plane of plane_edge through a 3x3
-// Gaussian (Params::edgeSigma; P_EDGE_W1, W2) over every usable neighbour, across edges, as
+// Gaussian (Params::edgeSigma; P_EDGE_W1, W2, on the indirect light of plane_edge 2
+// Params::edgeSigmaIndirect, P_EDGEI_W1, W2) over every usable neighbour, across edges, as
 // the renderer's pixel filter mixes the two sides of a geometric edge in a pixel. Reads the
 // filtered planes `in`, writes `out`; a pixel keeps its own w, and an unusable one its value.
 // As the filter, v_p + sum w (v_q - v_p) / sum w: a region of equal values keeps them exactly.
@@ -184,7 +185,8 @@ __kernel void edge_blend(__global const float4* in, __global float4* out, int wi
     out[c * npix + y * width + x] = own;
     return;
   }
-  const float w1 = P[P_EDGE_W1], w2 = P[P_EDGE_W2];
+  const int ind = plane_edge[c] == 2;
+  const float w1 = P[ind ? P_EDGEI_W1 : P_EDGE_W1], w2 = P[ind ? P_EDGEI_W2 : P_EDGE_W2];
   const int left = x > 0, up = y > 0;
   const int right = x + 1 < width, down = y + 1 < height;
   const int xl = x - left, xr = x + right;

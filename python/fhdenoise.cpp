@@ -50,6 +50,7 @@ const std::vector<std::string>& paramNames() {
                                              "lone_light_sigma",
                                              "emission_unlit",
                                              "edge_sigma",
+                                             "edge_sigma_indirect",
                                              "kappa",
                                              "eps_rel",
                                              "eps_abs",
@@ -126,6 +127,8 @@ bool setParam(Params& p, const std::string& key, const py::handle& v) {
     p.emissionUnlit = py::cast<float>(v);
   else if (key == "edge_sigma")
     p.edgeSigma = py::cast<float>(v);
+  else if (key == "edge_sigma_indirect")
+    p.edgeSigmaIndirect = py::cast<float>(v);
   else if (key == "kappa")
     p.kappa = py::cast<float>(v);
   else if (key == "eps_rel")
@@ -324,7 +327,7 @@ params: radius=10, tau_d=2, tau_n=0.4, tau_x=3, tau_p=0.5, kind_stats=1, tau_h=0
     outlier_bound="auto"|"interval"|"loo"|"near", color_filter,
     pixel_sigma=0.6, emission_sigma=0.4, emission_sigma_light=0, emission_edge=2,
     lone_light_sigma=1, emission_unlit=0.5,
-    edge_sigma=0.4, spp=0 (samples per pixel; 0: 1), coarse_scale=4, indirect, starved=16,
+    edge_sigma=0.4, edge_sigma_indirect=0.8, spp=0 (samples per pixel; 0: 1), coarse_scale=4, indirect, starved=16,
     coarse_direct=0, leave_out_direct=2, glossy_share=0.5,
     refine_radius=3, refine_indirect_radius=1, orient_sigma=10, orient_across=1,
     descriptor_source, vertex,

@@ -34,6 +34,7 @@ OPTIONS = {
     "--similarity": ["full", "geometry"],
     "--tile-rows": ["0", "7", "16", "33"],
     "--edge-sigma": ["0", "0.4", "1"],
+    "--edge-sigma-indirect": ["0", "0.8", "2"],
     "--emission-sigma": ["0", "0.4", "1"],
     "--dark-run": ["0", "1", "2"],
     "--kind-stats": ["0", "1"],

@@ -1319,22 +1319,24 @@ TEST_CASE("The second pass evens out the first's result within a surface, up to 
 
 TEST_CASE("The edge blend mixes an edge's two sides by the 3x3 Gaussian, the emission apart",
           "[reference]") {
-  // Two surfaces, a depth step at x = 10: light 1 and colour 0.5 on the left, light 3 and
-  // colour 0.9 on the right; an emission step too. Zero tolerances and no coarse level or
-  // second pass: the filter returns every plane as it is, and the edge blend alone remains.
+  // Two surfaces, a depth step at x = 10: light 1 (indirect 2) and colour 0.5 on the left,
+  // light 3 (indirect 6) and colour 0.9 on the right; an emission step too. Zero tolerances
+  // and no coarse level or second pass: the filter returns every plane as it is, and the
+  // edge blend alone remains.
   const int W = 20, H = 16;
   AovStack s = planeStack(
-      W, H, [](int x, int, int) { return x < 10 ? 0.5f : 2.7f; },
+      W, H, [](int x, int, int) { return x < 10 ? 1.5f : 8.1f; },
       [](int x, int) { return x < 10 ? 2.0f : 3.0f; });
-  for (Role r : {Role::DiffuseLight, Role::DiffuseColor, Role::Emission}) {
+  for (Role r : {Role::DiffuseLight, Role::DiffuseIndirect, Role::DiffuseColor, Role::Emission}) {
     Plane& pl = s.set(r, 3);
     for (int y = 0; y < H; ++y)
       for (int x = 0; x < W; ++x)
         for (int c = 0; c < 3; ++c)
           pl.data[3 * (std::size_t(y) * W + x) + c] =
-              r == Role::DiffuseLight   ? (x < 10 ? 1.0f : 3.0f)
-              : r == Role::DiffuseColor ? (x < 10 ? 0.5f : 0.9f)
-                                        : (x < 10 ? 0.0f : 5.0f);
+              r == Role::DiffuseLight      ? (x < 10 ? 1.0f : 3.0f)
+              : r == Role::DiffuseIndirect ? (x < 10 ? 2.0f : 6.0f)
+              : r == Role::DiffuseColor    ? (x < 10 ? 0.5f : 0.9f)
+                                           : (x < 10 ? 0.0f : 5.0f);
   }
   Params p;
   p.tauD = p.tauN = p.tauX = 0.0f;
@@ -1358,6 +1360,17 @@ TEST_CASE("The edge blend mixes an edge's two sides by the 3x3 Gaussian, the emi
     CHECK(at(b, Role::DiffuseLight, 9, 8) == Approx(1 + cross * 2).epsilon(1e-5));
     CHECK(at(b, Role::DiffuseLight, 10, 8) == Approx(3 - cross * 2).epsilon(1e-5));
     CHECK(at(b, Role::DiffuseColor, 9, 8) == Approx(0.5 + cross * 0.4).epsilon(1e-5));
+    // The indirect light, filtered at full resolution here (no coarse level), by its own
+    // deviation (edgeSigmaIndirect 0.8, narrower above 8 spp alike); with 0, by edgeSigma's.
+    const double si = 0.8 * std::min(1.0, std::sqrt(8.0 / spp));
+    const double v1 = std::exp(-1 / (2 * si * si)), v2 = std::exp(-2 / (2 * si * si));
+    const double crossI = (v1 + 2 * v2) / (1 + 4 * v1 + 4 * v2);
+    CHECK(at(b, Role::DiffuseIndirect, 9, 8) == Approx(2 + crossI * 4).epsilon(1e-5));
+    CHECK(at(b, Role::DiffuseIndirect, 10, 8) == Approx(6 - crossI * 4).epsilon(1e-5));
+    Params same = p;
+    same.edgeSigmaIndirect = 0.0f;
+    CHECK(at(referenceDenoise(s, same), Role::DiffuseIndirect, 9, 8) ==
+          Approx(2 + cross * 4).epsilon(1e-5));
     // Away from it, and where a side is constant, exactly as it was.
     CHECK(at(b, Role::DiffuseLight, 5, 8) == 1.0f);
     CHECK(at(b, Role::DiffuseLight, 15, 0) == 3.0f);
@@ -1373,9 +1386,19 @@ TEST_CASE("The edge blend mixes an edge's two sides by the 3x3 Gaussian, the emi
     for (int x = 0; x < W; ++x) CHECK(at(b, Role::Emission, x, 8) == at(a, Role::Emission, x, 8));
     // The beauty is the blended components' product.
     CHECK(b.beauty.data[3 * (8 * W + 9)] ==
-          Approx(at(b, Role::DiffuseLight, 9, 8) * at(b, Role::DiffuseColor, 9, 8) +
+          Approx((at(b, Role::DiffuseLight, 9, 8) + at(b, Role::DiffuseIndirect, 9, 8)) *
+                     at(b, Role::DiffuseColor, 9, 8) +
                  at(b, Role::Emission, 9, 8))
               .epsilon(1e-5));
+  }
+  // Where the indirect light comes from the coarse level (up to 4 spp, the default), it is
+  // blended as the other planes are.
+  for (int spp : {1, 4, 8}) {
+    s.samples = spp;
+    const detail::Prepared prep = detail::prepare(s, Params{});
+    for (std::size_t c = 0; c < prep.plan.entries.size(); ++c)
+      if (prep.plan.entries[c].role == Role::DiffuseIndirect)
+        CHECK(detail::edgePlane(prep, c) == (spp <= 4 ? 1 : 2));
   }
 }
 

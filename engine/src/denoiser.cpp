@@ -119,7 +119,7 @@ std::string Params::describe() const {
     s << " pixel_sigma=" << pixelSigma << " emission_sigma=" << emissionSigma
       << " emission_sigma_light=" << emissionSigmaLight << " emission_edge=" << emissionEdge
       << " lone_light_sigma=" << loneLightSigma << " emission_unlit=" << emissionUnlit
-      << " edge_sigma=" << edgeSigma;
+      << " edge_sigma=" << edgeSigma << " edge_sigma_indirect=" << edgeSigmaIndirect;
   if (fovDegrees > 0) s << " fov=" << fovDegrees;
   if (scheduleScale != 1.0f)
     s << " schedule_scale=" << scheduleScale << (scheduleGeometry ? "" : " (tau_d only)");
@@ -174,6 +174,8 @@ void validateParams(const Params& p) {
     bad("Params::emissionSigma must be finite and >= 0");
   if (!(p.edgeSigma >= 0.0f) || !std::isfinite(p.edgeSigma))
     bad("Params::edgeSigma must be finite and >= 0");
+  if (!(p.edgeSigmaIndirect >= 0.0f) || !std::isfinite(p.edgeSigmaIndirect))
+    bad("Params::edgeSigmaIndirect must be finite and >= 0");
   if (!(p.emissionSigmaLight >= 0.0f) || !std::isfinite(p.emissionSigmaLight))
     bad("Params::emissionSigmaLight must be finite and >= 0");
   if (p.emissionEdge < 0 || p.emissionEdge > 2) bad("Params::emissionEdge must be in 0..2");

@@ -1596,13 +1596,17 @@ std::vector<float> toleranceBlock(const Params& p, const Prepared& prep) {
   const float einv = float(std::max(prep.samples, 1)) / (2.0f * es * es);
   const float ls = p.emissionSigmaLight > 0.0f ? p.emissionSigmaLight : es;
   const float linv = float(std::max(prep.samples, 1)) / (2.0f * ls * ls);
-  // The edge blend at full width up to kEdgeSamples samples per pixel, then as 1/sqrt(n).
-  const float xs =
-      p.edgeSigma *
+  // The edge blend at full width up to kEdgeSamples samples per pixel, then as 1/sqrt(n); the
+  // diffuse indirect light's own (edgePlane 2) after the others'.
+  const float narrow =
       std::min(1.0f, std::sqrt(float(kEdgeSamples) / float(std::max(prep.samples, 1))));
-  const float xinv = xs > 0.0f ? 1.0f / (2.0f * xs * xs) : 0.0f;
-  const float x1 = xs > 0.0f ? std::exp(-xinv) : 0.0f,
-              x2 = xs > 0.0f ? std::exp(-2.0f * xinv) : 0.0f;
+  auto edgeWeights = [](float xs, float& w1, float& w2) {
+    const float xinv = xs > 0.0f ? 1.0f / (2.0f * xs * xs) : 0.0f;
+    w1 = xs > 0.0f ? std::exp(-xinv) : 0.0f, w2 = xs > 0.0f ? std::exp(-2.0f * xinv) : 0.0f;
+  };
+  float x1, x2, xi1, xi2;
+  edgeWeights(p.edgeSigma * narrow, x1, x2);
+  edgeWeights((p.edgeSigmaIndirect > 0.0f ? p.edgeSigmaIndirect : p.edgeSigma) * narrow, xi1, xi2);
   return {p.tauD * s,
           p.tauN * g,
           p.tauX * g,
@@ -1623,7 +1627,9 @@ std::vector<float> toleranceBlock(const Params& p, const Prepared& prep) {
           p.tauP * g,
           0.5f / (p.orientAcross * p.orientAcross),
           p.orientSigma > 0.0f ? 0.5f / (p.orientSigma * p.orientSigma) : 0.0f,
-          float(std::max(prep.samples, 1))};
+          float(std::max(prep.samples, 1)),
+          xi1,
+          xi2};
 }
 
 bool planeTest(const Params& p, const Prepared& prep) {
@@ -1675,8 +1681,10 @@ bool edgeBlend(const Params& p, const Prepared& prep) {
   return pixelFilter(p) && p.edgeSigma > 0.0f && prep.level == 0;
 }
 
-bool edgePlane(const Prepared& prep, std::size_t c) {
-  return prep.plan.entries[c].role != Role::Emission;
+int edgePlane(const Prepared& prep, std::size_t c) {
+  const auto& e = prep.plan.entries[c];
+  if (e.role == Role::Emission) return 0;
+  return e.role == Role::DiffuseIndirect && e.level != 1 ? 2 : 1;
 }
 
 bool leaveOneOut(const Params& p, const Prepared& prep) {
@@ -1897,7 +1905,7 @@ std::string kernelDefines(const Params& p, const Prepared& prep) {
   for (std::size_t i = 0; i < e.size(); ++i)
     d << (i ? "," : "") << (planeActive(p, prep, i) ? 1 : 0);
   d << "} -DPLANE_EDGE={";
-  for (std::size_t i = 0; i < e.size(); ++i) d << (i ? "," : "") << (edgePlane(prep, i) ? 1 : 0);
+  for (std::size_t i = 0; i < e.size(); ++i) d << (i ? "," : "") << edgePlane(prep, i);
   d << "} -DPLANE_LEVEL={";
   for (std::size_t i = 0; i < e.size(); ++i) d << (i ? "," : "") << e[i].level;
   d << "}";

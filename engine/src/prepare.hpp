@@ -83,9 +83,11 @@ inline float starvedWeight(const Params& params, const Prepared& prep) {
 bool pixelFilter(const Params& params);
 // Whether the full-resolution pass ends with the edge blend (Params::edgeSigma), and whether
 // it blends plane c: every light and colour plane but the emission, which has its own pixel
-// filter (or, with --emission-sigma 0, keeps the window filter's result).
+// filter (or, with --emission-sigma 0, keeps the window filter's result). edgePlane is 0 for
+// a plane left alone, 1 for the edge blend's weights (P_EDGE_W1, W2), 2 for the diffuse
+// indirect light's where it is filtered at full resolution (P_EDGEI_W1, W2).
 bool edgeBlend(const Params& params, const Prepared& prep);
-bool edgePlane(const Prepared& prep, std::size_t c);
+int edgePlane(const Prepared& prep, std::size_t c);
 // Whether the outlier bound leaves the window's largest sample out (Params::outlierBound).
 bool leaveOneOut(const Params& params, const Prepared& prep);
 // Whether the samples within p's 5x5 are clamped by its 5x5 less the largest sample, the

@@ -233,6 +233,12 @@ struct Params {
   // the share of the pixel's footprint each covers. Full width up to kEdgeSamples samples per
   // pixel, narrower as sqrt(kEdgeSamples / samples) above. 0: none.
   float edgeSigma = 0.4f;
+  // With edgeSigma: the diffuse indirect light's own deviation where it is filtered at full
+  // resolution (above kAutoCoarseSamples with Indirect::Auto; on the coarse level it takes
+  // edgeSigma), narrower above kEdgeSamples alike. Its second pass of radius 1 leaves the
+  // indirect light's noise at 16 spp a grain the 3x3 blend smooths (docs/quality.md, "The
+  // indirect light's edge blend"). 0: edgeSigma.
+  float edgeSigmaIndirect = 0.8f;
   // Samples per pixel of the input; 0: the stack's (AovStack::samples), else 1. The pixel
   // filter narrows as 1/sqrt(samples), and Indirect::Auto takes the coarse level up to
   // kAutoCoarseSamples samples per pixel.

@@ -467,11 +467,12 @@ std::vector<F4> edgeBlend(const detail::Prepared& prep, const Params& P, const s
   const int W = prep.width, H = prep.height;
   const std::size_t n = std::size_t(W) * H;
   const std::vector<float> tb = detail::toleranceBlock(P, prep);
-  const float w1 = tb[14], w2 = tb[15];
   std::vector<F4> out = f;
   const Flags in = flags ? *flags : Flags();
   for (std::size_t c = 0; c < prep.plan.entries.size(); ++c) {
-    if (!detail::edgePlane(prep, c)) continue;
+    const int kind = detail::edgePlane(prep, c);
+    if (!kind) continue;
+    const float w1 = kind == 2 ? tb[21] : tb[14], w2 = kind == 2 ? tb[22] : tb[15];
     for (int y = 0; y < H; ++y)
       for (int x = 0; x < W; ++x) {
         const std::size_t p = std::size_t(y) * W + x;
