@@ -172,10 +172,8 @@ void validateParams(const Params& p) {
     bad("Params::pixelSigma must be finite and > 0");
   if (!(p.emissionSigma >= 0.0f) || !std::isfinite(p.emissionSigma))
     bad("Params::emissionSigma must be finite and >= 0");
-  if (!(p.edgeSigma >= 0.0f) || !std::isfinite(p.edgeSigma))
-    bad("Params::edgeSigma must be finite and >= 0");
-  if (!(p.edgeSigmaIndirect >= 0.0f) || !std::isfinite(p.edgeSigmaIndirect))
-    bad("Params::edgeSigmaIndirect must be finite and >= 0");
+  nonneg(p.edgeSigma, "Params::edgeSigma");
+  nonneg(p.edgeSigmaIndirect, "Params::edgeSigmaIndirect");
   if (!(p.emissionSigmaLight >= 0.0f) || !std::isfinite(p.emissionSigmaLight))
     bad("Params::emissionSigmaLight must be finite and >= 0");
   if (p.emissionEdge < 0 || p.emissionEdge > 2) bad("Params::emissionEdge must be in 0..2");
